@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(skinstudio VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Practical spectral skin measurement and reconstruction")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SKIN_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(SKIN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SKIN_BUILD_TESTS "Build the test executables" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Project-wide warning and sanitizer flags live on an interface target so that
+# third-party code (none is vendored) is never affected.
+add_library(skin_project_options INTERFACE)
+target_compile_options(skin_project_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                                                      -Wnon-virtual-dtor -Wconversion-null)
+if(SKIN_WARNINGS_AS_ERRORS)
+  target_compile_options(skin_project_options INTERFACE -Werror)
+endif()
+if(SKIN_SANITIZE)
+  target_compile_options(skin_project_options INTERFACE -fsanitize=address,undefined
+                                                        -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(skin_project_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
+find_package(OpenImageIO 2.4 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Qt6 6.4 REQUIRED COMPONENTS Core Widgets Test)
+
+add_subdirectory(resources)
+add_subdirectory(core)
+add_subdirectory(hardware)
+add_subdirectory(ui)
+add_subdirectory(app)
+
+if(SKIN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,239 @@
+#include "app/cli/command.h"
+
+#include <charconv>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include "core/util/error.h"
+#include "hardware/runtime_info.h"
+
+namespace skin::cli {
+namespace {
+
+bool looksLikeNumber(const std::string& s) {
+  double v;
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && ptr == s.data() + s.size();
+}
+
+double parseNumber(const std::string& text, const std::string& what) {
+  double v;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || ptr != text.data() + text.size() || text.empty())
+    throw UsageError(what + ": '" + text + "' is not a number");
+  if (!std::isfinite(v)) throw UsageError(what + ": '" + text + "' is not finite");
+  return v;
+}
+
+const Option kJson{"json", "", "print one JSON object on stdout", ""};
+const Option kHelp{"help", "", "show this help", ""};
+
+std::string topLevelHelp(const std::vector<Command>& commands) {
+  std::ostringstream out;
+  out << "skinstudio " << SKIN_VERSION
+      << " - practical spectral skin measurement and reconstruction\n\n"
+         "usage: skinstudio <command> [options]\n"
+         "       skinstudio --version [--json]\n"
+         "       skinstudio <command> --help\n\n"
+         "commands:\n";
+  for (const auto& c : commands) {
+    std::string n = c.name();
+    out << "  " << n << std::string(n.size() < 20 ? 20 - n.size() : 1, ' ') << c.summary << "\n";
+  }
+  out << "\nWith no command skinstudio will start the desktop application; the GUI is not part of "
+         "this release yet, so it prints this help.\nDocumentation: docs/cli.md\n";
+  return out.str();
+}
+
+}  // namespace
+
+std::optional<std::string> Args::get(const std::string& name) const {
+  if (auto it = values_.find(name); it != values_.end()) return it->second;
+  if (auto it = defaults_.find(name); it != defaults_.end()) return it->second;
+  return std::nullopt;
+}
+
+std::string Args::value(const std::string& name) const {
+  auto v = get(name);
+  if (!v) throw UsageError("missing required option --" + name);
+  return *v;
+}
+
+double Args::number(const std::string& name) const {
+  return parseNumber(value(name), "--" + name);
+}
+
+double Args::positionalNumber(std::size_t i, const std::string& what) const {
+  if (i >= positional_.size()) throw UsageError("missing " + what);
+  return parseNumber(positional_[i], what);
+}
+
+std::string Command::name() const {
+  std::string n;
+  for (const auto& p : path) n += (n.empty() ? "" : " ") + p;
+  return n;
+}
+
+std::string Command::helpText() const {
+  std::ostringstream out;
+  out << "usage: skinstudio " << name();
+  if (!options.empty()) out << " [options]";
+  if (!usage.empty()) out << " " << usage;
+  out << "\n\n" << summary << "\n";
+  if (!description.empty()) out << "\n" << description << "\n";
+  out << "\noptions:\n";
+  std::vector<Option> all = options;
+  all.push_back(kJson);
+  all.push_back(kHelp);
+  for (const auto& o : all) {
+    std::string left = "--" + o.name + (o.valueName.empty() ? "" : " " + o.valueName);
+    out << "  " << left << std::string(left.size() < 28 ? 28 - left.size() : 1, ' ') << o.help;
+    if (!o.defaultValue.empty()) out << " (default: " << o.defaultValue << ")";
+    out << "\n";
+  }
+  return out.str();
+}
+
+Args Command::parse(const std::vector<std::string>& tokens) const {
+  Args args;
+  for (const auto& o : options)
+    if (!o.defaultValue.empty()) args.defaults_[o.name] = o.defaultValue;
+  for (std::size_t i = 0; i < tokens.size(); ++i) {
+    const std::string& t = tokens[i];
+    // Negative numbers (-79.77) are values, not options.
+    if (t.size() > 1 && t[0] == '-' && !looksLikeNumber(t)) {
+      if (t == "-h") {
+        args.values_["help"] = "";
+        continue;
+      }
+      if (t.rfind("--", 0) != 0)
+        throw UsageError("unknown option '" + t + "' for '" + name() + "'");
+      std::string key = t.substr(2), val;
+      bool inlineValue = false;
+      if (auto eq = key.find('='); eq != std::string::npos) {
+        val = key.substr(eq + 1);
+        key = key.substr(0, eq);
+        inlineValue = true;
+      }
+      const Option* spec = nullptr;
+      for (const auto& o : options)
+        if (o.name == key) spec = &o;
+      if (key == "json") spec = &kJson;
+      if (key == "help") spec = &kHelp;
+      if (!spec)
+        throw UsageError("unknown option '--" + key + "' for '" + name() + "' (see --help)");
+      if (spec->valueName.empty()) {
+        if (inlineValue) throw UsageError("option --" + key + " takes no value");
+        args.values_[key] = "";
+      } else {
+        if (!inlineValue) {
+          if (i + 1 >= tokens.size())
+            throw UsageError("option --" + key + " needs a value " + spec->valueName);
+          val = tokens[++i];
+        }
+        args.values_[key] = val;
+      }
+      continue;
+    }
+    args.positional_.push_back(t);
+  }
+  if (args.has("help")) return args;
+  if (args.positional_.size() < minPositional || args.positional_.size() > maxPositional) {
+    std::ostringstream msg;
+    msg << "'" << name() << "' expects ";
+    if (minPositional == maxPositional)
+      msg << minPositional;
+    else
+      msg << minPositional << " to " << maxPositional;
+    msg << " argument" << (maxPositional == 1 ? "" : "s")
+        << (usage.empty() ? "" : " (" + usage + ")") << ", got " << args.positional_.size();
+    throw UsageError(msg.str());
+  }
+  return args;
+}
+
+std::vector<Command> allCommands() {
+  std::vector<Command> all;
+  for (auto* group : {&colorCommands, &spectrumCommands, &benchCommands})
+    for (auto& c : (*group)()) all.push_back(std::move(c));
+  return all;
+}
+
+nlohmann::json vec3Json(double a, double b, double c) {
+  return nlohmann::json::array({a, b, c});
+}
+
+std::string formatNumber(double v, int precision) {
+  std::ostringstream out;
+  out.precision(precision);
+  out << v;
+  return out.str();
+}
+
+int dispatch(int argc, char** argv) {
+  std::vector<std::string> tokens(argv + 1, argv + argc);
+  const std::vector<Command> commands = allCommands();
+  const bool json = std::find(tokens.begin(), tokens.end(), "--json") != tokens.end();
+  try {
+    if (tokens.empty() || tokens[0] == "--help" || tokens[0] == "-h" || tokens[0] == "help") {
+      std::cout << topLevelHelp(commands);
+      return 0;
+    }
+    if (tokens[0] == "--version") {
+      if (json) {
+        std::cout << nlohmann::json{{"version", SKIN_VERSION}, {"qt", hardware::qtRuntimeVersion()}}
+                         .dump()
+                  << "\n";
+      } else {
+        std::cout << "skinstudio " << SKIN_VERSION << "\n";
+      }
+      return 0;
+    }
+    // The longest command path that matches the leading tokens.
+    const Command* match = nullptr;
+    for (const auto& c : commands) {
+      if (c.path.size() > tokens.size()) continue;
+      if (!std::equal(c.path.begin(), c.path.end(), tokens.begin())) continue;
+      if (!match || c.path.size() > match->path.size()) match = &c;
+    }
+    if (!match) {
+      // A group name alone ("color") lists its commands.
+      std::string group = tokens[0];
+      std::ostringstream list;
+      for (const auto& c : commands)
+        if (c.path[0] == group) list << "  " << c.name() << "  " << c.summary << "\n";
+      if (!list.str().empty() && (tokens.size() == 1 || tokens[1] == "--help")) {
+        std::cout << "usage: skinstudio " << group << " <command> [options]\n\n" << list.str();
+        return tokens.size() == 1 ? 2 : 0;
+      }
+      throw UsageError("unknown command '" + group +
+                       (tokens.size() > 1 && !list.str().empty() ? " " + tokens[1] : "") +
+                       "' (see 'skinstudio --help')");
+    }
+    const std::vector<std::string> rest(tokens.begin() + static_cast<long>(match->path.size()),
+                                        tokens.end());
+    const Args args = match->parse(rest);
+    if (args.has("help")) {
+      std::cout << match->helpText();
+      return 0;
+    }
+    const nlohmann::json result = match->run(args);
+    if (args.json())
+      std::cout << result.dump() << "\n";
+    else
+      std::cout << (match->text ? match->text(result) : result.dump(2) + "\n");
+    return 0;
+  } catch (const UsageError& e) {
+    std::cerr << "skinstudio: " << e.what() << "\n";
+    return 2;
+  } catch (const Error& e) {
+    std::cerr << "skinstudio: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "skinstudio: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace skin::cli

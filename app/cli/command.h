@@ -1,0 +1,73 @@
+#pragma once
+// The CLI contract (docs/cli.md): `skinstudio <command> [options]`; every command has --help and
+// --json; with --json exactly one JSON object goes to stdout; errors are one line on stderr and
+// a non-zero exit (1: the work failed, 2: the command line was wrong).
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace skin::cli {
+
+struct Option {
+  std::string name;       // without the leading "--"
+  std::string valueName;  // empty: a flag without a value
+  std::string help;
+  std::string defaultValue;  // shown in --help; empty: none
+};
+
+class Args {
+ public:
+  bool has(const std::string& name) const { return values_.count(name) > 0; }
+  // The option's value, or its declared default; nullopt if neither.
+  std::optional<std::string> get(const std::string& name) const;
+  std::string value(const std::string& name) const;  // throws UsageError when absent
+  double number(const std::string& name) const;      // throws UsageError naming the option
+  const std::vector<std::string>& positional() const { return positional_; }
+  double positionalNumber(std::size_t i, const std::string& what) const;
+  bool json() const { return has("json"); }
+
+ private:
+  friend struct Command;
+  std::map<std::string, std::string> values_;
+  std::map<std::string, std::string> defaults_;
+  std::vector<std::string> positional_;
+};
+
+// Thrown for a wrong command line (exit 2); skin::Error is a failed run (exit 1).
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Command {
+  std::vector<std::string> path;  // {"color", "convert"}
+  std::string summary;
+  std::string usage;        // the positional part, e.g. "V1 V2 V3"
+  std::string description;  // longer help text
+  std::vector<Option> options;
+  std::size_t minPositional = 0;
+  std::size_t maxPositional = 0;
+  // Returns the JSON result; the dispatcher prints it (--json) or calls `text` for humans.
+  std::function<nlohmann::json(const Args&)> run;
+  std::function<std::string(const nlohmann::json&)> text;
+
+  std::string name() const;
+  std::string helpText() const;
+  Args parse(const std::vector<std::string>& tokens) const;
+};
+
+std::vector<Command> allCommands();
+int dispatch(int argc, char** argv);
+
+// Per-area registrations.
+std::vector<Command> colorCommands();
+std::vector<Command> spectrumCommands();
+std::vector<Command> benchCommands();
+
+// Formatting helpers shared by the command files.
+nlohmann::json vec3Json(double a, double b, double c);
+std::string formatNumber(double v, int precision = 6);
+
+}  // namespace skin::cli

@@ -1,0 +1,21 @@
+# skin_core: plain C++20 with Eigen, OpenCV, OpenImageIO and nlohmann-json. No Qt, ever.
+add_library(skin_core STATIC
+    util/error.cpp
+    util/sha256.cpp
+    jobs/job.cpp
+    spectral/spectrum.cpp
+    spectral/table_io.cpp
+    spectral/registry.cpp
+    color/conversions.cpp
+    color/cat.cpp
+    color/colorimetry.cpp
+    color/camera.cpp
+    color/cct.cpp
+    bench/bench.cpp
+    bench/color_cases.cpp)
+target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
+target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
+target_link_libraries(skin_core
+    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json ${OpenCV_LIBS} OpenImageIO::OpenImageIO
+           Threads::Threads
+    PRIVATE skin_resources skin_project_options)

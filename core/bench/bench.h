@@ -1,0 +1,38 @@
+#pragma once
+// `skinstudio bench`: every user-visible accuracy/time trade-off registers a case here. A case
+// prints what it varied (params), an accuracy measure and the median time of several runs.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace skin::bench {
+
+struct Result {
+  std::string name;
+  nlohmann::json params = nlohmann::json::object();
+  nlohmann::json accuracy = nlohmann::json::object();
+  double seconds = 0;                               // median over runs
+  nlohmann::json extra = nlohmann::json::object();  // throughput, memory, ...
+};
+
+struct Options {
+  bool quick = false;  // smaller batches and fewer repeats, for CI and a first look
+  std::function<void(const std::string&)> log;  // progress lines (stderr in the CLI)
+};
+
+struct Case {
+  std::string name;  // "<module>.<what>", matched by --filter
+  std::string description;
+  std::function<std::vector<Result>(const Options&)> run;
+};
+
+std::vector<Case> allCases();
+
+// Median wall time of `runs` calls of fn (after one untimed warm-up call when warmUp is set).
+double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = true);
+
+// Per-module registrations (explicit, so static linking never drops them).
+std::vector<Case> colorCases();
+
+}  // namespace skin::bench

@@ -1,0 +1,67 @@
+#include "core/jobs/job.h"
+
+#include <algorithm>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace skin {
+
+int hardwareThreads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(n);
+}
+
+void parallelFor(std::size_t count, const std::function<void(std::size_t, std::size_t)>& body,
+                 const JobContext& ctx, std::size_t grain) {
+  if (count == 0) return;
+  const int threads = std::max(1, ctx.threads > 0 ? ctx.threads : hardwareThreads());
+  if (grain == 0)
+    grain = std::max<std::size_t>(1, count / (static_cast<std::size_t>(threads) * 16));
+  const std::size_t chunks = (count + grain - 1) / grain;
+
+  std::atomic<std::size_t> nextChunk{0};
+  std::atomic<std::size_t> doneChunks{0};
+  std::atomic<bool> stop{false};
+  std::exception_ptr firstError;
+  std::mutex errorMutex, progressMutex;
+
+  auto worker = [&] {
+    for (;;) {
+      if (stop.load(std::memory_order_relaxed)) return;
+      if (ctx.cancelled()) {
+        stop = true;
+        return;
+      }
+      const std::size_t chunk = nextChunk.fetch_add(1);
+      if (chunk >= chunks) return;
+      const std::size_t begin = chunk * grain;
+      const std::size_t end = std::min(count, begin + grain);
+      try {
+        body(begin, end);
+      } catch (...) {
+        std::lock_guard lock(errorMutex);
+        if (!firstError) firstError = std::current_exception();
+        stop = true;
+        return;
+      }
+      const std::size_t done = doneChunks.fetch_add(1) + 1;
+      if (ctx.progress) {
+        std::lock_guard lock(progressMutex);
+        ctx.report(static_cast<double>(done) / static_cast<double>(chunks));
+      }
+    }
+  };
+
+  const std::size_t spawn = std::min<std::size_t>(static_cast<std::size_t>(threads), chunks);
+  std::vector<std::thread> pool;
+  pool.reserve(spawn - 1);
+  for (std::size_t t = 1; t < spawn; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (firstError) std::rethrow_exception(firstError);
+  if (ctx.cancelled()) throw Cancelled();
+}
+
+}  // namespace skin

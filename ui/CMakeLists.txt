@@ -1,0 +1,5 @@
+# skin_ui: Qt Widgets over core and hardware.
+set(CMAKE_AUTOMOC ON)
+add_library(skin_ui STATIC about_dialog.cpp about_dialog.h)
+target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(skin_ui PUBLIC skin_core skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)
