@@ -31,6 +31,9 @@ if(SKIN_SANITIZE)
   target_compile_options(skin_project_options INTERFACE -fsanitize=address,undefined
                                                         -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(skin_project_options INTERFACE -fsanitize=address,undefined)
+  # GCC 12 reports false maybe-uninitialized warnings inside libstdc++'s <regex> when built
+  # with the sanitizers; the release preset keeps the warning.
+  target_compile_options(skin_project_options INTERFACE -Wno-maybe-uninitialized)
 endif()
 
 find_package(Threads REQUIRED)

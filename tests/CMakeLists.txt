@@ -1,1 +1,23 @@
+# One Qt Test executable per area, registered with CTest.
+set(CMAKE_AUTOMOC ON)
+find_package(Qt6 REQUIRED COMPONENTS Test)
 
+function(skin_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE Qt6::Test ${T_LIBS} skin_project_options)
+  target_compile_definitions(${name} PRIVATE
+      SKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      SKINSTUDIO_BIN="$<TARGET_FILE:skinstudio>")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 300)
+endfunction()
+
+skin_add_test(test_color SOURCES test_color.cpp LIBS skin_core)
+skin_add_test(test_cat SOURCES test_cat.cpp LIBS skin_core)
+skin_add_test(test_spectral SOURCES test_spectral.cpp LIBS skin_core)
+skin_add_test(test_colorimetry SOURCES test_colorimetry.cpp LIBS skin_core)
+skin_add_test(test_jobs SOURCES test_jobs.cpp LIBS skin_core)
+skin_add_test(test_cli SOURCES test_cli.cpp LIBS Qt6::Core)
+add_dependencies(test_cli skinstudio)
+skin_add_test(test_ui SOURCES test_ui.cpp LIBS skin_ui)

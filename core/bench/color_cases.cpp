@@ -39,27 +39,44 @@ std::vector<Result> runSpectrumToLab(const Options& opt) {
   const int runs = opt.quick ? 3 : 5;
   const auto pool = reflectancePool(fine, poolSize);
 
-  auto labsAt = [&](const WavelengthGrid& grid, std::vector<std::vector<double>>& resampled) {
-    const Observer obs = loadObserver("2", grid);
-    const Colorimeter colorimeter(obs, loadIlluminant("D65", grid));
+  // Observer, illuminant and reflectances all resampled with `method` (the 1 nm reference
+  // interpolates the 5 nm CIE tables linearly).
+  auto labsAt = [&](const WavelengthGrid& grid, ResampleMethod method,
+                    std::vector<std::vector<double>>& resampled) {
+    const Observer obs = loadObserver("2", grid, method);
+    const Colorimeter colorimeter(obs, loadIlluminant("D65", grid, OutsideRange::Error, method));
     resampled.clear();
     std::vector<Vec3> labs;
+    const auto fineWl = fine.wavelengths();
     for (const auto& r : pool) {
-      resampled.push_back(
-          grid == fine ? r : resampleBox(fine.wavelengths(), r, grid, OutsideRange::Clamp, "pool"));
+      if (grid == fine)
+        resampled.push_back(r);
+      else if (method == ResampleMethod::Box)
+        resampled.push_back(resampleBox(fineWl, r, grid, OutsideRange::Clamp, "pool"));
+      else
+        resampled.push_back(resampleLinear(fineWl, r, grid, OutsideRange::Clamp, "pool"));
       labs.push_back(xyzToLab(colorimeter.xyz(resampled.back()), colorimeter.white()));
     }
     return std::pair{colorimeter, labs};
   };
   std::vector<std::vector<double>> fineSpectra;
-  const auto reference = labsAt(fine, fineSpectra).second;
+  const auto reference = labsAt(fine, ResampleMethod::Linear, fineSpectra).second;
 
   std::vector<Result> results;
-  for (double step : {1.0, 5.0, 10.0}) {
-    if (opt.log) opt.log("color.spectrum-to-lab: step " + std::to_string(int(step)) + " nm");
+  struct Variant {
+    double step;
+    ResampleMethod method;
+  };
+  for (const Variant v : {Variant{1, ResampleMethod::Linear}, Variant{5, ResampleMethod::Linear},
+                          Variant{5, ResampleMethod::Box}, Variant{10, ResampleMethod::Linear},
+                          Variant{10, ResampleMethod::Box}}) {
+    const double step = v.step;
+    const std::string method(resampleMethodName(v.method));
+    if (opt.log)
+      opt.log("color.spectrum-to-lab: step " + std::to_string(int(step)) + " nm, " + method);
     const WavelengthGrid grid{380, 780, step};
     std::vector<std::vector<double>> spectra;
-    const auto [colorimeter, labs] = labsAt(grid, spectra);
+    const auto [colorimeter, labs] = labsAt(grid, v.method, spectra);
     double maxDe = 0, sumDe = 0;
     for (std::size_t p = 0; p < labs.size(); ++p) {
       const double de = deltaE2000(labs[p], reference[p]);
@@ -86,11 +103,12 @@ std::vector<Result> runSpectrumToLab(const Options& opt) {
               sink = sink + acc;
             }) /
         loop;
-    results.push_back({"color.spectrum-to-lab",
-                       {{"step_nm", step}, {"samples", grid.size()}, {"batch", 1}},
-                       accuracy,
-                       single,
-                       {{"spectra_per_second", 1.0 / single}, {"threads", 1}}});
+    results.push_back(
+        {"color.spectrum-to-lab",
+         {{"step_nm", step}, {"resample", method}, {"samples", grid.size()}, {"batch", 1}},
+         accuracy,
+         single,
+         {{"spectra_per_second", 1.0 / single}, {"threads", 1}}});
     // A batch on all cores through the project's one parallel loop.
     std::vector<Vec3> out(batch);
     const double batchSeconds = medianSeconds(runs, [&] {
@@ -99,12 +117,13 @@ std::vector<Result> runSpectrumToLab(const Options& opt) {
           out[i] = xyzToLab(colorimeter.xyz(spectra[i % spectra.size()]), colorimeter.white());
       });
     });
-    results.push_back({"color.spectrum-to-lab",
-                       {{"step_nm", step}, {"samples", grid.size()}, {"batch", batch}},
-                       accuracy,
-                       batchSeconds,
-                       {{"spectra_per_second", static_cast<double>(batch) / batchSeconds},
-                        {"threads", hardwareThreads()}}});
+    results.push_back(
+        {"color.spectrum-to-lab",
+         {{"step_nm", step}, {"resample", method}, {"samples", grid.size()}, {"batch", batch}},
+         accuracy,
+         batchSeconds,
+         {{"spectra_per_second", static_cast<double>(batch) / batchSeconds},
+          {"threads", hardwareThreads()}}});
   }
   return results;
 }
@@ -112,10 +131,12 @@ std::vector<Result> runSpectrumToLab(const Options& opt) {
 }  // namespace
 
 std::vector<Case> colorCases() {
-  return {{"color.spectrum-to-lab",
-           "reflectance spectrum -> CIELAB (D65, 2 deg) at 1/5/10 nm, one spectrum and a batch; "
-           "accuracy = CIEDE2000 against the 1 nm result (coarser grids box-average the 1 nm data)",
-           runSpectrumToLab}};
+  return {
+      {"color.spectrum-to-lab",
+       "reflectance spectrum -> CIELAB (D65, 2 deg) at 1/5/10 nm (5 and 10 nm by point sampling "
+       "and by box averaging), one spectrum and a batch on all cores; accuracy = CIEDE2000 "
+       "against the 1 nm result",
+       runSpectrumToLab}};
 }
 
 }  // namespace skin::bench

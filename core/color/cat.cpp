@@ -105,9 +105,20 @@ const Mat3& catConeMatrix(CatMethod m) {
   return identity;
 }
 
+namespace {
+
+void requirePhysicalWhite(const Vec3& w, const char* what) {
+  requireFinite(w, what);
+  if (w.minCoeff() < 0 || !(w[1] > 0))
+    fail(what, " (", w[0], ", ", w[1], ", ", w[2],
+         ") is not a white point: X, Y, Z must be non-negative and Y positive");
+}
+
+}  // namespace
+
 Mat3 adaptationMatrix(CatMethod method, const Vec3& sourceWhite, const Vec3& destinationWhite) {
-  requireFinite(sourceWhite, "source white");
-  requireFinite(destinationWhite, "destination white");
+  requirePhysicalWhite(sourceWhite, "source white");
+  requirePhysicalWhite(destinationWhite, "destination white");
   const Mat3& M = catConeMatrix(method);
   const Vec3 src = M * sourceWhite;
   const Vec3 dst = M * destinationWhite;

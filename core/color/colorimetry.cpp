@@ -7,7 +7,7 @@
 
 namespace skin {
 
-Observer loadObserver(std::string_view spec, const WavelengthGrid& grid) {
+Observer loadObserver(std::string_view spec, const WavelengthGrid& grid, ResampleMethod method) {
   std::string_view name = spec;
   if (spec == "2") name = "cie1931-2";
   if (spec == "10") name = "cie1964-10";
@@ -15,7 +15,7 @@ Observer loadObserver(std::string_view spec, const WavelengthGrid& grid) {
   if (loaded.table.columns.size() != 3)
     fail(loaded.table.source, ": an observer needs three columns (x_bar, y_bar, z_bar), found ",
          loaded.table.columns.size());
-  const auto s = resampleAll(loaded.table, grid);
+  const auto s = resampleAll(loaded.table, grid, method);
   return {loaded.table.source, grid, s[0].values, s[1].values, s[2].values};
 }
 
@@ -68,15 +68,15 @@ Vec3 Colorimeter::xyz(std::span<const float> reflectance) const {
          Eigen::Map<const Eigen::VectorXf>(reflectance.data(), weights_.cols()).cast<double>();
 }
 
-Spectrum loadIlluminant(std::string_view spec, const WavelengthGrid& grid,
-                        OutsideRange fileOutside) {
+Spectrum loadIlluminant(std::string_view spec, const WavelengthGrid& grid, OutsideRange fileOutside,
+                        ResampleMethod method) {
   const LoadedSpectral loaded = loadSpectral(spec, fileOutside);
   if (loaded.table.columns.size() != 1)
     fail(loaded.table.source, ": an illuminant needs one column, found ",
          loaded.table.columns.size(), " (select one with NAME:column)");
   for (double v : loaded.table.values[0])
     if (v < 0) fail(loaded.table.source, ": an emitter cannot have negative power (", v, ")");
-  return resampleColumn(loaded.table, 0, grid);
+  return resampleColumn(loaded.table, 0, grid, method);
 }
 
 Vec3 parseWhite(std::string_view text, const Observer& observer, double whiteY) {

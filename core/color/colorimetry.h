@@ -20,7 +20,8 @@ struct Observer {
 
 // "2" or "cie1931-2", "10" or "cie1964-10", or a file with three columns. Resampled linearly
 // (the shipped tables are 5 nm; finer grids interpolate, coarser grids box-average).
-Observer loadObserver(std::string_view spec, const WavelengthGrid& grid = {});
+Observer loadObserver(std::string_view spec, const WavelengthGrid& grid = {},
+                      ResampleMethod method = ResampleMethod::Auto);
 
 // Σ S(λ) cmf(λ) Δλ without normalisation (for emitters and chromaticity).
 Vec3 emitterXyz(const Observer& observer, const Spectrum& emitter);
@@ -49,6 +50,7 @@ Vec3 parseWhite(std::string_view text, const Observer& observer, double whiteY =
 
 // Loads an emitter (illuminant) spectrum by name or file and resamples it to grid.
 Spectrum loadIlluminant(std::string_view spec, const WavelengthGrid& grid = {},
-                        OutsideRange fileOutside = OutsideRange::Error);
+                        OutsideRange fileOutside = OutsideRange::Error,
+                        ResampleMethod method = ResampleMethod::Auto);
 
 }  // namespace skin

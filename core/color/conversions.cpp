@@ -27,6 +27,12 @@ void requirePositiveWhite(const Vec3& white) {
          ") must be positive in X, Y and Z");
 }
 
+// Colour differences of finite but astronomically large coordinates can overflow.
+double finiteDifference(double de) {
+  if (!std::isfinite(de)) fail("colour difference overflows: the L*a*b* values are out of range");
+  return de;
+}
+
 double degrees(double rad) {
   return rad * 180.0 / std::numbers::pi;
 }
@@ -166,7 +172,7 @@ Vec3 fromSrgb16(const Eigen::Matrix<std::uint16_t, 3, 1>& v) {
 double deltaE76(const Vec3& lab1, const Vec3& lab2) {
   requireFinite(lab1, "L*a*b* 1");
   requireFinite(lab2, "L*a*b* 2");
-  return (lab1 - lab2).norm();
+  return finiteDifference((lab1 - lab2).norm());
 }
 
 double deltaE94(const Vec3& lab1, const Vec3& lab2, bool textiles) {
@@ -181,18 +187,29 @@ double deltaE94(const Vec3& lab1, const Vec3& lab2, bool textiles) {
   const double dH2 = std::max(0.0, da * da + db * db - dC * dC);
   const double sC = 1.0 + k1 * c1, sH = 1.0 + k2 * c1;
   const double tL = dL / kL, tC = dC / sC;
-  return std::sqrt(tL * tL + tC * tC + dH2 / (sH * sH));
+  return finiteDifference(std::sqrt(tL * tL + tC * tC + dH2 / (sH * sH)));
 }
+
+namespace {
+
+// C⁷ / (C⁷ + 25⁷) written so that it cannot overflow for huge chroma.
+double chromaRatio7(double c) {
+  return c > 0 ? 1.0 / (1.0 + std::pow(25.0 / c, 7.0)) : 0.0;
+}
+
+}  // namespace
 
 double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, double kH) {
   requireFinite(lab1, "L*a*b* 1");
   requireFinite(lab2, "L*a*b* 2");
+  for (double k : {kL, kC, kH})
+    if (!std::isfinite(k) || !(k > 0))
+      fail("CIEDE2000 weights kL, kC, kH must be positive, got ", k);
   const double L1 = lab1[0], a1 = lab1[1], b1 = lab1[2];
   const double L2 = lab2[0], a2 = lab2[1], b2 = lab2[2];
   const double C1 = std::hypot(a1, b1), C2 = std::hypot(a2, b2);
   const double Cbar = 0.5 * (C1 + C2);
-  const double Cbar7 = std::pow(Cbar, 7.0);
-  const double G = 0.5 * (1.0 - std::sqrt(Cbar7 / (Cbar7 + std::pow(25.0, 7.0))));
+  const double G = 0.5 * (1.0 - std::sqrt(chromaRatio7(Cbar)));
   const double a1p = (1.0 + G) * a1, a2p = (1.0 + G) * a2;
   const double C1p = std::hypot(a1p, b1), C2p = std::hypot(a2p, b2);
   auto hue = [](double b, double ap) {
@@ -225,15 +242,15 @@ double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, doub
       1.0 - 0.17 * std::cos(radians(hbarp - 30.0)) + 0.24 * std::cos(radians(2.0 * hbarp)) +
       0.32 * std::cos(radians(3.0 * hbarp + 6.0)) - 0.20 * std::cos(radians(4.0 * hbarp - 63.0));
   const double dTheta = 30.0 * std::exp(-std::pow((hbarp - 275.0) / 25.0, 2.0));
-  const double Cbarp7 = std::pow(Cbarp, 7.0);
-  const double RC = 2.0 * std::sqrt(Cbarp7 / (Cbarp7 + std::pow(25.0, 7.0)));
+  const double RC = 2.0 * std::sqrt(chromaRatio7(Cbarp));
   const double Lm = (Lbarp - 50.0) * (Lbarp - 50.0);
   const double SL = 1.0 + 0.015 * Lm / std::sqrt(20.0 + Lm);
   const double SC = 1.0 + 0.045 * Cbarp;
   const double SH = 1.0 + 0.015 * Cbarp * T;
   const double RT = -std::sin(radians(2.0 * dTheta)) * RC;
   const double tL = dLp / (kL * SL), tC = dCp / (kC * SC), tH = dHp / (kH * SH);
-  return std::sqrt(std::max(0.0, tL * tL + tC * tC + tH * tH + RT * tC * tH));
+  // The rotation term can push the sum a rounding error below zero for tiny differences.
+  return finiteDifference(std::sqrt(std::max(0.0, tL * tL + tC * tC + tH * tH + RT * tC * tH)));
 }
 
 DeltaEFormula parseDeltaEFormula(std::string_view s) {

@@ -22,7 +22,7 @@ void parallelFor(std::size_t count, const std::function<void(std::size_t, std::s
   const std::size_t chunks = (count + grain - 1) / grain;
 
   std::atomic<std::size_t> nextChunk{0};
-  std::atomic<std::size_t> doneChunks{0};
+  std::size_t doneChunks = 0;  // guarded by progressMutex
   std::atomic<bool> stop{false};
   std::exception_ptr firstError;
   std::mutex errorMutex, progressMutex;
@@ -46,10 +46,10 @@ void parallelFor(std::size_t count, const std::function<void(std::size_t, std::s
         stop = true;
         return;
       }
-      const std::size_t done = doneChunks.fetch_add(1) + 1;
       if (ctx.progress) {
+        // Counted under the lock so that reports are monotone.
         std::lock_guard lock(progressMutex);
-        ctx.report(static_cast<double>(done) / static_cast<double>(chunks));
+        ctx.report(static_cast<double>(++doneChunks) / static_cast<double>(chunks));
       }
     }
   };

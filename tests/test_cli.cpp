@@ -1,0 +1,267 @@
+// The CLI contract, exercised through the real skinstudio binary.
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QtTest>
+
+namespace {
+
+struct Run {
+  int exitCode = -1;
+  QByteArray out, err;
+};
+
+Run run(const QStringList& args) {
+  QProcess p;
+  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
+  if (!p.waitForFinished(240000)) {
+    p.kill();
+    return {};
+  }
+  return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1, p.readAllStandardOutput(),
+          p.readAllStandardError()};
+}
+
+// --json output must be exactly one JSON object.
+QJsonObject runJson(const QStringList& args) {
+  QStringList all = args;
+  all << "--json";
+  const Run r = run(all);
+  if (r.exitCode != 0) qWarning("stderr: %s", r.err.constData());
+  QJsonParseError e;
+  const QJsonDocument doc = QJsonDocument::fromJson(r.out, &e);
+  if (r.exitCode != 0 || e.error != QJsonParseError::NoError || !doc.isObject()) {
+    qWarning("not one JSON object: %s", r.out.constData());
+    return {};
+  }
+  return doc.object();
+}
+
+double num(const QJsonValue& v) {
+  return v.toDouble();
+}
+
+}  // namespace
+
+class CliTest : public QObject {
+  Q_OBJECT
+ private slots:
+  void version() {
+    const Run r = run({"--version"});
+    QCOMPARE(r.exitCode, 0);
+    QVERIFY(r.out.startsWith("skinstudio 0."));
+    QVERIFY(!runJson({"--version"})["version"].toString().isEmpty());
+  }
+
+  void helpForEveryCommand() {
+    const Run top = run({"--help"});
+    QCOMPARE(top.exitCode, 0);
+    for (const char* c : {"color convert", "color delta-e", "color adapt", "spectrum info",
+                          "spectrum color", "spectrum list", "bench"}) {
+      QVERIFY2(top.out.contains(c), c);
+      QStringList args = QString(c).split(' ');
+      args << "--help";
+      const Run r = run(args);
+      QCOMPARE(r.exitCode, 0);
+      QVERIFY2(r.out.startsWith("usage: skinstudio " + QByteArray(c)), r.out.constData());
+      QVERIFY(r.out.contains("--json"));
+    }
+  }
+
+  void colorConvert() {
+    // numerics.md O5: XYZ (Y = 1) to Lab against the xy-derived D65 white.
+    const auto o =
+        runJson({"color", "convert", "--from", "xyz", "--to", "lab", "--scale", "1", "--white",
+                 "0.95045593,1,1.08905775", "0.20654008", "0.12197225", "0.05136952"});
+    const QJsonArray v = o["values"].toArray();
+    QCOMPARE(v.size(), 3);
+    QVERIFY(std::abs(num(v[0]) - 41.52787529) < 1e-6);
+    QVERIFY(std::abs(num(v[1]) - 52.63858304) < 1e-6);
+    QVERIFY(std::abs(num(v[2]) - 26.92317922) < 1e-6);
+    const auto s = runJson({"color", "convert", "--from", "xyz", "--to", "srgb", "--scale", "1",
+                            "0.20654008", "0.12197225", "0.05136952"});
+    QVERIFY(std::abs(num(s["values"].toArray()[0]) - 0.70573936) < 1e-6);
+    // Negative values are numbers, not options.
+    const auto lch =
+        runJson({"color", "convert", "--from", "lab", "--to", "lch", "50", "-20", "-30"});
+    QVERIFY(std::abs(num(lch["values"].toArray()[1]) - std::hypot(20.0, 30.0)) < 1e-9);
+    const auto s8 =
+        runJson({"color", "convert", "--from", "srgb8", "--to", "srgb8", "255", "0", "128"});
+    QCOMPARE(s8["values"].toArray()[2].toDouble(), 128.0);
+    const auto rt =
+        runJson({"color", "convert", "--from", "srgb8", "--to", "lab", "255", "255", "255"});
+    QVERIFY(std::abs(num(rt["values"].toArray()[0]) - 100.0) < 0.1);
+  }
+
+  void colorDeltaE() {
+    const auto o = runJson({"color", "delta-e", "50", "2.6772", "-79.7751", "50", "0", "-82.7485"});
+    QVERIFY(std::abs(num(o["delta_e"]) - 2.0425) < 1e-4);
+    const auto o76 =
+        runJson({"color", "delta-e", "--formula", "cie76", "50", "0", "0", "53", "4", "0"});
+    QVERIFY(std::abs(num(o76["delta_e"]) - 5.0) < 1e-12);
+  }
+
+  void colorAdapt() {
+    const auto o = runJson({"color", "adapt", "--transform", "cat02", "--from-white", "D65",
+                            "--to-white", "0.9642956764,1,0.8251046025", "0.95", "1", "1.08"});
+    QCOMPARE(o["matrix"].toArray().size(), 3);
+    QCOMPARE(o["transform"].toString(), QString("cat02"));
+    // The source white maps to the destination white (whites computed from the spectra).
+    const QJsonArray whiteA = runJson({"spectrum", "color", "--reflectance",
+                                       "colorchecker-ohta:white_9.5", "--illuminant", "A"})["white"]
+                                  .toArray();
+    QCOMPARE(whiteA.size(), 3);
+    const auto w = runJson({"color", "adapt", "--transform", "bianco-2010", "--from-white", "A",
+                            "--to-white", "D65", QString::number(num(whiteA[0]), 'g', 17),
+                            QString::number(num(whiteA[1]), 'g', 17),
+                            QString::number(num(whiteA[2]), 'g', 17)});
+    const QJsonArray out = w["xyz"].toArray(), d65 = w["to_white"].toArray();
+    for (int i = 0; i < 3; ++i) QVERIFY(std::abs(num(out[i]) - num(d65[i])) < 1e-9);
+  }
+
+  void spectrumInfo() {
+    const auto o = runJson({"spectrum", "info", "D65"});
+    QCOMPARE(o["kind"].toString(), QString("illuminant"));
+    QCOMPARE(num(o["step_nm"]), 5.0);
+    QCOMPARE(o["sha256"].toString().size(), 64);
+    const double cct = num(o["emitters"].toArray()[0].toObject()["cct_K"]);
+    QVERIFY(std::abs(cct - 6504) < 2);
+    const auto c = runJson({"spectrum", "info", "colorchecker-ohta"});
+    QCOMPARE(c["columns"].toArray().size(), 24);
+    QVERIFY(!c.contains("emitters"));
+    const auto m = runJson({"spectrum", "info", "eumelanin"});
+    QVERIFY(m["step_nm"].isNull());  // irregular digitised points
+  }
+
+  void spectrumColor() {
+    const auto o = runJson({"spectrum", "color", "--reflectance", "colorchecker-ohta",
+                            "--illuminant", "D65", "--camera", "canon-eos-200d"});
+    const QJsonArray samples = o["samples"].toArray();
+    QCOMPARE(samples.size(), 24);
+    const QJsonObject light = samples[1].toObject();
+    QCOMPARE(light["name"].toString(), QString("light_skin"));
+    for (const char* key : {"xyz", "lab", "srgb", "camera_rgb"})
+      QVERIFY2(light[key].toArray().size() == 3, key);
+    QVERIFY(std::abs(num(o["white"].toArray()[1]) - 100.0) < 1e-9);
+    // The chart's white patch is close to the white in Lab.
+    QVERIFY(num(samples[18].toObject()["lab"].toArray()[0]) > 90);
+    const auto ten =
+        runJson({"spectrum", "color", "--reflectance", "colorchecker-ohta:red", "--illuminant",
+                 "LED-B3", "--observer", "10", "--grid", "380:780:10"});
+    QCOMPARE(ten["samples"].toArray().size(), 1);
+  }
+
+  void userFiles() {
+    QTemporaryDir dir;
+    const QString good = dir.filePath("grey.csv");
+    QFile f(good);
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write("wavelength_nm,grey\n380,0.18\n780,0.18\n");
+    f.close();
+    const auto o = runJson({"spectrum", "color", "--reflectance", good, "--illuminant", "D65"});
+    QVERIFY(std::abs(num(o["samples"].toArray()[0].toObject()["xyz"].toArray()[1]) - 18.0) < 1e-9);
+    const QString bad = dir.filePath("bad.csv");
+    QFile b(bad);
+    QVERIFY(b.open(QIODevice::WriteOnly));
+    b.write("wavelength_nm,grey\n380,0.18\n400,oops\n");
+    b.close();
+    const Run r = run({"spectrum", "info", bad, "--json"});
+    QCOMPARE(r.exitCode, 1);
+    QVERIFY(r.out.isEmpty());
+    QVERIFY2(r.err.contains((bad + ":3").toUtf8()), r.err.constData());
+    QCOMPARE(r.err.count('\n'), 1);
+    // A partial-range file is an error unless an outside policy is given.
+    QFile n(dir.filePath("narrow.csv"));
+    QVERIFY(n.open(QIODevice::WriteOnly));
+    n.write("wavelength_nm,grey\n400,0.5\n700,0.5\n");
+    n.close();
+    const Run narrow =
+        run({"spectrum", "color", "--reflectance", n.fileName(), "--illuminant", "D65", "--json"});
+    QCOMPARE(narrow.exitCode, 1);
+    QVERIFY(narrow.err.contains("400-700"));
+    QVERIFY(!runJson({"spectrum", "color", "--reflectance", n.fileName(), "--illuminant", "D65",
+                      "--outside", "clamp"})
+                 .isEmpty());
+  }
+
+  void errors_data() {
+    QTest::addColumn<QStringList>("args");
+    QTest::addColumn<int>("exitCode");
+    QTest::addColumn<QString>("needle");
+    QTest::newRow("unknown command") << QStringList{"paint"} << 2 << "paint";
+    QTest::newRow("unknown space")
+        << QStringList{"color", "convert", "--from", "labx", "--to", "xyz", "1", "2", "3"} << 2
+        << "labx";
+    QTest::newRow("missing option")
+        << QStringList{"color", "convert", "--to", "xyz", "1", "2", "3"} << 2 << "--from";
+    QTest::newRow("too few values") << QStringList{"color", "delta-e", "1", "2", "3"} << 2 << "6";
+    QTest::newRow("not a number") << QStringList{"color", "delta-e", "1", "2", "x", "1", "2", "3"}
+                                  << 2 << "'x'";
+    QTest::newRow("nan value") << QStringList{"color", "delta-e", "nan", "2", "3", "1", "2", "3"}
+                               << 2 << "not finite";
+    QTest::newRow("unknown option")
+        << QStringList{"color", "delta-e", "--fast", "1", "2", "3", "1", "2", "3"} << 2 << "--fast";
+    QTest::newRow("bad formula") << QStringList{"color", "delta-e", "--formula", "cmc", "1",
+                                                "2",     "3",       "1",         "2",   "3"}
+                                 << 1 << "cmc";
+    QTest::newRow("bad transform")
+        << QStringList{"color", "adapt", "--transform", "hpe", "--from-white", "D65", "--to-white",
+                       "A",     "1",     "1",           "1"}
+        << 1 << "bianco-2010";
+    QTest::newRow("bad white") << QStringList{"color", "adapt",      "--from-white",
+                                              "0,0,0", "--to-white", "A",
+                                              "1",     "1",          "1"}
+                               << 1 << "0,0,0";
+    QTest::newRow("missing file") << QStringList{"spectrum", "info", "/no/such/file.csv"} << 1
+                                  << "/no/such/file.csv";
+    QTest::newRow("unknown builtin")
+        << QStringList{"spectrum",          "color",        "--reflectance",
+                       "colorchecker-ohta", "--illuminant", "D66"}
+        << 1 << "D66";
+    QTest::newRow("bad column") << QStringList{"spectrum", "info", "colorchecker-ohta:skin"} << 1
+                                << "light_skin";
+    QTest::newRow("bad grid") << QStringList{"spectrum",      "color",
+                                             "--reflectance", "colorchecker-ohta",
+                                             "--illuminant",  "D65",
+                                             "--grid",        "380:781:5"}
+                              << 1 << "380:781:5";
+    QTest::newRow("srgb8 not integer")
+        << QStringList{"color", "convert", "--from", "srgb8", "--to", "lab", "1.5", "2", "3"} << 1
+        << "1.5";
+    QTest::newRow("bench filter") << QStringList{"bench", "--filter", "nothing-matches"} << 2
+                                  << "--filter";
+  }
+  void errors() {
+    QFETCH(QStringList, args);
+    QFETCH(int, exitCode);
+    QFETCH(QString, needle);
+    args << "--json";
+    const Run r = run(args);
+    QCOMPARE(r.exitCode, exitCode);
+    QVERIFY2(r.out.isEmpty(), r.out.constData());
+    QVERIFY2(r.err.contains(needle.toUtf8()), r.err.constData());
+    QCOMPARE(r.err.count('\n'), 1);
+  }
+
+  void benchQuick() {
+    const auto o = runJson({"bench", "--quick", "--filter", "color"});
+    const QJsonArray cases = o["cases"].toArray();
+    QCOMPARE(cases.size(), 10);  // (1, 5, 10 nm linear; 5, 10 nm box) x (one spectrum, batch)
+    for (const auto& c : cases) {
+      const QJsonObject obj = c.toObject();
+      QCOMPARE(obj["name"].toString(), QString("color.spectrum-to-lab"));
+      QVERIFY(obj["seconds"].toDouble() > 0);
+      QVERIFY(obj["accuracy"].toObject().contains("delta_e00_max"));
+      QVERIFY(obj["params"].toObject().contains("step_nm"));
+      if (obj["params"].toObject()["step_nm"].toDouble() == 1.0)
+        QCOMPARE(obj["accuracy"].toObject()["delta_e00_max"].toDouble(), 0.0);
+      else
+        QVERIFY(obj["accuracy"].toObject()["delta_e00_max"].toDouble() > 0);
+    }
+  }
+};
+
+QTEST_GUILESS_MAIN(CliTest)
+#include "test_cli.moc"
