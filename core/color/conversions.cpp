@@ -184,7 +184,7 @@ double deltaE94(const Vec3& lab1, const Vec3& lab2, bool textiles) {
   const double dL = lab1[0] - lab2[0], dC = c1 - c2;
   const double da = lab1[1] - lab2[1], db = lab1[2] - lab2[2];
   // ΔH² can come out a hair negative by rounding; it is a square, so clamp at zero.
-  const double dH2 = std::max(0.0, da * da + db * db - dC * dC);
+  const double dH2 = std::max(0.0, finiteDifference(da * da + db * db - dC * dC));
   const double sC = 1.0 + k1 * c1, sH = 1.0 + k2 * c1;
   const double tL = dL / kL, tC = dC / sC;
   return finiteDifference(std::sqrt(tL * tL + tC * tC + dH2 / (sH * sH)));
@@ -250,7 +250,8 @@ double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, doub
   const double RT = -std::sin(radians(2.0 * dTheta)) * RC;
   const double tL = dLp / (kL * SL), tC = dCp / (kC * SC), tH = dHp / (kH * SH);
   // The rotation term can push the sum a rounding error below zero for tiny differences.
-  return finiteDifference(std::sqrt(std::max(0.0, tL * tL + tC * tC + tH * tH + RT * tC * tH)));
+  const double sum = finiteDifference(tL * tL + tC * tC + tH * tH + RT * tC * tH);
+  return std::sqrt(std::max(0.0, sum));
 }
 
 DeltaEFormula parseDeltaEFormula(std::string_view s) {
