@@ -50,14 +50,14 @@ void requireFinite(const Vec3& v, const char* what) {
 
 Vec3 xyzToXyy(const Vec3& xyz, const Vec3& white) {
   requireFinite(xyz, "XYZ");
-  const double sum = xyz.sum();
-  if (sum == 0.0) {
-    requirePositiveWhite(white);
+  requirePositiveWhite(white);
+  if (xyz.isZero(0.0)) {
     const double ws = white.sum();
     return {white[0] / ws, white[1] / ws, 0.0};
   }
-  if (sum < 0)
-    fail("XYZ (", xyz[0], ", ", xyz[1], ", ", xyz[2], ") has a negative sum: no chromaticity");
+  const double sum = xyz.sum();
+  if (!(sum > 0))
+    fail("XYZ (", xyz[0], ", ", xyz[1], ", ", xyz[2], ") has a non-positive sum: no chromaticity");
   return {xyz[0] / sum, xyz[1] / sum, xyz[1]};
 }
 
