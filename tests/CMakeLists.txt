@@ -6,6 +6,7 @@ function(skin_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE Qt6::Test ${T_LIBS} skin_project_options)
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE
       SKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKINSTUDIO_BIN="$<TARGET_FILE:skinstudio>")

@@ -16,70 +16,22 @@
 #include "core/color/cat.h"
 #include "core/color/conversions.h"
 #include "core/util/error.h"
-
-// QVERIFY2 inside a helper only leaves the helper; CHECKED also leaves the calling test function
-// so that one failure is reported once and not followed by a cascade.
-#define CHECKED(...)                        \
-  do {                                      \
-    __VA_ARGS__;                            \
-    if (QTest::currentTestFailed()) return; \
-  } while (false)
+#include "tests/test_support.h"
 
 namespace {
 
+using namespace skin::test;
 using skin::CatMethod;
 using skin::Mat3;
 using skin::Vec3;
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-QByteArray num(double v) {
-  return QByteArray::number(v, 'g', 17);
-}
-QByteArray str(const Vec3& v) {
-  return "(" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ")";
-}
-QByteArray str(const Mat3& m) {
-  QByteArray s = "[";
-  for (int r = 0; r < 3; ++r) {
-    s += r == 0 ? "[" : ", [";
-    for (int c = 0; c < 3; ++c) s += (c == 0 ? "" : ", ") + num(m(r, c));
-    s += "]";
-  }
-  return s + "]";
-}
 QByteArray nameOf(CatMethod m) {
   const std::string_view n = skin::catName(m);
   return QByteArray(n.data(), static_cast<qsizetype>(n.size()));
 }
 
-// |actual - expected| <= tol (a NaN actual fails).
-void near(double actual, double expected, double tol, const char* what) {
-  const double diff = std::abs(actual - expected);
-  if (diff <= tol) return;
-  const QByteArray msg = QByteArray(what) + ": actual " + num(actual) + ", expected " +
-                         num(expected) + ", |diff| " + num(diff) + " > tol " + num(tol);
-  QVERIFY2(false, msg.constData());
-}
-
-// Max-norm relative tolerance: |actual - expected|_inf <= rel * |expected|_inf.
-void nearVecRel(const Vec3& actual, const Vec3& expected, double rel, const char* what) {
-  const double diff = (actual - expected).cwiseAbs().maxCoeff();
-  const double tol = rel * expected.cwiseAbs().maxCoeff();
-  if (diff <= tol) return;
-  const QByteArray msg = QByteArray(what) + ": actual " + str(actual) + ", expected " +
-                         str(expected) + ", max |diff| " + num(diff) + " > tol " + num(tol);
-  QVERIFY2(false, msg.constData());
-}
-
-// Entry-wise absolute tolerance.
 void nearMat(const Mat3& actual, const Mat3& expected, double tol, const char* what) {
-  const double diff = (actual - expected).cwiseAbs().maxCoeff();
-  if (diff <= tol) return;
-  const QByteArray msg = QByteArray(what) + ": actual " + str(actual) + ", expected " +
-                         str(expected) + ", max |diff| " + num(diff) + " > tol " + num(tol);
-  QVERIFY2(false, msg.constData());
+  nearAll(actual, expected, tol, what);
 }
 
 Mat3 rows(const std::array<double, 9>& v) {

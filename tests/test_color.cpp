@@ -16,39 +16,15 @@
 
 #include "core/color/conversions.h"
 #include "core/util/error.h"
-
-// QVERIFY2 inside a helper only leaves the helper; CHECKED also leaves the calling test function
-// so that one failure is reported once and not followed by a cascade.
-#define CHECKED(...)                        \
-  do {                                      \
-    __VA_ARGS__;                            \
-    if (QTest::currentTestFailed()) return; \
-  } while (false)
+#include "tests/test_support.h"
 
 namespace {
 
+using namespace skin::test;
 using skin::Vec3;
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kEpsilon = 216.0 / 24389.0;  // CIE exact ε = (6/29)^3
 constexpr double kKappa = 24389.0 / 27.0;     // CIE exact κ
-
-QByteArray num(double v) {
-  return QByteArray::number(v, 'g', 17);
-}
-QByteArray str(const Vec3& v) {
-  return "(" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ")";
-}
-
-// |actual - expected| <= tol (a NaN actual fails).
-void near(double actual, double expected, double tol, const char* what) {
-  const double diff = std::abs(actual - expected);
-  if (diff <= tol) return;
-  const QByteArray msg = QByteArray(what) + ": actual " + num(actual) + ", expected " +
-                         num(expected) + ", |diff| " + num(diff) + " > tol " + num(tol);
-  QVERIFY2(false, msg.constData());
-}
 
 // |actual - expected| <= rel * |expected|.
 void nearRel(double actual, double expected, double rel, const char* what) {
@@ -57,16 +33,7 @@ void nearRel(double actual, double expected, double rel, const char* what) {
 
 // Component-wise absolute tolerance.
 void nearVec(const Vec3& actual, const Vec3& expected, double tol, const char* what) {
-  const double diff = (actual - expected).cwiseAbs().maxCoeff();
-  if (diff <= tol) return;
-  const QByteArray msg = QByteArray(what) + ": actual " + str(actual) + ", expected " +
-                         str(expected) + ", max |diff| " + num(diff) + " > tol " + num(tol);
-  QVERIFY2(false, msg.constData());
-}
-
-// Max-norm relative tolerance: |actual - expected|_inf <= rel * |expected|_inf.
-void nearVecRel(const Vec3& actual, const Vec3& expected, double rel, const char* what) {
-  nearVec(actual, expected, rel * expected.cwiseAbs().maxCoeff(), what);
+  nearAll(actual, expected, tol, what);
 }
 
 // A doctest value printed with an ellipsis ("0.2065400…"): the digits shown are a truncation,

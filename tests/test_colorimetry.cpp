@@ -8,20 +8,11 @@
 #include "core/color/colorimetry.h"
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
+#include "tests/test_support.h"
 
 using namespace skin;
 
 namespace {
-
-template <class F>
-bool throwsError(F&& fn) {
-  try {
-    fn();
-  } catch (const Error&) {
-    return true;
-  }
-  return false;
-}
 
 Spectrum constantSpectrum(const WavelengthGrid& g, double v) {
   return {"constant", g, std::vector<double>(g.size(), v)};
@@ -124,23 +115,23 @@ class ColorimetryTest : public QObject {
       QVERIFY2(std::abs(r.cctKelvin - t) / t < 1e-4, qPrintable(QString::number(r.cctKelvin)));
       QVERIFY(std::abs(r.duv) < 1e-6);
     }
-    QVERIFY(throwsError([&] { cctOfEmitter(constantSpectrum(g, 0.0), obs); }));
+    QVERIFY(skin::test::throws([&] { cctOfEmitter(constantSpectrum(g, 0.0), obs); }));
   }
 
   void colorimeterRejectsBadInput() {
     const WavelengthGrid g;
     const Observer obs = loadObserver("2", g);
-    QVERIFY(throwsError([&] { Colorimeter(obs, constantSpectrum(g, 0.0)); }));
-    QVERIFY(throwsError([&] { Colorimeter(obs, constantSpectrum({380, 780, 10}, 1.0)); }));
-    QVERIFY(throwsError([&] { Colorimeter(obs, constantSpectrum(g, 1.0), 0.0); }));
-    QVERIFY(throwsError([&] { Colorimeter(obs, constantSpectrum(g, 1.0), NAN); }));
+    QVERIFY(skin::test::throws([&] { Colorimeter(obs, constantSpectrum(g, 0.0)); }));
+    QVERIFY(skin::test::throws([&] { Colorimeter(obs, constantSpectrum({380, 780, 10}, 1.0)); }));
+    QVERIFY(skin::test::throws([&] { Colorimeter(obs, constantSpectrum(g, 1.0), 0.0); }));
+    QVERIFY(skin::test::throws([&] { Colorimeter(obs, constantSpectrum(g, 1.0), NAN); }));
     const Colorimeter c(obs, constantSpectrum(g, 1.0));
-    QVERIFY(throwsError([&] { c.xyz(std::vector<double>(10, 0.5)); }));
+    QVERIFY(skin::test::throws([&] { c.xyz(std::vector<double>(10, 0.5)); }));
     // Zero reflectance is black; negative reflectance is allowed (finite, documented).
     QVERIFY(c.xyz(std::vector<double>(g.size(), 0.0)).norm() == 0.0);
     QVERIFY(std::isfinite(c.xyz(std::vector<double>(g.size(), -0.1))[1]));
-    QVERIFY(throwsError([] { parseWhite("1,2", loadObserver("2")); }));
-    QVERIFY(throwsError([] { parseWhite("1,-2,3", loadObserver("2")); }));
+    QVERIFY(skin::test::throws([] { parseWhite("1,2", loadObserver("2")); }));
+    QVERIFY(skin::test::throws([] { parseWhite("1,-2,3", loadObserver("2")); }));
     QVERIFY((parseWhite("95,100,108", loadObserver("2")) - Vec3(95, 100, 108)).norm() == 0);
   }
 
@@ -164,11 +155,11 @@ class ColorimetryTest : public QObject {
     // A sensor records no negative light.
     QCOMPARE(s.rgb(std::vector<double>(g.size(), -1.0)), Vec3(0, 0, 0));
     cam.exposure = 0;
-    QVERIFY(throwsError([&] { CameraSensor(cam, d65); }));
+    QVERIFY(skin::test::throws([&] { CameraSensor(cam, d65); }));
     cam.exposure = 1;
     cam.gamma = Vec3(1, NAN, 1);
-    QVERIFY(throwsError([&] { CameraSensor(cam, d65); }));
-    QVERIFY(throwsError([] { CameraModel::load("D65"); }));  // one column is not a camera
+    QVERIFY(skin::test::throws([&] { CameraSensor(cam, d65); }));
+    QVERIFY(skin::test::throws([] { CameraModel::load("D65"); }));  // one column is not a camera
   }
 
   void cameraMatrixFit() {
@@ -201,12 +192,12 @@ class ColorimetryTest : public QObject {
     qInfo("Canon EOS 200D camera-RGB->XYZ matrix on the chart: mean dE00 %.3f", meanDe);
     QVERIFY(meanDe < 3.0);
     // Degenerate inputs.
-    QVERIFY(
-        throwsError([&] { fitRgbToXyzMatrix(std::span(rgb).first(2), std::span(xyz).first(2)); }));
+    QVERIFY(skin::test::throws(
+        [&] { fitRgbToXyzMatrix(std::span(rgb).first(2), std::span(xyz).first(2)); }));
     std::vector<Vec3> flat(5, Vec3(1, 1, 1));
-    QVERIFY(throwsError([&] { fitRgbToXyzMatrix(flat, flat); }));
-    QVERIFY(
-        throwsError([&] { fitRgbToXyzMatrix(std::span(rgb).first(5), std::span(xyz).first(4)); }));
+    QVERIFY(skin::test::throws([&] { fitRgbToXyzMatrix(flat, flat); }));
+    QVERIFY(skin::test::throws(
+        [&] { fitRgbToXyzMatrix(std::span(rgb).first(5), std::span(xyz).first(4)); }));
   }
 };
 

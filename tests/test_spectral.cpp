@@ -9,21 +9,12 @@
 #include "core/spectral/table_io.h"
 #include "core/util/error.h"
 #include "core/util/sha256.h"
+#include "tests/test_support.h"
 
 using namespace skin;
+using skin::test::errorOf;
 
 namespace {
-
-// Runs fn, expects skin::Error, and returns its message (empty string if nothing was thrown).
-template <class F>
-QString errorOf(F&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return QString::fromStdString(e.what());
-  }
-  return {};
-}
 
 SpectralTable table(std::vector<double> wl, std::vector<double> v, OutsideRange o) {
   SpectralTable t;
