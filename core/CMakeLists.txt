@@ -2,6 +2,7 @@
 add_library(skin_core STATIC
     util/error.cpp
     util/sha256.cpp
+    util/atomic_file.cpp
     jobs/job.cpp
     spectral/spectrum.cpp
     spectral/table_io.cpp
@@ -11,6 +12,9 @@ add_library(skin_core STATIC
     color/colorimetry.cpp
     color/camera.cpp
     color/cct.cpp
+    skin/diffusion.cpp
+    skin/model_config.cpp
+    skin/skin_model.cpp
     bench/bench.cpp
     bench/color_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,196 @@
+#include "core/skin/model_config.h"
+
+#include <cmath>
+#include <fstream>
+
+#include "core/spectral/table_io.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+namespace {
+
+constexpr int kConfigVersion = 1;
+
+// One table drives both directions of the JSON mapping so they cannot drift apart.
+template <class Visitor>
+void visitNumbers(SkinModelConfig& c, Visitor&& v) {
+  v("melanin.eumelanin_K", c.eumelaninK);
+  v("melanin.eumelanin_exponent", c.eumelaninExponent);
+  v("melanin.pheomelanin_K", c.pheomelaninK);
+  v("melanin.pheomelanin_exponent", c.pheomelaninExponent);
+  v("baseline.a", c.baselineA);
+  v("baseline.b", c.baselineB);
+  v("baseline.c_nm", c.baselineC);
+  v("baseline.width_nm", c.baselineW);
+  v("hemoglobin.grams_per_litre", c.hemoglobinGramsPerLitre);
+  v("hemoglobin.molar_mass", c.hemoglobinMolarMass);
+  v("hemoglobin.oxygenation", c.oxygenation);
+  v("scattering.mie_a", c.scatterMieA);
+  v("scattering.mie_exponent", c.scatterMieExponent);
+  v("scattering.rayleigh", c.scatterRayleigh);
+  v("scattering.rayleigh_exponent", c.scatterRayleighExponent);
+  v("scattering.dermis_factor", c.dermisScattering);
+  v("layers.epidermis_thickness_mm", c.epidermisThicknessMm);
+  v("layers.eta_epidermis", c.etaEpidermis);
+  v("layers.eta_dermis", c.etaDermis);
+  v("layers.eta_outside", c.etaOutside);
+  v("diffusion.pole_tolerance", c.poleTolerance);
+  v("ranges.cm_min", c.cm.min);
+  v("ranges.cm_max", c.cm.max);
+  v("ranges.betam_min", c.betam.min);
+  v("ranges.betam_max", c.betam.max);
+  v("ranges.ch_min", c.ch.min);
+  v("ranges.ch_max", c.ch.max);
+  v("ranges.che_min", c.che.min);
+  v("ranges.che_max", c.che.max);
+}
+
+nlohmann::json::json_pointer pointer(const std::string& dotted) {
+  std::string p = "/" + dotted;
+  for (char& ch : p)
+    if (ch == '.') ch = '/';
+  return nlohmann::json::json_pointer(p);
+}
+
+}  // namespace
+
+std::string_view layerCombinationName(LayerCombination c) {
+  return c == LayerCombination::Directional ? "directional" : "symmetric-dj05";
+}
+
+LayerCombination parseLayerCombination(std::string_view s) {
+  if (s == "directional") return LayerCombination::Directional;
+  if (s == "symmetric-dj05") return LayerCombination::SymmetricDj05;
+  fail("layer combination '", s, "': expected directional or symmetric-dj05");
+}
+
+nlohmann::json SkinModelConfig::toJson() const {
+  nlohmann::json j;
+  j["format"] = "skinstudio-model-config";
+  j["version"] = kConfigVersion;
+  SkinModelConfig copy = *this;
+  visitNumbers(copy, [&](const std::string& key, double& v) { j[pointer(key)] = v; });
+  j["layers"]["combination"] = std::string(layerCombinationName(combination));
+  j["layers"]["entrance_fresnel"] = entranceFresnel;
+  if (poleMode == PoleMode::Fixed)
+    j["diffusion"]["poles"] = polePairs;
+  else
+    j["diffusion"]["poles"] = poleMode == PoleMode::Infinite ? "infinite" : "adaptive";
+  return j;
+}
+
+SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
+  if (!j.is_object()) fail(source, ": a model configuration must be a JSON object");
+  if (j.value("format", "") != "skinstudio-model-config")
+    fail(source, ": key 'format' must be \"skinstudio-model-config\"");
+  if (!j.contains("version") || !j["version"].is_number_integer() ||
+      j["version"].get<int>() != kConfigVersion)
+    fail(source, ": key 'version' must be ", kConfigVersion);
+  SkinModelConfig c;
+  nlohmann::json known = nlohmann::json::object();
+  known["format"] = true;
+  known["version"] = true;
+  visitNumbers(c, [&](const std::string& key, double& v) {
+    known[pointer(key)] = true;
+    if (!j.contains(pointer(key))) return;
+    const auto& value = j.at(pointer(key));
+    if (!value.is_number()) fail(source, ": key '", key, "' must be a number");
+    v = value.get<double>();
+  });
+  known["layers"]["combination"] = true;
+  known["layers"]["entrance_fresnel"] = true;
+  known["diffusion"]["poles"] = true;
+  if (j.contains(pointer("layers.combination"))) {
+    const auto& v = j.at(pointer("layers.combination"));
+    if (!v.is_string()) fail(source, ": key 'layers.combination' must be a string");
+    c.combination = parseLayerCombination(v.get<std::string>());
+  }
+  if (j.contains(pointer("layers.entrance_fresnel"))) {
+    const auto& v = j.at(pointer("layers.entrance_fresnel"));
+    if (!v.is_boolean()) fail(source, ": key 'layers.entrance_fresnel' must be true or false");
+    c.entranceFresnel = v.get<bool>();
+  }
+  if (j.contains(pointer("diffusion.poles"))) {
+    const auto& v = j.at(pointer("diffusion.poles"));
+    if (v.is_number_integer() && v.get<int>() >= 0) {
+      c.poleMode = PoleMode::Fixed;
+      c.polePairs = v.get<int>();
+    } else if (v == "infinite") {
+      c.poleMode = PoleMode::Infinite;
+    } else if (v == "adaptive") {
+      c.poleMode = PoleMode::Adaptive;
+    } else {
+      fail(source,
+           ": key 'diffusion.poles' must be \"infinite\", \"adaptive\" or a pair count >= 0");
+    }
+  }
+  // Reject unknown keys: a typo must not silently fall back to a default.
+  for (const auto& [flatKey, value] : j.flatten().items()) {
+    (void)value;
+    if (!known.contains(nlohmann::json::json_pointer(flatKey)))
+      fail(source, ": unknown key '", flatKey.substr(1), "'");
+  }
+  c.validate();
+  return c;
+}
+
+SkinModelConfig SkinModelConfig::load(const std::filesystem::path& path) {
+  const std::string text = readTextFile(path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    fail(path.string(), ": not valid JSON (", e.what(), ")");
+  }
+  return fromJson(j, path.string());
+}
+
+void SkinModelConfig::save(const std::filesystem::path& path) const {
+  writeFileAtomic(path, toJson().dump(2) + "\n");
+}
+
+std::string SkinModelConfig::hash() const {
+  return sha256Hex(toJson().dump());
+}
+
+void SkinModelConfig::validate() const {
+  SkinModelConfig copy = *this;
+  visitNumbers(copy, [](const std::string& key, double& v) {
+    if (!std::isfinite(v)) fail("model configuration: '", key, "' is not finite");
+  });
+  auto positive = [](double v, const char* key) {
+    if (!(v > 0)) fail("model configuration: '", key, "' must be positive, got ", v);
+  };
+  positive(eumelaninK, "melanin.eumelanin_K");
+  positive(pheomelaninK, "melanin.pheomelanin_K");
+  positive(hemoglobinGramsPerLitre, "hemoglobin.grams_per_litre");
+  positive(hemoglobinMolarMass, "hemoglobin.molar_mass");
+  positive(scatterMieA, "scattering.mie_a");
+  positive(dermisScattering, "scattering.dermis_factor");
+  positive(epidermisThicknessMm, "layers.epidermis_thickness_mm");
+  positive(etaEpidermis, "layers.eta_epidermis");
+  positive(etaDermis, "layers.eta_dermis");
+  positive(etaOutside, "layers.eta_outside");
+  positive(poleTolerance, "diffusion.pole_tolerance");
+  if (baselineA < 0 || baselineB < 0)
+    fail("model configuration: baseline absorption must not be negative");
+  if (scatterRayleigh < 0) fail("model configuration: 'scattering.rayleigh' must not be negative");
+  if (oxygenation < 0 || oxygenation > 1)
+    fail("model configuration: 'hemoglobin.oxygenation' must be in [0, 1]");
+  if (poleTolerance >= 1) fail("model configuration: 'diffusion.pole_tolerance' must be below 1");
+  auto range = [](const ParameterRange& r, const char* name, double lo, double hi) {
+    if (!(r.min >= lo && r.max <= hi && r.min < r.max))
+      fail("model configuration: range of ", name, " [", r.min, ", ", r.max, "] must lie in [", lo,
+           ", ", hi, "] with min < max");
+  };
+  range(cm, "cm", 0.0, 1.0);
+  range(betam, "betam", 0.0, 1.0);
+  range(ch, "ch", 0.0, 1.0);
+  range(che, "che", 0.0, 1.0);
+  if (cm.max + che.max * ch.max >= 1.0)
+    fail("model configuration: cm_max + che_max * ch_max must stay below 1");
+}
+
+}  // namespace skin

@@ -1,0 +1,262 @@
+#include "core/skin/skin_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/spectral/registry.h"
+#include "core/util/error.h"
+
+namespace skin {
+namespace {
+
+std::vector<double> powerLaw(const WavelengthGrid& g, double k, double e) {
+  std::vector<double> out(g.size());
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = k * std::pow(g.at(i), e);
+  return out;
+}
+
+// Prahl's molar extinction (cm⁻¹/M) → whole-blood absorption in mm⁻¹ (skin-model.md §2.3).
+std::vector<double> bloodAbsorption(const char* name, const WavelengthGrid& g,
+                                    const SkinModelConfig& c) {
+  const Spectrum eps = resampleColumn(loadBuiltin(name), 0, g);
+  std::vector<double> out(g.size());
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = std::numbers::ln10 * eps.values[i] * c.hemoglobinGramsPerLitre /
+             c.hemoglobinMolarMass / 10.0;
+  return out;
+}
+
+double checkOne(double v, const ParameterRange& r, const char* name, RangePolicy policy) {
+  requireFinite(v, name);
+  if (v >= r.min && v <= r.max) return v;
+  if (policy == RangePolicy::Clamp) return std::clamp(v, r.min, r.max);
+  fail("parameter ", name, " = ", v, " is outside the model range [", r.min, ", ", r.max, "]");
+}
+
+}  // namespace
+
+SkinModel::SkinModel(SkinModelConfig config, WavelengthGrid grid) : config_(config), grid_(grid) {
+  config_.validate();
+  grid_.validate();
+  const auto& c = config_;
+  eumelanin_ = powerLaw(grid_, c.eumelaninK, c.eumelaninExponent);
+  pheomelanin_ = powerLaw(grid_, c.pheomelaninK, c.pheomelaninExponent);
+  baseline_.resize(grid_.size());
+  scatterEpi_.resize(grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    const double l = grid_.at(i);
+    baseline_[i] = c.baselineA + c.baselineB * std::exp(-(l - c.baselineC) / c.baselineW);
+    scatterEpi_[i] = c.scatterMieA * std::pow(l, c.scatterMieExponent) +
+                     c.scatterRayleigh * std::pow(l, c.scatterRayleighExponent);
+  }
+  oxy_ = bloodAbsorption("hb-oxy", grid_, c);
+  deoxy_ = bloodAbsorption("hb-deoxy", grid_, c);
+  blood_.resize(grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i)
+    blood_[i] = c.oxygenation * oxy_[i] + (1.0 - c.oxygenation) * deoxy_[i];
+  // Boundary terms: η is the index of the layer over that of the medium across the face.
+  aTop_ = boundaryA(c.etaEpidermis / c.etaOutside);
+  aInterfaceDown_ = boundaryA(c.etaEpidermis / c.etaDermis);
+  aInterfaceUp_ = aInterfaceDown_;
+  aDermis_ = boundaryA(c.etaDermis / c.etaEpidermis);
+}
+
+PoleOptions SkinModel::poles() const {
+  PoleOptions p;
+  p.mode = config_.poleMode;
+  p.pairs = config_.polePairs;
+  p.tolerance = config_.poleTolerance;
+  return p;
+}
+
+SkinParameters SkinModel::checkParameters(const SkinParameters& p, RangePolicy policy) const {
+  return {checkOne(p.cm, config_.cm, "Cm", policy),
+          checkOne(p.betam, config_.betam, "betam", policy),
+          checkOne(p.ch, config_.ch, "Ch", policy), checkOne(p.che, config_.che, "Che", policy)};
+}
+
+double SkinModel::epidermisAbsorption(const SkinParameters& p, std::size_t i) const {
+  const double cheAbs = p.che * p.ch;
+  return p.cm * (p.betam * eumelanin_[i] + (1.0 - p.betam) * pheomelanin_[i]) + cheAbs * blood_[i] +
+         (1.0 - p.cm - cheAbs) * baseline_[i];
+}
+
+double SkinModel::dermisAbsorption(double ch, std::size_t i) const {
+  return ch * blood_[i] + (1.0 - ch) * baseline_[i];
+}
+
+LayerCoefficients SkinModel::layers(const SkinParameters& p) const {
+  LayerCoefficients out;
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    out.sigmaAEpidermis.push_back(epidermisAbsorption(p, i));
+    out.sigmaSEpidermis.push_back(scatterEpi_[i]);
+    out.sigmaADermis.push_back(dermisAbsorption(p.ch, i));
+    out.sigmaSDermis.push_back(config_.dermisScattering * scatterEpi_[i]);
+  }
+  return out;
+}
+
+EpidermisTotals SkinModel::epidermisTotals(double sigmaA, std::size_t i,
+                                           ModelDiagnostics* diag) const {
+  const Medium epi{sigmaA, scatterEpi_[i]};
+  const double d = config_.epidermisThicknessMm;
+  SlabDiagnostics down, up;
+  const SlabTotals sd = multipoleTotals(epi, d, aTop_, aInterfaceDown_, poles(), &down);
+  const SlabTotals su = multipoleTotals(epi, d, aInterfaceUp_, aTop_, poles(), &up);
+  if (diag) {
+    diag->thinSlabClamps += down.thinSlabClamped + up.thinSlabClamped;
+    diag->poleCaps += down.poleCapReached + up.poleCapReached;
+    diag->maxPolePairs = std::max({diag->maxPolePairs, down.pairs, up.pairs});
+  }
+  return {sd.R, sd.T, su.R, su.T};
+}
+
+double SkinModel::dermisTotal(double sigmaA, std::size_t i) const {
+  return dipoleTotal({sigmaA, config_.dermisScattering * scatterEpi_[i]}, aDermis_);
+}
+
+double SkinModel::entranceTransmittance() const {
+  const double n = config_.etaEpidermis / config_.etaOutside;
+  const double f0 = (n - 1.0) * (n - 1.0) / ((n + 1.0) * (n + 1.0));
+  return 1.0 - f0;
+}
+
+double SkinModel::combine(const EpidermisTotals& e, double r2) const {
+  // Adding formula for the totals (the q = 0 term of the Hankel-domain product, §5.2).
+  double r = config_.combination == LayerCombination::Directional
+                 ? e.rDown + e.tDown * e.tUp * r2 / (1.0 - e.rUp * r2)
+                 : e.rDown + e.tDown * e.tDown * r2 / (1.0 - e.rDown * r2);
+  if (config_.entranceFresnel) r *= entranceTransmittance();
+  return r;
+}
+
+void SkinModel::reflectance(const SkinParameters& p, std::span<double> out,
+                            ModelDiagnostics* diag) const {
+  if (out.size() != grid_.size())
+    fail("reflectance buffer has ", out.size(), " samples, grid has ", grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i)
+    out[i] = combine(epidermisTotals(epidermisAbsorption(p, i), i, diag),
+                     dermisTotal(dermisAbsorption(p.ch, i), i));
+}
+
+std::vector<double> SkinModel::reflectance(const SkinParameters& p, ModelDiagnostics* diag) const {
+  std::vector<double> out(grid_.size());
+  reflectance(p, out, diag);
+  return out;
+}
+
+std::vector<double> SkinModel::profile(const SkinParameters& p, std::size_t i,
+                                       std::span<const double> rMm,
+                                       const ProfileQuadrature& quad) const {
+  if (i >= grid_.size()) fail("wavelength index ", i, " is outside the grid");
+  if (quad.qSamples < 16) fail("profile quadrature needs at least 16 samples, got ", quad.qSamples);
+  const double d = config_.epidermisThicknessMm;
+  const Medium epi{epidermisAbsorption(p, i), scatterEpi_[i]};
+  const Medium derm{dermisAbsorption(p.ch, i), config_.dermisScattering * scatterEpi_[i]};
+  const bool directional = config_.combination == LayerCombination::Directional;
+  // G(q): the part beyond the top slab's own reflection, combined per frequency (never in r).
+  auto G = [&](double q) {
+    const SlabTotals down = multipoleHankel(epi, d, aTop_, aInterfaceDown_, q, poles());
+    const double r2 = dipoleHankel(derm, aDermis_, q);
+    if (!directional) return down.T * down.T * r2 / (1.0 - down.R * r2);
+    const SlabTotals up = multipoleHankel(epi, d, aInterfaceUp_, aTop_, q, poles());
+    return down.T * up.T * r2 / (1.0 - up.R * r2);
+  };
+  double qMax = quad.qMax;
+  if (qMax <= 0) {
+    // Far enough that G has decayed by 1e-10 (it falls roughly like e^(-2 q (d - ℓ))).
+    const double g0 = std::abs(G(0.0));
+    qMax = 10.0;
+    while (qMax < 1e5 && std::abs(G(qMax)) > 1e-10 * g0) qMax *= 1.5;
+  }
+  const int n = quad.qSamples;
+  const double dq = qMax / n;
+  std::vector<double> g(static_cast<std::size_t>(n) + 1);
+  for (int k = 0; k <= n; ++k) g[static_cast<std::size_t>(k)] = G(k * dq);
+  const double scale = config_.entranceFresnel ? entranceTransmittance() : 1.0;
+  std::vector<double> out;
+  out.reserve(rMm.size());
+  for (double r : rMm) {
+    requireFinite(r, "profile radius");
+    if (r < 0) fail("profile radius must not be negative, got ", r, " mm");
+    double sum = 0;
+    for (int k = 1; k <= n; ++k) {
+      const double q = k * dq;
+      const double w = k == n ? 0.5 : 1.0;  // trapezoid; the q = 0 term has weight q = 0
+      sum += w * g[static_cast<std::size_t>(k)] * std::cyl_bessel_j(0.0, q * r) * q;
+    }
+    const double inverse = sum * dq / (2.0 * std::numbers::pi);
+    const double top = multipoleProfile(epi, d, aTop_, aInterfaceDown_, r, poles()).R;
+    // Truncation leaves round-off-sized negative tails at large r (skin-model.md §5.3).
+    out.push_back(std::max(0.0, scale * (top + inverse)));
+  }
+  return out;
+}
+
+TabulatedSkinModel::TabulatedSkinModel(const SkinModel& model, int samplesPerWavelength)
+    : model_(model), samples_(samplesPerWavelength) {
+  if (samples_ < 2) fail("epidermis table needs at least 2 samples per wavelength");
+  const auto& c = model.config();
+  const std::size_t n = model.grid().size();
+  logMin_.resize(n);
+  logStep_.resize(n);
+  table_.resize(n * static_cast<std::size_t>(samples_));
+  for (std::size_t i = 0; i < n; ++i) {
+    // σa_epi is multilinear in (Cm, βm, Che, Ch): its extremes over the box are at corners.
+    double lo = INFINITY, hi = 0;
+    for (double cm : {c.cm.min, c.cm.max})
+      for (double b : {c.betam.min, c.betam.max})
+        for (double ch : {c.ch.min, c.ch.max})
+          for (double che : {c.che.min, c.che.max}) {
+            const double s = model.epidermisAbsorption({cm, b, ch, che}, i);
+            lo = std::min(lo, s);
+            hi = std::max(hi, s);
+          }
+    logMin_[i] = std::log(lo) - 1e-6;
+    logStep_[i] = (std::log(hi) + 1e-6 - logMin_[i]) / (samples_ - 1);
+    for (int k = 0; k < samples_; ++k)
+      table_[i * static_cast<std::size_t>(samples_) + static_cast<std::size_t>(k)] =
+          model.epidermisTotals(std::exp(logMin_[i] + k * logStep_[i]), i);
+  }
+}
+
+EpidermisTotals TabulatedSkinModel::lookup(double sigmaA, std::size_t i) const {
+  const double x = (std::log(sigmaA) - logMin_[i]) / logStep_[i];
+  const double clamped = std::clamp(x, 0.0, static_cast<double>(samples_ - 1) - 1e-9);
+  const auto k = static_cast<std::size_t>(clamped);
+  const double t = clamped - static_cast<double>(k);
+  const EpidermisTotals& a = table_[i * static_cast<std::size_t>(samples_) + k];
+  const EpidermisTotals& b = table_[i * static_cast<std::size_t>(samples_) + k + 1];
+  return {a.rDown + t * (b.rDown - a.rDown), a.tDown + t * (b.tDown - a.tDown),
+          a.rUp + t * (b.rUp - a.rUp), a.tUp + t * (b.tUp - a.tUp)};
+}
+
+std::vector<double> TabulatedSkinModel::dermisTotals(double ch) const {
+  std::vector<double> out(model_.grid().size());
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = model_.dermisTotal(model_.dermisAbsorption(ch, i), i);
+  return out;
+}
+
+void TabulatedSkinModel::reflectanceWithDermis(const SkinParameters& p,
+                                               std::span<const double> dermis,
+                                               std::span<double> out) const {
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = model_.combine(lookup(model_.epidermisAbsorption(p, i), i), dermis[i]);
+}
+
+void TabulatedSkinModel::reflectance(const SkinParameters& p, std::span<double> out) const {
+  if (out.size() != model_.grid().size()) fail("reflectance buffer does not match the grid");
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = model_.combine(lookup(model_.epidermisAbsorption(p, i), i),
+                            model_.dermisTotal(model_.dermisAbsorption(p.ch, i), i));
+}
+
+std::vector<double> TabulatedSkinModel::reflectance(const SkinParameters& p) const {
+  std::vector<double> out(model_.grid().size());
+  reflectance(p, out);
+  return out;
+}
+
+}  // namespace skin

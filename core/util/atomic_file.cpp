@@ -1,0 +1,41 @@
+#include "core/util/atomic_file.h"
+
+#include <unistd.h>
+#include <cstdio>
+#include <fstream>
+#include <random>
+
+#include "core/util/error.h"
+
+namespace skin {
+
+void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes) {
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    fail(path.string(), ": folder ", dir.string(), " does not exist");
+  std::random_device rd;
+  // Built by appending: GCC 12 warns falsely (-Wrestrict) on chained operator+ here.
+  std::string name = ".";
+  name.append(path.filename().string()).append(".tmp").append(std::to_string(::getpid()));
+  name.append("-").append(std::to_string(rd()));
+  const std::filesystem::path tmp = dir / name;
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) fail(path.string(), ": cannot create a temporary file in ", dir.string());
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::filesystem::remove(tmp, ec);
+      fail(path.string(), ": write failed (disk full?)");
+    }
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    fail(path.string(), ": cannot replace the file (", ec.message(), ")");
+  }
+}
+
+}  // namespace skin
