@@ -15,8 +15,12 @@ add_library(skin_core STATIC
     skin/diffusion.cpp
     skin/model_config.cpp
     skin/skin_model.cpp
+    rig/rig_profile.cpp
+    lut/lut.cpp
+    lut/gamut.cpp
     bench/bench.cpp
-    bench/color_cases.cpp)
+    bench/color_cases.cpp
+    bench/model_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core

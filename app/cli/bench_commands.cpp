@@ -9,6 +9,29 @@
 namespace skin::cli {
 namespace {
 
+// Numbers to 4 significant digits, objects (percentiles) recursively, strings as they are.
+std::string compact(const nlohmann::json& v) {
+  if (v.is_number()) return formatNumber(v.get<double>(), 4);
+  if (v.is_string()) return v.get<std::string>();
+  std::ostringstream s;
+  if (v.is_object()) {
+    s << "{";
+    bool first = true;
+    for (const auto& [k, x] : v.items()) {
+      s << (first ? "" : " ") << k << "=" << compact(x);
+      first = false;
+    }
+    s << "}";
+  } else if (v.is_array()) {
+    s << "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << compact(v[i]);
+    s << "]";
+  } else {
+    s << v.dump();
+  }
+  return s.str();
+}
+
 nlohmann::json runBench(const Args& args) {
   std::regex filter;
   try {
@@ -49,14 +72,11 @@ std::string benchText(const nlohmann::json& r) {
       continue;
     }
     out << "  ";
-    for (const auto& [k, v] : c["params"].items()) out << k << "=" << v.dump() << " ";
+    for (const auto& [k, v] : c["params"].items()) out << k << "=" << compact(v) << " ";
     out << "|";
-    for (const auto& [k, v] : c["accuracy"].items())
-      out << " " << k << "="
-          << (v.is_number() ? formatNumber(v.get<double>(), 4) : v.get<std::string>());
+    for (const auto& [k, v] : c["accuracy"].items()) out << " " << k << "=" << compact(v);
     out << " | " << formatNumber(c["seconds"].get<double>(), 4) << " s";
-    for (const auto& [k, v] : c["extra"].items())
-      out << " " << k << "=" << (v.is_number() ? formatNumber(v.get<double>(), 4) : v.dump());
+    for (const auto& [k, v] : c["extra"].items()) out << " " << k << "=" << compact(v);
     out << "\n";
   }
   return out.str();

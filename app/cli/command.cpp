@@ -87,7 +87,8 @@ std::string Command::helpText() const {
   all.push_back(kJson);
   all.push_back(kHelp);
   for (const auto& o : all) {
-    std::string left = "--" + o.name + (o.valueName.empty() ? "" : " " + o.valueName);
+    std::string left = (o.shortName ? std::string("-") + o.shortName + ", " : std::string()) +
+                       "--" + o.name + (o.valueName.empty() ? "" : " " + o.valueName);
     out << "  " << left << std::string(left.size() < 28 ? 28 - left.size() : 1, ' ') << o.help;
     if (!o.defaultValue.empty()) out << " (default: " << o.defaultValue << ")";
     out << "\n";
@@ -107,9 +108,14 @@ Args Command::parse(const std::vector<std::string>& tokens) const {
         args.values_["help"] = "";
         continue;
       }
-      if (t.rfind("--", 0) != 0)
-        throw UsageError("unknown option '" + t + "' for '" + name() + "'");
-      std::string key = t.substr(2), val;
+      std::string key, val;
+      if (t.rfind("--", 0) == 0) {
+        key = t.substr(2);
+      } else {
+        for (const auto& o : options)
+          if (t.size() == 2 && o.shortName == t[1]) key = o.name;
+        if (key.empty()) throw UsageError("unknown option '" + t + "' for '" + name() + "'");
+      }
       bool inlineValue = false;
       if (auto eq = key.find('='); eq != std::string::npos) {
         val = key.substr(eq + 1);
@@ -155,7 +161,7 @@ Args Command::parse(const std::vector<std::string>& tokens) const {
 
 std::vector<Command> allCommands() {
   std::vector<Command> all;
-  for (auto* group : {&colorCommands, &spectrumCommands, &benchCommands})
+  for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &benchCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }

@@ -16,6 +16,7 @@ struct Option {
   std::string valueName;  // empty: a flag without a value
   std::string help;
   std::string defaultValue;  // shown in --help; empty: none
+  char shortName = 0;        // e.g. 'o' for -o
 };
 
 class Args {
@@ -65,6 +66,7 @@ int dispatch(int argc, char** argv);
 std::vector<Command> colorCommands();
 std::vector<Command> spectrumCommands();
 std::vector<Command> benchCommands();
+std::vector<Command> modelCommands();
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

@@ -8,6 +8,7 @@ namespace skin::bench {
 std::vector<Case> allCases() {
   std::vector<Case> all;
   for (auto& c : colorCases()) all.push_back(std::move(c));
+  for (auto& c : modelCases()) all.push_back(std::move(c));
   return all;
 }
 

@@ -1,5 +1,6 @@
 #include "core/skin/model_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -127,10 +128,14 @@ SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::st
     }
   }
   // Reject unknown keys: a typo must not silently fall back to a default.
-  for (const auto& [flatKey, value] : j.flatten().items()) {
+  const nlohmann::json flat = j.flatten();  // kept alive: items() only references it
+  for (const auto& [flatKey, value] : flat.items()) {
     (void)value;
-    if (!known.contains(nlohmann::json::json_pointer(flatKey)))
-      fail(source, ": unknown key '", flatKey.substr(1), "'");
+    if (!known.contains(nlohmann::json::json_pointer(flatKey))) {
+      std::string dotted = flatKey.substr(1);
+      std::replace(dotted.begin(), dotted.end(), '/', '.');
+      fail(source, ": unknown key '", dotted, "'");
+    }
   }
   c.validate();
   return c;

@@ -150,47 +150,86 @@ std::vector<double> SkinModel::profile(const SkinParameters& p, std::size_t i,
                                        std::span<const double> rMm,
                                        const ProfileQuadrature& quad) const {
   if (i >= grid_.size()) fail("wavelength index ", i, " is outside the grid");
+  Eigen::MatrixXd oneHot = Eigen::MatrixXd::Zero(1, static_cast<Eigen::Index>(grid_.size()));
+  oneHot(0, static_cast<Eigen::Index>(i)) = 1.0;
+  return weightedProfile(p, oneHot, rMm, quad).front();
+}
+
+std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters& p,
+                                                            const Eigen::MatrixXd& weights,
+                                                            std::span<const double> rMm,
+                                                            const ProfileQuadrature& quad) const {
+  if (weights.cols() != static_cast<Eigen::Index>(grid_.size()))
+    fail("profile weights have ", weights.cols(), " columns, the grid has ", grid_.size());
   if (quad.qSamples < 16) fail("profile quadrature needs at least 16 samples, got ", quad.qSamples);
+  for (double r : rMm) {
+    requireFinite(r, "profile radius");
+    if (r < 0) fail("profile radius must not be negative, got ", r, " mm");
+  }
   const double d = config_.epidermisThicknessMm;
-  const Medium epi{epidermisAbsorption(p, i), scatterEpi_[i]};
-  const Medium derm{dermisAbsorption(p.ch, i), config_.dermisScattering * scatterEpi_[i]};
   const bool directional = config_.combination == LayerCombination::Directional;
+  std::vector<std::size_t> used;  // wavelengths with any weight
+  for (Eigen::Index i = 0; i < weights.cols(); ++i)
+    if (weights.col(i).cwiseAbs().maxCoeff() > 0) used.push_back(static_cast<std::size_t>(i));
+  std::vector<Medium> epi(grid_.size()), derm(grid_.size());
+  for (std::size_t i : used) {
+    epi[i] = {epidermisAbsorption(p, i), scatterEpi_[i]};
+    derm[i] = {dermisAbsorption(p.ch, i), config_.dermisScattering * scatterEpi_[i]};
+  }
   // G(q): the part beyond the top slab's own reflection, combined per frequency (never in r).
-  auto G = [&](double q) {
-    const SlabTotals down = multipoleHankel(epi, d, aTop_, aInterfaceDown_, q, poles());
-    const double r2 = dipoleHankel(derm, aDermis_, q);
+  auto G = [&](std::size_t i, double q) {
+    const SlabTotals down = multipoleHankel(epi[i], d, aTop_, aInterfaceDown_, q, poles());
+    const double r2 = dipoleHankel(derm[i], aDermis_, q);
     if (!directional) return down.T * down.T * r2 / (1.0 - down.R * r2);
-    const SlabTotals up = multipoleHankel(epi, d, aInterfaceUp_, aTop_, q, poles());
+    const SlabTotals up = multipoleHankel(epi[i], d, aInterfaceUp_, aTop_, q, poles());
     return down.T * up.T * r2 / (1.0 - up.R * r2);
   };
   double qMax = quad.qMax;
   if (qMax <= 0) {
-    // Far enough that G has decayed by 1e-10 (it falls roughly like e^(-2 q (d - ℓ))).
-    const double g0 = std::abs(G(0.0));
+    // Far enough that every G has decayed by 1e-10 (it falls roughly like e^(-2 q (d - ℓ))).
     qMax = 10.0;
-    while (qMax < 1e5 && std::abs(G(qMax)) > 1e-10 * g0) qMax *= 1.5;
+    for (std::size_t i : used) {
+      const double g0 = std::abs(G(i, 0.0));
+      while (qMax < 1e5 && std::abs(G(i, qMax)) > 1e-10 * g0) qMax *= 1.5;
+    }
   }
   const int n = quad.qSamples;
   const double dq = qMax / n;
-  std::vector<double> g(static_cast<std::size_t>(n) + 1);
-  for (int k = 0; k <= n; ++k) g[static_cast<std::size_t>(k)] = G(k * dq);
-  const double scale = config_.entranceFresnel ? entranceTransmittance() : 1.0;
-  std::vector<double> out;
-  out.reserve(rMm.size());
-  for (double r : rMm) {
-    requireFinite(r, "profile radius");
-    if (r < 0) fail("profile radius must not be negative, got ", r, " mm");
-    double sum = 0;
-    for (int k = 1; k <= n; ++k) {
-      const double q = k * dq;
-      const double w = k == n ? 0.5 : 1.0;  // trapezoid; the q = 0 term has weight q = 0
-      sum += w * g[static_cast<std::size_t>(k)] * std::cyl_bessel_j(0.0, q * r) * q;
+  const auto rows = static_cast<std::size_t>(weights.rows());
+  // Weighted transforms on the q grid: gw[c][k] = Σ_λ w(c, λ) G_λ(q_k).
+  std::vector<std::vector<double>> gw(rows,
+                                      std::vector<double>(static_cast<std::size_t>(n) + 1, 0.0));
+  for (std::size_t i : used)
+    for (int k = 0; k <= n; ++k) {
+      const double g = G(i, k * dq);
+      for (std::size_t c = 0; c < rows; ++c)
+        gw[c][static_cast<std::size_t>(k)] +=
+            weights(static_cast<Eigen::Index>(c), static_cast<Eigen::Index>(i)) * g;
     }
-    const double inverse = sum * dq / (2.0 * std::numbers::pi);
-    const double top = multipoleProfile(epi, d, aTop_, aInterfaceDown_, r, poles()).R;
-    // Truncation leaves round-off-sized negative tails at large r (skin-model.md §5.3).
-    out.push_back(std::max(0.0, scale * (top + inverse)));
+  const double scale = config_.entranceFresnel ? entranceTransmittance() : 1.0;
+  std::vector<std::vector<double>> out(rows, std::vector<double>(rMm.size(), 0.0));
+  std::vector<double> bessel(static_cast<std::size_t>(n) + 1);
+  for (std::size_t ri = 0; ri < rMm.size(); ++ri) {
+    const double r = rMm[ri];
+    for (int k = 1; k <= n; ++k)
+      bessel[static_cast<std::size_t>(k)] = std::cyl_bessel_j(0.0, k * dq * r) * (k * dq);
+    for (std::size_t c = 0; c < rows; ++c) {
+      double sum = 0;  // trapezoid; the q = 0 node has weight q = 0
+      for (int k = 1; k <= n; ++k)
+        sum += (k == n ? 0.5 : 1.0) * gw[c][static_cast<std::size_t>(k)] *
+               bessel[static_cast<std::size_t>(k)];
+      double top = 0;
+      for (std::size_t i : used)
+        top += weights(static_cast<Eigen::Index>(c), static_cast<Eigen::Index>(i)) *
+               multipoleProfile(epi[i], d, aTop_, aInterfaceDown_, r, poles()).R;
+      out[c][ri] = scale * (top + sum * dq / (2.0 * std::numbers::pi));
+    }
   }
+  // Truncation leaves round-off-sized negative tails at large r (skin-model.md §5.3); only
+  // non-negative weights (single wavelengths, XYZ) may be clamped.
+  if (weights.minCoeff() >= 0)
+    for (auto& row : out)
+      for (double& v : row) v = std::max(0.0, v);
   return out;
 }
 

@@ -3,6 +3,7 @@
 // Donner & Jensen 2006): an epidermis slab (multipole) over a semi-infinite dermis (dipole),
 // combined per wavelength; parameters melanin fraction Cm, eumelanin blend βm, dermal
 // haemoglobin fraction Ch and epidermal haemoglobin Che as a fraction of Ch.
+#include <Eigen/Core>
 #include <span>
 #include <vector>
 
@@ -85,6 +86,13 @@ class SkinModel {
                               std::span<const double> rMm) const {
     return profile(p, i, rMm, ProfileQuadrature{});
   }
+  // Profiles weighted over wavelength: out[c][k] = Σ_λ weights(c, λ) R_λ(r_k), e.g. linear RGB
+  // profiles with colorimetric weights. The spectral sum is taken in the Hankel domain, so the
+  // cost is one inverse transform per row of weights, not per wavelength.
+  std::vector<std::vector<double>> weightedProfile(const SkinParameters& p,
+                                                   const Eigen::MatrixXd& weights,
+                                                   std::span<const double> rMm,
+                                                   const ProfileQuadrature& quad) const;
 
   double entranceTransmittance() const;
 

@@ -1,0 +1,25 @@
+#pragma once
+// Progress for long CLI work: a bar with percentage and ETA on stderr when it is a terminal,
+// nothing otherwise (so logs and --json pipelines stay clean).
+#include <chrono>
+#include <functional>
+#include <string>
+
+namespace skin::cli {
+
+class TerminalProgress {
+ public:
+  TerminalProgress();
+  ~TerminalProgress();  // ends the line if a bar was drawn
+  // The callback for JobContext::progress.
+  std::function<void(double, const std::string&)> callback();
+  bool enabled() const { return enabled_; }
+
+ private:
+  void draw(double fraction, const std::string& stage);
+  bool enabled_;
+  bool drawn_ = false;
+  std::chrono::steady_clock::time_point start_, lastDraw_;
+};
+
+}  // namespace skin::cli

@@ -1,0 +1,430 @@
+#include "core/lut/lut.h"
+
+#include <algorithm>
+#include <bit>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+#include "core/color/camera.h"
+#include "core/spectral/registry.h"
+#include "core/spectral/table_io.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+namespace {
+
+constexpr char kMagic[8] = {'S', 'K', 'I', 'N', 'L', 'U', 'T', '\0'};
+static_assert(std::endian::native == std::endian::little,
+              "the LUT payload is written little-endian");
+
+std::vector<double> linspace(double a, double b, int n) {
+  std::vector<double> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    v[static_cast<std::size_t>(i)] = n == 1 ? a : a + (b - a) * i / (n - 1);
+  return v;
+}
+
+// Position of x on a sorted axis: lower index and fraction, clamped to the ends.
+std::pair<std::size_t, double> locate(const std::vector<double>& axis, double x) {
+  if (axis.size() == 1 || x <= axis.front()) return {0, 0.0};
+  if (x >= axis.back()) return {axis.size() - 2, 1.0};
+  const auto it = std::upper_bound(axis.begin(), axis.end(), x);
+  const std::size_t k = static_cast<std::size_t>(it - axis.begin()) - 1;
+  return {k, (x - axis[k]) / (axis[k + 1] - axis[k])};
+}
+
+std::size_t nearest(const std::vector<double>& axis, double x) {
+  const auto [k, t] = locate(axis, x);
+  if (axis.size() == 1) return 0;
+  return t < 0.5 ? k : k + 1;
+}
+
+void appendU32(std::string& s, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+std::uint32_t readU32(const char* p) {
+  std::uint32_t v = 0;
+  for (int i = 0; i < 4; ++i) v |= std::uint32_t(static_cast<unsigned char>(p[i])) << (8 * i);
+  return v;
+}
+
+nlohmann::json axesJson(const LutAxes& a) {
+  return {{"cube_root_cm", a.cubeRootCm},
+          {"betam", a.betam},
+          {"cube_root_ch", a.cubeRootCh},
+          {"che", a.che}};
+}
+
+}  // namespace
+
+std::size_t LutAxes::entries() const {
+  return cubeRootCm.size() * betam.size() * cubeRootCh.size() * che.size();
+}
+
+LutAxes LutAxes::uniform(const SkinModelConfig& c, std::array<int, 4> bins) {
+  for (int b : bins)
+    if (b < 1 || b > 4096) fail("LUT bins must be between 1 and 4096, got ", b);
+  if (bins[0] < 2 || bins[2] < 2) fail("LUT needs at least 2 bins for Cm and Ch");
+  return {linspace(std::cbrt(c.cm.min), std::cbrt(c.cm.max), bins[0]),
+          bins[1] == 1 ? std::vector<double>{0.5 * (c.betam.min + c.betam.max)}
+                       : linspace(c.betam.min, c.betam.max, bins[1]),
+          linspace(std::cbrt(c.ch.min), std::cbrt(c.ch.max), bins[2]),
+          bins[3] == 1 ? std::vector<double>{c.che.min} : linspace(c.che.min, c.che.max, bins[3])};
+}
+
+std::array<int, 4> LutAxes::parseBins(std::string_view text) {
+  std::array<int, 4> out{};
+  std::size_t pos = 0;
+  for (int i = 0; i < 4; ++i) {
+    const std::size_t next = i < 3 ? text.find(',', pos) : text.size();
+    if (next == std::string_view::npos)
+      fail("LUT bins '", text, "': expected four numbers CM,BETAM,CH,CHE");
+    const std::string_view f = text.substr(pos, next - pos);
+    const auto [p, ec] =
+        std::from_chars(f.data(), f.data() + f.size(), out[static_cast<std::size_t>(i)]);
+    if (ec != std::errc() || p != f.data() + f.size() || f.empty())
+      fail("LUT bins '", text, "': '", f, "' is not a whole number");
+    pos = next + 1;
+  }
+  return out;
+}
+
+LutCondition makeLutCondition(const std::string& name, const RigProfile& rig,
+                              const WavelengthGrid& grid) {
+  LutCondition cond;
+  cond.name = name;
+  const Observer observer = loadObserver("2", grid);
+  auto labCondition = [&](const Spectrum& light) {
+    auto colorimeter = std::make_shared<Colorimeter>(observer, light);
+    cond.features = {"L", "a", "b"};
+    cond.details["illuminant"] = light.name;
+    cond.details["white"] = {colorimeter->white()[0], colorimeter->white()[1],
+                             colorimeter->white()[2]};
+    return colorimeter;
+  };
+  if (name == "led-sphere") {
+    const Spectrum broadband = rig.broadbandSpectrum(grid);
+    auto colorimeter = labCondition(broadband);
+    const Spectrum blue = rig.blueSpectrum(grid);
+    auto camera = std::make_shared<CameraModel>(CameraModel::load(rig.camera, grid));
+    // Blue albedo: the camera's blue response under the blue LED relative to the perfect white.
+    auto blueWeights = std::make_shared<std::vector<double>>(grid.size());
+    double white = 0;
+    for (std::size_t i = 0; i < grid.size(); ++i) white += camera->css[2][i] * blue.values[i];
+    if (!(white > 0)) fail(rig.camera, ": the blue channel sees nothing of the blue LED");
+    for (std::size_t i = 0; i < grid.size(); ++i)
+      (*blueWeights)[i] = camera->css[2][i] * blue.values[i] / white;
+    cond.features.push_back("blue");
+    cond.hashes["rig"] = rig.hash();
+    cond.details["broadband_weights"] = rig.broadbandWeights(grid);
+    cond.details["camera"] = rig.camera;
+    cond.evaluate = [colorimeter, blueWeights](std::span<const double> r, std::span<float> out) {
+      const Vec3 lab = xyzToLab(colorimeter->xyz(r), colorimeter->white());
+      double b = 0;
+      for (std::size_t i = 0; i < r.size(); ++i) b += (*blueWeights)[i] * r[i];
+      out[0] = static_cast<float>(lab[0]);
+      out[1] = static_cast<float>(lab[1]);
+      out[2] = static_cast<float>(lab[2]);
+      out[3] = static_cast<float>(b);
+    };
+    return cond;
+  }
+  const std::string illuminant = name == "antera" ? rig.anteraIlluminant : name;
+  if (name == "antera") cond.hashes["rig"] = rig.hash();
+  const LoadedSpectral loaded = loadSpectral(illuminant);
+  cond.hashes["illuminant"] = loaded.sha256;
+  auto colorimeter = labCondition(loadIlluminant(illuminant, grid));
+  cond.evaluate = [colorimeter](std::span<const double> r, std::span<float> out) {
+    const Vec3 lab = xyzToLab(colorimeter->xyz(r), colorimeter->white());
+    for (int c = 0; c < 3; ++c) out[static_cast<std::size_t>(c)] = static_cast<float>(lab[c]);
+  };
+  return cond;
+}
+
+std::size_t Lut::index(std::size_t cm, std::size_t betam, std::size_t ch, std::size_t che) const {
+  const auto s = axes.sizes();
+  return ((cm * s[1] + betam) * s[2] + ch) * s[3] + che;
+}
+
+SkinParameters Lut::parametersAt(std::size_t entry) const {
+  const auto s = axes.sizes();
+  const std::size_t che = entry % s[3];
+  entry /= s[3];
+  const std::size_t ch = entry % s[2];
+  entry /= s[2];
+  const std::size_t betam = entry % s[1];
+  const std::size_t cm = entry / s[1];
+  const double u = axes.cubeRootCm[cm], v = axes.cubeRootCh[ch];
+  return {u * u * u, axes.betam[betam], v * v * v, axes.che[che]};
+}
+
+std::span<const float> Lut::featuresAt(std::size_t entry) const {
+  return std::span<const float>(features).subspan(entry * featureCount(), featureCount());
+}
+
+std::vector<double> Lut::interpolateRows(const SkinParameters& p, const std::vector<float>& data,
+                                         std::size_t stride) const {
+  const std::pair<std::size_t, double> loc[4] = {
+      locate(axes.cubeRootCm, std::cbrt(p.cm)), locate(axes.betam, p.betam),
+      locate(axes.cubeRootCh, std::cbrt(p.ch)), locate(axes.che, p.che)};
+  const auto s = axes.sizes();
+  std::vector<double> out(stride, 0.0);
+  for (int corner = 0; corner < 16; ++corner) {
+    double w = 1;
+    std::size_t idx[4];
+    bool skip = false;
+    for (int a = 0; a < 4; ++a) {
+      const bool hi = corner & (1 << a);
+      if (s[static_cast<std::size_t>(a)] == 1) {
+        if (hi) skip = true;
+        idx[a] = 0;
+        continue;
+      }
+      idx[a] = loc[a].first + (hi ? 1 : 0);
+      w *= hi ? loc[a].second : 1.0 - loc[a].second;
+    }
+    if (skip || w == 0.0) continue;
+    const std::size_t e = index(idx[0], idx[1], idx[2], idx[3]);
+    for (std::size_t f = 0; f < stride; ++f) out[f] += w * data[e * stride + f];
+  }
+  return out;
+}
+
+std::vector<double> Lut::interpolate(const SkinParameters& p) const {
+  return interpolateRows(p, features, featureCount());
+}
+
+std::vector<double> Lut::interpolateSpectrum(const SkinParameters& p) const {
+  if (spectra.empty()) fail("this LUT was built without spectra (lut build --spectra)");
+  return interpolateRows(p, spectra, grid.size());
+}
+
+std::size_t Lut::nearestEntry(const SkinParameters& p) const {
+  return index(nearest(axes.cubeRootCm, std::cbrt(p.cm)), nearest(axes.betam, p.betam),
+               nearest(axes.cubeRootCh, std::cbrt(p.ch)), nearest(axes.che, p.che));
+}
+
+Lut Lut::slice2d(std::size_t betamBin, std::size_t cheBin) const {
+  if (betamBin >= axes.betam.size() || cheBin >= axes.che.size())
+    fail("LUT slice: bin out of range");
+  Lut out = *this;
+  out.axes.betam = {axes.betam[betamBin]};
+  out.axes.che = {axes.che[cheBin]};
+  out.features.clear();
+  out.spectra.clear();
+  for (std::size_t i = 0; i < axes.cubeRootCm.size(); ++i)
+    for (std::size_t k = 0; k < axes.cubeRootCh.size(); ++k) {
+      const std::size_t e = index(i, betamBin, k, cheBin);
+      const auto f = featuresAt(e);
+      out.features.insert(out.features.end(), f.begin(), f.end());
+      if (!spectra.empty())
+        out.spectra.insert(out.spectra.end(), spectra.begin() + static_cast<long>(e * grid.size()),
+                           spectra.begin() + static_cast<long>((e + 1) * grid.size()));
+    }
+  out.details["slice"] = {{"betam", axes.betam[betamBin]}, {"che", axes.che[cheBin]}};
+  return out;
+}
+
+nlohmann::json Lut::info() const {
+  const auto s = axes.sizes();
+  return {{"format_version", kFormatVersion},
+          {"condition", condition},
+          {"features", featureNames},
+          {"bins", {s[0], s[1], s[2], s[3]}},
+          {"entries", entries()},
+          {"axes", axesJson(axes)},
+          {"ranges",
+           {{"cm", {std::pow(axes.cubeRootCm.front(), 3), std::pow(axes.cubeRootCm.back(), 3)}},
+            {"betam", {axes.betam.front(), axes.betam.back()}},
+            {"ch", {std::pow(axes.cubeRootCh.front(), 3), std::pow(axes.cubeRootCh.back(), 3)}},
+            {"che", {axes.che.front(), axes.che.back()}}}},
+          {"grid", grid.toString()},
+          {"spectra", !spectra.empty()},
+          {"hashes", hashes},
+          {"details", details},
+          {"payload_bytes", payloadBytes()}};
+}
+
+void Lut::save(const std::filesystem::path& path) const {
+  std::string payload(payloadBytes(), '\0');
+  std::memcpy(payload.data(), features.data(), features.size() * sizeof(float));
+  if (!spectra.empty())
+    std::memcpy(payload.data() + features.size() * sizeof(float), spectra.data(),
+                spectra.size() * sizeof(float));
+  nlohmann::json header = info();
+  header["format"] = "skinstudio-lut";
+  header["payload_sha256"] = sha256Hex(payload);
+  header["software_version"] = SKIN_VERSION;
+  const std::string headerText = header.dump();
+  std::string bytes(kMagic, sizeof(kMagic));
+  appendU32(bytes, kFormatVersion);
+  appendU32(bytes, static_cast<std::uint32_t>(headerText.size()));
+  bytes += headerText;
+  bytes += payload;
+  writeFileAtomic(path, bytes);
+}
+
+Lut Lut::load(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  const std::string bytes = readTextFile(path);
+  if (bytes.size() < 16 || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
+    fail(file, ": not a skinstudio LUT (bad magic)");
+  const std::uint32_t version = readU32(bytes.data() + 8);
+  if (version != kFormatVersion)
+    fail(file, ": LUT format version ", version, " is not supported (expected ", kFormatVersion,
+         ")");
+  const std::uint32_t headerSize = readU32(bytes.data() + 12);
+  if (16 + static_cast<std::size_t>(headerSize) > bytes.size())
+    fail(file, ": truncated LUT header");
+  nlohmann::json h;
+  try {
+    h = nlohmann::json::parse(bytes.substr(16, headerSize));
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, ": corrupt LUT header (", e.what(), ")");
+  }
+  Lut lut;
+  try {
+    const auto& a = h.at("axes");
+    lut.axes = {
+        a.at("cube_root_cm").get<std::vector<double>>(), a.at("betam").get<std::vector<double>>(),
+        a.at("cube_root_ch").get<std::vector<double>>(), a.at("che").get<std::vector<double>>()};
+    lut.condition = h.at("condition").get<std::string>();
+    lut.featureNames = h.at("features").get<std::vector<std::string>>();
+    lut.hashes = h.at("hashes");
+    lut.details = h.value("details", nlohmann::json::object());
+    lut.grid = WavelengthGrid::parse(h.at("grid").get<std::string>());
+    const bool hasSpectra = h.at("spectra").get<bool>();
+    const std::size_t entries = lut.axes.entries();
+    if (entries == 0 || lut.featureNames.empty()) fail(file, ": LUT header describes no entries");
+    const std::size_t expected =
+        entries * (lut.featureCount() + (hasSpectra ? lut.grid.size() : 0)) * sizeof(float);
+    const std::size_t have = bytes.size() - 16 - headerSize;
+    if (have < expected) fail(file, ": truncated LUT (", have, " of ", expected, " payload bytes)");
+    if (have > expected) fail(file, ": LUT has ", have - expected, " unexpected trailing bytes");
+    const std::string_view payload(bytes.data() + 16 + headerSize, expected);
+    if (sha256Hex(payload) != h.at("payload_sha256").get<std::string>())
+      fail(file, ": LUT checksum mismatch (the file is corrupt)");
+    lut.features.resize(entries * lut.featureCount());
+    std::memcpy(lut.features.data(), payload.data(), lut.features.size() * sizeof(float));
+    if (hasSpectra) {
+      lut.spectra.resize(entries * lut.grid.size());
+      std::memcpy(lut.spectra.data(), payload.data() + lut.features.size() * sizeof(float),
+                  lut.spectra.size() * sizeof(float));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    fail(file, ": LUT header is missing a field (", e.what(), ")");
+  }
+  return lut;
+}
+
+Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
+             const JobContext& ctx) {
+  if (!condition.evaluate) fail("LUT condition '", condition.name, "' has no evaluator");
+  Lut lut;
+  lut.axes = LutAxes::uniform(model.config(), options.bins);
+  lut.condition = condition.name;
+  lut.featureNames = condition.features;
+  lut.hashes = condition.hashes;
+  lut.hashes["model_config"] = model.config().hash();
+  lut.details = condition.details;
+  lut.details["epidermis_table_samples"] = options.epidermisTableSamples;
+  lut.grid = model.grid();
+  const auto s = lut.axes.sizes();
+  const std::size_t nf = lut.featureCount(), nl = lut.grid.size();
+  lut.features.assign(lut.entries() * nf, 0.0f);
+  if (options.spectra) lut.spectra.assign(lut.entries() * nl, 0.0f);
+
+  std::optional<TabulatedSkinModel> table;
+  if (options.epidermisTableSamples > 0) table.emplace(model, options.epidermisTableSamples);
+  // The dermis depends on Ch alone: one dipole spectrum per Ch bin.
+  std::vector<std::vector<double>> dermis(s[2]);
+  for (std::size_t k = 0; k < s[2]; ++k) {
+    const double v = lut.axes.cubeRootCh[k];
+    dermis[k].resize(nl);
+    for (std::size_t i = 0; i < nl; ++i)
+      dermis[k][i] = model.dermisTotal(model.dermisAbsorption(v * v * v, i), i);
+  }
+  JobContext work = ctx;
+  if (work.stage.empty()) work.stage = "building LUT " + condition.name;
+  // One task per (Cm, Ch) pair: every βm and Che of it share the dermis spectrum.
+  parallelFor(
+      s[0] * s[2],
+      [&](std::size_t begin, std::size_t end) {
+        std::vector<double> r(nl);
+        for (std::size_t t = begin; t < end; ++t) {
+          if (ctx.cancelled()) return;
+          const std::size_t i = t / s[2], k = t % s[2];
+          for (std::size_t j = 0; j < s[1]; ++j)
+            for (std::size_t l = 0; l < s[3]; ++l) {
+              const std::size_t e = lut.index(i, j, k, l);
+              const SkinParameters p = lut.parametersAt(e);
+              if (table) {
+                table->reflectanceWithDermis(p, dermis[k], r);
+              } else {
+                for (std::size_t w = 0; w < nl; ++w)
+                  r[w] = model.combine(model.epidermisTotals(model.epidermisAbsorption(p, w), w),
+                                       dermis[k][w]);
+              }
+              condition.evaluate(r, std::span<float>(lut.features).subspan(e * nf, nf));
+              if (options.spectra)
+                for (std::size_t w = 0; w < nl; ++w)
+                  lut.spectra[e * nl + w] = static_cast<float>(r[w]);
+            }
+        }
+      },
+      work);
+  return lut;
+}
+
+std::filesystem::path lutCacheDirectory() {
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg)
+    return std::filesystem::path(xdg) / "skinstudio" / "lut";
+  if (const char* home = std::getenv("HOME"); home && *home)
+    return std::filesystem::path(home) / ".cache" / "skinstudio" / "lut";
+  fail("no cache folder: neither XDG_CACHE_HOME nor HOME is set");
+}
+
+Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
+              const JobContext& ctx, const std::function<void(const std::string&)>& log) {
+  nlohmann::json key = {{"condition", condition.name},
+                        {"hashes", condition.hashes},
+                        {"model_config", model.config().hash()},
+                        {"grid", model.grid().toString()},
+                        {"bins", options.bins},
+                        {"spectra", options.spectra},
+                        {"table", options.epidermisTableSamples},
+                        {"version", Lut::kFormatVersion}};
+  const std::string digest = sha256Hex(key.dump()).substr(0, 16);
+  std::string safeName = condition.name;
+  for (char& c : safeName)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
+  const std::filesystem::path dir = lutCacheDirectory();
+  const std::filesystem::path file = dir / (safeName + "-" + digest + ".skinlut");
+  std::error_code ec;
+  if (std::filesystem::exists(file, ec)) {
+    try {
+      Lut lut = Lut::load(file);
+      nlohmann::json expected = condition.hashes;
+      expected["model_config"] = model.config().hash();
+      if (lut.hashes == expected &&
+          lut.axes.sizes() == LutAxes::uniform(model.config(), options.bins).sizes() &&
+          lut.grid == model.grid() && lut.spectra.empty() == !options.spectra)
+        return lut;
+      if (log) log(file.string() + ": cached LUT does not match (hashes differ); rebuilding");
+    } catch (const Error& e) {
+      if (log) log(std::string(e.what()) + "; rebuilding");
+    }
+  }
+  Lut lut = buildLut(model, condition, options, ctx);
+  std::filesystem::create_directories(dir, ec);
+  if (ec) fail(dir.string(), ": cannot create the LUT cache folder (", ec.message(), ")");
+  lut.save(file);
+  return lut;
+}
+
+}  // namespace skin

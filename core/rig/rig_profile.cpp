@@ -1,0 +1,274 @@
+#include "core/rig/rig_profile.h"
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+
+#include "core/color/cct.h"
+#include "core/color/colorimetry.h"
+#include "core/spectral/table_io.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+namespace {
+
+constexpr int kRigVersion = 1;
+
+double number(std::string_view s, std::string_view what) {
+  double v;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v))
+    fail(what, ": '", s, "' is not a number");
+  return v;
+}
+
+Spectrum normalisedPeak(Spectrum s) {
+  const double peak = *std::max_element(s.values.begin(), s.values.end());
+  if (!(peak > 0)) fail(s.name, ": the LED spectrum has no power on the grid");
+  for (double& v : s.values) v /= peak;
+  return s;
+}
+
+Spectrum mix(const Spectrum& a, const Spectrum& b, double wa) {
+  Spectrum out = a;
+  for (std::size_t i = 0; i < out.values.size(); ++i)
+    out.values[i] = wa * a.values[i] + (1 - wa) * b.values[i];
+  return out;
+}
+
+// "cct-blend:A,B:KELVIN": bisection on the share of A (CCT is monotone along the blend).
+Spectrum cctBlend(std::string_view spec, const WavelengthGrid& grid) {
+  const auto c1 = spec.find(':'), comma = spec.find(','), c2 = spec.rfind(':');
+  if (comma == std::string_view::npos || c2 <= comma)
+    fail("LED source '", spec, "': expected cct-blend:A,B:KELVIN");
+  const Spectrum a = loadIlluminant(spec.substr(c1 + 1, comma - c1 - 1), grid);
+  const Spectrum b = loadIlluminant(spec.substr(comma + 1, c2 - comma - 1), grid);
+  const double target = number(spec.substr(c2 + 1), "LED source CCT");
+  const Observer obs = loadObserver("2", grid);
+  const Spectrum na = normalisedPeak(a), nb = normalisedPeak(b);
+  const double ta = cctOfEmitter(na, obs).cctKelvin, tb = cctOfEmitter(nb, obs).cctKelvin;
+  if ((target - ta) * (target - tb) > 0)
+    fail("LED source '", spec, "': ", target, " K is not between ", ta, " K and ", tb, " K");
+  double lo = 0, hi = 1;  // share of a
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const double t = cctOfEmitter(mix(na, nb, mid), obs).cctKelvin;
+    if ((t > target) == (ta < tb))
+      lo = mid;
+    else
+      hi = mid;
+  }
+  Spectrum out = mix(na, nb, 0.5 * (lo + hi));
+  out.name = std::string(spec);
+  return out;
+}
+
+}  // namespace
+
+Spectrum ohnoLed(double peakNm, double fwhmNm, const WavelengthGrid& grid) {
+  requireFinite(peakNm, "LED peak");
+  requireFinite(fwhmNm, "LED FWHM");
+  if (!(fwhmNm > 0)) fail("LED FWHM must be positive, got ", fwhmNm, " nm");
+  const double w = 1.0848068 * fwhmNm;
+  Spectrum s{concat("ohno:", peakNm, ":", fwhmNm), grid, std::vector<double>(grid.size())};
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    const double g = std::exp(-std::pow((grid.at(i) - peakNm) / w, 2.0));
+    s.values[i] = (g + 2.0 * std::pow(g, 5.0)) / 3.0;
+  }
+  return s;
+}
+
+std::vector<double> nonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  const int n = static_cast<int>(A.cols());
+  if (n > 16) fail("subset NNLS is meant for few columns, got ", n);
+  std::vector<double> best(static_cast<std::size_t>(n), 0.0);
+  double bestResidual = b.squaredNorm();
+  for (unsigned mask = 1; mask < (1u << n); ++mask) {
+    std::vector<int> cols;
+    for (int c = 0; c < n; ++c)
+      if (mask & (1u << c)) cols.push_back(c);
+    Eigen::MatrixXd sub(A.rows(), static_cast<Eigen::Index>(cols.size()));
+    for (std::size_t k = 0; k < cols.size(); ++k)
+      sub.col(static_cast<Eigen::Index>(k)) = A.col(cols[k]);
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(sub);
+    if (qr.rank() < static_cast<Eigen::Index>(cols.size())) continue;
+    const Eigen::VectorXd x = qr.solve(b);
+    if (x.minCoeff() < 0) continue;
+    const double r = (sub * x - b).squaredNorm();
+    if (r < bestResidual) {
+      bestResidual = r;
+      std::fill(best.begin(), best.end(), 0.0);
+      for (std::size_t k = 0; k < cols.size(); ++k)
+        best[static_cast<std::size_t>(cols[k])] = x[static_cast<Eigen::Index>(k)];
+    }
+  }
+  return best;
+}
+
+Spectrum RigProfile::ledSpectrum(const std::string& led, const WavelengthGrid& grid) const {
+  const auto it = leds.find(led);
+  if (it == leds.end()) fail("rig profile '", name, "': no LED named '", led, "'");
+  const std::string& src = it->second;
+  Spectrum s;
+  if (src.rfind("ohno:", 0) == 0) {
+    const auto c2 = src.find(':', 5);
+    if (c2 == std::string::npos) fail("LED source '", src, "': expected ohno:PEAK_NM:FWHM_NM");
+    s = ohnoLed(number(std::string_view(src).substr(5, c2 - 5), "LED peak"),
+                number(std::string_view(src).substr(c2 + 1), "LED FWHM"), grid);
+  } else if (src.rfind("cct-blend:", 0) == 0) {
+    s = cctBlend(src, grid);
+  } else {
+    s = loadIlluminant(src, grid);
+  }
+  s = normalisedPeak(s);
+  s.name = led + " (" + src + ")";
+  return s;
+}
+
+std::map<std::string, double> RigProfile::broadbandWeights(const WavelengthGrid& grid) const {
+  if (broadband == "W57") return {{"W57", 1.0}};
+  if (!metamerWeights.empty()) return metamerWeights;
+  // Until the rig is calibrated (camera and ΔE terms, Appendix A), the metamer is the
+  // non-negative least-squares fit of the six LEDs to the D65 spectrum, with three heavily
+  // weighted rows that make its XYZ (2° observer) match D65's: a metamer first, a spectral match
+  // second.
+  const Spectrum d65 = loadIlluminant("D65", grid);
+  const Observer obs = loadObserver("2", grid);
+  const auto n = static_cast<Eigen::Index>(grid.size());
+  Eigen::MatrixXd A(n + 3, 6);
+  Eigen::VectorXd b(n + 3);
+  Eigen::MatrixXd cmf(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    cmf.col(i) << obs.x[k], obs.y[k], obs.z[k];
+    b[i] = d65.values[k];
+  }
+  for (int k = 0; k < 6; ++k) {
+    const Spectrum s = ledSpectrum(kLedNames[static_cast<std::size_t>(k)], grid);
+    for (Eigen::Index i = 0; i < n; ++i) A(i, k) = s.values[static_cast<std::size_t>(i)];
+  }
+  const double colourWeight = 1e3;
+  A.bottomRows(3) = colourWeight * cmf * A.topRows(n);
+  b.tail(3) = colourWeight * cmf * b.head(n);
+  const auto w = nonNegativeLeastSquares(A, b);
+  std::map<std::string, double> out;
+  for (int k = 0; k < 6; ++k)
+    out[kLedNames[static_cast<std::size_t>(k)]] = w[static_cast<std::size_t>(k)];
+  return out;
+}
+
+Spectrum RigProfile::broadbandSpectrum(const WavelengthGrid& grid) const {
+  Spectrum out{broadband == "W57" ? "W57" : "D65 metamer", grid,
+               std::vector<double>(grid.size(), 0.0)};
+  for (const auto& [led, w] : broadbandWeights(grid)) {
+    const Spectrum s = ledSpectrum(led, grid);
+    for (std::size_t i = 0; i < grid.size(); ++i) out.values[i] += w * s.values[i];
+  }
+  return out;
+}
+
+nlohmann::json RigProfile::toJson() const {
+  nlohmann::json j = {{"format", "skinstudio-rig-profile"},
+                      {"version", kRigVersion},
+                      {"name", name},
+                      {"camera", camera},
+                      {"leds", leds},
+                      {"gamma", {gamma[0], gamma[1], gamma[2]}},
+                      {"broadband", broadband},
+                      {"blue_mix_delta", blueMixDelta},
+                      {"cat", cat},
+                      {"antera_illuminant", anteraIlluminant}};
+  j["metamer_weights"] = metamerWeights;
+  return j;
+}
+
+RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& source) {
+  if (!j.is_object()) fail(source, ": a rig profile must be a JSON object");
+  if (j.value("format", "") != "skinstudio-rig-profile")
+    fail(source, ": key 'format' must be \"skinstudio-rig-profile\"");
+  if (!j.contains("version") || j["version"] != kRigVersion)
+    fail(source, ": key 'version' must be ", kRigVersion);
+  RigProfile r;
+  static const char* known[] = {
+      "format",          "version",   "name",           "camera", "leds",
+      "gamma",           "broadband", "blue_mix_delta", "cat",    "antera_illuminant",
+      "metamer_weights", "provenance"};
+  for (const auto& [key, value] : j.items()) {
+    (void)value;
+    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) ==
+        std::end(known))
+      fail(source, ": unknown key '", key, "'");
+  }
+  auto str = [&](const char* key, std::string& out) {
+    if (!j.contains(key)) return;
+    if (!j[key].is_string()) fail(source, ": key '", key, "' must be a string");
+    out = j[key].get<std::string>();
+  };
+  str("name", r.name);
+  str("camera", r.camera);
+  str("broadband", r.broadband);
+  str("cat", r.cat);
+  str("antera_illuminant", r.anteraIlluminant);
+  if (r.broadband != "d65-metamer" && r.broadband != "W57")
+    fail(source, ": key 'broadband' must be \"d65-metamer\" or \"W57\"");
+  if (j.contains("leds")) {
+    if (!j["leds"].is_object()) fail(source, ": key 'leds' must be an object");
+    for (const auto& [k, v] : j["leds"].items()) {
+      if (std::find_if(kLedNames.begin(), kLedNames.end(), [&](const char* n) { return k == n; }) ==
+          kLedNames.end())
+        fail(source, ": key 'leds.", k, "' is not one of W27, W40, W57, Red, Green, Blue");
+      if (!v.is_string()) fail(source, ": key 'leds.", k, "' must be a string");
+      r.leds[k] = v.get<std::string>();
+    }
+  }
+  if (j.contains("gamma")) {
+    const auto& g = j["gamma"];
+    if (!g.is_array() || g.size() != 3)
+      fail(source, ": key 'gamma' must be an array of three numbers");
+    for (int c = 0; c < 3; ++c) {
+      if (!g[static_cast<std::size_t>(c)].is_number() ||
+          !(g[static_cast<std::size_t>(c)].get<double>() > 0))
+        fail(source, ": key 'gamma' must hold positive numbers");
+      r.gamma[c] = g[static_cast<std::size_t>(c)].get<double>();
+    }
+  }
+  if (j.contains("blue_mix_delta")) {
+    if (!j["blue_mix_delta"].is_number() || !(j["blue_mix_delta"].get<double>() > 0))
+      fail(source, ": key 'blue_mix_delta' must be a positive number");
+    r.blueMixDelta = j["blue_mix_delta"].get<double>();
+  }
+  if (j.contains("metamer_weights")) {
+    if (!j["metamer_weights"].is_object())
+      fail(source, ": key 'metamer_weights' must be an object");
+    for (const auto& [k, v] : j["metamer_weights"].items()) {
+      if (!r.leds.count(k)) fail(source, ": key 'metamer_weights.", k, "' names no LED");
+      if (!v.is_number() || v.get<double>() < 0)
+        fail(source, ": key 'metamer_weights.", k, "' must be a number >= 0");
+      r.metamerWeights[k] = v.get<double>();
+    }
+  }
+  return r;
+}
+
+RigProfile RigProfile::load(const std::filesystem::path& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readTextFile(path));
+  } catch (const nlohmann::json::parse_error& e) {
+    fail(path.string(), ": not valid JSON (", e.what(), ")");
+  }
+  return fromJson(j, path.string());
+}
+
+void RigProfile::save(const std::filesystem::path& path) const {
+  writeFileAtomic(path, toJson().dump(2) + "\n");
+}
+
+std::string RigProfile::hash() const {
+  return sha256Hex(toJson().dump());
+}
+
+}  // namespace skin
