@@ -58,8 +58,10 @@ class CliTest : public QObject {
   void helpForEveryCommand() {
     const Run top = run({"--help"});
     QCOMPARE(top.exitCode, 0);
-    for (const char* c : {"color convert", "color delta-e", "color adapt", "spectrum info",
-                          "spectrum color", "spectrum list", "bench"}) {
+    for (const char* c :
+         {"color convert", "color delta-e", "color adapt", "spectrum info", "spectrum color",
+          "spectrum list", "model spectrum", "model color", "model diffusion", "model profile",
+          "model gamut", "lut build", "lut info", "bench"}) {
       QVERIFY2(top.out.contains(c), c);
       QStringList args = QString(c).split(' ');
       args << "--help";
@@ -243,6 +245,89 @@ class CliTest : public QObject {
     QVERIFY2(r.out.isEmpty(), r.out.constData());
     QVERIFY2(r.err.contains(needle.toUtf8()), r.err.constData());
     QCOMPARE(r.err.count('\n'), 1);
+  }
+
+  void modelCommands() {
+    const auto s = runJson(
+        {"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07", "--che", "0.25"});
+    const QJsonArray r = s["reflectance"].toArray();
+    QCOMPARE(r.size(), 81);
+    QCOMPARE(s["wavelength_nm"].toArray().size(), 81);
+    for (const auto& v : r) QVERIFY(v.toDouble() > 0 && v.toDouble() < 1);
+    QCOMPARE(s["model_config_sha256"].toString().size(), 64);
+    const Run out = run({"model", "spectrum", "--cm", "0.6", "--betam", "0.5", "--ch", "0.07",
+                         "--che", "0.25", "--json"});
+    QCOMPARE(out.exitCode, 1);
+    QVERIFY(out.err.contains("Cm") && out.out.isEmpty());
+    const auto clamped = runJson({"model", "spectrum", "--cm", "0.6", "--betam", "0.5", "--ch",
+                                  "0.07", "--che", "0.25", "--clamp"});
+    QCOMPARE(clamped["parameters"].toObject()["cm"].toDouble(), 0.5);
+
+    const auto c = runJson({"model", "color", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                            "--che", "0.25", "--illuminant", "D65", "--camera", "canon-eos-200d"});
+    for (const char* key : {"xyz", "lab", "srgb", "camera_rgb"})
+      QVERIFY2(c[key].toArray().size() == 3, key);
+
+    // Jensen et al. 2001 Table 1, Skin1 red: R_d 0.44.
+    const auto d = runJson({"model", "diffusion", "--sigma-a", "0.032", "--sigma-s-prime", "0.74",
+                            "--eta-top", "1.3"});
+    QVERIFY(std::abs(num(d["R_total"]) - 0.44) < 0.01);
+    const auto slab = runJson({"model", "diffusion", "--sigma-a", "0.1", "--sigma-s-prime", "5",
+                               "--thickness", "0.1", "--poles", "12"});
+    QVERIFY(slab["thin_slab_clamped"].toBool());
+    QCOMPARE(slab["pole_pairs"].toInt(), 12);
+    QVERIFY(num(slab["T_total"]) >= 0 && num(slab["R_total"]) >= 0);
+    const Run badPoles = run({"model", "diffusion", "--sigma-a", "0.1", "--sigma-s-prime", "5",
+                              "--thickness", "0.1", "--poles", "-3", "--json"});
+    QCOMPARE(badPoles.exitCode, 2);
+
+    const auto p = runJson({"model", "profile", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                            "--che", "0.25", "--r-max", "2", "--samples", "5", "--wavelength",
+                            "650", "--q-samples", "2048"});
+    QCOMPARE(p["R"].toArray().size(), 5);
+    QVERIFY(num(p["R"].toArray()[0]) > num(p["R"].toArray()[4]));
+    const auto rgb = runJson({"model", "profile", "--cm", "0.0135", "--betam", "0.5", "--ch",
+                              "0.07", "--che", "0.25", "--r-max", "1", "--samples", "3",
+                              "--illuminant", "D65", "--q-samples", "1024"});
+    QCOMPARE(rgb["R"].toArray()[0].toArray().size(), 3);
+    const Run offGrid =
+        run({"model", "profile", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07", "--che",
+             "0.25", "--r-max", "1", "--samples", "3", "--wavelength", "652", "--json"});
+    QCOMPARE(offGrid.exitCode, 1);
+    QVERIFY(offGrid.err.contains("652"));
+
+    const auto g = runJson(
+        {"model", "gamut", "--illuminant", "D65", "--reference", "colorchecker-ohta:dark_skin"});
+    QCOMPARE(g["matches"].toArray().size(), 1);
+    QVERIFY(g.contains("coverage"));
+  }
+
+  void lutCommands() {
+    QTemporaryDir dir;
+    const QString file = dir.filePath("d65.skinlut");
+    const auto b =
+        runJson({"lut", "build", "--condition", "D65", "--bins", "16,3,16,2", "-o", file});
+    QCOMPARE(b["entries"].toInt(), 16 * 3 * 16 * 2);
+    const auto info = runJson({"lut", "info", file});
+    QCOMPARE(info["condition"].toString(), QString("D65"));
+    QCOMPARE(info["features"].toArray().size(), 3);
+    QVERIFY(info["hashes"].toObject().contains("model_config"));
+    QVERIFY(!info.contains("axes"));
+    QVERIFY(runJson({"lut", "info", file, "--axes"}).contains("axes"));
+    QFile f(file);
+    QVERIFY(f.open(QIODevice::ReadWrite));
+    f.seek(f.size() - 4);
+    f.write("oops");
+    f.close();
+    const Run bad = run({"lut", "info", file, "--json"});
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY2(bad.err.contains("checksum") && bad.err.contains(file.toUtf8()), bad.err.constData());
+    const Run noDir = run({"lut", "build", "--condition", "D65", "--bins", "16,3,16,2", "-o",
+                           dir.filePath("missing/x.skinlut"), "--json"});
+    QCOMPARE(noDir.exitCode, 1);
+    QVERIFY(noDir.err.contains("missing"));
+    const Run badCondition = run({"lut", "build", "--condition", "D66", "-o", file, "--json"});
+    QCOMPARE(badCondition.exitCode, 1);
   }
 
   void benchQuick() {

@@ -109,9 +109,11 @@ SlabTotals multipoleTotalsBySummation(const Medium& m, double d, double aEntry, 
   const double sigmaTr = std::sqrt(3.0 * std::max(0.0, m.sigmaA) * std::max(0.0, m.sigmaTPrime()));
   PoleOptions explicitOpt = opt;
   if (explicitOpt.mode == PoleMode::Infinite) explicitOpt.mode = PoleMode::Adaptive;
+  // σa = 0 needs no pole count (and any finite count would give R = 1, T = 0).
+  if (m.sigmaA == 0.0) explicitOpt = {PoleMode::Fixed, 0, 0, 0};
   const Poles p = placePoles(m, d, aEntry, aExit, explicitOpt, sigmaTr, diag);
   const double alpha = m.albedo();
-  if (m.sigmaA == 0.0 && opt.mode != PoleMode::Fixed) {
+  if (m.sigmaA == 0.0) {
     // No absorption: the fluence between the extrapolated boundaries is piecewise linear and the
     // flux splits by distance; the pole series would need infinitely many terms.
     if (diag) diag->noAbsorptionLimit = true;

@@ -84,7 +84,7 @@ nlohmann::json SkinModelConfig::toJson() const {
 
 SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) fail(source, ": a model configuration must be a JSON object");
-  if (j.value("format", "") != "skinstudio-model-config")
+  if (!j.contains("format") || j["format"] != "skinstudio-model-config")
     fail(source, ": key 'format' must be \"skinstudio-model-config\"");
   if (!j.contains("version") || !j["version"].is_number_integer() ||
       j["version"].get<int>() != kConfigVersion)
@@ -106,7 +106,11 @@ SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::st
   if (j.contains(pointer("layers.combination"))) {
     const auto& v = j.at(pointer("layers.combination"));
     if (!v.is_string()) fail(source, ": key 'layers.combination' must be a string");
-    c.combination = parseLayerCombination(v.get<std::string>());
+    try {
+      c.combination = parseLayerCombination(v.get<std::string>());
+    } catch (const Error& e) {
+      fail(source, ": key 'layers.combination': ", e.what());
+    }
   }
   if (j.contains(pointer("layers.entrance_fresnel"))) {
     const auto& v = j.at(pointer("layers.entrance_fresnel"));
@@ -131,13 +135,23 @@ SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::st
   const nlohmann::json flat = j.flatten();  // kept alive: items() only references it
   for (const auto& [flatKey, value] : flat.items()) {
     (void)value;
-    if (!known.contains(nlohmann::json::json_pointer(flatKey))) {
+    const nlohmann::json::json_pointer ptr(flatKey);
+    if (known.contains(ptr) && known.at(ptr).is_object()) {
+      std::string dotted = flatKey.substr(1);
+      std::replace(dotted.begin(), dotted.end(), '/', '.');
+      fail(source, ": key '", dotted, "' must be an object");
+    }
+    if (!known.contains(ptr)) {
       std::string dotted = flatKey.substr(1);
       std::replace(dotted.begin(), dotted.end(), '/', '.');
       fail(source, ": unknown key '", dotted, "'");
     }
   }
-  c.validate();
+  try {
+    c.validate();
+  } catch (const Error& e) {
+    fail(source, ": ", e.what());
+  }
   return c;
 }
 
@@ -187,9 +201,10 @@ void SkinModelConfig::validate() const {
   if (poleTolerance >= 1) fail("model configuration: 'diffusion.pole_tolerance' must be below 1");
   auto range = [](const ParameterRange& r, const char* name, double lo, double hi) {
     if (!(r.min >= lo && r.max <= hi && r.min < r.max))
-      fail("model configuration: range of ", name, " [", r.min, ", ", r.max, "] must lie in [", lo,
-           ", ", hi, "] with min < max");
+      fail("model configuration: 'ranges.", name, "_min' and 'ranges.", name, "_max' [", r.min,
+           ", ", r.max, "] must lie in [", lo, ", ", hi, "] with min < max");
   };
+
   range(cm, "cm", 0.0, 1.0);
   range(betam, "betam", 0.0, 1.0);
   range(ch, "ch", 0.0, 1.0);

@@ -33,7 +33,9 @@ struct SkinModelConfig {
   double dermisScattering = 0.5;
   double epidermisThicknessMm = 0.33;  // Gitlina §3 (JSB10 uses 0.25)
   double etaEpidermis = 1.4, etaDermis = 1.4, etaOutside = 1.0;
-  LayerCombination combination = LayerCombination::Directional;
+  // DJ05's printed (symmetric) form is the default: it reaches measured light skin, the
+  // directional form does not (docs/model.md "Gamut against real skin").
+  LayerCombination combination = LayerCombination::SymmetricDj05;
   // Multiply the albedo by the normal-incidence entrance transmittance 1 - F(0) (cross-polarised
   // capture removes the surface specular; whether the entrance loss remains is open, §9.5).
   bool entranceFresnel = false;
