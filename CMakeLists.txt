@@ -24,6 +24,11 @@ endif()
 add_library(skin_project_options INTERFACE)
 target_compile_options(skin_project_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                                       -Wnon-virtual-dtor -Wconversion-null)
+# GCC 12 reports false -Wrestrict errors inside libstdc++ for std::string concatenation at -O2
+# and above (GCC bug 105329); the warning stays on for other compilers.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(skin_project_options INTERFACE -Wno-restrict)
+endif()
 if(SKIN_WARNINGS_AS_ERRORS)
   target_compile_options(skin_project_options INTERFACE -Werror)
 endif()

@@ -268,6 +268,17 @@ class CliTest : public QObject {
     for (const char* key : {"xyz", "lab", "srgb", "camera_rgb"})
       QVERIFY2(c[key].toArray().size() == 3, key);
 
+    const auto mix = runJson({"model", "color", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                              "--che", "0.25", "--led-mix", "W57=1,Blue=0.5"});
+    QVERIFY(num(mix["white"].toArray()[2]) > num(c["white"].toArray()[2]));  // bluer white
+    QCOMPARE(run({"model", "color", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07", "--che",
+                  "0.25", "--led-mix", "UV=1", "--json"})
+                 .exitCode,
+             1);
+    QCOMPARE(run({"model", "color", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07", "--che",
+                  "0.25", "--json"})
+                 .exitCode,
+             2);
     // Jensen et al. 2001 Table 1, Skin1 red: R_d 0.44.
     const auto d = runJson({"model", "diffusion", "--sigma-a", "0.032", "--sigma-s-prime", "0.74",
                             "--eta-top", "1.3"});
@@ -326,6 +337,14 @@ class CliTest : public QObject {
                            dir.filePath("missing/x.skinlut"), "--json"});
     QCOMPARE(noDir.exitCode, 1);
     QVERIFY(noDir.err.contains("missing"));
+    // --cache builds into the user cache once, then reuses it.
+    qputenv("XDG_CACHE_HOME", dir.path().toUtf8());
+    const auto c1 = runJson({"lut", "build", "--condition", "A", "--bins", "16,3,16,2", "--cache"});
+    const auto c2 = runJson({"lut", "build", "--condition", "A", "--bins", "16,3,16,2", "--cache"});
+    qunsetenv("XDG_CACHE_HOME");
+    QVERIFY(c1["file"].toString().startsWith(dir.path()));
+    QCOMPARE(c1["file"].toString(), c2["file"].toString());
+    QVERIFY(QFile::exists(c1["file"].toString()));
     const Run badCondition = run({"lut", "build", "--condition", "D66", "-o", file, "--json"});
     QCOMPARE(badCondition.exitCode, 1);
   }

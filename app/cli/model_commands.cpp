@@ -69,7 +69,11 @@ nlohmann::json runColor(const Args& args) {
   const SkinModel model = modelFrom(args);
   const SkinParameters p = parametersFrom(args, model);
   const WavelengthGrid& grid = model.grid();
-  const Spectrum illuminant = loadIlluminant(args.value("illuminant"), grid);
+  if (args.get("illuminant").has_value() == args.get("led-mix").has_value())
+    throw UsageError("give exactly one of --illuminant and --led-mix");
+  const Spectrum illuminant =
+      args.get("led-mix") ? rigFrom(args).mixSpectrum(parseLedWeights(args.value("led-mix")), grid)
+                          : loadIlluminant(args.value("illuminant"), grid);
   const Colorimeter colorimeter(loadObserver(args.value("observer"), grid), illuminant);
   const auto r = model.reflectance(p);
   const Vec3 xyz = colorimeter.xyz(r);
@@ -223,14 +227,25 @@ nlohmann::json runLutBuild(const Args& args) {
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();
+  if (args.get("output").has_value() == args.has("cache"))
+    throw UsageError("give exactly one of -o FILE and --cache");
   const auto t0 = std::chrono::steady_clock::now();
-  const Lut lut = buildLut(model, condition, options, ctx);
+  std::filesystem::path file;
+  Lut lut;
+  if (args.has("cache")) {
+    lut = cachedLut(
+        model, condition, options, ctx,
+        [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; }, &file);
+  } else {
+    lut = buildLut(model, condition, options, ctx);
+    file = args.value("output");
+    lut.save(file);
+  }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  lut.save(args.value("output"));
   nlohmann::json info = lut.info();
   info.erase("axes");
-  info["file"] = args.value("output");
+  info["file"] = file.string();
   info["seconds"] = seconds;
   return info;
 }
@@ -281,6 +296,8 @@ std::vector<Command> modelCommands() {
        "XYZ on the Y = 100 scale, Lab against the illuminant's white, sRGB after adapting "
        "that white to D65 with --cat.",
        withParameters({{"illuminant", "NAME|FILE", "illuminant", ""},
+                       {"led-mix", "LED=W,...", "the rig's LEDs mixed, e.g. W57=1,Blue=0.5", ""},
+                       {"rig", "FILE", "rig profile for --led-mix (default: the shipped one)", ""},
                        {"observer", "2|10|FILE", "standard observer", "2"},
                        {"camera", "NAME|FILE", "camera sensitivities", ""},
                        {"cat", "NAME", "adaptation to D65 for sRGB", "bianco-2010"}}),
@@ -355,7 +372,8 @@ std::vector<Command> modelCommands() {
                   {"spectra", "", "also store the full spectrum of every entry", ""},
                   {"config", "FILE", "model configuration JSON", ""},
                   {"grid", "START:END:STEP", "working wavelength grid in nm", "380:780:5"},
-                  {"output", "FILE", "LUT file to write", "", 'o'}},
+                  {"output", "FILE", "LUT file to write", "", 'o'},
+                  {"cache", "", "build into (or reuse from) the user LUT cache instead of -o", ""}},
                  0,
                  0,
                  runLutBuild,

@@ -390,7 +390,8 @@ std::filesystem::path lutCacheDirectory() {
 }
 
 Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
-              const JobContext& ctx, const std::function<void(const std::string&)>& log) {
+              const JobContext& ctx, const std::function<void(const std::string&)>& log,
+              std::filesystem::path* cacheFile) {
   nlohmann::json key = {{"condition", condition.name},
                         {"hashes", condition.hashes},
                         {"model_config", model.config().hash()},
@@ -405,6 +406,7 @@ Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBu
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
   const std::filesystem::path dir = lutCacheDirectory();
   const std::filesystem::path file = dir / (safeName + "-" + digest + ".skinlut");
+  if (cacheFile) *cacheFile = file;
   std::error_code ec;
   if (std::filesystem::exists(file, ec)) {
     try {

@@ -101,7 +101,9 @@ Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBui
 std::filesystem::path lutCacheDirectory();
 // Loads the cached LUT whose hashes match, or builds and caches it. A corrupt or mismatched
 // cache file is reported through `log` and rebuilt, never used.
+// `file`, when given, receives the cache file's path.
 Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
-              const JobContext& ctx = {}, const std::function<void(const std::string&)>& log = {});
+              const JobContext& ctx = {}, const std::function<void(const std::string&)>& log = {},
+              std::filesystem::path* file = nullptr);
 
 }  // namespace skin

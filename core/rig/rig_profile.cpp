@@ -160,12 +160,39 @@ std::map<std::string, double> RigProfile::broadbandWeights(const WavelengthGrid&
   return out;
 }
 
-Spectrum RigProfile::broadbandSpectrum(const WavelengthGrid& grid) const {
-  Spectrum out{broadband == "W57" ? "W57" : "D65 metamer", grid,
-               std::vector<double>(grid.size(), 0.0)};
-  for (const auto& [led, w] : broadbandWeights(grid)) {
+Spectrum RigProfile::mixSpectrum(const std::map<std::string, double>& weights,
+                                 const WavelengthGrid& grid) const {
+  if (weights.empty()) fail("an LED mix needs at least one LED weight");
+  Spectrum out{"", grid, std::vector<double>(grid.size(), 0.0)};
+  for (const auto& [led, w] : weights) {
+    if (!std::isfinite(w) || w < 0)
+      fail("LED weight for ", led, " must be finite and >= 0, got ", w);
     const Spectrum s = ledSpectrum(led, grid);
     for (std::size_t i = 0; i < grid.size(); ++i) out.values[i] += w * s.values[i];
+    out.name += (out.name.empty() ? "" : "+") + concat(led, "*", w);
+  }
+  return out;
+}
+
+Spectrum RigProfile::broadbandSpectrum(const WavelengthGrid& grid) const {
+  Spectrum out = mixSpectrum(broadbandWeights(grid), grid);
+  out.name = broadband == "W57" ? "W57" : "D65 metamer";
+  return out;
+}
+
+std::map<std::string, double> parseLedWeights(std::string_view text) {
+  std::map<std::string, double> out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string_view item = text.substr(pos, comma - pos);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string_view::npos || eq == 0)
+      fail("LED weights '", text, "': expected NAME=WEIGHT[,NAME=WEIGHT...], got '", item, "'");
+    const double w = number(item.substr(eq + 1), concat("LED weight for ", item.substr(0, eq)));
+    if (w < 0) fail("LED weight for ", item.substr(0, eq), " must be >= 0, got ", w);
+    out[std::string(item.substr(0, eq))] = w;
+    pos = comma + 1;
   }
   return out;
 }

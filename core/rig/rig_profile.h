@@ -45,7 +45,13 @@ struct RigProfile {
   std::map<std::string, double> broadbandWeights(const WavelengthGrid& grid = {}) const;
   Spectrum broadbandSpectrum(const WavelengthGrid& grid = {}) const;
   Spectrum blueSpectrum(const WavelengthGrid& grid = {}) const { return ledSpectrum("Blue", grid); }
+  // Σ w_k · LED_k for LED weights such as {"W57": 1, "Blue": 0.5}.
+  Spectrum mixSpectrum(const std::map<std::string, double>& weights,
+                       const WavelengthGrid& grid = {}) const;
 };
+
+// "W57=1,Blue=0.5" → {"W57": 1, "Blue": 0.5}; weights must be finite and ≥ 0.
+std::map<std::string, double> parseLedWeights(std::string_view text);
 
 // Ohno (2005) single-LED model, S = (g + 2 g⁵)/3 with g = exp(-((λ-λ0)/w)²) and w = 1.0848·FWHM
 // so that the FWHM is the datasheet's (shared/data/SOURCES.md, "Parametric LED model").
