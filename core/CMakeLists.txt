@@ -18,12 +18,21 @@ add_library(skin_core STATIC
     rig/rig_profile.cpp
     lut/lut.cpp
     lut/gamut.cpp
+    io/image_io.cpp
+    io/map_bundle.cpp
+    fit/lut_search.cpp
+    fit/pixels.cpp
+    fit/isolation.cpp
+    fit/fit.cpp
+    fit/maps_ops.cpp
+    fit/antera.cpp
+    sim/capture.cpp
     bench/bench.cpp
     bench/color_cases.cpp
     bench/model_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core
-    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json ${OpenCV_LIBS} OpenImageIO::OpenImageIO
+    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json nanoflann::nanoflann ${OpenCV_LIBS} OpenImageIO::OpenImageIO
            Threads::Threads
     PRIVATE skin_resources skin_project_options)

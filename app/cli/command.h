@@ -67,6 +67,7 @@ std::vector<Command> colorCommands();
 std::vector<Command> spectrumCommands();
 std::vector<Command> benchCommands();
 std::vector<Command> modelCommands();
+std::vector<Command> fitCommands();
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

@@ -108,29 +108,22 @@ LutCondition makeLutCondition(const std::string& name, const RigProfile& rig,
     return colorimeter;
   };
   if (name == "led-sphere") {
-    const Spectrum broadband = rig.broadbandSpectrum(grid);
-    auto colorimeter = labCondition(broadband);
-    const Spectrum blue = rig.blueSpectrum(grid);
-    auto camera = std::make_shared<CameraModel>(CameraModel::load(rig.camera, grid));
-    // Blue albedo: the camera's blue response under the blue LED relative to the perfect white.
-    auto blueWeights = std::make_shared<std::vector<double>>(grid.size());
-    double white = 0;
-    for (std::size_t i = 0; i < grid.size(); ++i) white += camera->css[2][i] * blue.values[i];
-    if (!(white > 0)) fail(rig.camera, ": the blue channel sees nothing of the blue LED");
-    for (std::size_t i = 0; i < grid.size(); ++i)
-      (*blueWeights)[i] = camera->css[2][i] * blue.values[i] / white;
-    cond.features.push_back("blue");
+    // Camera-referred: the same transform the fit applies to photographs (RigColorimetry).
+    auto rc = std::make_shared<RigColorimetry>(rigColorimetry(rig, grid));
+    cond.features = {"L", "a", "b", "blue"};
     cond.hashes["rig"] = rig.hash();
+    cond.details["illuminant"] = rc->broadband.name;
+    cond.details["white"] = {rc->white[0], rc->white[1], rc->white[2]};
     cond.details["broadband_weights"] = rig.broadbandWeights(grid);
     cond.details["camera"] = rig.camera;
-    cond.evaluate = [colorimeter, blueWeights](std::span<const double> r, std::span<float> out) {
-      const Vec3 lab = xyzToLab(colorimeter->xyz(r), colorimeter->white());
-      double b = 0;
-      for (std::size_t i = 0; i < r.size(); ++i) b += (*blueWeights)[i] * r[i];
+    cond.details["colour"] =
+        "camera RGB under the broadband light -> chart-fitted XYZ matrix -> CIELAB";
+    cond.evaluate = [rc](std::span<const double> r, std::span<float> out) {
+      const Vec3 lab = rc->lab(r);
       out[0] = static_cast<float>(lab[0]);
       out[1] = static_cast<float>(lab[1]);
       out[2] = static_cast<float>(lab[2]);
-      out[3] = static_cast<float>(b);
+      out[3] = static_cast<float>(rc->blueAlbedo(r));
     };
     return cond;
   }

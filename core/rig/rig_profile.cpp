@@ -5,8 +5,10 @@
 #include <charconv>
 #include <cmath>
 
+#include "core/color/camera.h"
 #include "core/color/cct.h"
 #include "core/color/colorimetry.h"
+#include "core/spectral/registry.h"
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -178,6 +180,51 @@ Spectrum RigProfile::broadbandSpectrum(const WavelengthGrid& grid) const {
   Spectrum out = mixSpectrum(broadbandWeights(grid), grid);
   out.name = broadband == "W57" ? "W57" : "D65 metamer";
   return out;
+}
+
+RigColorimetry rigColorimetry(const RigProfile& rig, const WavelengthGrid& grid) {
+  RigColorimetry rc;
+  rc.broadband = rig.broadbandSpectrum(grid);
+  const CameraModel camera = CameraModel::load(rig.camera, grid);
+  const Spectrum blue = rig.blueSpectrum(grid);
+  const auto n = static_cast<Eigen::Index>(grid.size());
+  double green = 0, blueB = 0;
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    green += camera.css[1][i] * rc.broadband.values[i];
+    blueB += camera.css[2][i] * blue.values[i];
+  }
+  if (!(green > 0) || !(blueB > 0))
+    fail(rig.camera, ": the camera sees nothing of the rig's lights");
+  rc.camera.resize(3, n);
+  rc.blue.resize(grid.size());
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    for (int c = 0; c < 3; ++c)
+      rc.camera(c, static_cast<Eigen::Index>(i)) =
+          camera.css[c][i] * rc.broadband.values[i] / green;
+    rc.blue[i] = camera.css[2][i] * blue.values[i] / blueB;
+  }
+  rc.blueWhite = blueB / green;
+  const Colorimeter colorimeter(loadObserver("2", grid), rc.broadband);
+  std::vector<Vec3> rgb, xyz;
+  for (const auto& patch : resampleAll(loadBuiltin("colorchecker-ohta"), grid)) {
+    rgb.push_back(rc.camera * Eigen::Map<const Eigen::VectorXd>(patch.values.data(), n));
+    xyz.push_back(colorimeter.xyz(patch.values));
+  }
+  rc.cameraToXyz = fitRgbToXyzMatrix(rgb, xyz);
+  rc.white = rc.cameraToXyz * rc.camera.rowwise().sum();
+  return rc;
+}
+
+Vec3 RigColorimetry::lab(std::span<const double> r) const {
+  const Vec3 rgb =
+      camera * Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size()));
+  return xyzToLab(cameraToXyz * rgb, white);
+}
+
+double RigColorimetry::blueAlbedo(std::span<const double> r) const {
+  double b = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) b += blue[i] * r[i];
+  return b;
 }
 
 std::map<std::string, double> parseLedWeights(std::string_view text) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string>
 
 #include "core/color/conversions.h"
@@ -49,6 +50,23 @@ struct RigProfile {
   Spectrum mixSpectrum(const std::map<std::string, double>& weights,
                        const WavelengthGrid& grid = {}) const;
 };
+
+// What the fit and the LED-sphere LUT share, so that photographs and LUT entries go through one
+// transform: the camera's linear RGB under the broadband light (perfect white's green = 1),
+// mapped to XYZ (Y = 100) by a least-squares matrix fitted on the 24 ColorChecker patches
+// (numerics.md §0.7), CIELAB against the mapped perfect white; and the camera-blue albedo under
+// the blue LED.
+struct RigColorimetry {
+  Spectrum broadband;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> camera;  // per-wavelength weights of linear camera RGB
+  Mat3 cameraToXyz;
+  Vec3 white;                // cameraToXyz · (camera RGB of the perfect white)
+  std::vector<double> blue;  // weights of the blue albedo (1 for the perfect white)
+  double blueWhite = 0;      // blue-LED camera blue of the perfect white, in broadband units
+  Vec3 lab(std::span<const double> reflectance) const;
+  double blueAlbedo(std::span<const double> reflectance) const;
+};
+RigColorimetry rigColorimetry(const RigProfile& rig, const WavelengthGrid& grid = {});
 
 // "W57=1,Blue=0.5" → {"W57": 1, "Blue": 0.5}; weights must be finite and ≥ 0.
 std::map<std::string, double> parseLedWeights(std::string_view text);

@@ -1,0 +1,436 @@
+// skinstudio isolate | fit | antera import | edit | reconstruct | compare
+#include <iostream>
+#include <sstream>
+
+#include "app/cli/command.h"
+#include "app/cli/progress.h"
+#include "core/fit/antera.h"
+#include "core/fit/isolation.h"
+#include "core/fit/maps_ops.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin::cli {
+namespace {
+
+const Option kRig{"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""};
+const Option kConfig{"config", "FILE", "model configuration JSON (docs/model.md)", ""};
+const Option kOutput{"output", "FILE", "file to write", "", 'o'};
+
+RigProfile rigOf(const Args& a) {
+  return a.get("rig") ? RigProfile::load(*a.get("rig")) : RigProfile{};
+}
+SkinModel modelOf(const Args& a) {
+  return SkinModel(a.get("config") ? SkinModelConfig::load(*a.get("config")) : SkinModelConfig{});
+}
+
+// The LUT for a condition: --lut FILE (checked against the model), or the cached default.
+Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
+           const std::string& condition, nlohmann::json& provenance) {
+  if (auto f = a.get("lut")) {
+    Lut lut = Lut::load(*f);
+    if (lut.condition != condition)
+      fail(*f, ": LUT condition is '", lut.condition, "', this needs '", condition, "'");
+    if (lut.hashes.value("model_config", "") != model.config().hash())
+      fail(*f, ": the LUT was built for another model configuration");
+    provenance = {{"file", *f}, {"sha256", sha256File(*f)}};
+    return lut;
+  }
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  std::filesystem::path file;
+  Lut lut = cachedLut(
+      model, makeLutCondition(condition, rig, model.grid()), {}, ctx,
+      [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; }, &file);
+  provenance = {{"file", file.string()}, {"cached", true}};
+  return lut;
+}
+
+std::unique_ptr<Image> optionalImage(const Args& a, const char* option) {
+  if (auto f = a.get(option)) return std::make_unique<Image>(readImage(*f));
+  return nullptr;
+}
+
+void refuseSame(const std::filesystem::path& in, const std::filesystem::path& out) {
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(in, out, ec))
+    fail(out.string(), ": refusing to overwrite the input; write the result to a new file");
+}
+
+nlohmann::json statsJson(const FitStats& s, std::size_t pixels) {
+  return {{"pixels", pixels},
+          {"fitted", s.counts.fitted},
+          {"masked",
+           {{"total", s.counts.masked()},
+            {"user", s.counts.userMasked},
+            {"saturated", s.counts.saturated},
+            {"black", s.counts.black},
+            {"non_finite", s.counts.nonFinite},
+            {"other_shot", s.counts.otherShot}}},
+          {"negative_blue_clamped", s.negativeBlueClamped},
+          {"residual_delta_e00",
+           {{"median", s.residualMedian}, {"p95", s.residualP95}, {"max", s.residualMax}}},
+          {"seconds", s.seconds}};
+}
+
+std::string statsText(const nlohmann::json& r) {
+  std::ostringstream o;
+  o << r.value("output", std::string()) << ": fitted " << r["fitted"] << " of " << r["pixels"]
+    << " pixels (masked " << r["masked"]["total"] << "), residual dE00 median "
+    << formatNumber(r["residual_delta_e00"]["median"].get<double>(), 3) << ", p95 "
+    << formatNumber(r["residual_delta_e00"]["p95"].get<double>(), 3) << ", max "
+    << formatNumber(r["residual_delta_e00"]["max"].get<double>(), 3) << ", "
+    << formatNumber(r["seconds"].get<double>(), 3) << " s\n";
+  return o.str();
+}
+
+PixelOptions pixelOptions(const Args& a) {
+  PixelOptions p;
+  p.encoding = parseInputEncoding(a.value("input-encoding"));
+  p.whiteLevel = a.number("white-level");
+  p.saturation = a.number("saturation");
+  return p;
+}
+
+nlohmann::json runIsolate(const Args& a) {
+  const RigProfile rig = rigOf(a);
+  const Image bb = readImage(a.value("broadband")), mix = readImage(a.value("blue-mix"));
+  const PixelOptions p = pixelOptions(a);
+  auto linear = [&](const Image& img, const char* name) {
+    const DecodedImage d = decodeImage(img, p, rig.gamma, nullptr, name);
+    Image out;
+    out.width = d.width;
+    out.height = d.height;
+    out.channels = 3;
+    out.channelNames = {"R", "G", "B"};
+    out.pixels.resize(d.rgb.size() * 3);
+    for (std::size_t i = 0; i < d.rgb.size(); ++i)
+      for (int c = 0; c < 3; ++c)
+        out.pixels[i * 3 + static_cast<std::size_t>(c)] =
+            d.mask[i] || d.rgb[i].squaredNorm() > 0 ? static_cast<float>(d.rgb[i][c] * p.whiteLevel)
+                                                    : img.at(i, c);
+    return out;
+  };
+  const IsolationResult r = isolateBlue(linear(bb, "broadband shot"),
+                                        linear(mix, "broadband+blue shot"), rig.blueMixDelta);
+  Image blue = r.blue;
+  blue.attributes["skinstudio:metadata"] = nlohmann::json{
+      {"format", "skinstudio-blue-isolation"},
+      {"version", 1},
+      {"delta", rig.blueMixDelta},
+      {"rig_sha256", rig.hash()},
+      {"inputs_sha256",
+       {{a.value("broadband"), sha256File(a.value("broadband"))},
+        {a.value("blue-mix"),
+         sha256File(a.value("blue-mix"))}}}}.dump();
+  writeImage(a.value("output"), blue);
+  return {{"output", a.value("output")},
+          {"negative_clamped", r.negativeClamped},
+          {"shift_px", {r.shiftX, r.shiftY}},
+          {"delta", rig.blueMixDelta}};
+}
+
+nlohmann::json runFit(const Args& a) {
+  const SkinModel model = modelOf(a);
+  const RigProfile rig = rigOf(a);
+  FitOptions o;
+  o.mode = parseFitMode(a.value("mode"));
+  o.method = parseFitMethod(a.value("method"));
+  o.search = parseSearchMethod(a.value("search"));
+  o.pixels = pixelOptions(a);
+  o.blueWeight = a.number("blue-weight");
+  if (auto il = a.get("illuminant")) o.illuminant = *il;
+  if (o.mode == FitMode::Joint && !a.get("blue-mix"))
+    throw UsageError("--mode joint needs --blue-mix (or use --mode broadband)");
+  const Image broadband = readImage(a.value("broadband"));
+  const auto mix = o.mode == FitMode::Joint ? optionalImage(a, "blue-mix") : nullptr;
+  const auto mask = optionalImage(a, "mask");
+  nlohmann::json lutInfo;
+  const Lut lut = lutFor(a, model, rig, requiredLutCondition(o), lutInfo);
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  FitResult r = fitImages(model, rig, lut, broadband, mix.get(), mask.get(), o, ctx);
+  nlohmann::json inputs = {{a.value("broadband"), sha256File(a.value("broadband"))}};
+  if (mix) inputs[a.value("blue-mix")] = sha256File(a.value("blue-mix"));
+  if (mask) inputs[a.value("mask")] = sha256File(a.value("mask"));
+  r.maps.metadata["inputs_sha256"] = inputs;
+  r.maps.metadata["lut"]["source"] = lutInfo;
+  writeMapBundle(a.value("output"), r.maps);
+  nlohmann::json out = statsJson(r.stats, broadband.pixelCount());
+  out["output"] = a.value("output");
+  out["mode"] = a.value("mode");
+  out["method"] = a.value("method");
+  return out;
+}
+
+nlohmann::json runAntera(const Args& a) {
+  const SkinModel model = modelOf(a);
+  const RigProfile rig = rigOf(a);
+  AnteraInputs in;
+  if (auto d = a.get("dir")) in = findAnteraFiles(*d);
+  if (auto f = a.get("albedo")) in.albedo = *f;
+  if (auto f = a.get("pigmentation")) in.pigmentation.path = *f;
+  if (auto f = a.get("redness")) in.redness.path = *f;
+  if (auto f = a.get("height")) in.height = *f;
+  if (in.albedo.empty() || in.pigmentation.path.empty() || in.redness.path.empty())
+    throw UsageError("give --albedo, --pigmentation and --redness, or --dir D");
+  auto range = [](const std::string& text, ScalarMapSpec& s) {
+    const auto comma = text.find(',');
+    if (comma == std::string::npos) throw UsageError("map range '" + text + "': expected MIN,MAX");
+    s.min = std::stod(text.substr(0, comma));
+    s.max = std::stod(text.substr(comma + 1));
+  };
+  in.pigmentation.colormap = a.value("pigmentation-colormap");
+  in.redness.colormap = a.value("redness-colormap");
+  range(a.value("pigmentation-range"), in.pigmentation);
+  range(a.value("redness-range"), in.redness);
+  in.pitchMm = a.number("pitch");
+  in.heightScale = a.number("height-scale");
+  in.albedoEncoding = parseInputEncoding(a.value("albedo-encoding"));
+  nlohmann::json lutInfo;
+  const Lut lut = lutFor(a, model, rig, rig.anteraIlluminant, lutInfo);
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  AnteraResult r = importAntera(model, rig, lut, in, parseAnteraMode(a.value("mode")), ctx);
+  r.maps.metadata["lut"]["source"] = lutInfo;
+  writeMapBundle(a.value("output"), r.maps);
+  nlohmann::json out = statsJson(r.stats, static_cast<std::size_t>(r.maps.pixelCount()));
+  out["output"] = a.value("output");
+  out["mode"] = a.value("mode");
+  out["pixel_pitch_mm"] = in.pitchMm;
+  if (a.value("mode") == "augmented")
+    out["remap"] = {{"cm", {{"scale", r.cm.scale}, {"offset", r.cm.offset}}},
+                    {"ch", {{"scale", r.ch.scale}, {"offset", r.ch.offset}}}};
+  if (auto region = a.get("region")) {
+    int x, y, w, h;
+    if (std::sscanf(region->c_str(), "%d,%d,%d,%d", &x, &y, &w, &h) != 4)
+      throw UsageError("--region: expected X,Y,W,H in pixels");
+    nlohmann::json stats = nlohmann::json::object();
+    for (const char* ch : {"Cm", "Ch", "pigmentation", "redness"}) {
+      if (!r.maps.channels.count(ch)) continue;
+      const RegionStats s = regionStats(r.maps, ch, x, y, w, h);
+      stats[ch] = {{"pixels", s.pixels},    {"average", s.mean},
+                   {"variation", s.stddev}, {"relative_variation", s.relativeVariation},
+                   {"min", s.min},          {"max", s.max}};
+    }
+    out["region"] = stats;
+  }
+  return out;
+}
+
+nlohmann::json runEdit(const Args& a) {
+  const std::string in = a.positional()[0];
+  refuseSame(in, a.value("output"));
+  const MapBundle maps = readMapBundle(in);
+  SkinModelConfig config =
+      maps.metadata.contains("model_config")
+          ? SkinModelConfig::fromJson(maps.metadata["model_config"], in + " (model_config)")
+          : SkinModelConfig{};
+  const EditStrengths s{a.number("tan"), a.number("drain"), a.number("flush")};
+  MapBundle out = editMaps(maps, s, config);
+  out.metadata["edited_from"] = {{in, sha256File(in)}};
+  writeMapBundle(a.value("output"), out);
+  return {{"output", a.value("output")}, {"tan", s.tan}, {"drain", s.drain}, {"flush", s.flush}};
+}
+
+nlohmann::json runReconstruct(const Args& a) {
+  const std::string in = a.positional()[0];
+  const MapBundle maps = readMapBundle(in);
+  const SkinModelConfig config =
+      maps.metadata.contains("model_config")
+          ? SkinModelConfig::fromJson(maps.metadata["model_config"], in + " (model_config)")
+          : SkinModelConfig{};
+  const SkinModel model(config);
+  const RigProfile rig = rigOf(a);
+  const Spectrum light = resolveLight(a.value("illuminant"), rig, model.grid());
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  Image img = reconstructAlbedo(model, maps, light, rig.cat, ctx);
+  const std::filesystem::path out = a.value("output");
+  std::string ext = out.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  img.attributes["skinstudio:metadata"] = nlohmann::json{
+      {"format", "skinstudio-reconstruction"},
+      {"version", 1},
+      {"light", light.name},
+      {"maps_sha256", sha256File(in)},
+      {"encoding", ext == ".exr" ? "linear-srgb"
+                                 : "srgb"}}.dump();
+  if (ext == ".exr")
+    writeImage(out, img, PixelFormat::Float32);
+  else if (ext == ".png" || ext == ".jpg" || ext == ".jpeg")
+    writeImage(out, encodeForDisplay(img), PixelFormat::UInt8);
+  else if (ext == ".tif" || ext == ".tiff")
+    writeImage(out, encodeForDisplay(img), PixelFormat::UInt16);
+  else
+    fail(out.string(), ": unsupported output type (use .exr, .png, .jpg or .tif)");
+  return {{"output", out.string()},
+          {"light", light.name},
+          {"encoding", ext == ".exr" ? "linear-srgb" : "srgb"}};
+}
+
+InputEncoding encodingFor(const Args& a, const char* option, const std::string& path) {
+  if (auto e = a.get(option)) return parseInputEncoding(*e);
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".exr" ? InputEncoding::Linear : InputEncoding::Srgb;
+}
+
+nlohmann::json runCompare(const Args& a) {
+  const std::string pa = a.positional()[0], pb = a.positional()[1];
+  const Image ia = readImage(pa), ib = readImage(pb);
+  const auto mask = optionalImage(a, "mask");
+  std::vector<float> map;
+  const CompareStats s =
+      compareImages(ia, encodingFor(a, "encoding-a", pa), ib, encodingFor(a, "encoding-b", pb),
+                    mask.get(), a.get("map") ? &map : nullptr);
+  if (auto m = a.get("map")) {
+    Image out;
+    out.width = ia.width;
+    out.height = ia.height;
+    out.channels = 1;
+    out.channelNames = {"dE00"};
+    out.pixels = map;
+    writeImage(*m, out);
+  }
+  return {{"delta_e00", {{"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"mean", s.mean}}},
+          {"pixels", s.pixels}};
+}
+
+const std::vector<Option> kPixelOptions = {
+    {"input-encoding", "linear|srgb|camera", "how the image values encode light (never guessed)",
+     "linear"},
+    {"white-level", "V", "decoded value of the perfect white's green channel", "1"},
+    {"saturation", "V", "raw value at or above which a pixel counts as saturated", "0.98"}};
+
+std::vector<Option> join(std::vector<Option> a, const std::vector<Option>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+}  // namespace
+
+std::vector<Command> fitCommands() {
+  std::vector<Command> out;
+  out.push_back(
+      {{"isolate"},
+       "synthesise the blue-LED response from the broadband and broadband+blue shots (Eq. 1)",
+       "",
+       "blue = B - delta * A in linear camera RGB, delta from the rig profile; negative "
+       "residuals are clamped and counted; shots of different sizes or misregistered by "
+       "more than a pixel are an error.",
+       join({{"broadband", "FILE", "the broadband (D65-metamer) shot", ""},
+             {"blue-mix", "FILE", "the broadband+blue shot", ""},
+             kRig,
+             kOutput},
+            kPixelOptions),
+       0,
+       0,
+       runIsolate,
+       {}});
+  out.push_back(
+      {{"fit"},
+       "estimate Cm, betam, Ch, Che per pixel by exact LUT search",
+       "",
+       "Modes: joint (CIELAB under the broadband light + weighted isolated blue, the "
+       "paper's protocol), broadband (CIELAB only), 2d (fixed betam and Che). With "
+       "--illuminant the image is an albedo or photograph whose display-sRGB colours are "
+       "taken as CIELAB under that light (broadband and 2d modes). Without --lut the cached "
+       "LUT for the condition is built or reused.",
+       join({{"broadband", "FILE", "broadband shot, photograph or albedo map", ""},
+             {"blue-mix", "FILE", "broadband+blue shot (joint mode)", ""},
+             {"mask", "FILE", "pixels below 0.5 are not fitted", ""},
+             {"mode", "joint|broadband|2d", "what is searched", "joint"},
+             {"method", "lut|lut-refine", "LUT hit, or LUT hit refined on the model", "lut"},
+             {"search", "kdtree|brute", "exact nearest-neighbour search", "kdtree"},
+             {"blue-weight", "W", "weight of the blue albedo against CIELAB units", "100"},
+             {"illuminant", "NAME|FILE", "fit an albedo under this light", ""},
+             {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
+             kRig,
+             kConfig,
+             kOutput},
+            kPixelOptions),
+       0,
+       0,
+       runFit,
+       statsText});
+  out.push_back(
+      {{"antera", "import"},
+       "import an Antera 3D export and remap it to the model (paper 5.1)",
+       "",
+       "Maps are grayscale (value = min + gray * (max - min)) or false colour inverted "
+       "through --*-colormap (jet, or a CSV index,r,g,b) over --*-range.",
+       {{"dir", "DIR", "export folder (files named *albedo*, *pigment*, *redness*, *height*)", ""},
+        {"albedo", "FILE", "albedo image", ""},
+        {"pigmentation", "FILE", "pigmentation (melanin) map", ""},
+        {"redness", "FILE", "redness (haemoglobin) map", ""},
+        {"height", "FILE", "height map image", ""},
+        {"height-scale", "MM", "millimetres per height-map unit", "1"},
+        {"pitch", "MM", "pixel pitch", "0.1"},
+        {"pigmentation-colormap", "gray|jet|FILE", "how the pigmentation map encodes values",
+         "gray"},
+        {"pigmentation-range", "MIN,MAX", "value range of the pigmentation map", "0,1"},
+        {"redness-colormap", "gray|jet|FILE", "how the redness map encodes values", "gray"},
+        {"redness-range", "MIN,MAX", "value range of the redness map", "0,1"},
+        {"albedo-encoding", "srgb|linear", "albedo pixel encoding", "srgb"},
+        {"mode", "augmented|albedo-only", "remap with the device maps, or fit the albedo alone",
+         "augmented"},
+        {"region", "X,Y,W,H", "Antera-style region statistics for this rectangle", ""},
+        {"lut", "FILE", "LUT under the Antera illuminant", ""},
+        kRig,
+        kConfig,
+        kOutput},
+       0,
+       0,
+       runAntera,
+       statsText});
+  out.push_back({{"edit"},
+                 "physiological edits of parameter maps: tan, drain, flush (paper 7)",
+                 "MAPS",
+                 "Strength 0 = none, 1 = the paper's edit, continuous beyond; clamped to the model "
+                 "range. The input is never overwritten.",
+                 {{"tan", "S", "melanin: cube root x1.1 + 0.08 at S = 1", "0"},
+                  {"drain", "S", "haemoglobin: cube root / 1.5 at S = 1", "0"},
+                  {"flush", "S", "haemoglobin x 1.1 at S = 1", "0"},
+                  kOutput},
+                 1,
+                 1,
+                 runEdit,
+                 {}});
+  out.push_back(
+      {{"reconstruct"},
+       "render parameter maps as the albedo under a light",
+       "MAPS",
+       "Lights: W27, W40, W57, Red, Green, Blue, d65-metamer (the rig), or any illuminant "
+       "name or file. EXR output is linear sRGB (float); PNG/JPEG display sRGB 8-bit; TIFF "
+       "display sRGB 16-bit; D65-referred (the light's white adapted to D65).",
+       {{"illuminant", "NAME|FILE", "light to reconstruct under", ""}, kRig, kOutput},
+       1,
+       1,
+       runReconstruct,
+       {}});
+  out.push_back({{"compare"},
+                 "CIEDE2000 difference of two images over a mask",
+                 "A B",
+                 "Encodings default to linear for EXR and sRGB for other files; both are taken as "
+                 "D65-referred sRGB.",
+                 {{"mask", "FILE", "pixels below 0.5 are excluded", ""},
+                  {"encoding-a", "linear|srgb", "encoding of A", ""},
+                  {"encoding-b", "linear|srgb", "encoding of B", ""},
+                  {"map", "FILE", "write the per-pixel dE00 map (EXR)", ""}},
+                 2,
+                 2,
+                 runCompare,
+                 [](const nlohmann::json& r) {
+                   return "dE00 median " + formatNumber(r["delta_e00"]["median"].get<double>(), 4) +
+                          ", p95 " + formatNumber(r["delta_e00"]["p95"].get<double>(), 4) +
+                          ", max " + formatNumber(r["delta_e00"]["max"].get<double>(), 4) + "\n";
+                 }});
+  return out;
+}
+
+}  // namespace skin::cli

@@ -1,0 +1,271 @@
+#include "core/fit/antera.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include "core/color/cat.h"
+#include "core/io/image_io.h"
+#include "core/spectral/table_io.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+namespace {
+
+std::vector<Vec3> colormapTable(const std::string& name) {
+  std::vector<Vec3> t;
+  if (name == "jet") {
+    for (int i = 0; i < 1024; ++i) {
+      const double x = i / 1023.0;
+      auto f = [&](double c) { return std::clamp(1.5 - std::abs(4.0 * x - c), 0.0, 1.0); };
+      t.emplace_back(f(3), f(2), f(1));
+    }
+    return t;
+  }
+  const SpectralTable csv = parseCsvTable(readTextFile(name), name);
+  if (csv.columns.size() != 3) fail(name, ": a colormap needs three columns r,g,b after the index");
+  for (std::size_t r = 0; r < csv.rows(); ++r)
+    t.emplace_back(csv.values[0][r], csv.values[1][r], csv.values[2][r]);
+  return t;
+}
+
+std::pair<double, double> meanStd(const std::vector<double>& v) {
+  double m = 0, s = 0;
+  for (double x : v) m += x / static_cast<double>(v.size());
+  for (double x : v) s += (x - m) * (x - m) / static_cast<double>(v.size());
+  return {m, std::sqrt(s)};
+}
+
+bool contains(std::string haystack, const char* needle) {
+  std::transform(haystack.begin(), haystack.end(), haystack.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  return haystack.find(needle) != std::string::npos;
+}
+
+}  // namespace
+
+AnteraMode parseAnteraMode(std::string_view s) {
+  if (s == "augmented") return AnteraMode::Augmented;
+  if (s == "albedo-only") return AnteraMode::AlbedoOnly;
+  fail("Antera mode '", s, "': expected augmented or albedo-only");
+}
+
+std::vector<float> readScalarMap(const ScalarMapSpec& spec, int* width, int* height) {
+  requireFinite(spec.min, "map range minimum");
+  requireFinite(spec.max, "map range maximum");
+  if (!(spec.max > spec.min)) fail(spec.path, ": the value range must have max > min");
+  const Image img = readImage(spec.path);
+  if (width) *width = img.width;
+  if (height) *height = img.height;
+  std::vector<float> out(img.pixelCount());
+  if (spec.colormap == "gray") {
+    for (std::size_t p = 0; p < out.size(); ++p)
+      out[p] = static_cast<float>(spec.min + (spec.max - spec.min) * img.at(p, 0));
+    return out;
+  }
+  if (img.channels < 3) fail(spec.path, ": a false-colour map needs RGB pixels");
+  const std::vector<Vec3> table = colormapTable(spec.colormap);
+  if (table.size() < 2) fail(spec.colormap, ": a colormap needs at least two colours");
+  for (std::size_t p = 0; p < out.size(); ++p) {
+    const Vec3 c(img.at(p, 0), img.at(p, 1), img.at(p, 2));
+    std::size_t best = 0;
+    double bestD = INFINITY;
+    for (std::size_t k = 0; k < table.size(); ++k) {
+      const double d = (table[k] - c).squaredNorm();
+      if (d < bestD) {
+        bestD = d;
+        best = k;
+      }
+    }
+    out[p] = static_cast<float>(spec.min + (spec.max - spec.min) * static_cast<double>(best) /
+                                               static_cast<double>(table.size() - 1));
+  }
+  return out;
+}
+
+AnteraInputs findAnteraFiles(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) fail(dir.string(), ": not a folder");
+  AnteraInputs in;
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) {
+    const std::string n = f.filename().string();
+    if (in.albedo.empty() && contains(n, "albedo"))
+      in.albedo = f.string();
+    else if (in.pigmentation.path.empty() && contains(n, "pigment"))
+      in.pigmentation.path = f.string();
+    else if (in.redness.path.empty() && contains(n, "redness"))
+      in.redness.path = f.string();
+    else if (!in.height && contains(n, "height"))
+      in.height = f.string();
+  }
+  if (in.albedo.empty()) fail(dir.string(), ": no albedo image (a file name containing 'albedo')");
+  if (in.pigmentation.path.empty())
+    fail(dir.string(), ": no pigmentation map (a name containing 'pigment')");
+  if (in.redness.path.empty()) fail(dir.string(), ": no redness map (a name containing 'redness')");
+  return in;
+}
+
+AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                          const AnteraInputs& in, AnteraMode mode, const JobContext& ctx) {
+  requireFinite(in.pitchMm, "pixel pitch");
+  if (!(in.pitchMm > 0)) fail("pixel pitch must be positive, got ", in.pitchMm, " mm");
+  const Image albedo = readImage(in.albedo);
+  FitOptions o;
+  o.illuminant = rig.anteraIlluminant;
+  o.pixels.encoding = in.albedoEncoding;
+  o.pixels.saturation = 1.01;  // an albedo map has no sensor clipping; keep its whites
+  AnteraResult result;
+  if (mode == AnteraMode::AlbedoOnly) {
+    o.mode = FitMode::Broadband;
+    FitResult f = fitImages(model, rig, lut, albedo, nullptr, nullptr, o, ctx);
+    result.maps = std::move(f.maps);
+    result.stats = f.stats;
+  } else {
+    o.mode = FitMode::TwoD;
+    FitResult f = fitImages(model, rig, lut, albedo, nullptr, nullptr, o, ctx);
+    int w = 0, h = 0;
+    const std::vector<float> pig = readScalarMap(in.pigmentation, &w, &h);
+    if (w != albedo.width || h != albedo.height)
+      fail(in.pigmentation.path, ": ", w, "x", h, " does not match the albedo (", albedo.width, "x",
+           albedo.height, ")");
+    const std::vector<float> red = readScalarMap(in.redness, &w, &h);
+    if (w != albedo.width || h != albedo.height)
+      fail(in.redness.path, ": ", w, "x", h, " does not match the albedo (", albedo.width, "x",
+           albedo.height, ")");
+    MapBundle& maps = f.maps;
+    const auto& mask = maps.channel("mask");
+    // Linear remap of the device maps to the mean and variance of the fitted Cm and Ch.
+    auto remap = [&](const std::vector<float>& device, const std::vector<float>& fitted,
+                     const char* what) {
+      std::vector<double> a, b;
+      for (std::size_t p = 0; p < mask.size(); ++p)
+        if (mask[p] > 0.5f && std::isfinite(device[p])) {
+          a.push_back(device[p]);
+          b.push_back(fitted[p]);
+        }
+      if (a.size() < 2) fail("Antera import: too few usable pixels to remap the ", what, " map");
+      LinearRemap r;
+      std::tie(r.mapMean, r.mapStd) = meanStd(a);
+      std::tie(r.fittedMean, r.fittedStd) = meanStd(b);
+      if (!(r.mapStd > 0))
+        fail("Antera import: the ", what, " map is constant; it cannot be remapped");
+      r.scale = r.fittedStd / r.mapStd;
+      r.offset = r.fittedMean - r.scale * r.mapMean;
+      return r;
+    };
+    result.cm = remap(pig, maps.channel("Cm"), "pigmentation");
+    result.ch = remap(red, maps.channel("Ch"), "redness");
+    // With Cm and Ch fixed, search βm and Che among the LUT's bins (nearest Cm and Ch bins).
+    const Colorimeter colorimeter(loadObserver("2", model.grid()),
+                                  loadIlluminant(rig.anteraIlluminant, model.grid()));
+    const auto& cfg = model.config();
+    const auto s = lut.axes.sizes();
+    auto& cm = maps.channel("Cm");
+    auto& betam = maps.channel("betam");
+    auto& ch = maps.channel("Ch");
+    auto& che = maps.channel("Che");
+    auto& total = maps.channel("Che_total");
+    auto& residual = maps.channel("residual_dE");
+    // Pixel CIELAB is needed again: recompute it the same way fitImages does, from the albedo.
+    const DecodedImage decoded = decodeImage(albedo, o.pixels, rig.gamma, nullptr, "albedo");
+    const Vec3 white = colorimeter.white();
+    const Mat3 toXyz = displaySrgbToXyzUnder(white, rig.cat);
+    parallelFor(
+        mask.size(),
+        [&](std::size_t begin, std::size_t end) {
+          for (std::size_t p = begin; p < end; ++p) {
+            if (mask[p] < 0.5f || !decoded.mask[p]) continue;
+            const double cmNew =
+                std::clamp(result.cm.scale * pig[p] + result.cm.offset, cfg.cm.min, cfg.cm.max);
+            const double chNew =
+                std::clamp(result.ch.scale * red[p] + result.ch.offset, cfg.ch.min, cfg.ch.max);
+            const Vec3 lab = xyzToLab(toXyz * decoded.rgb[p], white);
+            const std::size_t probe = lut.nearestEntry({cmNew, 0.5, chNew, 0.0});
+            const std::size_t i = probe / (s[1] * s[2] * s[3]), k = (probe / s[3]) % s[2];
+            double bestD = INFINITY;
+            std::size_t bestE = 0;
+            for (std::size_t j = 0; j < s[1]; ++j)
+              for (std::size_t l = 0; l < s[3]; ++l) {
+                const std::size_t e = lut.index(i, j, k, l);
+                const auto f2 = lut.featuresAt(e);
+                const double d = (Vec3(f2[0], f2[1], f2[2]) - lab).squaredNorm();
+                if (d < bestD) {
+                  bestD = d;
+                  bestE = e;
+                }
+              }
+            const SkinParameters hit = lut.parametersAt(bestE);
+            const auto f2 = lut.featuresAt(bestE);
+            cm[p] = static_cast<float>(cmNew);
+            ch[p] = static_cast<float>(chNew);
+            betam[p] = static_cast<float>(hit.betam);
+            che[p] = static_cast<float>(hit.che);
+            total[p] = static_cast<float>(hit.che * chNew);
+            residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
+          }
+        },
+        ctx);
+    maps.metadata["antera_remap"] = {{"cm",
+                                      {{"scale", result.cm.scale},
+                                       {"offset", result.cm.offset},
+                                       {"fitted_mean", result.cm.fittedMean},
+                                       {"fitted_std", result.cm.fittedStd}}},
+                                     {"ch",
+                                      {{"scale", result.ch.scale},
+                                       {"offset", result.ch.offset},
+                                       {"fitted_mean", result.ch.fittedMean},
+                                       {"fitted_std", result.ch.fittedStd}}}};
+    maps.channels["pigmentation"] = pig;
+    maps.channels["redness"] = red;
+    result.maps = std::move(maps);
+    result.stats = f.stats;
+  }
+  if (in.height) {
+    const Image h = readImage(*in.height);
+    if (h.width != albedo.width || h.height != albedo.height)
+      fail(*in.height, ": size does not match the albedo");
+    auto& height = result.maps.channels["height_mm"];
+    height.resize(h.pixelCount());
+    for (std::size_t p = 0; p < height.size(); ++p)
+      height[p] = static_cast<float>(h.at(p, 0) * in.heightScale);
+  }
+  nlohmann::json inputs = {{in.albedo, sha256File(in.albedo)},
+                           {in.pigmentation.path, sha256File(in.pigmentation.path)},
+                           {in.redness.path, sha256File(in.redness.path)}};
+  if (in.height) inputs[*in.height] = sha256File(*in.height);
+  result.maps.metadata["inputs_sha256"] = inputs;
+  result.maps.metadata["source"] = "antera";
+  result.maps.metadata["antera_mode"] = mode == AnteraMode::Augmented ? "augmented" : "albedo-only";
+  result.maps.metadata["pixel_pitch_mm"] = in.pitchMm;
+  return result;
+}
+
+RegionStats regionStats(const MapBundle& maps, const std::string& channel, int x, int y, int w,
+                        int h) {
+  if (w <= 0 || h <= 0 || x < 0 || y < 0 || x + w > maps.width || y + h > maps.height)
+    fail("region ", x, ",", y, ",", w, ",", h, " is not inside the ", maps.width, "x", maps.height,
+         " maps");
+  const auto& v = maps.channel(channel);
+  const auto& mask = maps.channel("mask");
+  std::vector<double> values;
+  for (int yy = y; yy < y + h; ++yy)
+    for (int xx = x; xx < x + w; ++xx) {
+      const std::size_t p = static_cast<std::size_t>(yy) * static_cast<std::size_t>(maps.width) +
+                            static_cast<std::size_t>(xx);
+      if (mask[p] > 0.5f) values.push_back(v[p]);
+    }
+  RegionStats s;
+  s.pixels = values.size();
+  if (values.empty()) return s;
+  std::tie(s.mean, s.stddev) = meanStd(values);
+  s.relativeVariation = s.mean != 0 ? s.stddev / std::abs(s.mean) : 0.0;
+  s.min = *std::min_element(values.begin(), values.end());
+  s.max = *std::max_element(values.begin(), values.end());
+  return s;
+}
+
+}  // namespace skin

@@ -1,0 +1,281 @@
+#include "core/fit/fit.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "core/color/cat.h"
+#include "core/fit/isolation.h"
+#include "core/util/error.h"
+
+namespace skin {
+
+FitMode parseFitMode(std::string_view s) {
+  if (s == "joint") return FitMode::Joint;
+  if (s == "broadband") return FitMode::Broadband;
+  if (s == "2d") return FitMode::TwoD;
+  fail("fit mode '", s, "': expected joint, broadband or 2d");
+}
+
+std::string_view fitModeName(FitMode m) {
+  return m == FitMode::Joint ? "joint" : m == FitMode::Broadband ? "broadband" : "2d";
+}
+
+FitMethod parseFitMethod(std::string_view s) {
+  if (s == "lut") return FitMethod::Lut;
+  if (s == "lut-refine") return FitMethod::LutRefine;
+  fail("fit method '", s, "': expected lut or lut-refine");
+}
+
+std::string_view fitMethodName(FitMethod m) {
+  return m == FitMethod::Lut ? "lut" : "lut-refine";
+}
+
+std::string requiredLutCondition(const FitOptions& o) {
+  if (o.illuminant) {
+    if (o.mode == FitMode::Joint)
+      fail("--illuminant fits an albedo: use mode broadband or 2d, not joint");
+    return *o.illuminant;
+  }
+  return "led-sphere";
+}
+
+namespace {
+
+// Gauss-Newton with a Levenberg damping on (∛Cm, βm, ∛Ch, Che), bounded to the box, from the LUT
+// hit; the Jacobian by central differences on the tabulated model.
+SkinParameters refine(const TabulatedSkinModel& fast, const LutCondition& cond,
+                      const double* target, const double* weights, int dims, SkinParameters start,
+                      int iterations) {
+  const auto& c = fast.model().config();
+  const double lo[4] = {std::cbrt(c.cm.min), c.betam.min, std::cbrt(c.ch.min), c.che.min};
+  const double hi[4] = {std::cbrt(c.cm.max), c.betam.max, std::cbrt(c.ch.max), c.che.max};
+  Eigen::Vector4d x(std::cbrt(start.cm), start.betam, std::cbrt(start.ch), start.che);
+  std::vector<double> r(fast.model().grid().size());
+  std::vector<float> f(cond.features.size());
+  auto residual = [&](const Eigen::Vector4d& v) {
+    const SkinParameters p{v[0] * v[0] * v[0], v[1], v[2] * v[2] * v[2], v[3]};
+    fast.reflectance(p, r);
+    cond.evaluate(r, f);
+    Eigen::VectorXd e(dims);
+    for (int k = 0; k < dims; ++k) e[k] = weights[k] * (f[static_cast<std::size_t>(k)]) - target[k];
+    return e;
+  };
+  Eigen::VectorXd e = residual(x);
+  double cost = e.squaredNorm(), lambda = 1e-3;
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::MatrixXd J(dims, 4);
+    for (int a = 0; a < 4; ++a) {
+      const double h = 1e-4 * (hi[a] - lo[a]);
+      Eigen::Vector4d xp = x, xm = x;
+      xp[a] = std::min(hi[a], x[a] + h);
+      xm[a] = std::max(lo[a], x[a] - h);
+      J.col(a) = (residual(xp) - residual(xm)) / (xp[a] - xm[a]);
+    }
+    const Eigen::Matrix4d JtJ = J.transpose() * J;
+    const Eigen::Vector4d g = J.transpose() * e;
+    bool improved = false;
+    for (int tries = 0; tries < 6 && !improved; ++tries) {
+      Eigen::Matrix4d A = JtJ;
+      A.diagonal() += lambda * (JtJ.diagonal().array() + 1e-12).matrix();
+      Eigen::Vector4d step = A.ldlt().solve(-g);
+      Eigen::Vector4d xn = x + step;
+      for (int a = 0; a < 4; ++a) xn[a] = std::clamp(xn[a], lo[a], hi[a]);
+      const Eigen::VectorXd en = residual(xn);
+      if (en.squaredNorm() < cost) {
+        x = xn;
+        e = en;
+        cost = en.squaredNorm();
+        lambda = std::max(1e-9, lambda / 3);
+        improved = true;
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!improved || g.norm() < 1e-10) break;
+  }
+  return {x[0] * x[0] * x[0], x[1], x[2] * x[2] * x[2], x[3]};
+}
+
+}  // namespace
+
+FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                    const Image& broadband, const Image* blueMix, const Image* mask,
+                    const FitOptions& o, const JobContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string condition = requiredLutCondition(o);
+  if (lut.condition != condition)
+    fail("the LUT was built for condition '", lut.condition, "' but this fit needs '", condition,
+         "'");
+  if (lut.hashes.value("model_config", "") != model.config().hash())
+    fail("the LUT was built for another model configuration (hash ",
+         lut.hashes.value("model_config", ""), ")");
+  if (o.mode == FitMode::Joint && !blueMix)
+    fail("joint mode needs the broadband+blue shot (--blue-mix)");
+  if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
+  const WavelengthGrid& grid = model.grid();
+
+  DecodedImage bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
+  FitStats stats;
+  std::optional<DecodedImage> mixDecoded;
+  std::vector<double> blueAlbedo;
+  std::optional<RigColorimetry> bc;
+  if (!o.illuminant) bc = rigColorimetry(rig, grid);
+  if (o.mode == FitMode::Joint) {
+    PixelOptions mixOptions = o.pixels;
+    DecodedImage mix = decodeImage(*blueMix, mixOptions, rig.gamma, mask, "broadband+blue shot");
+    if (mix.width != bb.width || mix.height != bb.height)
+      fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
+           mix.width, "x", mix.height);
+    // Isolation on the decoded linear values (Eq. 1).
+    Image la, lb;
+    for (const auto& pair : {std::pair<Image*, DecodedImage*>{&la, &bb},
+                             std::pair<Image*, DecodedImage*>{&lb, &mix}}) {
+      pair.first->width = bb.width;
+      pair.first->height = bb.height;
+      pair.first->channels = 3;
+      pair.first->pixels.resize(bb.rgb.size() * 3);
+      for (std::size_t p = 0; p < bb.rgb.size(); ++p)
+        for (int c = 0; c < 3; ++c)
+          pair.first->pixels[p * 3 + static_cast<std::size_t>(c)] =
+              static_cast<float>(pair.second->rgb[p][c]);
+    }
+    const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
+    stats.negativeBlueClamped = iso.negativeClamped;
+    blueAlbedo.resize(bb.rgb.size());
+    for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
+      blueAlbedo[p] = iso.blue.at(p, 2) / bc->blueWhite;
+      if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
+        bb.mask[p] = 0;
+        --bb.counts.fitted;
+        ++bb.counts.otherShot;
+      }
+    }
+  }
+
+  if (bb.counts.fitted == 0)
+    fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
+         " saturated, ", bb.counts.nonFinite, " not finite, ", bb.counts.userMasked, " masked, ",
+         bb.counts.otherShot, " unusable in the other shot");
+  // Per-pixel CIELAB.
+  Vec3 white;
+  Mat3 toXyz;
+  if (o.illuminant) {
+    const Spectrum light = loadIlluminant(*o.illuminant, grid);
+    white = Colorimeter(loadObserver("2", grid), light).white();
+    toXyz = displaySrgbToXyzUnder(white, rig.cat);
+  } else {
+    white = bc->white;
+    toXyz = bc->cameraToXyz;
+  }
+  const int dims = o.mode == FitMode::Joint ? 4 : 3;
+  std::vector<std::size_t> fittedPixels;
+  std::vector<double> queries;
+  std::vector<Vec3> pixelLab;
+  for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
+    if (!bb.mask[p]) continue;
+    const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
+    fittedPixels.push_back(p);
+    pixelLab.push_back(lab);
+    queries.insert(queries.end(), {lab[0], lab[1], lab[2]});
+    if (dims == 4) queries.push_back(o.blueWeight * blueAlbedo[p]);
+  }
+
+  // The searched LUT entries and their (weighted) features.
+  // 2d: the slice at the bins nearest to the requested βm and Che.
+  const auto sizes = lut.axes.sizes();
+  const std::size_t probe = lut.nearestEntry({0.01, o.twoDBetam, 0.01, o.twoDChe});
+  const Lut searched =
+      o.mode == FitMode::TwoD
+          ? lut.slice2d((probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3])
+          : lut;
+  if (dims == 4 && searched.featureCount() < 4)
+    fail("joint mode needs a LUT with the blue feature");
+  const double weights[4] = {1, 1, 1, o.blueWeight};
+  std::vector<double> points(searched.entries() * static_cast<std::size_t>(dims));
+  for (std::size_t e = 0; e < searched.entries(); ++e) {
+    const auto f = searched.featuresAt(e);
+    for (int k = 0; k < dims; ++k)
+      points[e * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
+          weights[k] * f[static_cast<std::size_t>(k)];
+  }
+  JobContext work = ctx;
+  if (work.stage.empty()) work.stage = "fitting";
+  const NearestSearch search(std::move(points), dims, o.search);
+  const std::vector<std::size_t> hits = search.nearestAll(queries, work);
+
+  MapBundle maps = MapBundle::create(bb.width, bb.height);
+  std::vector<SkinParameters> params(fittedPixels.size());
+  for (std::size_t k = 0; k < fittedPixels.size(); ++k) params[k] = searched.parametersAt(hits[k]);
+  std::vector<double> residual(fittedPixels.size());
+  std::optional<TabulatedSkinModel> fast;
+  std::optional<LutCondition> cond;
+  if (o.method == FitMethod::LutRefine) {
+    fast.emplace(model);
+    cond.emplace(makeLutCondition(condition, rig, grid));
+    JobContext refineCtx = ctx;
+    refineCtx.stage = "refining";
+    parallelFor(
+        fittedPixels.size(),
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t k = b; k < e; ++k) {
+            SkinParameters p = refine(*fast, *cond, &queries[k * static_cast<std::size_t>(dims)],
+                                      weights, dims, params[k], o.refineIterations);
+            if (o.mode == FitMode::TwoD) {  // the 2d model keeps βm and Che fixed
+              p.betam = params[k].betam;
+              p.che = params[k].che;
+            }
+            params[k] = p;
+          }
+        },
+        refineCtx);
+  }
+  std::vector<double> r(grid.size());
+  std::vector<float> f(searched.featureCount());
+  for (std::size_t k = 0; k < fittedPixels.size(); ++k) {
+    Vec3 modelLab;
+    if (fast) {
+      fast->reflectance(params[k], r);
+      cond->evaluate(r, f);
+      modelLab = Vec3(f[0], f[1], f[2]);
+    } else {
+      const auto e = searched.featuresAt(hits[k]);
+      modelLab = Vec3(e[0], e[1], e[2]);
+    }
+    residual[k] = deltaE2000(pixelLab[k], modelLab);
+    const std::size_t p = fittedPixels[k];
+    maps.channel("Cm")[p] = static_cast<float>(params[k].cm);
+    maps.channel("betam")[p] = static_cast<float>(params[k].betam);
+    maps.channel("Ch")[p] = static_cast<float>(params[k].ch);
+    maps.channel("Che")[p] = static_cast<float>(params[k].che);
+    maps.channel("Che_total")[p] = static_cast<float>(params[k].cheAbsolute());
+    maps.channel("mask")[p] = 1.0f;
+    maps.channel("residual_dE")[p] = static_cast<float>(residual[k]);
+  }
+  stats.counts = bb.counts;
+  if (!residual.empty()) {
+    std::vector<double> sorted = residual;
+    std::sort(sorted.begin(), sorted.end());
+    stats.residualMedian = sorted[sorted.size() / 2];
+    stats.residualP95 =
+        sorted[static_cast<std::size_t>(0.95 * static_cast<double>(sorted.size() - 1))];
+    stats.residualMax = sorted.back();
+  }
+  maps.metadata["method"] = std::string(fitMethodName(o.method));
+  maps.metadata["mode"] = std::string(fitModeName(o.mode));
+  maps.metadata["search"] = o.search == SearchMethod::KdTree ? "kdtree" : "brute";
+  maps.metadata["input_encoding"] = std::string(inputEncodingName(o.pixels.encoding));
+  maps.metadata["white_level"] = o.pixels.whiteLevel;
+  maps.metadata["blue_weight"] = o.blueWeight;
+  maps.metadata["model_config_sha256"] = model.config().hash();
+  maps.metadata["model_config"] = model.config().toJson();
+  maps.metadata["rig_sha256"] = rig.hash();
+  maps.metadata["lut"] = {
+      {"condition", lut.condition}, {"hashes", lut.hashes}, {"bins", lut.info()["bins"]}};
+  if (o.illuminant) maps.metadata["illuminant"] = *o.illuminant;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return {std::move(maps), stats};
+}
+
+}  // namespace skin

@@ -1,0 +1,68 @@
+#pragma once
+// Per-pixel parameter estimation by exact LUT search (paper §4.3), with optional bounded
+// continuous refinement on the forward model.
+#include <optional>
+#include <string>
+
+#include "core/fit/lut_search.h"
+#include "core/fit/pixels.h"
+#include "core/io/map_bundle.h"
+#include "core/lut/lut.h"
+
+namespace skin {
+
+enum class FitMode {
+  Joint,      // CIELAB under the broadband light + weighted isolated blue (the paper's protocol)
+  Broadband,  // CIELAB only, 4D LUT (single-shot baseline)
+  TwoD,       // CIELAB only, the 2D slice at fixed βm and Che
+};
+FitMode parseFitMode(std::string_view);  // "joint" | "broadband" | "2d"
+std::string_view fitModeName(FitMode);
+
+enum class FitMethod { Lut, LutRefine };
+FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine"
+std::string_view fitMethodName(FitMethod);
+
+struct FitOptions {
+  FitMode mode = FitMode::Joint;
+  FitMethod method = FitMethod::Lut;
+  SearchMethod search = SearchMethod::KdTree;
+  PixelOptions pixels;
+  double blueWeight = 100.0;  // scale of the blue albedo against CIELAB units in the joint search
+  // Albedo under a named light (broadband and 2d modes): the image's colours are display sRGB
+  // (linear or encoded per pixels.encoding), taken as CIELAB under this illuminant.
+  std::optional<std::string> illuminant;
+  double twoDBetam = 0.5, twoDChe = 0.25;  // the slice used by 2d (nearest bins)
+  int refineIterations = 20;
+};
+
+struct FitStats {
+  MaskCounts counts;
+  std::size_t negativeBlueClamped = 0;
+  double residualMedian = 0, residualP95 = 0, residualMax = 0;  // ΔE00 over fitted pixels
+  double seconds = 0;
+};
+
+struct FitResult {
+  MapBundle maps;
+  FitStats stats;
+};
+
+// The LUT condition a fit needs: led-sphere for the rig path, the illuminant for albedo fits.
+std::string requiredLutCondition(const FitOptions& options);
+
+// broadband and blueMix as read from disk (encoded per options.pixels.encoding); blueMix is
+// required for joint mode. The LUT must match requiredLutCondition(options).
+FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                    const Image& broadband, const Image* blueMix, const Image* mask,
+                    const FitOptions& options, const JobContext& ctx = {});
+
+// The features of a decoded pixel set: per fitted pixel (L, a, b[, w·blue]).
+struct PixelFeatures {
+  int dims = 3;
+  std::vector<double> values;       // fitted pixels × dims
+  std::vector<std::size_t> pixels;  // index of each fitted pixel in the image
+  std::vector<Vec3> lab;            // CIELAB of each fitted pixel
+};
+
+}  // namespace skin

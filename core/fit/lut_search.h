@@ -1,0 +1,46 @@
+#pragma once
+// Exact nearest-neighbour search of per-pixel feature vectors among LUT entries (paper §4.3):
+// a kd-tree (nanoflann) or brute force, both in double with the same squared-L2 distance so that
+// they return identical entries.
+#include <memory>
+#include <vector>
+
+#include "core/jobs/job.h"
+
+namespace skin {
+
+enum class SearchMethod { KdTree, Brute };
+SearchMethod parseSearchMethod(std::string_view);  // "kdtree" | "brute"
+
+class NearestSearch {
+ public:
+  // points: count × dims, row-major; weights scale each dimension before the distance.
+  NearestSearch(std::vector<double> points, int dims, SearchMethod method);
+  ~NearestSearch();
+  NearestSearch(const NearestSearch&) = delete;
+  NearestSearch& operator=(const NearestSearch&) = delete;
+
+  // Index of the nearest point to query (dims values), and its squared distance.
+  std::size_t nearest(const double* query, double* squaredDistance = nullptr) const;
+  // The same answer, searched with the distance to point `hint` as the initial bound: neighbouring
+  // pixels have similar colours, so the previous pixel's hit prunes most of the tree. Exact: a
+  // point is only replaced by a strictly nearer one.
+  std::size_t nearestWithHint(const double* query, std::size_t hint,
+                              double* squaredDistance = nullptr) const;
+  // Batch over `count` queries (count × dims), on all cores; results per query.
+  std::vector<std::size_t> nearestAll(const std::vector<double>& queries,
+                                      const JobContext& ctx = {}) const;
+
+  int dims() const { return dims_; }
+  std::size_t size() const { return points_.size() / static_cast<std::size_t>(dims_); }
+  SearchMethod method() const { return method_; }
+
+ private:
+  struct Tree;
+  std::vector<double> points_;
+  int dims_;
+  SearchMethod method_;
+  std::unique_ptr<Tree> tree_;
+};
+
+}  // namespace skin

@@ -1,0 +1,130 @@
+#include "core/fit/maps_ops.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/color/cat.h"
+#include "core/util/error.h"
+
+namespace skin {
+
+SkinParameters applyEdits(const SkinParameters& p, const EditStrengths& s,
+                          const SkinModelConfig& c) {
+  for (double v : {s.tan, s.drain, s.flush}) requireFinite(v, "edit strength");
+  if (s.tan < 0 || s.drain < 0 || s.flush < 0) fail("edit strengths must not be negative");
+  SkinParameters out = p;
+  const double u = std::cbrt(p.cm);
+  const double uTan = u + s.tan * (0.1 * u + 0.08);
+  out.cm = std::clamp(uTan * uTan * uTan, c.cm.min, c.cm.max);
+  const double v = std::cbrt(p.ch) * std::pow(1.5, -s.drain);
+  out.ch = std::clamp(v * v * v * std::pow(1.1, s.flush), c.ch.min, c.ch.max);
+  return out;
+}
+
+MapBundle editMaps(const MapBundle& maps, const EditStrengths& s, const SkinModelConfig& c) {
+  MapBundle out = maps;
+  auto& cm = out.channel("Cm");
+  auto& ch = out.channel("Ch");
+  const auto& betam = out.channel("betam");
+  const auto& che = out.channel("Che");
+  auto& total = out.channel("Che_total");
+  const auto& mask = out.channel("mask");
+  for (std::size_t p = 0; p < out.pixelCount(); ++p) {
+    if (mask[p] < 0.5f) continue;
+    const SkinParameters e = applyEdits({cm[p], betam[p], ch[p], che[p]}, s, c);
+    cm[p] = static_cast<float>(e.cm);
+    ch[p] = static_cast<float>(e.ch);
+    total[p] = static_cast<float>(e.cheAbsolute());
+  }
+  nlohmann::json edits = maps.metadata.value("edits", nlohmann::json::array());
+  edits.push_back({{"tan", s.tan}, {"drain", s.drain}, {"flush", s.flush}});
+  out.metadata["edits"] = edits;
+  out.metadata["residual_note"] = "residual_dE refers to the fit before the edits";
+  return out;
+}
+
+Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spectrum& light,
+                        const std::string& cat, const JobContext& ctx) {
+  const Colorimeter colorimeter(loadObserver("2", model.grid()), light, 1.0);
+  Mat3 toSrgb;
+  for (int c = 0; c < 3; ++c) toSrgb.col(c) = xyzToLinearSrgb(Vec3::Unit(c));
+  const Mat3 m = toSrgb * adaptationMatrix(parseCatMethod(cat), colorimeter.white(),
+                                           linearSrgbToXyz(Vec3::Ones()));
+  const TabulatedSkinModel fast(model);
+  const auto& cm = maps.channel("Cm");
+  const auto& betam = maps.channel("betam");
+  const auto& ch = maps.channel("Ch");
+  const auto& che = maps.channel("Che");
+  const auto& mask = maps.channel("mask");
+  Image out;
+  out.width = maps.width;
+  out.height = maps.height;
+  out.channels = 3;
+  out.channelNames = {"R", "G", "B"};
+  out.pixels.assign(maps.pixelCount() * 3, 0.0f);
+  JobContext work = ctx;
+  if (work.stage.empty()) work.stage = "reconstructing";
+  parallelFor(
+      maps.pixelCount(),
+      [&](std::size_t b, std::size_t e) {
+        std::vector<double> r(model.grid().size());
+        for (std::size_t p = b; p < e; ++p) {
+          if (mask[p] < 0.5f) continue;
+          const SkinParameters q =
+              model.checkParameters({cm[p], betam[p], ch[p], che[p]}, RangePolicy::Clamp);
+          fast.reflectance(q, r);
+          const Vec3 rgb = m * colorimeter.xyz(r);
+          for (int c = 0; c < 3; ++c)
+            out.pixels[p * 3 + static_cast<std::size_t>(c)] = static_cast<float>(rgb[c]);
+        }
+      },
+      work);
+  out.attributes["skinstudio:light"] = light.name;
+  return out;
+}
+
+Image encodeForDisplay(const Image& lin) {
+  Image out = lin;
+  for (float& v : out.pixels)
+    v = static_cast<float>(srgbEncode(std::clamp(static_cast<double>(v), 0.0, 1.0)));
+  return out;
+}
+
+CompareStats compareImages(const Image& a, InputEncoding ea, const Image& b, InputEncoding eb,
+                           const Image* mask, std::vector<float>* map) {
+  if (a.width != b.width || a.height != b.height)
+    fail("cannot compare a ", a.width, "x", a.height, " image with a ", b.width, "x", b.height,
+         " image");
+  if (a.channels < 3 || b.channels < 3) fail("compare needs RGB images");
+  if (mask && (mask->width != a.width || mask->height != a.height))
+    fail("the mask size does not match the images");
+  const Vec3 white = linearSrgbToXyz(Vec3::Ones());
+  auto lab = [&](const Image& img, InputEncoding e, std::size_t p) {
+    Vec3 v(img.at(p, 0), img.at(p, 1), img.at(p, 2));
+    if (e == InputEncoding::Srgb) v = srgbDecode(v);
+    return xyzToLab(linearSrgbToXyz(v), white);
+  };
+  std::vector<double> de;
+  if (map) map->assign(a.pixelCount(), 0.0f);
+  for (std::size_t p = 0; p < a.pixelCount(); ++p) {
+    if (mask && mask->at(p, 0) < 0.5f) continue;
+    bool finite = true;
+    for (int c = 0; c < 3; ++c)
+      finite = finite && std::isfinite(a.at(p, c)) && std::isfinite(b.at(p, c));
+    if (!finite) continue;
+    const double d = deltaE2000(lab(a, ea, p), lab(b, eb, p));
+    de.push_back(d);
+    if (map) (*map)[p] = static_cast<float>(d);
+  }
+  if (de.empty()) fail("no pixels to compare (all masked or not finite)");
+  CompareStats s;
+  s.pixels = de.size();
+  for (double d : de) s.mean += d / static_cast<double>(de.size());
+  std::sort(de.begin(), de.end());
+  s.median = de[de.size() / 2];
+  s.p95 = de[static_cast<std::size_t>(0.95 * static_cast<double>(de.size() - 1))];
+  s.max = de.back();
+  return s;
+}
+
+}  // namespace skin

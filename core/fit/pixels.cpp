@@ -1,0 +1,85 @@
+#include "core/fit/pixels.h"
+
+#include <cmath>
+
+#include "core/color/cat.h"
+#include "core/spectral/registry.h"
+#include "core/util/error.h"
+
+namespace skin {
+
+DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& gamma,
+                         const Image* userMask, const std::string& name) {
+  if (image.channels < 3)
+    fail(name, ": needs at least three colour channels, has ", image.channels);
+  if (!(o.whiteLevel > 0) || !std::isfinite(o.whiteLevel))
+    fail("white level must be positive, got ", o.whiteLevel);
+  if (userMask && (userMask->width != image.width || userMask->height != image.height))
+    fail(name, ": the mask is ", userMask->width, "x", userMask->height, " but the image is ",
+         image.width, "x", image.height);
+  DecodedImage d;
+  d.width = image.width;
+  d.height = image.height;
+  d.rgb.resize(image.pixelCount());
+  d.mask.assign(image.pixelCount(), 1);
+  const int alpha = image.channels >= 4 ? image.channelIndex("A") : -1;
+  for (std::size_t p = 0; p < image.pixelCount(); ++p) {
+    const Vec3 raw(image.at(p, 0), image.at(p, 1), image.at(p, 2));
+    bool user = alpha >= 0 && image.at(p, alpha) < 0.5f;
+    if (userMask) user = user || userMask->at(p, 0) < 0.5f;
+    if (user) {
+      d.mask[p] = 0;
+      ++d.counts.userMasked;
+      continue;
+    }
+    if (!std::isfinite(raw[0]) || !std::isfinite(raw[1]) || !std::isfinite(raw[2])) {
+      d.mask[p] = 0;
+      ++d.counts.nonFinite;
+      continue;
+    }
+    if (raw.maxCoeff() >= o.saturation) {
+      d.mask[p] = 0;
+      ++d.counts.saturated;
+      continue;
+    }
+    Vec3 lin = Vec3::Zero();
+    for (int c = 0; c < 3; ++c) {
+      const double v = std::max(0.0, raw[c]);
+      switch (o.encoding) {
+        case InputEncoding::Linear:
+          lin[c] = v;
+          break;
+        case InputEncoding::Srgb:
+          lin[c] = srgbDecode(v);
+          break;
+        case InputEncoding::Camera:
+          lin[c] = std::pow(v, 1.0 / gamma[c]);
+          break;
+      }
+    }
+    lin /= o.whiteLevel;
+    if (lin.maxCoeff() <= o.black) {
+      d.mask[p] = 0;
+      ++d.counts.black;
+      continue;
+    }
+    d.rgb[p] = lin;
+    ++d.counts.fitted;
+  }
+  return d;
+}
+
+Mat3 displaySrgbToXyzUnder(const Vec3& white, const std::string& cat) {
+  Mat3 srgb;
+  for (int c = 0; c < 3; ++c) srgb.col(c) = linearSrgbToXyz(Vec3::Unit(c)) * 100.0;
+  return adaptationMatrix(parseCatMethod(cat), linearSrgbToXyz(Vec3::Ones()) * 100.0, white) * srgb;
+}
+
+Spectrum resolveLight(const std::string& spec, const RigProfile& rig, const WavelengthGrid& grid) {
+  for (const char* led : kLedNames)
+    if (spec == led) return rig.ledSpectrum(spec, grid);
+  if (spec == "d65-metamer") return rig.broadbandSpectrum(grid);
+  return loadIlluminant(spec, grid);
+}
+
+}  // namespace skin

@@ -1,0 +1,116 @@
+#include "core/io/image_io.h"
+
+#include <OpenImageIO/imageio.h>
+#include <unistd.h>
+#include <random>
+
+#include "core/util/error.h"
+
+namespace skin {
+
+int Image::channelIndex(const std::string& name) const {
+  for (std::size_t c = 0; c < channelNames.size(); ++c)
+    if (channelNames[c] == name) return static_cast<int>(c);
+  return -1;
+}
+
+Image readImage(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) fail(file, ": no such file");
+  if (std::filesystem::is_directory(path, ec)) fail(file, ": is a directory, not an image");
+  OIIO::ImageSpec config;
+  // Camera raw: linear camera-native values, no auto brightening, no white balance or matrix.
+  config.attribute("raw:ColorSpace", "raw");
+  config.attribute("raw:auto_bright", 0);
+  config.attribute("raw:use_camera_wb", 0);
+  config.attribute("raw:use_camera_matrix", 0);
+  auto in = OIIO::ImageInput::open(file, &config);
+  if (!in) {
+    std::string why = OIIO::geterror();
+    if (why.empty()) why = "unsupported or unreadable image format";
+    fail(file, ": cannot read image (", why, ")");
+  }
+  const OIIO::ImageSpec& spec = in->spec();
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
+    fail(file, ": image has no pixels");
+  Image img;
+  img.width = spec.width;
+  img.height = spec.height;
+  img.channels = spec.nchannels;
+  for (int c = 0; c < spec.nchannels; ++c) img.channelNames.push_back(spec.channel_name(c));
+  for (const auto& p : spec.extra_attribs)
+    if (p.type() == OIIO::TypeString) img.attributes[p.name().string()] = p.get_string();
+  img.pixels.resize(img.pixelCount() * static_cast<std::size_t>(img.channels));
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, img.pixels.data()))
+    fail(file, ": cannot read the pixels (", in->geterror(), ")");
+  in->close();
+  return img;
+}
+
+void writeImage(const std::filesystem::path& path, const Image& image, PixelFormat format) {
+  const std::string file = path.string();
+  if (image.width <= 0 || image.height <= 0 || image.channels <= 0)
+    fail(file, ": refusing to write an empty image");
+  if (image.pixels.size() != image.pixelCount() * static_cast<std::size_t>(image.channels))
+    fail(file, ": pixel buffer does not match the image size");
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    fail(file, ": folder ", dir.string(), " does not exist");
+  std::random_device rd;
+  std::string tmpName = ".";
+  tmpName.append(path.stem().string())
+      .append(".tmp")
+      .append(std::to_string(::getpid()))
+      .append("-");
+  tmpName.append(std::to_string(rd())).append(path.extension().string());
+  const std::filesystem::path tmp = dir / tmpName;
+  auto out = OIIO::ImageOutput::create(file);
+  if (!out) fail(file, ": no writer for this file type (", OIIO::geterror(), ")");
+  const OIIO::TypeDesc type = format == PixelFormat::Float32  ? OIIO::TypeFloat
+                              : format == PixelFormat::Half   ? OIIO::TypeHalf
+                              : format == PixelFormat::UInt16 ? OIIO::TypeUInt16
+                                                              : OIIO::TypeUInt8;
+  OIIO::ImageSpec spec(image.width, image.height, image.channels, type);
+  spec.channelnames = image.channelNames;
+  if (static_cast<int>(spec.channelnames.size()) != image.channels) spec.default_channel_names();
+  const int alpha = image.channelIndex("A");
+  spec.alpha_channel = alpha;
+  for (const auto& [k, v] : image.attributes) spec.attribute(k, v);
+  if (std::string(out->format_name()) == "openexr") spec.attribute("compression", "zip");
+  if (!out->open(tmp.string(), spec)) fail(file, ": cannot create (", out->geterror(), ")");
+  const bool ok = out->write_image(OIIO::TypeFloat, image.pixels.data());
+  const std::string err = ok ? std::string() : out->geterror();
+  const bool closed = out->close();
+  if (!ok || !closed) {
+    std::filesystem::remove(tmp, ec);
+    fail(file, ": write failed (", err.empty() ? out->geterror() : err, ")");
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    fail(file, ": cannot replace the file (", ec.message(), ")");
+  }
+}
+
+InputEncoding parseInputEncoding(std::string_view s) {
+  if (s == "linear") return InputEncoding::Linear;
+  if (s == "srgb") return InputEncoding::Srgb;
+  if (s == "camera") return InputEncoding::Camera;
+  fail("input encoding '", s, "': expected linear, srgb or camera");
+}
+
+std::string_view inputEncodingName(InputEncoding e) {
+  switch (e) {
+    case InputEncoding::Linear:
+      return "linear";
+    case InputEncoding::Srgb:
+      return "srgb";
+    case InputEncoding::Camera:
+      return "camera";
+  }
+  return "linear";
+}
+
+}  // namespace skin
