@@ -29,7 +29,8 @@ add_library(skin_core STATIC
     sim/capture.cpp
     bench/bench.cpp
     bench/color_cases.cpp
-    bench/model_cases.cpp)
+    bench/model_cases.cpp
+    bench/fit_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core

@@ -6,6 +6,10 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
+#include "core/fit/maps_ops.h"
+#include "core/io/map_bundle.h"
+#include "core/sim/capture.h"
+
 namespace {
 
 struct Run {
@@ -347,6 +351,176 @@ class CliTest : public QObject {
     QVERIFY(QFile::exists(c1["file"].toString()));
     const Run badCondition = run({"lut", "build", "--condition", "D66", "-o", file, "--json"});
     QCOMPARE(badCondition.exitCode, 1);
+  }
+
+  void fitPipelineOnRealFiles() {
+    // A rendered capture pair of known maps, written as EXR files.
+    QTemporaryDir dir;
+    const auto path = [&](const char* n) { return dir.filePath(n); };
+    skin::MapBundle truth = skin::MapBundle::create(24, 16);
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
+      truth.channel("Cm")[p] = 0.005f + 0.0004f * static_cast<float>(p % 24);
+      truth.channel("betam")[p] = 0.5f;
+      truth.channel("Ch")[p] = 0.01f + 0.005f * static_cast<float>(p / 24);
+      truth.channel("Che")[p] = 0.2f;
+      truth.channel("mask")[p] = 1;
+    }
+    const skin::CapturePair pair =
+        skin::renderCapturePair(skin::SkinModel{}, skin::RigProfile{}, truth, 0.7);
+    skin::writeImage(path("bb.exr").toStdString(), pair.broadband);
+    skin::writeImage(path("mix.exr").toStdString(), pair.blueMix);
+    const QString lut = path("led.skinlut");
+    QVERIFY(
+        !runJson({"lut", "build", "--condition", "led-sphere", "--bins", "48,10,48,4", "-o", lut})
+             .isEmpty());
+    const auto fit = runJson({"fit", "--broadband", path("bb.exr"), "--blue-mix", path("mix.exr"),
+                              "--lut", lut, "--white-level", "0.7", "-o", path("maps.exr")});
+    QCOMPARE(fit["fitted"].toInt(), 24 * 16);
+    QVERIFY(fit["residual_delta_e00"].toObject()["median"].toDouble() < 1.0);
+    QVERIFY(fit.contains("seconds"));
+    const skin::MapBundle maps = skin::readMapBundle(path("maps.exr").toStdString());
+    QVERIFY(maps.metadata["inputs_sha256"].contains(path("bb.exr").toStdString()));
+    QCOMPARE(maps.metadata["mode"].get<std::string>(), std::string("joint"));
+    double err = 0;
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p)
+      err += std::abs(maps.channel("Cm")[p] - truth.channel("Cm")[p]);
+    QVERIFY(err / static_cast<double>(truth.pixelCount()) < 0.002);
+    // Isolation, edits, reconstruction and comparison on those files.
+    QCOMPARE(runJson({"isolate", "--broadband", path("bb.exr"), "--blue-mix", path("mix.exr"), "-o",
+                      path("blue.exr")})["negative_clamped"]
+                 .toInt(),
+             0);
+    QVERIFY(QFile::exists(path("blue.exr")));
+    QVERIFY(!runJson({"edit", path("maps.exr"), "--tan", "1", "-o", path("tan.exr")}).isEmpty());
+    QVERIFY(
+        !runJson({"reconstruct", path("maps.exr"), "--illuminant", "W27", "-o", path("w27.png")})
+             .isEmpty());
+    QVERIFY(
+        !runJson({"reconstruct", path("tan.exr"), "--illuminant", "W27", "-o", path("tan27.png")})
+             .isEmpty());
+    QVERIFY(
+        !runJson({"reconstruct", path("maps.exr"), "--illuminant", "D65", "-o", path("d65.exr")})
+             .isEmpty());
+    const auto cmp = runJson({"compare", path("w27.png"), path("tan27.png")});
+    QVERIFY(cmp["delta_e00"].toObject()["median"].toDouble() > 1.0);  // tanning shows
+    QCOMPARE(runJson({"compare", path("w27.png"), path("w27.png")})["delta_e00"]
+                 .toObject()["max"]
+                 .toDouble(),
+             0.0);
+    // Broadband-only and an albedo fit of the display reconstruction under D65.
+    QVERIFY(!runJson({"fit", "--broadband", path("bb.exr"), "--mode", "broadband", "--lut", lut,
+                      "--white-level", "0.7", "-o", path("bbonly.exr")})
+                 .isEmpty());
+    const QString d65Lut = path("d65.skinlut");
+    QVERIFY(!runJson({"lut", "build", "--condition", "D65", "--bins", "32,5,32,3", "-o", d65Lut})
+                 .isEmpty());
+    const auto albedo = runJson({"fit", "--broadband", path("d65.exr"), "--mode", "broadband",
+                                 "--illuminant", "D65", "--input-encoding", "linear", "-o",
+                                 path("albedo.exr"), "--saturation", "1.5", "--lut", d65Lut});
+    QCOMPARE(albedo["fitted"].toInt(), 24 * 16);
+
+    // Bad inputs: a clear error naming the problem, exit 1, and no output file left behind.
+    skin::Image small;
+    small.width = small.height = 8;
+    small.channels = 3;
+    small.pixels.assign(8 * 8 * 3, 0.5f);
+    skin::writeImage(path("small.png").toStdString(), small, skin::PixelFormat::UInt8);
+    skin::Image black = pair.broadband;
+    std::fill(black.pixels.begin(), black.pixels.end(), 0.0f);
+    skin::writeImage(path("black.png").toStdString(), black, skin::PixelFormat::UInt8);
+    QFile::copy(path("bb.exr"), path("cut.exr"));
+    QFile cut(path("cut.exr"));
+    QVERIFY(cut.resize(cut.size() / 2));
+    QFile junk(path("junk.xyz"));
+    QVERIFY(junk.open(QIODevice::WriteOnly));
+    junk.write("not an image");
+    junk.close();
+    struct Bad {
+      QStringList args;
+      QString needle;
+    };
+    const QList<Bad> bad = {
+        {{"fit", "--broadband", path("bb.exr"), "--blue-mix", path("small.png"), "--lut", lut},
+         "8x8"},
+        {{"fit", "--broadband", path("missing.exr"), "--blue-mix", path("mix.exr"), "--lut", lut},
+         "missing.exr"},
+        {{"fit", "--broadband", path("junk.xyz"), "--blue-mix", path("mix.exr"), "--lut", lut},
+         "junk.xyz"},
+        {{"fit", "--broadband", path("black.png"), "--mode", "broadband", "--input-encoding",
+          "srgb", "--lut", lut},
+         "no pixel can be fitted"},
+        {{"fit", "--broadband", path("cut.exr"), "--blue-mix", path("mix.exr"), "--lut", lut},
+         "cut.exr"},
+        {{"fit", "--broadband", path("bb.exr"), "--mode", "broadband", "--illuminant", "D65",
+          "--lut", lut},
+         "D65"},
+        {{"isolate", "--broadband", path("bb.exr"), "--blue-mix", path("small.png")}, "8x8"},
+        {{"reconstruct", path("bb.exr"), "--illuminant", "D65"}, "not a skinstudio map bundle"},
+    };
+    for (const Bad& b : bad) {
+      QStringList args = b.args;
+      args << "-o" << path("out.exr") << "--json";
+      const Run r = run(args);
+      QVERIFY2(r.exitCode != 0, qPrintable(args.join(' ')));
+      QVERIFY2(r.out.isEmpty(), r.out.constData());
+      QVERIFY2(r.err.contains(b.needle.toUtf8()), r.err.constData());
+      QVERIFY2(!QFile::exists(path("out.exr")), qPrintable(args.join(' ')));
+    }
+    QCOMPARE(QDir(dir.path()).entryList(QDir::Files | QDir::Hidden).filter(".tmp").size(), 0);
+    // NaN pixels are masked and counted, not an error.
+    skin::Image nan = pair.broadband;
+    nan.pixels[0] = NAN;
+    skin::writeImage(path("nan.exr").toStdString(), nan);
+    const auto withNan =
+        runJson({"fit", "--broadband", path("nan.exr"), "--blue-mix", path("mix.exr"), "--lut", lut,
+                 "--white-level", "0.7", "-o", path("nanmaps.exr")});
+    QCOMPARE(withNan["masked"].toObject()["non_finite"].toInt(), 1);
+    // The input is never overwritten by an edit.
+    const Run same =
+        run({"edit", path("maps.exr"), "--tan", "1", "-o", path("maps.exr"), "--json"});
+    QCOMPARE(same.exitCode, 1);
+    QVERIFY(same.err.contains("refusing to overwrite"));
+  }
+
+  void anteraImportOnFiles() {
+    QTemporaryDir dir;
+    skin::MapBundle truth = skin::MapBundle::create(16, 16);
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
+      truth.channel("Cm")[p] = 0.01f + 0.001f * static_cast<float>(p % 16);
+      truth.channel("betam")[p] = 0.5f;
+      truth.channel("Ch")[p] = 0.02f + 0.004f * static_cast<float>(p / 16);
+      truth.channel("Che")[p] = 0.2f;
+      truth.channel("mask")[p] = 1;
+    }
+    const skin::SkinModel model;
+    const skin::Image albedo =
+        skin::encodeForDisplay(skin::reconstructAlbedo(model, truth, skin::loadIlluminant("D65")));
+    skin::writeImage(dir.filePath("export_albedo.png").toStdString(), albedo,
+                     skin::PixelFormat::UInt16);
+    skin::Image pig = albedo, red = albedo;
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p)
+      for (int c = 0; c < 3; ++c) {
+        pig.pixels[p * 3 + static_cast<std::size_t>(c)] = truth.channel("Cm")[p] * 20;
+        red.pixels[p * 3 + static_cast<std::size_t>(c)] = truth.channel("Ch")[p] * 10;
+      }
+    skin::writeImage(dir.filePath("export_pigmentation.png").toStdString(), pig,
+                     skin::PixelFormat::UInt16);
+    skin::writeImage(dir.filePath("export_redness.png").toStdString(), red,
+                     skin::PixelFormat::UInt16);
+    const QString lut = dir.filePath("d65.skinlut");
+    QVERIFY(!runJson({"lut", "build", "--condition", "D65", "--bins", "48,10,48,4", "-o", lut})
+                 .isEmpty());
+    const auto r = runJson({"antera", "import", "--dir", dir.path(), "--region", "0,0,8,8", "--lut",
+                            lut, "-o", dir.filePath("m.exr")});
+    QVERIFY(r.contains("remap"));
+    QCOMPARE(r["region"].toObject()["Cm"].toObject()["pixels"].toInt(), 64);
+    QVERIFY(std::abs(r["remap"].toObject()["cm"].toObject()["scale"].toDouble() - 0.05) < 0.01);
+    const auto only = runJson({"antera", "import", "--dir", dir.path(), "--mode", "albedo-only",
+                               "--lut", lut, "-o", dir.filePath("a.exr")});
+    QCOMPARE(only["fitted"].toInt(), 256);
+    const Run missing = run(
+        {"antera", "import", "--dir", dir.filePath("none"), "-o", dir.filePath("x.exr"), "--json"});
+    QCOMPARE(missing.exitCode, 1);
   }
 
   void benchQuick() {

@@ -134,7 +134,7 @@ class FitTest : public QObject {
     const SkinModel model;
     RigProfile rig;
     rig.blueMixDelta = 0.8;
-    const MapBundle maps = smoothMaps(32, 32, 5);
+    const MapBundle maps = smoothMaps(64, 64, 5);
     const CapturePair pair = renderCapturePair(model, rig, maps, 0.7);
     const IsolationResult r = isolateBlue(pair.broadband, pair.blueMix, rig.blueMixDelta);
     // The blue LED alone: the pair rendered with no broadband light in the mixed shot.
@@ -150,15 +150,15 @@ class FitTest : public QObject {
     QVERIFY(isolateBlue(pair.broadband, pair.blueMix, 1.5).negativeClamped > 0);
     Image small = pair.blueMix;
     small.width = 16;
-    small.pixels.resize(16 * 32 * 3);
-    QVERIFY(errorOf([&] { isolateBlue(pair.broadband, small, 0.8); }).contains("32x32"));
+    small.pixels.resize(16 * 64 * 3);
+    QVERIFY(errorOf([&] { isolateBlue(pair.broadband, small, 0.8); }).contains("64x64"));
     // A shot moved by 5 pixels is misregistered.
     Image moved = pair.blueMix;
-    for (int y = 0; y < 32; ++y)
-      for (int x = 0; x < 32; ++x)
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x)
         for (int c = 0; c < 3; ++c)
-          moved.pixels[static_cast<std::size_t>((y * 32 + x) * 3 + c)] =
-              pair.blueMix.pixels[static_cast<std::size_t>((y * 32 + (x + 5) % 32) * 3 + c)];
+          moved.pixels[static_cast<std::size_t>((y * 64 + x) * 3 + c)] =
+              pair.blueMix.pixels[static_cast<std::size_t>((y * 64 + (x + 5) % 64) * 3 + c)];
     QVERIFY(errorOf([&] { isolateBlue(pair.broadband, moved, 0.8); }).contains("misregistered"));
     QVERIFY(!errorOf([&] { isolateBlue(pair.broadband, pair.blueMix, 0); }).isEmpty());
   }

@@ -9,6 +9,7 @@ std::vector<Case> allCases() {
   std::vector<Case> all;
   for (auto& c : colorCases()) all.push_back(std::move(c));
   for (auto& c : modelCases()) all.push_back(std::move(c));
+  for (auto& c : fitCases()) all.push_back(std::move(c));
   return all;
 }
 

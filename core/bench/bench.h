@@ -35,5 +35,6 @@ double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = tr
 // Per-module registrations (explicit, so static linking never drops them).
 std::vector<Case> colorCases();
 std::vector<Case> modelCases();
+std::vector<Case> fitCases();
 
 }  // namespace skin::bench

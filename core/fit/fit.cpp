@@ -84,9 +84,12 @@ SkinParameters refine(const TabulatedSkinModel& fast, const LutCondition& cond,
       for (int a = 0; a < 4; ++a) xn[a] = std::clamp(xn[a], lo[a], hi[a]);
       const Eigen::VectorXd en = residual(xn);
       if (en.squaredNorm() < cost) {
+        const double previous = cost;
         x = xn;
         e = en;
         cost = en.squaredNorm();
+        if (previous - cost < 1e-8 * previous || cost < 1e-14)
+          return {x[0] * x[0] * x[0], x[1], x[2] * x[2] * x[2], x[3]};
         lambda = std::max(1e-9, lambda / 3);
         improved = true;
       } else {

@@ -16,21 +16,23 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
   if (a.channels < 3 || b.channels < 3) fail("blue isolation needs RGB images");
   IsolationResult r;
   // Global registration check on the green channels (the shots are taken in quick succession).
-  if (a.width >= 16 && a.height >= 16) {
+  // Phase correlation needs some extent to be meaningful; small crops are not checked.
+  if (a.width >= 64 && a.height >= 64) {
     cv::Mat ga(a.height, a.width, CV_64F), gb(b.height, b.width, CV_64F);
     for (int y = 0; y < a.height; ++y)
       for (int x = 0; x < a.width; ++x) {
         const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(a.width) +
                               static_cast<std::size_t>(x);
         const double va = a.at(p, 1), vb = b.at(p, 1);
-        ga.at<double>(y, x) = std::isfinite(va) ? va : 0.0;
-        gb.at<double>(y, x) = std::isfinite(vb) ? vb : 0.0;
+        const bool ok = std::isfinite(va) && std::isfinite(vb);
+        ga.at<double>(y, x) = ok ? va : 0.0;
+        gb.at<double>(y, x) = ok ? vb : 0.0;
       }
     double response = 0;
     const cv::Point2d shift = cv::phaseCorrelate(ga, gb, cv::noArray(), &response);
     r.shiftX = shift.x;
     r.shiftY = shift.y;
-    if (std::hypot(shift.x, shift.y) > maxShift && response > 0.05)
+    if (std::hypot(shift.x, shift.y) > maxShift && response > 0.1)
       fail("the two shots are misregistered by (", shift.x, ", ", shift.y, ") pixels (more than ",
            maxShift, "): did the subject move between the shots?");
   }

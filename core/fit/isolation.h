@@ -15,7 +15,8 @@ struct IsolationResult {
 };
 
 // Both images are linear (decode first). Throws skin::Error if the sizes differ or the global
-// shift between the two shots exceeds maxShift pixels (phase correlation of the green channels).
+// shift between the two shots exceeds maxShift pixels (phase correlation of the green channels,
+// checked on images of at least 64 × 64 pixels).
 IsolationResult isolateBlue(const Image& broadband, const Image& blueMix, double delta,
                             double maxShift = 1.0);
 

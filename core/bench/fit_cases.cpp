@@ -1,0 +1,213 @@
+// Bench: what fitting accuracy costs in time (issue "fitting pipeline" §11).
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "core/bench/bench.h"
+#include "core/fit/fit.h"
+#include "core/fit/maps_ops.h"
+#include "core/sim/capture.h"
+
+namespace skin::bench {
+namespace {
+
+// A smooth synthetic subject over the whole parameter box (seeded by its frequencies).
+MapBundle subject(int w) {
+  MapBundle m = MapBundle::create(w, w);
+  const double s = 256.0 / w;
+  for (int y = 0; y < w; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t p =
+          static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+      const double a = 0.5 + 0.45 * std::sin(0.05 * s * x + 0.03 * s * y),
+                   b = 0.5 + 0.45 * std::cos(0.04 * s * y - 0.02 * s * x);
+      const double u = std::cbrt(0.002) + a * (std::cbrt(0.3) - std::cbrt(0.002));
+      const double v = std::cbrt(0.003) + b * (std::cbrt(0.25) - std::cbrt(0.003));
+      m.channel("Cm")[p] = static_cast<float>(u * u * u);
+      m.channel("betam")[p] = static_cast<float>(0.5 + 0.4 * std::sin(0.02 * s * (x + y)));
+      m.channel("Ch")[p] = static_cast<float>(v * v * v);
+      m.channel("Che")[p] = static_cast<float>(0.3 + 0.25 * std::cos(0.03 * s * (x - y)));
+      m.channel("Che_total")[p] = m.channel("Che")[p] * m.channel("Ch")[p];
+      m.channel("mask")[p] = 1;
+    }
+  return m;
+}
+
+nlohmann::json parameterErrors(const MapBundle& fit, const MapBundle& truth) {
+  nlohmann::json out;
+  for (const char* ch : {"Cm", "betam", "Ch", "Che"}) {
+    double s = 0;
+    const auto &a = fit.channel(ch), &b = truth.channel(ch);
+    for (std::size_t p = 0; p < a.size(); ++p) s += std::abs(a[p] - b[p]);
+    out[std::string(ch) + "_mae"] = s / static_cast<double>(a.size());
+  }
+  return out;
+}
+
+nlohmann::json reconstructionError(const SkinModel& model, const MapBundle& fit,
+                                   const MapBundle& truth, const Spectrum& light) {
+  const CompareStats s =
+      compareImages(reconstructAlbedo(model, fit, light), InputEncoding::Linear,
+                    reconstructAlbedo(model, truth, light), InputEncoding::Linear);
+  return {{"median", s.median}, {"p95", s.p95}, {"max", s.max}};
+}
+
+double seconds(const std::function<void()>& f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Method × mode on one large image: kd-tree joint and broadband in full, brute force and
+// refinement on a subsample with the time extrapolated to the whole image.
+std::vector<Result> methods(const Options& opt) {
+  const int w = opt.quick ? 512 : 2048;
+  const SkinModel model;
+  const RigProfile rig;
+  const Lut lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), {});
+  if (opt.log)
+    opt.log("fit.methods: rendering a " + std::to_string(w) + "x" + std::to_string(w) +
+            " capture pair");
+  const MapBundle truth = subject(w);
+  const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
+  const Spectrum w27 = rig.ledSpectrum("W27", model.grid());
+  std::vector<Result> out;
+  const nlohmann::json image = {w, w};
+  FitOptions o;
+  o.pixels.whiteLevel = 0.7;
+  for (FitMode mode : {FitMode::Joint, FitMode::Broadband}) {
+    FitOptions m = o;
+    m.mode = mode;
+    if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
+    FitResult r;
+    const double t =
+        seconds([&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
+    nlohmann::json acc = parameterErrors(r.maps, truth);
+    acc["reconstruction_w27_delta_e00"] = reconstructionError(model, r.maps, truth, w27);
+    acc["residual_delta_e00_median"] = r.stats.residualMedian;
+    out.push_back({"fit.methods",
+                   {{"method", "lut"},
+                    {"search", "kdtree"},
+                    {"mode", fitModeName(mode)},
+                    {"image", image},
+                    {"lut_bins", {256, 10, 256, 4}}},
+                   acc,
+                   t,
+                   {{"target_seconds",
+                     mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)}}});
+  }
+  // Brute force and refinement on strided subsamples (every k-th pixel) of two sizes: the time
+  // is extrapolated to the whole image from the per-pixel slope (fixed costs such as building
+  // the search structure are kept once).
+  auto subsample = [&](int sub, MapBundle& truthSub, Image& bbSub, Image& mixSub) {
+    const int stride = w / sub;
+    truthSub = MapBundle::create(sub, sub);
+    bbSub = pair.broadband;
+    mixSub = pair.blueMix;
+    for (Image* img : {&bbSub, &mixSub}) {
+      img->width = img->height = sub;
+      img->pixels.assign(static_cast<std::size_t>(sub * sub * 3), 0.0f);
+    }
+    for (int y = 0; y < sub; ++y)
+      for (int x = 0; x < sub; ++x) {
+        const std::size_t src = static_cast<std::size_t>(y * stride) * static_cast<std::size_t>(w) +
+                                static_cast<std::size_t>(x * stride);
+        const std::size_t dst = static_cast<std::size_t>(y * sub + x);
+        for (const auto& [name, v] : truth.channels) truthSub.channel(name)[dst] = v[src];
+        for (int c = 0; c < 3; ++c) {
+          bbSub.pixels[dst * 3 + static_cast<std::size_t>(c)] =
+              pair.broadband.pixels[src * 3 + static_cast<std::size_t>(c)];
+          mixSub.pixels[dst * 3 + static_cast<std::size_t>(c)] =
+              pair.blueMix.pixels[src * 3 + static_cast<std::size_t>(c)];
+        }
+      }
+  };
+  const int big = opt.quick ? 32 : 48, small = big / 2;
+  MapBundle truthBig, truthSmall;
+  Image bbBig, mixBig, bbSmall, mixSmall;
+  subsample(big, truthBig, bbBig, mixBig);
+  subsample(small, truthSmall, bbSmall, mixSmall);
+  const FitResult kd = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, o);
+  const double pixels = static_cast<double>(w) * w, nBig = big * big, nSmall = small * small;
+  for (const auto& [method, search] : {std::pair{FitMethod::Lut, SearchMethod::Brute},
+                                       std::pair{FitMethod::LutRefine, SearchMethod::KdTree}}) {
+    FitOptions m = o;
+    m.method = method;
+    m.search = search;
+    if (opt.log)
+      opt.log(std::string("fit.methods: ") + std::string(fitMethodName(method)) + " on subsamples");
+    FitResult r;
+    const double tBig =
+        seconds([&] { r = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, m); });
+    const double tSmall =
+        seconds([&] { fitImages(model, rig, lut, bbSmall, &mixSmall, nullptr, m); });
+    const double perPixel = std::max(0.0, (tBig - tSmall) / (nBig - nSmall));
+    const double fixed = std::max(0.0, tBig - perPixel * nBig);
+    nlohmann::json acc = parameterErrors(r.maps, truthBig);
+    acc["residual_delta_e00_median"] = r.stats.residualMedian;
+    if (search == SearchMethod::Brute) {
+      std::size_t same = 0;
+      for (std::size_t p = 0; p < truthBig.pixelCount(); ++p)
+        same += r.maps.channel("Cm")[p] == kd.maps.channel("Cm")[p] &&
+                r.maps.channel("Ch")[p] == kd.maps.channel("Ch")[p] &&
+                r.maps.channel("betam")[p] == kd.maps.channel("betam")[p] &&
+                r.maps.channel("Che")[p] == kd.maps.channel("Che")[p];
+      acc["identical_to_kdtree"] = static_cast<double>(same) / nBig;
+    }
+    out.push_back(
+        {"fit.methods",
+         {{"method", fitMethodName(method)},
+          {"search", search == SearchMethod::Brute ? "brute" : "kdtree"},
+          {"mode", "joint"},
+          {"image", image},
+          {"measured_pixels", big * big}},
+         acc,
+         fixed + perPixel * pixels,
+         {{"extrapolated", true}, {"seconds_per_pixel", perPixel}, {"fixed_seconds", fixed}}});
+  }
+  return out;
+}
+
+// LUT size → parameter error and time on one image.
+std::vector<Result> lutSizes(const Options& opt) {
+  const int w = opt.quick ? 128 : 512;
+  const SkinModel model;
+  const RigProfile rig;
+  const MapBundle truth = subject(w);
+  const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
+  std::vector<Result> out;
+  for (std::array<int, 4> bins :
+       std::vector<std::array<int, 4>>{{64, 10, 64, 4}, {128, 10, 128, 4}, {256, 10, 256, 4}}) {
+    LutBuildOptions lo;
+    lo.bins = bins;
+    Lut lut;
+    const double build = seconds(
+        [&] { lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), lo); });
+    FitOptions o;
+    o.pixels.whiteLevel = 0.7;
+    FitResult r;
+    const double t =
+        seconds([&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, o); });
+    nlohmann::json acc = parameterErrors(r.maps, truth);
+    acc["residual_delta_e00_median"] = r.stats.residualMedian;
+    out.push_back({"fit.lut-size",
+                   {{"lut_bins", bins}, {"image", {w, w}}, {"mode", "joint"}},
+                   acc,
+                   t,
+                   {{"lut_build_seconds", build}}});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Case> fitCases() {
+  return {{"fit.methods",
+           "kd-tree joint/broadband on a 2048^2 capture pair; brute force and refinement "
+           "extrapolated from a subsample",
+           methods},
+          {"fit.lut-size", "LUT bins -> parameter error and fit time on a 512^2 capture pair",
+           lutSizes}};
+}
+
+}  // namespace skin::bench
