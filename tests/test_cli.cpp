@@ -467,13 +467,19 @@ class CliTest : public QObject {
       QVERIFY2(!QFile::exists(path("out.exr")), qPrintable(args.join(' ')));
     }
     QCOMPARE(QDir(dir.path()).entryList(QDir::Files | QDir::Hidden).filter(".tmp").size(), 0);
-    // NaN pixels are masked and counted, not an error.
+    // NaN pixels are an error naming the first one, or masked and counted on request.
     skin::Image nan = pair.broadband;
-    nan.pixels[0] = NAN;
+    nan.pixels[3 * 30] = NAN;
     skin::writeImage(path("nan.exr").toStdString(), nan);
+    const Run nanRun =
+        run({"fit", "--broadband", path("nan.exr"), "--blue-mix", path("mix.exr"), "--lut", lut,
+             "--white-level", "0.7", "-o", path("nanmaps.exr"), "--json"});
+    QCOMPARE(nanRun.exitCode, 1);
+    QVERIFY2(nanRun.err.contains("NaN") && nanRun.err.contains("x 6, y 1"), nanRun.err.constData());
+    QVERIFY(!QFile::exists(path("nanmaps.exr")));
     const auto withNan =
         runJson({"fit", "--broadband", path("nan.exr"), "--blue-mix", path("mix.exr"), "--lut", lut,
-                 "--white-level", "0.7", "-o", path("nanmaps.exr")});
+                 "--white-level", "0.7", "--mask-nonfinite", "-o", path("nanmaps.exr")});
     QCOMPARE(withNan["masked"].toObject()["non_finite"].toInt(), 1);
     // The input is never overwritten by an edit.
     const Run same =

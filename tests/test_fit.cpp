@@ -277,6 +277,10 @@ class FitTest : public QObject {
     mask.pixels[4] = 0;
     FitOptions o;
     o.pixels.whiteLevel = 0.7;
+    QVERIFY(errorOf([&] {
+              fitImages(model, rig, lut, pair.broadband, &pair.blueMix, &mask, o);
+            }).contains("NaN"));
+    o.pixels.maskNonFinite = true;
     const FitResult r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, &mask, o);
     QCOMPARE(r.stats.counts.nonFinite, std::size_t(1));
     QCOMPARE(r.stats.counts.saturated, std::size_t(1));
@@ -407,7 +411,26 @@ class FitTest : public QObject {
     QVERIFY(!errorOf([&] { regionStats(r.maps, "Cm", 20, 20, 10, 10); }).isEmpty());
     const AnteraResult albedoOnly = importAntera(model, rig, lut, in, AnteraMode::AlbedoOnly);
     QCOMPARE(albedoOnly.maps.width, 24);
-    // Colormap inversion: jet round trip.
+    // An OBJ height map: a tilted plane z = 0.1·x rasterised onto the albedo's grid.
+    {
+      std::ofstream obj(dir.filePath("patch.obj").toStdString());
+      for (int j = 0; j <= 30; ++j)
+        for (int i = 0; i <= 30; ++i)
+          obj << "v " << i * 0.2 << " " << j * 0.2 << " " << 0.1 * i * 0.2 << "\n";
+      obj << "f 1 2 3\n";
+    }
+    const std::vector<float> h =
+        rasteriseObjHeight(dir.filePath("patch.obj").toStdString(), 24, 24);
+    QVERIFY(h[23] > h[0] + 0.4f);                  // rises to the right
+    QVERIFY(std::abs(h[0] - h[24 * 23]) < 0.05f);  // flat along y
+    std::ofstream(dir.filePath("bad.obj").toStdString()) << "v 1 2\n";
+    QVERIFY(errorOf([&] {
+              rasteriseObjHeight(dir.filePath("bad.obj").toStdString(), 4, 4);
+            }).contains("bad.obj:1"));
+    AnteraInputs withMesh = in;
+    withMesh.height = dir.filePath("patch.obj").toStdString();
+    QVERIFY(importAntera(model, rig, lut, withMesh, AnteraMode::AlbedoOnly)
+                .maps.channels.count("height_mm"));
     QVERIFY(!errorOf([&] { findAnteraFiles((dir.path() + "/nothing").toStdString()); }).isEmpty());
   }
 };

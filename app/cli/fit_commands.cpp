@@ -90,6 +90,7 @@ PixelOptions pixelOptions(const Args& a) {
   p.encoding = parseInputEncoding(a.value("input-encoding"));
   p.whiteLevel = a.number("white-level");
   p.saturation = a.number("saturation");
+  p.maskNonFinite = a.has("mask-nonfinite");
   return p;
 }
 
@@ -305,7 +306,8 @@ const std::vector<Option> kPixelOptions = {
     {"input-encoding", "linear|srgb|camera", "how the image values encode light (never guessed)",
      "linear"},
     {"white-level", "V", "decoded value of the perfect white's green channel", "1"},
-    {"saturation", "V", "raw value at or above which a pixel counts as saturated", "0.98"}};
+    {"saturation", "V", "raw value at or above which a pixel counts as saturated", "0.98"},
+    {"mask-nonfinite", "", "mask and count NaN or infinite pixels instead of failing", ""}};
 
 std::vector<Option> join(std::vector<Option> a, const std::vector<Option>& b) {
   a.insert(a.end(), b.begin(), b.end());

@@ -45,6 +45,75 @@ bool contains(std::string haystack, const char* needle) {
 
 }  // namespace
 
+std::vector<float> rasteriseObjHeight(const std::filesystem::path& path, int width, int height) {
+  const std::string text = readTextFile(path);
+  std::vector<Vec3> v;
+  std::size_t lineNo = 0, pos = 0;
+  while (pos < text.size()) {
+    std::size_t nl = text.find('\n', pos);
+    if (nl == std::string::npos) nl = text.size();
+    const std::string line = text.substr(pos, nl - pos);
+    pos = nl + 1;
+    ++lineNo;
+    if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+    double x, y, z;
+    if (std::sscanf(line.c_str() + 1, "%lf %lf %lf", &x, &y, &z) != 3 || !std::isfinite(x) ||
+        !std::isfinite(y) || !std::isfinite(z))
+      fail(path.string(), ":", lineNo, ": a vertex needs three finite coordinates");
+    v.emplace_back(x, y, z);
+  }
+  if (v.size() < 3) fail(path.string(), ": the mesh has fewer than three vertices");
+  Vec3 lo = v.front(), hi = v.front();
+  for (const Vec3& p : v) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (!(hi[0] > lo[0]) || !(hi[1] > lo[1]))
+    fail(path.string(), ": the mesh has no extent in x or y");
+  // Mean z of the vertices in each pixel (the mesh's x-y bounding box spans the image, y up),
+  // then empty pixels take the value of the nearest filled one (breadth-first).
+  const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  std::vector<double> sum(n, 0.0);
+  std::vector<int> count(n, 0);
+  for (const Vec3& p : v) {
+    const int i = std::min(width - 1, static_cast<int>((p[0] - lo[0]) / (hi[0] - lo[0]) * width));
+    const int j = std::min(height - 1, static_cast<int>((hi[1] - p[1]) / (hi[1] - lo[1]) * height));
+    const std::size_t k =
+        static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i);
+    sum[k] += p[2];
+    ++count[k];
+  }
+  std::vector<float> out(n, 0.0f);
+  std::vector<std::size_t> frontier;
+  std::vector<bool> filled(n, false);
+  for (std::size_t k = 0; k < n; ++k)
+    if (count[k] > 0) {
+      out[k] = static_cast<float>(sum[k] / count[k]);
+      filled[k] = true;
+      frontier.push_back(k);
+    }
+  while (!frontier.empty()) {
+    std::vector<std::size_t> next;
+    for (std::size_t k : frontier) {
+      const int x = static_cast<int>(k % static_cast<std::size_t>(width)),
+                y = static_cast<int>(k / static_cast<std::size_t>(width));
+      const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+      for (int d = 0; d < 4; ++d) {
+        const int nx = x + dx[d], ny = y + dy[d];
+        if (nx < 0 || ny < 0 || nx >= width || ny >= height) continue;
+        const std::size_t m = static_cast<std::size_t>(ny) * static_cast<std::size_t>(width) +
+                              static_cast<std::size_t>(nx);
+        if (filled[m]) continue;
+        filled[m] = true;
+        out[m] = out[k];
+        next.push_back(m);
+      }
+    }
+    frontier.swap(next);
+  }
+  return out;
+}
+
 AnteraMode parseAnteraMode(std::string_view s) {
   if (s == "augmented") return AnteraMode::Augmented;
   if (s == "albedo-only") return AnteraMode::AlbedoOnly;
@@ -225,13 +294,20 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
     result.stats = f.stats;
   }
   if (in.height) {
-    const Image h = readImage(*in.height);
-    if (h.width != albedo.width || h.height != albedo.height)
-      fail(*in.height, ": size does not match the albedo");
     auto& height = result.maps.channels["height_mm"];
-    height.resize(h.pixelCount());
-    for (std::size_t p = 0; p < height.size(); ++p)
-      height[p] = static_cast<float>(h.at(p, 0) * in.heightScale);
+    std::string ext = std::filesystem::path(*in.height).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".obj") {
+      height = rasteriseObjHeight(*in.height, albedo.width, albedo.height);
+      for (float& v : height) v = static_cast<float>(v * in.heightScale);
+    } else {
+      const Image h = readImage(*in.height);
+      if (h.width != albedo.width || h.height != albedo.height)
+        fail(*in.height, ": size does not match the albedo");
+      height.resize(h.pixelCount());
+      for (std::size_t p = 0; p < height.size(); ++p)
+        height[p] = static_cast<float>(h.at(p, 0) * in.heightScale);
+    }
   }
   nlohmann::json inputs = {{in.albedo, sha256File(in.albedo)},
                            {in.pigmentation.path, sha256File(in.pigmentation.path)},

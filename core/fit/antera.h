@@ -22,13 +22,17 @@ struct ScalarMapSpec {
 std::vector<float> readScalarMap(const ScalarMapSpec& spec, int* width = nullptr,
                                  int* height = nullptr);
 
+// An OBJ mesh's vertex heights (z) rasterised onto a width × height grid spanning the mesh's x-y
+// bounding box (y up): the mean z per pixel, empty pixels filled from the nearest covered one.
+std::vector<float> rasteriseObjHeight(const std::filesystem::path& path, int width, int height);
+
 enum class AnteraMode { Augmented, AlbedoOnly };
 AnteraMode parseAnteraMode(std::string_view);  // "augmented" | "albedo-only"
 
 struct AnteraInputs {
   std::string albedo;
   ScalarMapSpec pigmentation, redness;
-  std::optional<std::string> height;  // a height-map image (mm per unit value: heightScale)
+  std::optional<std::string> height;  // a height-map image or an OBJ mesh (× heightScale → mm)
   double heightScale = 1.0;
   double pitchMm = 0.1;  // 56 × 56 mm at 0.1 mm
   InputEncoding albedoEncoding = InputEncoding::Srgb;

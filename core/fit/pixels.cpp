@@ -23,6 +23,7 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
   d.rgb.resize(image.pixelCount());
   d.mask.assign(image.pixelCount(), 1);
   const int alpha = image.channels >= 4 ? image.channelIndex("A") : -1;
+  std::size_t firstNonFinite = image.pixelCount();
   for (std::size_t p = 0; p < image.pixelCount(); ++p) {
     const Vec3 raw(image.at(p, 0), image.at(p, 1), image.at(p, 2));
     bool user = alpha >= 0 && image.at(p, alpha) < 0.5f;
@@ -35,6 +36,7 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
     if (!std::isfinite(raw[0]) || !std::isfinite(raw[1]) || !std::isfinite(raw[2])) {
       d.mask[p] = 0;
       ++d.counts.nonFinite;
+      firstNonFinite = std::min(firstNonFinite, p);
       continue;
     }
     if (raw.maxCoeff() >= o.saturation) {
@@ -66,6 +68,11 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
     d.rgb[p] = lin;
     ++d.counts.fitted;
   }
+  if (d.counts.nonFinite > 0 && !o.maskNonFinite)
+    fail(name, ": ", d.counts.nonFinite, " pixels are NaN or infinite (the first at x ",
+         firstNonFinite % static_cast<std::size_t>(image.width), ", y ",
+         firstNonFinite / static_cast<std::size_t>(image.width),
+         "); mask them with --mask-nonfinite");
   return d;
 }
 

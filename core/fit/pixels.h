@@ -24,6 +24,9 @@ struct PixelOptions {
   double whiteLevel = 1.0;   // decoded value of the perfect white's green (exposure)
   double saturation = 0.98;  // raw value at or above which a pixel is saturated (encoded scale)
   double black = 1e-4;       // decoded value at or below which a pixel is black (all channels)
+  // NaN or infinite pixels are an error (a broken file or conversion) unless this asks to mask
+  // and count them.
+  bool maskNonFinite = false;
 };
 
 // Decodes an RGB(A) image to linear values per the encoding (γ from the rig for Camera) and
