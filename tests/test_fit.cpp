@@ -431,6 +431,20 @@ class FitTest : public QObject {
     withMesh.height = dir.filePath("patch.obj").toStdString();
     QVERIFY(importAntera(model, rig, lut, withMesh, AnteraMode::AlbedoOnly)
                 .maps.channels.count("height_mm"));
+    // Colormap inversion: values 0..1 drawn in jet come back within one colormap step.
+    Image jet;
+    jet.width = 11;
+    jet.height = 1;
+    jet.channels = 3;
+    for (int k = 0; k <= 10; ++k) {
+      const double x = k / 10.0;
+      for (double c : {3.0, 2.0, 1.0})
+        jet.pixels.push_back(static_cast<float>(std::clamp(1.5 - std::abs(4 * x - c), 0.0, 1.0)));
+    }
+    writeImage(dir.filePath("jet.exr").toStdString(), jet);
+    const std::vector<float> values = readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 2.0, 4.0});
+    for (int k = 0; k <= 10; ++k) QVERIFY(std::abs(values[static_cast<std::size_t>(k)] - (2.0 + 0.2 * k)) < 0.01);
+    QVERIFY(!errorOf([&] { readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 4.0, 2.0}); }).isEmpty());
     QVERIFY(!errorOf([&] { findAnteraFiles((dir.path() + "/nothing").toStdString()); }).isEmpty());
   }
 };
