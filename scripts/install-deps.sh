@@ -7,7 +7,7 @@ PACKAGES=(
   # toolchain
   g++ cmake ninja-build ccache pkg-config clang-format
   # core: linear algebra, images, JSON
-  libeigen3-dev libopencv-dev libopenimageio-dev nlohmann-json3-dev
+  libeigen3-dev libopencv-dev libopenimageio-dev nlohmann-json3-dev libnanoflann-dev
   # OpenImageIO's CMake package file references its tools and Imath's Python module
   openimageio-tools python3-imath
   # hardware and ui: Qt 6 (Core, Widgets, Test)

@@ -442,9 +442,13 @@ class FitTest : public QObject {
         jet.pixels.push_back(static_cast<float>(std::clamp(1.5 - std::abs(4 * x - c), 0.0, 1.0)));
     }
     writeImage(dir.filePath("jet.exr").toStdString(), jet);
-    const std::vector<float> values = readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 2.0, 4.0});
-    for (int k = 0; k <= 10; ++k) QVERIFY(std::abs(values[static_cast<std::size_t>(k)] - (2.0 + 0.2 * k)) < 0.01);
-    QVERIFY(!errorOf([&] { readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 4.0, 2.0}); }).isEmpty());
+    const std::vector<float> values =
+        readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 2.0, 4.0});
+    for (int k = 0; k <= 10; ++k)
+      QVERIFY(std::abs(values[static_cast<std::size_t>(k)] - (2.0 + 0.2 * k)) < 0.01);
+    QVERIFY(!errorOf([&] {
+               readScalarMap({dir.filePath("jet.exr").toStdString(), "jet", 4.0, 2.0});
+             }).isEmpty());
     QVERIFY(!errorOf([&] { findAnteraFiles((dir.path() + "/nothing").toStdString()); }).isEmpty());
   }
 };
