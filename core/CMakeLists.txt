@@ -3,6 +3,7 @@ add_library(skin_core STATIC
     util/error.cpp
     util/sha256.cpp
     util/atomic_file.cpp
+    util/parse.cpp
     jobs/job.cpp
     spectral/spectrum.cpp
     spectral/table_io.cpp

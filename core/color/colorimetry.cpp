@@ -1,9 +1,8 @@
 #include "core/color/colorimetry.h"
 
-#include <charconv>
-
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
+#include "core/util/parse.h"
 
 namespace skin {
 
@@ -81,18 +80,8 @@ Spectrum loadIlluminant(std::string_view spec, const WavelengthGrid& grid, Outsi
 
 Vec3 parseWhite(std::string_view text, const Observer& observer, double whiteY) {
   if (text.find(',') != std::string_view::npos) {
-    Vec3 w;
-    std::size_t pos = 0;
-    for (int i = 0; i < 3; ++i) {
-      const std::size_t next = i < 2 ? text.find(',', pos) : text.size();
-      if (next == std::string_view::npos) fail("white '", text, "': expected X,Y,Z");
-      const std::string_view f = text.substr(pos, next - pos);
-      const auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), w[i]);
-      if (ec != std::errc() || ptr != f.data() + f.size() || f.empty())
-        fail("white '", text, "': '", f, "' is not a number");
-      pos = next + 1;
-    }
-    requireFinite(w, "white");
+    const auto v = parseNumberList(text, ',', 3, "white (X,Y,Z)");
+    const Vec3 w(v[0], v[1], v[2]);
     if (!(w.minCoeff() > 0)) fail("white '", text, "': X, Y and Z must be positive");
     return w;
   }

@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include <random>
 
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
 namespace skin {
@@ -54,18 +55,8 @@ void writeImage(const std::filesystem::path& path, const Image& image, PixelForm
     fail(file, ": refusing to write an empty image");
   if (image.pixels.size() != image.pixelCount() * static_cast<std::size_t>(image.channels))
     fail(file, ": pixel buffer does not match the image size");
-  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  const std::filesystem::path tmp = temporarySiblingPath(path);
   std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    fail(file, ": folder ", dir.string(), " does not exist");
-  std::random_device rd;
-  std::string tmpName = ".";
-  tmpName.append(path.stem().string())
-      .append(".tmp")
-      .append(std::to_string(::getpid()))
-      .append("-");
-  tmpName.append(std::to_string(rd())).append(path.extension().string());
-  const std::filesystem::path tmp = dir / tmpName;
   auto out = OIIO::ImageOutput::create(file);
   if (!out) fail(file, ": no writer for this file type (", OIIO::geterror(), ")");
   const OIIO::TypeDesc type = format == PixelFormat::Float32  ? OIIO::TypeFloat

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -12,6 +11,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/parse.h"
 #include "core/util/sha256.h"
 
 namespace skin {
@@ -78,18 +78,12 @@ LutAxes LutAxes::uniform(const SkinModelConfig& c, std::array<int, 4> bins) {
 }
 
 std::array<int, 4> LutAxes::parseBins(std::string_view text) {
+  const auto v = parseNumberList(text, ',', 4, "LUT bins (CM,BETAM,CH,CHE)");
   std::array<int, 4> out{};
-  std::size_t pos = 0;
-  for (int i = 0; i < 4; ++i) {
-    const std::size_t next = i < 3 ? text.find(',', pos) : text.size();
-    if (next == std::string_view::npos)
-      fail("LUT bins '", text, "': expected four numbers CM,BETAM,CH,CHE");
-    const std::string_view f = text.substr(pos, next - pos);
-    const auto [p, ec] =
-        std::from_chars(f.data(), f.data() + f.size(), out[static_cast<std::size_t>(i)]);
-    if (ec != std::errc() || p != f.data() + f.size() || f.empty())
-      fail("LUT bins '", text, "': '", f, "' is not a whole number");
-    pos = next + 1;
+  for (std::size_t i = 0; i < 4; ++i) {
+    if (v[i] != std::floor(v[i]) || v[i] < 1 || v[i] > 4096)
+      fail("LUT bins '", text, "': ", v[i], " is not a whole number from 1 to 4096");
+    out[i] = static_cast<int>(v[i]);
   }
   return out;
 }

@@ -2,7 +2,6 @@
 
 #include <Eigen/QR>
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 
 #include "core/color/camera.h"
@@ -12,6 +11,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/parse.h"
 #include "core/util/sha256.h"
 
 namespace skin {
@@ -20,11 +20,7 @@ namespace {
 constexpr int kRigVersion = 1;
 
 double number(std::string_view s, std::string_view what) {
-  double v;
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v))
-    fail(what, ": '", s, "' is not a number");
-  return v;
+  return parseNumber(s, what);
 }
 
 Spectrum normalisedPeak(Spectrum s) {

@@ -1,10 +1,10 @@
 #include "core/spectral/spectrum.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 
 #include "core/util/error.h"
+#include "core/util/parse.h"
 
 namespace skin {
 
@@ -29,19 +29,8 @@ void WavelengthGrid::validate() const {
 }
 
 WavelengthGrid WavelengthGrid::parse(std::string_view text) {
-  double parts[3];
-  std::size_t pos = 0;
-  for (int i = 0; i < 3; ++i) {
-    const std::size_t next = i < 2 ? text.find(':', pos) : text.size();
-    if (next == std::string_view::npos)
-      fail("wavelength grid '", text, "': expected START:END:STEP");
-    const std::string_view field = text.substr(pos, next - pos);
-    const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), parts[i]);
-    if (ec != std::errc() || ptr != field.data() + field.size() || field.empty())
-      fail("wavelength grid '", text, "': '", field, "' is not a number");
-    pos = next + 1;
-  }
-  WavelengthGrid grid{parts[0], parts[1], parts[2]};
+  const auto v = parseNumberList(text, ':', 3, "wavelength grid (START:END:STEP)");
+  WavelengthGrid grid{v[0], v[1], v[2]};
   grid.validate();
   return grid;
 }

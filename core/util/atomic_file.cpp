@@ -9,17 +9,22 @@
 
 namespace skin {
 
-void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes) {
+std::filesystem::path temporarySiblingPath(const std::filesystem::path& path) {
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec))
     fail(path.string(), ": folder ", dir.string(), " does not exist");
   std::random_device rd;
-  // Built by appending: GCC 12 warns falsely (-Wrestrict) on chained operator+ here.
   std::string name = ".";
-  name.append(path.filename().string()).append(".tmp").append(std::to_string(::getpid()));
-  name.append("-").append(std::to_string(rd()));
-  const std::filesystem::path tmp = dir / name;
+  name.append(path.stem().string()).append(".tmp").append(std::to_string(::getpid()));
+  name.append("-").append(std::to_string(rd())).append(path.extension().string());
+  return dir / name;
+}
+
+void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes) {
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  const std::filesystem::path tmp = temporarySiblingPath(path);
+  std::error_code ec;
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) fail(path.string(), ": cannot create a temporary file in ", dir.string());
