@@ -24,17 +24,39 @@ struct PointCloud {
   }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud>,
-                                                   PointCloud, -1, std::size_t>;
-
 }  // namespace
 
+// The tree behind one virtual call per query. Fixed dimensions (3: CIELAB, 4: CIELAB + blue)
+// let nanoflann keep its per-query distance vector on the stack and unroll the metric; the
+// dynamic form allocates on every query.
 struct NearestSearch::Tree {
-  PointCloud cloud;
-  KdTree index;
-  Tree(const std::vector<double>* p, int dims)
-      : cloud{p, dims}, index(dims, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+  virtual ~Tree() = default;
+  virtual void find(nanoflann::KNNResultSet<double, std::size_t>& result,
+                    const double* q) const = 0;
 };
+
+namespace {
+
+template <int Dim>
+struct TreeImpl final : NearestSearch::Tree {
+  PointCloud cloud;
+  nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud>, PointCloud,
+                                      Dim, std::size_t>
+      index;
+  TreeImpl(const std::vector<double>* p, int dims)
+      : cloud{p, dims}, index(dims, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+  void find(nanoflann::KNNResultSet<double, std::size_t>& result, const double* q) const override {
+    index.findNeighbors(result, q, nanoflann::SearchParams(32, 0.0f));
+  }
+};
+
+std::unique_ptr<NearestSearch::Tree> makeTree(const std::vector<double>* p, int dims) {
+  if (dims == 3) return std::make_unique<TreeImpl<3>>(p, dims);
+  if (dims == 4) return std::make_unique<TreeImpl<4>>(p, dims);
+  return std::make_unique<TreeImpl<-1>>(p, dims);
+}
+
+}  // namespace
 
 SearchMethod parseSearchMethod(std::string_view s) {
   if (s == "kdtree") return SearchMethod::KdTree;
@@ -47,7 +69,7 @@ NearestSearch::NearestSearch(std::vector<double> points, int dims, SearchMethod 
   if (dims_ < 1 || dims_ > 16) fail("nearest search: ", dims_, " dimensions is not supported");
   if (points_.empty() || points_.size() % static_cast<std::size_t>(dims_) != 0)
     fail("nearest search: need a non-empty point set of ", dims_, "-vectors");
-  if (method_ == SearchMethod::KdTree) tree_ = std::make_unique<Tree>(&points_, dims_);
+  if (method_ == SearchMethod::KdTree) tree_ = makeTree(&points_, dims_);
 }
 
 NearestSearch::~NearestSearch() = default;
@@ -58,7 +80,7 @@ std::size_t NearestSearch::nearest(const double* q, double* squaredDistance) con
   if (tree_) {
     nanoflann::KNNResultSet<double, std::size_t> result(1);
     result.init(&best, &bestD);
-    tree_->index.findNeighbors(result, q, nanoflann::SearchParams(32, 0.0f));
+    tree_->find(result, q);
   } else {
     const std::size_t n = size(), d = static_cast<std::size_t>(dims_);
     for (std::size_t i = 0; i < n; ++i) {
@@ -94,7 +116,7 @@ std::size_t NearestSearch::nearestWithHint(const double* q, std::size_t hint,
   // init() resets the worst distance to +inf; restore the hint as the bound to beat.
   best = hint;
   bestD = bound;
-  tree_->index.findNeighbors(result, q, nanoflann::SearchParams(32, 0.0f));
+  tree_->find(result, q);
   if (squaredDistance) *squaredDistance = bestD;
   return best;
 }

@@ -35,8 +35,10 @@ class NearestSearch {
   std::size_t size() const { return points_.size() / static_cast<std::size_t>(dims_); }
   SearchMethod method() const { return method_; }
 
+ public:
+  struct Tree;  // the kd-tree, specialised for the dimension (lut_search.cpp)
+
  private:
-  struct Tree;
   std::vector<double> points_;
   int dims_;
   SearchMethod method_;
