@@ -164,6 +164,10 @@ class LutTest : public QObject {
     QCOMPARE(b.hashes["model_config"].get<std::string>(), model.config().hash());
     QVERIFY(b.hashes.contains("illuminant"));
     QVERIFY(b.hashes.contains("rig"));
+    const Lut led = buildLut(model, makeLutCondition("led-sphere", RigProfile{}, model.grid()), o);
+    QCOMPARE(led.hashes["camera"].get<std::string>().size(), std::size_t(64));
+    QVERIFY(led.hashes.contains("led_W27"));   // a builtin spectrum: hashed
+    QVERIFY(!led.hashes.contains("led_Red"));  // parametric: its definition is in the rig hash
     QCOMPARE(b.info()["entries"].get<std::size_t>(), a.entries());
     // The header starts with the magic and the version, little-endian.
     const std::string bytes = readAll(path);

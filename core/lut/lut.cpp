@@ -106,6 +106,11 @@ LutCondition makeLutCondition(const std::string& name, const RigProfile& rig,
     auto rc = std::make_shared<RigColorimetry>(rigColorimetry(rig, grid));
     cond.features = {"L", "a", "b", "blue"};
     cond.hashes["rig"] = rig.hash();
+    // The rig's hash covers the names; the bytes of every file-backed source are hashed too.
+    cond.hashes["camera"] = loadSpectral(rig.camera, OutsideRange::Zero).sha256;
+    for (const auto& [led, source] : rig.leds)
+      if (source.rfind("ohno:", 0) != 0 && source.rfind("cct-blend:", 0) != 0)
+        cond.hashes["led_" + led] = loadSpectral(source, OutsideRange::Zero).sha256;
     cond.details["illuminant"] = rc->broadband.name;
     cond.details["white"] = {rc->white[0], rc->white[1], rc->white[2]};
     cond.details["broadband_weights"] = rig.broadbandWeights(grid);
