@@ -20,7 +20,7 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
   DecodedImage d;
   d.width = image.width;
   d.height = image.height;
-  d.rgb.resize(image.pixelCount());
+  d.rgb.assign(image.pixelCount(), Vec3::Zero());  // masked pixels stay black, never garbage
   d.mask.assign(image.pixelCount(), 1);
   const int alpha = image.channels >= 4 ? image.channelIndex("A") : -1;
   std::size_t firstNonFinite = image.pixelCount();
