@@ -98,21 +98,11 @@ nlohmann::json runIsolate(const Args& a) {
   const RigProfile rig = rigOf(a);
   const Image bb = readImage(a.value("broadband")), mix = readImage(a.value("blue-mix"));
   const PixelOptions p = pixelOptions(a);
+  // Linear values at the camera's scale; masked (saturated, black) pixels keep their raw values.
   auto linear = [&](const Image& img, const char* name) {
-    const DecodedImage d = decodeImage(img, p, rig.gamma, nullptr, name);
-    Image out;
-    out.width = d.width;
-    out.height = d.height;
-    out.channels = 3;
-    out.channelNames = {"R", "G", "B"};
-    out.pixels.resize(d.rgb.size() * 3);
-    for (std::size_t i = 0; i < d.rgb.size(); ++i)
-      for (int c = 0; c < 3; ++c)
-        out.pixels[i * 3 + static_cast<std::size_t>(c)] =
-            d.mask[i] || d.rgb[i].squaredNorm() > 0 ? static_cast<float>(d.rgb[i][c] * p.whiteLevel)
-                                                    : img.at(i, c);
-    return out;
+    return toLinearImage(decodeImage(img, p, rig.gamma, nullptr, name), p.whiteLevel, &img);
   };
+
   const IsolationResult r = isolateBlue(linear(bb, "broadband shot"),
                                         linear(mix, "broadband+blue shot"), rig.blueMixDelta);
   Image blue = r.blue;

@@ -132,18 +132,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
            mix.width, "x", mix.height);
     // Isolation on the decoded linear values (Eq. 1).
-    Image la, lb;
-    for (const auto& pair : {std::pair<Image*, DecodedImage*>{&la, &bb},
-                             std::pair<Image*, DecodedImage*>{&lb, &mix}}) {
-      pair.first->width = bb.width;
-      pair.first->height = bb.height;
-      pair.first->channels = 3;
-      pair.first->pixels.resize(bb.rgb.size() * 3);
-      for (std::size_t p = 0; p < bb.rgb.size(); ++p)
-        for (int c = 0; c < 3; ++c)
-          pair.first->pixels[p * 3 + static_cast<std::size_t>(c)] =
-              static_cast<float>(pair.second->rgb[p][c]);
-    }
+    const Image la = toLinearImage(bb), lb = toLinearImage(mix);
     const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
     stats.negativeBlueClamped = iso.negativeClamped;
     blueAlbedo.resize(bb.rgb.size());
@@ -236,6 +225,10 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   }
   std::vector<double> r(grid.size());
   std::vector<float> f(searched.featureCount());
+  // Channel references once, not a map lookup per pixel and channel.
+  auto &cmMap = maps.channel("Cm"), &betamMap = maps.channel("betam"), &chMap = maps.channel("Ch"),
+       &cheMap = maps.channel("Che"), &totalMap = maps.channel("Che_total"),
+       &maskMap = maps.channel("mask"), &residualMap = maps.channel("residual_dE");
   for (std::size_t k = 0; k < fittedPixels.size(); ++k) {
     Vec3 modelLab;
     if (fast) {
@@ -248,13 +241,13 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
     }
     residual[k] = deltaE2000(pixelLab[k], modelLab);
     const std::size_t p = fittedPixels[k];
-    maps.channel("Cm")[p] = static_cast<float>(params[k].cm);
-    maps.channel("betam")[p] = static_cast<float>(params[k].betam);
-    maps.channel("Ch")[p] = static_cast<float>(params[k].ch);
-    maps.channel("Che")[p] = static_cast<float>(params[k].che);
-    maps.channel("Che_total")[p] = static_cast<float>(params[k].cheAbsolute());
-    maps.channel("mask")[p] = 1.0f;
-    maps.channel("residual_dE")[p] = static_cast<float>(residual[k]);
+    cmMap[p] = static_cast<float>(params[k].cm);
+    betamMap[p] = static_cast<float>(params[k].betam);
+    chMap[p] = static_cast<float>(params[k].ch);
+    cheMap[p] = static_cast<float>(params[k].che);
+    totalMap[p] = static_cast<float>(params[k].cheAbsolute());
+    maskMap[p] = 1.0f;
+    residualMap[p] = static_cast<float>(residual[k]);
   }
   stats.counts = bb.counts;
   if (!residual.empty()) {

@@ -76,6 +76,20 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
   return d;
 }
 
+Image toLinearImage(const DecodedImage& d, double scale, const Image* maskedFrom) {
+  Image out;
+  out.width = d.width;
+  out.height = d.height;
+  out.channels = 3;
+  out.channelNames = {"R", "G", "B"};
+  out.pixels.resize(d.rgb.size() * 3);
+  for (std::size_t i = 0; i < d.rgb.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      out.pixels[i * 3 + static_cast<std::size_t>(c)] =
+          !d.mask[i] && maskedFrom ? maskedFrom->at(i, c) : static_cast<float>(d.rgb[i][c] * scale);
+  return out;
+}
+
 Mat3 displaySrgbToXyzUnder(const Vec3& white, const std::string& cat) {
   Mat3 srgb;
   for (int c = 0; c < 3; ++c) srgb.col(c) = linearSrgbToXyz(Vec3::Unit(c)) * 100.0;

@@ -41,6 +41,10 @@ struct DecodedImage {
 DecodedImage decodeImage(const Image& image, const PixelOptions& options, const Vec3& gamma,
                          const Image* userMask = nullptr, const std::string& name = "image");
 
+// The decoded values as a 3-channel image, multiplied by `scale` (whiteLevel restores the
+// camera's scale). Masked pixels are 0, or the raw values of `maskedFrom` when given.
+Image toLinearImage(const DecodedImage& d, double scale = 1.0, const Image* maskedFrom = nullptr);
+
 // Display sRGB (linear, Y = 1 white) → XYZ (Y = 100) as seen under a light of white `white`:
 // the sRGB matrix, then adaptation from the sRGB D65 white to `white` with the CAT. Used for
 // albedo maps and photographs taken as colours under a named illuminant.
