@@ -121,13 +121,12 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
 
   DecodedImage bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
   FitStats stats;
-  std::optional<DecodedImage> mixDecoded;
   std::vector<double> blueAlbedo;
   std::optional<RigColorimetry> bc;
   if (!o.illuminant) bc = rigColorimetry(rig, grid);
   if (o.mode == FitMode::Joint) {
-    PixelOptions mixOptions = o.pixels;
-    DecodedImage mix = decodeImage(*blueMix, mixOptions, rig.gamma, mask, "broadband+blue shot");
+    const DecodedImage mix =
+        decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot");
     if (mix.width != bb.width || mix.height != bb.height)
       fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
            mix.width, "x", mix.height);
@@ -178,10 +177,10 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   // 2d: the slice at the bins nearest to the requested βm and Che.
   const auto sizes = lut.axes.sizes();
   const std::size_t probe = lut.nearestEntry({0.01, o.twoDBetam, 0.01, o.twoDChe});
-  const Lut searched =
-      o.mode == FitMode::TwoD
-          ? lut.slice2d((probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3])
-          : lut;
+  std::optional<Lut> slice;  // only 2d searches a copy; the others search the LUT itself
+  if (o.mode == FitMode::TwoD)
+    slice.emplace(lut.slice2d((probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3]));
+  const Lut& searched = slice ? *slice : lut;
   if (dims == 4 && searched.featureCount() < 4)
     fail("joint mode needs a LUT with the blue feature");
   const double weights[4] = {1, 1, 1, o.blueWeight};
