@@ -162,16 +162,27 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   }
   const int dims = o.mode == FitMode::Joint ? 4 : 3;
   std::vector<std::size_t> fittedPixels;
-  std::vector<double> queries;
-  std::vector<Vec3> pixelLab;
-  for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
-    if (!bb.mask[p]) continue;
-    const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
-    fittedPixels.push_back(p);
-    pixelLab.push_back(lab);
-    queries.insert(queries.end(), {lab[0], lab[1], lab[2]});
-    if (dims == 4) queries.push_back(o.blueWeight * blueAlbedo[p]);
-  }
+  fittedPixels.reserve(bb.counts.fitted);
+  for (std::size_t p = 0; p < bb.rgb.size(); ++p)
+    if (bb.mask[p]) fittedPixels.push_back(p);
+  JobContext quiet;  // the short per-pixel passes: cancellable, without progress of their own
+  quiet.cancel = ctx.cancel;
+  quiet.threads = ctx.threads;
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  std::vector<double> queries(fittedPixels.size() * stride);
+  std::vector<Vec3> pixelLab(fittedPixels.size());
+  parallelFor(
+      fittedPixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) {
+          const std::size_t p = fittedPixels[k];
+          pixelLab[k] = xyzToLab(toXyz * bb.rgb[p], white);
+          for (std::size_t c = 0; c < 3; ++c)
+            queries[k * stride + c] = pixelLab[k][static_cast<int>(c)];
+          if (dims == 4) queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
+        }
+      },
+      quiet);
 
   // The searched LUT entries and their (weighted) features.
   // 2d: the slice at the bins nearest to the requested βm and Che.
@@ -198,7 +209,12 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
 
   MapBundle maps = MapBundle::create(bb.width, bb.height);
   std::vector<SkinParameters> params(fittedPixels.size());
-  for (std::size_t k = 0; k < fittedPixels.size(); ++k) params[k] = searched.parametersAt(hits[k]);
+  parallelFor(
+      params.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
+      },
+      quiet);
   std::vector<double> residual(fittedPixels.size());
   std::optional<TabulatedSkinModel> fast;
   std::optional<LutCondition> cond;
@@ -222,40 +238,49 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
         },
         refineCtx);
   }
-  std::vector<double> r(grid.size());
-  std::vector<float> f(searched.featureCount());
   // Channel references once, not a map lookup per pixel and channel.
   auto &cmMap = maps.channel("Cm"), &betamMap = maps.channel("betam"), &chMap = maps.channel("Ch"),
        &cheMap = maps.channel("Che"), &totalMap = maps.channel("Che_total"),
        &maskMap = maps.channel("mask"), &residualMap = maps.channel("residual_dE");
-  for (std::size_t k = 0; k < fittedPixels.size(); ++k) {
-    Vec3 modelLab;
-    if (fast) {
-      fast->reflectance(params[k], r);
-      cond->evaluate(r, f);
-      modelLab = Vec3(f[0], f[1], f[2]);
-    } else {
-      const auto e = searched.featuresAt(hits[k]);
-      modelLab = Vec3(e[0], e[1], e[2]);
-    }
-    residual[k] = deltaE2000(pixelLab[k], modelLab);
-    const std::size_t p = fittedPixels[k];
-    cmMap[p] = static_cast<float>(params[k].cm);
-    betamMap[p] = static_cast<float>(params[k].betam);
-    chMap[p] = static_cast<float>(params[k].ch);
-    cheMap[p] = static_cast<float>(params[k].che);
-    totalMap[p] = static_cast<float>(params[k].cheAbsolute());
-    maskMap[p] = 1.0f;
-    residualMap[p] = static_cast<float>(residual[k]);
-  }
+  parallelFor(
+      fittedPixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        std::vector<double> r(grid.size());
+        std::vector<float> f(searched.featureCount());
+        for (std::size_t k = b; k < e; ++k) {
+          Vec3 modelLab;
+          if (fast) {
+            fast->reflectance(params[k], r);
+            cond->evaluate(r, f);
+            modelLab = Vec3(f[0], f[1], f[2]);
+          } else {
+            const auto entry = searched.featuresAt(hits[k]);
+            modelLab = Vec3(entry[0], entry[1], entry[2]);
+          }
+          residual[k] = deltaE2000(pixelLab[k], modelLab);
+          const std::size_t p = fittedPixels[k];
+          cmMap[p] = static_cast<float>(params[k].cm);
+          betamMap[p] = static_cast<float>(params[k].betam);
+          chMap[p] = static_cast<float>(params[k].ch);
+          cheMap[p] = static_cast<float>(params[k].che);
+          totalMap[p] = static_cast<float>(params[k].cheAbsolute());
+          maskMap[p] = 1.0f;
+          residualMap[p] = static_cast<float>(residual[k]);
+        }
+      },
+      quiet);
   stats.counts = bb.counts;
   if (!residual.empty()) {
-    std::vector<double> sorted = residual;
-    std::sort(sorted.begin(), sorted.end());
-    stats.residualMedian = sorted[sorted.size() / 2];
+    // Order statistics by selection, not a full sort of millions of values.
+    auto quantile = [&](std::size_t rank) {
+      std::nth_element(residual.begin(), residual.begin() + static_cast<std::ptrdiff_t>(rank),
+                       residual.end());
+      return residual[rank];
+    };
+    stats.residualMedian = quantile(residual.size() / 2);
     stats.residualP95 =
-        sorted[static_cast<std::size_t>(0.95 * static_cast<double>(sorted.size() - 1))];
-    stats.residualMax = sorted.back();
+        quantile(static_cast<std::size_t>(0.95 * static_cast<double>(residual.size() - 1)));
+    stats.residualMax = *std::max_element(residual.begin(), residual.end());
   }
   maps.metadata["method"] = std::string(fitMethodName(o.method));
   maps.metadata["mode"] = std::string(fitModeName(o.mode));

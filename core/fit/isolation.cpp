@@ -1,8 +1,11 @@
 #include "core/fit/isolation.h"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
+#include "core/jobs/job.h"
 #include "core/util/error.h"
 
 namespace skin {
@@ -18,22 +21,36 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
   // Global registration check on the green channels (the shots are taken in quick succession).
   // Phase correlation needs some extent to be meaningful; small crops are not checked.
   if (a.width >= 64 && a.height >= 64) {
-    cv::Mat ga(a.height, a.width, CV_64F), gb(b.height, b.width, CV_64F);
-    for (int y = 0; y < a.height; ++y)
-      for (int x = 0; x < a.width; ++x) {
-        const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(a.width) +
-                              static_cast<std::size_t>(x);
-        const double va = a.at(p, 1), vb = b.at(p, 1);
-        const bool ok = std::isfinite(va) && std::isfinite(vb);
-        ga.at<double>(y, x) = ok ? va : 0.0;
-        gb.at<double>(y, x) = ok ? vb : 0.0;
-      }
+    // On a box-downsampled copy no larger than 1024 pixels a side: a shift of more than maxShift
+    // pixels still shows (phase correlation is sub-pixel), at a fraction of the cost.
+    const int factor = std::max(1, (std::max(a.width, a.height) + 1023) / 1024);
+    const int w = a.width / factor, h = a.height / factor;
+    cv::Mat ga(h, w, CV_32F), gb(h, w, CV_32F);
+    parallelFor(static_cast<std::size_t>(h), [&](std::size_t y0, std::size_t y1) {
+      for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+        for (int x = 0; x < w; ++x) {
+          double sa = 0, sb = 0;
+          for (int dy = 0; dy < factor; ++dy)
+            for (int dx = 0; dx < factor; ++dx) {
+              const std::size_t p =
+                  static_cast<std::size_t>(y * factor + dy) * static_cast<std::size_t>(a.width) +
+                  static_cast<std::size_t>(x * factor + dx);
+              const double va = a.at(p, 1), vb = b.at(p, 1);
+              if (std::isfinite(va) && std::isfinite(vb)) {
+                sa += va;
+                sb += vb;
+              }
+            }
+          ga.at<float>(y, x) = static_cast<float>(sa);
+          gb.at<float>(y, x) = static_cast<float>(sb);
+        }
+    });
     double response = 0;
     const cv::Point2d shift = cv::phaseCorrelate(ga, gb, cv::noArray(), &response);
-    r.shiftX = shift.x;
-    r.shiftY = shift.y;
-    if (std::hypot(shift.x, shift.y) > maxShift && response > 0.1)
-      fail("the two shots are misregistered by (", shift.x, ", ", shift.y, ") pixels (more than ",
+    r.shiftX = shift.x * factor;
+    r.shiftY = shift.y * factor;
+    if (std::hypot(r.shiftX, r.shiftY) > maxShift && response > 0.1)
+      fail("the two shots are misregistered by (", r.shiftX, ", ", r.shiftY, ") pixels (more than ",
            maxShift, "): did the subject move between the shots?");
   }
   r.blue = a;
@@ -41,15 +58,21 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
   r.blue.channelNames = {"R", "G", "B"};
   r.blue.attributes.clear();
   r.blue.pixels.assign(a.pixelCount() * 3, 0.0f);
-  for (std::size_t p = 0; p < a.pixelCount(); ++p)
-    for (int c = 0; c < 3; ++c) {
-      float v = static_cast<float>(b.at(p, c) - delta * a.at(p, c));
-      if (v < 0) {
-        v = 0;
-        ++r.negativeClamped;
+  std::atomic<std::size_t> clamped{0};
+  parallelFor(a.pixelCount(), [&](std::size_t begin, std::size_t end) {
+    std::size_t chunkClamped = 0;
+    for (std::size_t p = begin; p < end; ++p)
+      for (int c = 0; c < 3; ++c) {
+        float v = static_cast<float>(b.at(p, c) - delta * a.at(p, c));
+        if (v < 0) {
+          v = 0;
+          ++chunkClamped;
+        }
+        r.blue.pixels[p * 3 + static_cast<std::size_t>(c)] = v;
       }
-      r.blue.pixels[p * 3 + static_cast<std::size_t>(c)] = v;
-    }
+    clamped += chunkClamped;
+  });
+  r.negativeClamped = clamped;
   return r;
 }
 
