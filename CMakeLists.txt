@@ -47,7 +47,7 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
 find_package(OpenImageIO 2.4 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(nanoflann 1.4 REQUIRED)
-find_package(Qt6 6.4 REQUIRED COMPONENTS Core Widgets Test)
+find_package(Qt6 6.4 REQUIRED COMPONENTS Core Widgets Test SerialPort)
 
 add_subdirectory(resources)
 add_subdirectory(core)

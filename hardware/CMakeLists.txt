@@ -1,4 +1,18 @@
 # skin_hardware: LED controller, cameras, capture sessions. May use Qt Core, never Widgets.
-add_library(skin_hardware STATIC runtime_info.cpp runtime_info.h)
+# skin_led_protocol is plain C++ (protocol, firmware logic, pty emulator) so that the fuzz target
+# can be built without Qt.
+add_library(skin_led_protocol STATIC
+    led/protocol.cpp led/protocol.h
+    led/firmware.cpp led/firmware.h
+    led/pty_emulator.cpp led/pty_emulator.h)
+target_include_directories(skin_led_protocol PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(skin_led_protocol PUBLIC skin_core PRIVATE skin_project_options)
+
+add_library(skin_hardware STATIC
+    runtime_info.cpp runtime_info.h
+    led/led_controller.cpp led/led_controller.h
+    led/sphere_presets.cpp led/sphere_presets.h)
+set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(skin_hardware PUBLIC skin_core Qt6::Core PRIVATE skin_project_options)
+target_link_libraries(skin_hardware PUBLIC skin_core skin_led_protocol Qt6::Core Qt6::SerialPort
+                      PRIVATE skin_project_options)

@@ -12,6 +12,8 @@ PACKAGES=(
   openimageio-tools python3-imath
   # hardware and ui: Qt 6 (Core, Widgets, Test)
   qt6-base-dev
+  # hardware: the LED controller's USB CDC serial transport
+  qt6-serialport-dev
   # tests: colord's CGATS copies of the CIE tables are read back against the shipped ones
   colord-data
 )

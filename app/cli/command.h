@@ -68,6 +68,7 @@ std::vector<Command> spectrumCommands();
 std::vector<Command> benchCommands();
 std::vector<Command> modelCommands();
 std::vector<Command> fitCommands();
+std::vector<Command> ledCommands();
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

@@ -1,0 +1,374 @@
+#include "hardware/led/firmware.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+namespace skin::led {
+
+namespace {
+
+std::string hex(unsigned v) {
+  char b[16];
+  const auto r = std::to_chars(b, b + sizeof b, v, 16);
+  std::string out(b, r.ptr);
+  for (char& c : out)
+    if (c >= 'a' && c <= 'f') c = static_cast<char>(c - 'a' + 'A');
+  return out;
+}
+
+Micros milliseconds(std::string_view text, std::string_view what) {
+  return static_cast<Micros>(parseInteger(text, 0, 600000, what)) * 1000;
+}
+
+}  // namespace
+
+LedFirmware::LedFirmware(FirmwareOptions options) : options_(std::move(options)) {
+  gain_.fill(1.0);
+  temperature_.fill(options_.ambientC);
+  defined_[0] = true;  // preset 0: all off, fixed
+}
+
+void LedFirmware::apply(const Levels& levels, int preset) {
+  levels_ = levels;
+  preset_ = preset;
+}
+
+void LedFirmware::lightsOff(Micros now, std::vector<std::string>& events, const char* why) {
+  apply(Levels{}, 0);
+  if (!timeline_.empty()) {
+    timeline_.clear();
+    events.push_back(concat("! ABORTED reason=", why, " t=", now));
+  }
+}
+
+LedFirmware::Levels LedFirmware::levelsFrom(const Fields& fields, bool weights) const {
+  Levels out{};
+  for (const auto& [name, value] : fields) {
+    const int c = channelIndex(name);
+    if (c < 0) throw ProtocolError("bad-channel", concat("no channel '", name, "'"));
+    const auto i = static_cast<std::size_t>(c);
+    if (weights) {
+      const double w = parseDecimal(value, 0.0, 1e6, name);
+      const double duty = std::round(w * gain_[i] * kMaxLevel);
+      if (duty > kMaxLevel)
+        throw ProtocolError("bad-value", concat(name, " weight ", value, " x gain ", gain_[i],
+                                                " exceeds full duty"));
+      out[i] = static_cast<std::uint32_t>(duty);
+    } else {
+      out[i] = static_cast<std::uint32_t>(parseInteger(value, 0, kMaxLevel, name));
+    }
+  }
+  return out;
+}
+
+void LedFirmware::requireNoFault(const Levels& next) const {
+  if (faults_ & kFaultOverTemperature)
+    throw ProtocolError("fault", "over-temperature: lights stay off until CLEAR");
+  if ((faults_ & kFaultBlueLimit) && next[kBlueChannel] > 0)
+    throw ProtocolError("blue-limit", "blue exposure limit reached: blue stays off until CLEAR");
+}
+
+void LedFirmware::updatePhysics(Micros now, std::vector<std::string>& events) {
+  const double dt = static_cast<double>(std::max<Micros>(0, now - physicsAt_)) * 1e-6;
+  physicsAt_ = std::max(physicsAt_, now);
+  if (dt <= 0) return;
+  const double k = 1.0 - std::exp(-dt / options_.thermalTauS);
+  for (std::size_t c = 0; c < kChannelCount; ++c) {
+    const double target =
+        options_.ambientC + options_.riseAtFullC * levels_[c] / static_cast<double>(kMaxLevel);
+    temperature_[c] += (target - temperature_[c]) * k;
+  }
+  // Leaky integral of blue duty over time: the photobiological dose the limit bounds.
+  // (exact for a level held constant over dt).
+  const double decay = std::exp(-dt / options_.blueWindowS);
+  blueDose_ = blueDose_ * decay + options_.blueWindowS * (1 - decay) * levels_[kBlueChannel] /
+                                      static_cast<double>(kMaxLevel);
+  if (blueDose_ > options_.blueLimit && levels_[kBlueChannel] > 0) {
+    Levels next = levels_;
+    next[kBlueChannel] = 0;
+    apply(next, -1);
+    faults_ |= kFaultBlueLimit;
+    if (!timeline_.empty()) {
+      timeline_.clear();
+      events.push_back(concat("! ABORTED reason=blue-limit t=", now));
+    }
+    events.push_back(concat("! FAULT code=blue-limit dose=", fixedPoint(blueDose_, 3),
+                            " limit=", fixedPoint(options_.blueLimit, 3), " t=", now));
+  }
+  const auto hottest = std::max_element(temperature_.begin(), temperature_.end());
+  if (*hottest > options_.overTemperatureC && !(faults_ & kFaultOverTemperature)) {
+    faults_ |= kFaultOverTemperature;
+    const auto c = static_cast<std::size_t>(hottest - temperature_.begin());
+    lightsOff(now, events, "over-temperature");
+    events.push_back(concat("! FAULT code=over-temperature channel=", kChannels[c],
+                            " temp=", fixedPoint(*hottest, 1), " t=", now));
+  }
+}
+
+std::vector<std::string> LedFirmware::advance(Micros now) {
+  std::vector<std::string> events;
+  // Sequence actions in time order, each with the physics brought up to its time.
+  while (!timeline_.empty() && timeline_.front().at <= now) {
+    const Action a = timeline_.front();
+    timeline_.erase(timeline_.begin());
+    updatePhysics(a.at, events);
+    if (timeline_.empty() && a.kind != Action::Kind::Done) break;  // a fault aborted the run
+    const Step& s = sequence_[static_cast<std::size_t>(a.step)];
+    switch (a.kind) {
+      case Action::Kind::Recall:
+        apply(presets_[static_cast<std::size_t>(s.preset)], s.preset);
+        events.push_back(concat("! STEP n=", a.step + 1, " preset=", s.preset, " t=", a.at));
+        break;
+      case Action::Kind::Fire:
+        events.push_back(concat("! SHOT step=", a.step + 1, " cams=", hex(s.cameras), " t=", a.at));
+        break;
+      case Action::Kind::XSync:
+        events.push_back(concat("! XSYNC step=", a.step + 1, " cam=", a.camera, " t=", a.at));
+        break;
+      case Action::Kind::Done:
+        apply(Levels{}, 0);
+        events.push_back(concat("! DONE steps=", sequence_.size(), " t=", a.at));
+        break;
+    }
+  }
+  updatePhysics(now, events);
+  if (watchdogUs_ > 0 && !watchdogTripped_ && now - lastRequest_ > watchdogUs_) {
+    watchdogTripped_ = true;
+    faults_ |= kFaultWatchdog;
+    lightsOff(now, events, "watchdog");
+    events.push_back(
+        concat("! WATCHDOG lights=off silent_ms=", (now - lastRequest_) / 1000, " t=", now));
+  }
+  return events;
+}
+
+std::vector<std::string> LedFirmware::handle(std::string_view line, Micros now) {
+  std::vector<std::string> events = advance(now);
+  std::vector<std::string> out;
+  Request r;
+  try {
+    r = parseRequest(line);
+  } catch (const ProtocolError& e) {
+    out.push_back(concat("0 ERR ", e.code(), " ", e.what()));
+    out.insert(out.end(), events.begin(), events.end());
+    return out;
+  }
+  lastRequest_ = now;
+  watchdogTripped_ = false;
+  std::string reply;
+  try {
+    reply = concat(r.id, " OK", execute(r, now, events));
+  } catch (const ProtocolError& e) {
+    reply = concat(r.id, " ERR ", e.code(), " ", e.what());
+  }
+  out.push_back(std::move(reply));
+  out.insert(out.end(), events.begin(), events.end());
+  return out;
+}
+
+std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::string>& events) {
+  const std::string& c = r.command;
+  auto noArgs = [&] {
+    if (!r.args.empty()) throw ProtocolError("syntax", concat(c, " takes no arguments"));
+  };
+  auto requireIdle = [&] {
+    if (!timeline_.empty()) throw ProtocolError("busy", "a sequence is running (ABORT stops it)");
+  };
+  if (c == "HELLO") {
+    noArgs();
+    std::string channels;
+    for (const char* n : kChannels) channels += (channels.empty() ? "" : ",") + std::string(n);
+    return concat(" LEDSPHERE proto=", kProtocolVersion, " fw=", options_.firmwareVersion,
+                  " uid=", options_.uid, " channels=", channels, " cams=", kCameraOutputs,
+                  " max_level=", kMaxLevel);
+  }
+  if (c == "PING") {
+    noArgs();
+    return concat(" t=", now);
+  }
+  if (c == "STATUS") {
+    noArgs();
+    std::string s = concat(" preset=", preset_ < 0 ? std::string("none") : concat(preset_));
+    for (std::size_t i = 0; i < kChannelCount; ++i) s += concat(" ", kChannels[i], "=", levels_[i]);
+    std::string temps;
+    for (double t : temperature_) temps += (temps.empty() ? "" : ",") + fixedPoint(t, 2);
+    return s + concat(" temp=", temps, " vin=", fixedPoint(options_.supplyV, 2), " fault=0x",
+                      hex(faults_), " faults=", faultNames(faults_),
+                      " running=", timeline_.empty() ? 0 : 1,
+                      " blue_dose=", fixedPoint(blueDose_, 4),
+                      " blue_limit=", fixedPoint(options_.blueLimit, 3),
+                      " blue_window_s=", fixedPoint(options_.blueWindowS, 1),
+                      " watchdog_ms=", watchdogUs_ / 1000, " t=", now);
+  }
+  if (c == "SET" || c == "MIX") {
+    requireIdle();
+    if (r.args.empty()) throw ProtocolError("syntax", concat(c, " needs CHANNEL=VALUE pairs"));
+    Levels next = levels_;
+    const Levels given = levelsFrom(parseFields(r.args), c == "MIX");
+    for (const auto& [name, value] : parseFields(r.args))
+      next[static_cast<std::size_t>(channelIndex(name))] =
+          given[static_cast<std::size_t>(channelIndex(name))];
+    requireNoFault(next);
+    apply(next, -1);
+    return "";
+  }
+  if (c == "GAIN") {
+    if (r.args.size() == 1 && r.args[0] == "?") {
+      std::string s;
+      for (std::size_t i = 0; i < kChannelCount; ++i)
+        s += concat(" ", kChannels[i], "=", fixedPoint(gain_[i], 6));
+      return s;
+    }
+    if (r.args.empty()) throw ProtocolError("syntax", "GAIN needs CHANNEL=GAIN pairs or ?");
+    auto next = gain_;
+    for (const auto& [name, value] : parseFields(r.args)) {
+      const int ch = channelIndex(name);
+      if (ch < 0) throw ProtocolError("bad-channel", concat("no channel '", name, "'"));
+      next[static_cast<std::size_t>(ch)] = parseDecimal(value, 1e-6, 1e6, name);
+    }
+    gain_ = next;
+    return "";
+  }
+  if (c == "PRESET") {
+    if (r.args.size() < 2) throw ProtocolError("syntax", "PRESET DEF|MIX|RECALL|GET N ...");
+    const std::string& verb = r.args[0];
+    const auto n = static_cast<std::size_t>(parseInteger(r.args[1], 0, kMaxPreset, "preset"));
+    if (verb == "DEF" || verb == "MIX") {  // levels, or weights through the channel gains
+      if (n == 0) throw ProtocolError("bad-preset", "preset 0 is the fixed all-off preset");
+      presets_[n] = levelsFrom(parseFields(r.args, 2), verb == "MIX");
+      defined_[n] = true;
+      return concat(" n=", n);
+    }
+    if (!defined_[n]) throw ProtocolError("bad-preset", concat("preset ", n, " is not defined"));
+    if (verb == "GET") {
+      std::string s = concat(" n=", n);
+      for (std::size_t i = 0; i < kChannelCount; ++i)
+        s += concat(" ", kChannels[i], "=", presets_[n][i]);
+      return s;
+    }
+    if (verb == "RECALL") {
+      if (r.args.size() != 2) throw ProtocolError("syntax", "PRESET RECALL N");
+      requireIdle();
+      requireNoFault(presets_[n]);
+      apply(presets_[n], static_cast<int>(n));
+      return concat(" n=", n);
+    }
+    throw ProtocolError("syntax",
+                        concat("PRESET verb '", verb, "': expected DEF, MIX, RECALL or GET"));
+  }
+  if (c == "OFF") {
+    noArgs();
+    lightsOff(now, events, "off");
+    return "";
+  }
+  if (c == "SEQ") {
+    requireIdle();
+    if (r.args.empty() || r.args.size() > 16)
+      throw ProtocolError("syntax", "SEQ needs 1 to 16 steps PRESET:settle=MS:fire=HEX:hold=MS");
+    std::vector<Step> steps;
+    for (const std::string& spec : r.args) {
+      Step s;
+      std::size_t start = 0;
+      bool first = true;
+      while (start <= spec.size()) {
+        const std::size_t colon = std::min(spec.find(':', start), spec.size());
+        const std::string_view part = std::string_view(spec).substr(start, colon - start);
+        if (first) {
+          s.preset = static_cast<int>(parseInteger(part, 0, kMaxPreset, "step preset"));
+          if (!defined_[static_cast<std::size_t>(s.preset)])
+            throw ProtocolError("bad-preset", concat("preset ", s.preset, " is not defined"));
+          first = false;
+        } else {
+          const std::size_t eq = part.find('=');
+          const std::string_view key = part.substr(0, eq),
+                                 value = eq == std::string_view::npos ? "" : part.substr(eq + 1);
+          if (key == "settle")
+            s.settleUs = milliseconds(value, "settle");
+          else if (key == "hold")
+            s.holdUs = milliseconds(value, "hold");
+          else if (key == "fire") {
+            unsigned mask = 0;
+            const auto [end, ec] =
+                std::from_chars(value.data(), value.data() + value.size(), mask, 16);
+            if (ec != std::errc() || end != value.data() + value.size() || value.empty() ||
+                mask >= (1u << kCameraOutputs))
+              throw ProtocolError("bad-value", concat("fire mask '", value, "' is not hex 0..1FF"));
+            s.cameras = mask;
+          } else {
+            throw ProtocolError("syntax",
+                                concat("step field '", key, "': expected settle, fire, hold"));
+          }
+        }
+        start = colon + 1;
+      }
+      steps.push_back(s);
+    }
+    sequence_ = std::move(steps);
+    return concat(" steps=", sequence_.size());
+  }
+  if (c == "RUN") {
+    noArgs();
+    requireIdle();
+    if (sequence_.empty()) throw ProtocolError("bad-preset", "no sequence defined (SEQ)");
+    // The run's blue dose is known in advance: refuse a run that would pass the limit.
+    double planned = 0;
+    Micros t = now;
+    std::vector<Action> timeline;
+    for (std::size_t i = 0; i < sequence_.size(); ++i) {
+      const Step& s = sequence_[i];
+      requireNoFault(presets_[static_cast<std::size_t>(s.preset)]);
+      planned += static_cast<double>(s.settleUs + s.holdUs) * 1e-6 *
+                 presets_[static_cast<std::size_t>(s.preset)][kBlueChannel] / kMaxLevel;
+      const int step = static_cast<int>(i);
+      timeline.push_back({t, Action::Kind::Recall, step, 0});
+      const Micros fire = t + s.settleUs;
+      if (s.cameras) {
+        timeline.push_back({fire, Action::Kind::Fire, step, 0});
+        for (int cam = 0; cam < kCameraOutputs; ++cam)
+          if (s.cameras & (1u << cam))
+            timeline.push_back({fire + options_.shutterLagUs[static_cast<std::size_t>(cam)],
+                                Action::Kind::XSync, step, cam});
+      }
+      t = fire + s.holdUs;
+    }
+    timeline.push_back({t, Action::Kind::Done, static_cast<int>(sequence_.size()) - 1, 0});
+    if (blueDose_ + planned > options_.blueLimit)
+      throw ProtocolError("blue-limit",
+                          concat("the sequence's blue dose ", fixedPoint(planned, 3), " on top of ",
+                                 fixedPoint(blueDose_, 3), " would pass the limit ",
+                                 fixedPoint(options_.blueLimit, 3)));
+    std::stable_sort(timeline.begin(), timeline.end(),
+                     [](const Action& a, const Action& b) { return a.at < b.at; });
+    timeline_ = std::move(timeline);
+    const std::vector<std::string> first = advance(now);  // step 1 starts now
+    events.insert(events.end(), first.begin(), first.end());
+    return concat(" steps=", sequence_.size(), " end=", t);
+  }
+  if (c == "ABORT") {
+    noArgs();
+    const bool was = !timeline_.empty();
+    if (was) lightsOff(now, events, "abort");
+    return concat(" aborted=", was ? 1 : 0);
+  }
+  if (c == "WATCHDOG") {
+    if (r.args.size() != 1) throw ProtocolError("syntax", "WATCHDOG MS (0: off)");
+    watchdogUs_ = milliseconds(r.args[0], "watchdog timeout");
+    return concat(" ms=", watchdogUs_ / 1000);
+  }
+  if (c == "CLEAR") {
+    noArgs();
+    const auto hottest = *std::max_element(temperature_.begin(), temperature_.end());
+    unsigned keep = 0;
+    if ((faults_ & kFaultOverTemperature) && hottest > options_.overTemperatureC - 5)
+      keep |= kFaultOverTemperature;
+    if ((faults_ & kFaultBlueLimit) && blueDose_ > 0.5 * options_.blueLimit)
+      keep |= kFaultBlueLimit;
+    faults_ = keep;
+    return concat(" fault=0x", hex(faults_), " faults=", faultNames(faults_));
+  }
+  throw ProtocolError("unknown-command", concat("unknown command '", c, "'"));
+}
+
+}  // namespace skin::led

@@ -1,0 +1,86 @@
+#pragma once
+// The LED sphere controller's firmware logic (protocol v1, docs/led-protocol.md), written as the
+// firmware would be: a line handler and a time step, both driven by the caller's clock. The
+// emulator runs it on a pseudo-terminal; tests drive it directly with chosen times. Plain C++.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hardware/led/protocol.h"
+
+namespace skin::led {
+
+using Micros = std::int64_t;  // the controller's monotonic clock, in microseconds
+
+struct FirmwareOptions {
+  std::string uid = "EMU-00000001";
+  std::string firmwareVersion = "1.0.0";
+  double ambientC = 25.0;
+  double riseAtFullC = 20.0;  // a board's steady-state rise above ambient at full duty
+  double thermalTauS = 30.0;  // first-order thermal time constant
+  double overTemperatureC = 70.0;
+  double blueLimit = 30.0;    // full-intensity blue seconds allowed ...
+  double blueWindowS = 60.0;  // ... within this (leaky) window
+  double supplyV = 24.0;
+  // Cameras' X-sync after the fire edge: 97 ± 7 ms, as published for a cable release.
+  std::array<Micros, kCameraOutputs> shutterLagUs = {97000, 91000,  103000, 95000, 99000,
+                                                     93000, 101000, 96000,  98000};
+};
+
+class LedFirmware {
+ public:
+  explicit LedFirmware(FirmwareOptions options = {});
+
+  // One request line (without its LF) at time `now`: the reply line, then any events it caused.
+  std::vector<std::string> handle(std::string_view line, Micros now);
+  // Advances the clock: the events that became due (sequence steps, X-sync, faults, watchdog).
+  std::vector<std::string> advance(Micros now);
+
+  const std::array<std::uint32_t, kChannelCount>& levels() const { return levels_; }
+  const std::array<double, kChannelCount>& temperatures() const { return temperature_; }
+  unsigned faults() const { return faults_; }
+  bool running() const { return !timeline_.empty(); }
+  double blueDose() const { return blueDose_; }
+  // Fault injection: the boards' ambient temperature (e.g. a failed fan).
+  void setAmbient(double celsius) { options_.ambientC = celsius; }
+
+ private:
+  struct Step {
+    int preset = 0;
+    Micros settleUs = 0, holdUs = 0;
+    unsigned cameras = 0;  // fire mask
+  };
+  struct Action {
+    Micros at = 0;
+    enum class Kind { Recall, Fire, XSync, Done } kind = Kind::Recall;
+    int step = 0, camera = 0;
+  };
+  using Levels = std::array<std::uint32_t, kChannelCount>;
+
+  std::string execute(const Request& r, Micros now, std::vector<std::string>& events);
+  Levels levelsFrom(const Fields& fields, bool weights) const;
+  void apply(const Levels& levels, int preset);  // the one place outputs change: atomic
+  void lightsOff(Micros now, std::vector<std::string>& events, const char* why);
+  void requireNoFault(const Levels& next) const;
+  void updatePhysics(Micros now, std::vector<std::string>& events);
+
+  FirmwareOptions options_;
+  Levels levels_{};
+  int preset_ = 0;  // -1: levels set directly
+  std::array<Levels, kMaxPreset + 1> presets_{};
+  std::array<bool, kMaxPreset + 1> defined_{};
+  std::array<double, kChannelCount> gain_;
+  std::array<double, kChannelCount> temperature_;
+  double blueDose_ = 0;
+  unsigned faults_ = 0;
+  Micros physicsAt_ = 0;
+  Micros lastRequest_ = 0;
+  Micros watchdogUs_ = 0;  // 0: off
+  bool watchdogTripped_ = false;
+  std::vector<Step> sequence_;
+  std::vector<Action> timeline_;  // pending actions of a running sequence, in time order
+};
+
+}  // namespace skin::led

@@ -1,0 +1,378 @@
+#include "hardware/led/led_controller.h"
+
+#include <QDeadlineTimer>
+#include <QSerialPort>
+#include <QSerialPortInfo>
+#include <QThread>
+#include <QTimer>
+
+#include <poll.h>
+
+namespace skin::led {
+
+namespace {
+
+std::string weightText(double w) {
+  return fixedPoint(w, 6);
+}
+
+double fieldNumber(const Fields& f, const std::string& key) {
+  const auto it = f.find(key);
+  if (it == f.end()) fail("LED controller: STATUS reply has no '", key, "'");
+  return parseDecimal(it->second, -1e9, 1e18, key);
+}
+
+}  // namespace
+
+std::vector<PortInfo> listPorts() {
+  std::vector<PortInfo> out;
+  for (const QSerialPortInfo& i : QSerialPortInfo::availablePorts()) {
+    PortInfo p;
+    p.path = i.systemLocation().toStdString();
+    p.description = i.description().toStdString();
+    p.serialNumber = i.serialNumber().toStdString();
+    p.manufacturer = i.manufacturer().toStdString();
+    if (i.hasVendorIdentifier()) p.vendorId = i.vendorIdentifier();
+    if (i.hasProductIdentifier()) p.productId = i.productIdentifier();
+    p.controller = p.vendorId == kUsbVendorId && p.productId == kUsbProductId;
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+std::string resolvePort(const std::string& port) {
+  if (port.rfind("serial:", 0) != 0) return port;
+  const std::string serial = port.substr(7);
+  for (const PortInfo& p : listPorts())
+    if (p.serialNumber == serial) return p.path;
+  fail("no serial port with USB serial number '", serial, "' (skinstudio led list shows them)");
+}
+
+nlohmann::json LedState::toJson() const {
+  nlohmann::json levelsJson = nlohmann::json::object();
+  for (std::size_t c = 0; c < kChannelCount; ++c) levelsJson[kChannels[c]] = levels[c];
+  return {
+      {"connected", connected},         {"preset", preset},         {"levels", levelsJson},
+      {"temperatures_c", temperatures}, {"supply_v", supplyV},      {"faults", faultNames(faults)},
+      {"fault_flags", faults},          {"running", running},       {"blue_dose", blueDose},
+      {"blue_limit", blueLimit},        {"watchdog_ms", watchdogMs}};
+}
+
+LedController::LedController(QObject* parent) : LedController(Options{}, parent) {}
+
+LedController::LedController(Options options, QObject* parent)
+    : QObject(parent), options_(options) {}
+
+LedController::~LedController() = default;
+
+bool LedController::isOpen() const {
+  return serial_ && serial_->isOpen();
+}
+
+void LedController::openPort() {
+  serial_ = std::make_unique<QSerialPort>();
+  serial_->setPortName(QString::fromStdString(port_));
+  serial_->setBaudRate(QSerialPort::Baud115200);  // ignored by USB CDC, needed by UARTs
+  if (!serial_->open(QIODevice::ReadWrite))
+    fail("LED controller: cannot open ", port_, ": ", serial_->errorString().toStdString());
+  // DTR tells a CDC device that a host is present; a pseudo-terminal refuses it, harmlessly.
+  serial_->setDataTerminalReady(true);
+  serial_->clearError();
+  buffer_.clear();
+}
+
+void LedController::open(const std::string& port) {
+  close();
+  port_ = resolvePort(port);
+  openPort();
+  const Message hello = request("HELLO");
+  const auto proto = hello.fields.find("proto");
+  if (proto == hello.fields.end() || proto->second != std::to_string(kProtocolVersion)) {
+    const std::string got = proto == hello.fields.end() ? "none" : proto->second;
+    close();
+    fail("LED controller on ", port, " speaks protocol ", got, "; skinstudio needs ",
+         kProtocolVersion);
+  }
+  hello_ = hello.fields;
+  emit connectionChanged(true);
+}
+
+void LedController::close() {
+  if (heartbeat_) heartbeat_->stop();
+  const bool was = isOpen();
+  serial_.reset();
+  if (was) emit connectionChanged(false);
+}
+
+void LedController::reconnect(const std::string& why) {
+  serial_.reset();
+  emit connectionChanged(false);
+  std::string last = why;
+  for (int attempt = 0; attempt <= options_.retries; ++attempt) {
+    QThread::msleep(static_cast<unsigned long>(options_.backoffMs << attempt));
+    try {
+      openPort();
+      ++reconnects_;
+      resync();
+      emit connectionChanged(true);
+      return;
+    } catch (const Error& e) {
+      last = e.what();
+      serial_.reset();
+    }
+  }
+  fail("LED controller on ", port_, " was lost (", why, ") and did not come back: ", last);
+}
+
+void LedController::resync() {
+  // The controller may have rebooted: restore what this host told it.
+  const Message hello = request("HELLO");
+  hello_ = hello.fields;
+  if (!gains_.empty()) request(gains_);
+  for (const auto& [n, line] : presets_) request(line);
+  if (watchdogMs_ > 0) request("WATCHDOG " + std::to_string(watchdogMs_));
+}
+
+bool LedController::hungUp() const {
+  // An unplugged CDC device (and a closed pseudo-terminal master) hangs the tty up; Qt reports
+  // that only as a timeout, so ask the descriptor.
+  pollfd p{static_cast<int>(serial_->handle()), POLLIN, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL));
+}
+
+bool LedController::readLine(std::string& line, int timeoutMs) {
+  QDeadlineTimer deadline(timeoutMs);
+  for (;;) {
+    const std::size_t lf = buffer_.find('\n');
+    if (lf != std::string::npos) {
+      line = buffer_.substr(0, lf);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      buffer_.erase(0, lf + 1);
+      return true;
+    }
+    if (buffer_.size() > 4 * kMaxLineBytes) buffer_.clear();  // a stream with no line breaks
+    if (!isOpen()) throw Error("port closed");
+    const qint64 remaining = deadline.remainingTime();
+    if (remaining <= 0) return false;
+    if (serial_->waitForReadyRead(static_cast<int>(remaining))) {
+      buffer_ += serial_->readAll().toStdString();
+      continue;
+    }
+    const auto error = serial_->error();
+    if (error == QSerialPort::ResourceError || error == QSerialPort::PermissionError ||
+        error == QSerialPort::DeviceNotFoundError)
+      throw Error(serial_->errorString().toStdString());
+    serial_->clearError();  // a timeout
+    if (hungUp()) throw Error("the device hung up");
+  }
+}
+
+void LedController::dispatch(const Message& event) {
+  events_.push_back(event);
+  if (events_.size() > 4096) events_.pop_front();
+  QVariantMap fields;
+  for (const auto& [k, v] : event.fields)
+    fields.insert(QString::fromStdString(k), QString::fromStdString(v));
+  emit eventReceived(QString::fromStdString(event.name), fields);
+  if (event.name == "FAULT" || event.name == "WATCHDOG" || event.name == "DONE" ||
+      event.name == "ABORTED")
+    emit stateChanged();
+}
+
+Message LedController::request(const std::string& commandLine, bool idempotent) {
+  if (port_.empty()) fail("LED controller: no port is open");
+  const int attempts = idempotent ? options_.retries + 1 : 1;
+  for (int attempt = 0; attempt < attempts; ++attempt) {
+    if (!isOpen()) reconnect("port closed");
+    const std::uint32_t id = nextId_++;
+    const std::string out = formatRequest(id, commandLine);
+    bool lost = false;
+    std::string lostWhy;
+    if (serial_->write(out.data(), static_cast<qint64>(out.size())) !=
+            static_cast<qint64>(out.size()) ||
+        !serial_->waitForBytesWritten(options_.timeoutMs)) {
+      lost = serial_->error() == QSerialPort::ResourceError;
+      lostWhy = serial_->errorString().toStdString();
+    }
+    QDeadlineTimer deadline(options_.timeoutMs);
+    while (!lost) {
+      std::string line;
+      try {
+        if (!readLine(line, static_cast<int>(std::max<qint64>(0, deadline.remainingTime()))))
+          break;  // this attempt timed out
+      } catch (const Error& e) {
+        lost = true;
+        lostWhy = e.what();
+        break;
+      }
+      Message m;
+      try {
+        m = parseMessage(line);
+      } catch (const ProtocolError&) {
+        ++ignoredLines_;  // line noise: not a reply, not an event
+        continue;
+      }
+      if (m.kind == Message::Kind::Event) {
+        dispatch(m);
+        continue;
+      }
+      if (m.id != id) {
+        ++ignoredLines_;  // a late reply to an earlier attempt
+        continue;
+      }
+      if (m.kind == Message::Kind::Error) throw ProtocolError(m.name, m.text);
+      return m;
+    }
+    if (lost) {
+      if (!idempotent) {
+        serial_.reset();
+        fail("LED controller on ", port_, " was lost during '", commandLine, "': ", lostWhy);
+      }
+      reconnect(lostWhy);
+      continue;
+    }
+    if (attempt + 1 < attempts)
+      QThread::msleep(static_cast<unsigned long>(options_.backoffMs << attempt));
+  }
+  fail("LED controller on ", port_, ": no reply to '", commandLine, "' within ", options_.timeoutMs,
+       " ms (", attempts, attempts == 1 ? " attempt)" : " attempts)");
+}
+
+LedState LedController::status() {
+  const Message m = request("STATUS");
+  LedState s;
+  s.connected = true;
+  s.preset = m.fields.count("preset") ? m.fields.at("preset") : "none";
+  for (std::size_t c = 0; c < kChannelCount; ++c)
+    s.levels[c] = static_cast<unsigned>(fieldNumber(m.fields, kChannels[c]));
+  if (m.fields.count("temp")) {
+    const std::string& t = m.fields.at("temp");
+    std::size_t start = 0;
+    while (start <= t.size()) {
+      const std::size_t comma = std::min(t.find(',', start), t.size());
+      s.temperatures.push_back(parseDecimal(t.substr(start, comma - start), -100, 1000, "temp"));
+      start = comma + 1;
+    }
+  }
+  s.supplyV = fieldNumber(m.fields, "vin");
+  s.faults = static_cast<unsigned>(
+      std::stoul(m.fields.count("fault") ? m.fields.at("fault") : "0", nullptr, 16));
+  s.running = fieldNumber(m.fields, "running") != 0;
+  s.blueDose = fieldNumber(m.fields, "blue_dose");
+  s.blueLimit = fieldNumber(m.fields, "blue_limit");
+  s.watchdogMs = static_cast<int>(fieldNumber(m.fields, "watchdog_ms"));
+  return s;
+}
+
+namespace {
+
+template <class Map, class Format>
+std::string pairs(const Map& values, Format format) {
+  std::string s;
+  for (const auto& [name, v] : values) {
+    if (channelIndex(name) < 0) fail("LED controller: no channel '", name, "'");
+    s += " " + name + "=" + format(v);
+  }
+  return s;
+}
+
+}  // namespace
+
+void LedController::setLevels(const std::map<std::string, unsigned>& levels) {
+  request("SET" + pairs(levels, [](unsigned v) { return std::to_string(v); }));
+  emit stateChanged();
+}
+
+void LedController::setWeights(const std::map<std::string, double>& weights) {
+  request("MIX" + pairs(weights, weightText));
+  emit stateChanged();
+}
+
+void LedController::setGains(const std::map<std::string, double>& gains) {
+  const std::string line = "GAIN" + pairs(gains, weightText);
+  request(line);
+  gains_ = line;
+}
+
+void LedController::definePreset(int n, const std::map<std::string, double>& weights) {
+  const std::string line = "PRESET MIX " + std::to_string(n) + pairs(weights, weightText);
+  request(line);
+  presets_[n] = line;
+}
+
+void LedController::recallPreset(int n) {
+  request("PRESET RECALL " + std::to_string(n));
+  emit stateChanged();
+}
+
+void LedController::off() {
+  request("OFF");
+  emit stateChanged();
+}
+
+void LedController::setWatchdog(int ms) {
+  request("WATCHDOG " + std::to_string(ms));
+  watchdogMs_ = ms;
+}
+
+void LedController::defineSequence(const std::vector<std::string>& steps) {
+  std::string line = "SEQ";
+  for (const std::string& s : steps) line += " " + s;
+  request(line);
+}
+
+Fields LedController::run() {
+  const Message m = request("RUN", /*idempotent=*/false);
+  emit stateChanged();
+  return m.fields;
+}
+
+std::optional<Message> LedController::waitForEvent(const std::string& name, int timeoutMs) {
+  QDeadlineTimer deadline(timeoutMs);
+  for (;;) {
+    for (auto it = events_.begin(); it != events_.end(); ++it)
+      if (it->name == name) {
+        Message m = *it;
+        return m;
+      }
+    std::string line;
+    const qint64 remaining = deadline.remainingTime();
+    if (remaining <= 0) return std::nullopt;
+    if (!readLine(line, static_cast<int>(remaining))) return std::nullopt;
+    try {
+      const Message m = parseMessage(line);
+      if (m.kind == Message::Kind::Event)
+        dispatch(m);
+      else
+        ++ignoredLines_;
+    } catch (const ProtocolError&) {
+      ++ignoredLines_;
+    }
+  }
+}
+
+std::vector<Message> LedController::takeEvents() {
+  std::vector<Message> out(events_.begin(), events_.end());
+  events_.clear();
+  return out;
+}
+
+void LedController::startHeartbeat(int intervalMs) {
+  if (intervalMs <= 0) {
+    if (heartbeat_) heartbeat_->stop();
+    return;
+  }
+  if (!heartbeat_) {
+    heartbeat_ = std::make_unique<QTimer>();
+    QObject::connect(heartbeat_.get(), &QTimer::timeout, this, [this] {
+      try {
+        request("PING");
+      } catch (const Error&) {
+        emit connectionChanged(isOpen());
+      }
+    });
+  }
+  heartbeat_->start(intervalMs);
+}
+
+}  // namespace skin::led
