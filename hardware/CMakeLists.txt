@@ -11,8 +11,13 @@ target_link_libraries(skin_led_protocol PUBLIC skin_core PRIVATE skin_project_op
 add_library(skin_hardware STATIC
     runtime_info.cpp runtime_info.h
     led/led_controller.cpp led/led_controller.h
+    led/transport.cpp led/transport.h
+    led/serial_transport.cpp led/serial_transport.h
+    led/usb_transport.cpp led/usb_transport.h
     led/sphere_presets.cpp led/sphere_presets.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0>=1.0.26)
 target_link_libraries(skin_hardware PUBLIC skin_core skin_led_protocol Qt6::Core Qt6::SerialPort
-                      PRIVATE skin_project_options)
+                      PRIVATE PkgConfig::LIBUSB skin_project_options)

@@ -12,8 +12,12 @@ PACKAGES=(
   openimageio-tools python3-imath
   # hardware and ui: Qt 6 (Core, Widgets, Test)
   qt6-base-dev
-  # hardware: the LED controller's USB CDC serial transport
-  qt6-serialport-dev
+  # hardware: the LED controller's USB CDC serial and vendor-class (libusb) transports
+  qt6-serialport-dev libusb-1.0-0-dev
+  # tests: the libusb path against an emulated device inside a umockdev testbed
+  umockdev libumockdev-dev
+  # tests: the protocol parser's fuzz target (libFuzzer)
+  clang libclang-rt-14-dev
   # tests: colord's CGATS copies of the CIE tables are read back against the shipped ones
   colord-data
 )

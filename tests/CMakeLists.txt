@@ -3,14 +3,15 @@ set(CMAKE_AUTOMOC ON)
 find_package(Qt6 REQUIRED COMPONENTS Test)
 
 function(skin_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  # WRAPPER: a program the test runs under (umockdev-wrapper for the USB tests).
+  cmake_parse_arguments(T "" "WRAPPER" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE Qt6::Test ${T_LIBS} skin_project_options)
   target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE
       SKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKINSTUDIO_BIN="$<TARGET_FILE:skinstudio>")
-  add_test(NAME ${name} COMMAND ${name})
+  add_test(NAME ${name} COMMAND ${T_WRAPPER} $<TARGET_FILE:${name}>)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 300)
 endfunction()
 
@@ -27,3 +28,10 @@ skin_add_test(test_skin_model SOURCES test_skin_model.cpp LIBS skin_core)
 skin_add_test(test_fit SOURCES test_fit.cpp LIBS skin_core)
 skin_add_test(test_led SOURCES test_led.cpp LIBS skin_hardware)
 add_dependencies(test_led skinstudio)
+# The libusb path runs inside a umockdev testbed, which needs umockdev-wrapper's preload (the asan
+# test preset lets the preload come before the sanitizer runtime).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
+skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
+              WRAPPER ${UMOCKDEV_WRAPPER})

@@ -86,8 +86,10 @@ class TestLed : public QObject {
     QCOMPARE(e.name, std::string("bad-value"));
     QCOMPARE(e.text, std::string("W27 '9' is out of range"));
     QCOMPARE(parseMessage("! XSYNC cam=3 t=5").name, std::string("XSYNC"));
+    QCOMPARE(parseMessage("0 ERR syntax no id").id, 0u);  // the reply to an unparseable line
+    QVERIFY(!errorOf([] { parseRequest("0 HELLO"); }).isEmpty());
     for (const char* bad :
-         {"", "OK", "x OK", "0 OK", "4294967296 OK", "5 MAYBE", "! ", "5 ERR", "\x01\xfe garbage"})
+         {"", "OK", "x OK", "-1 OK", "4294967296 OK", "5 MAYBE", "! ", "5 ERR", "\x01\xfe garbage"})
       QVERIFY2(!errorOf([&] { parseMessage(bad); }).isEmpty(), bad);
     QVERIFY(!errorOf([] { parseFields({"A=1", "A=2"}); }).isEmpty());
     QCOMPARE(fixedPoint(0.5, 3), std::string("0.500"));

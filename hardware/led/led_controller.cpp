@@ -1,12 +1,10 @@
 #include "hardware/led/led_controller.h"
 
 #include <QDeadlineTimer>
-#include <QSerialPort>
+#include <QMetaObject>
 #include <QSerialPortInfo>
 #include <QThread>
 #include <QTimer>
-
-#include <poll.h>
 
 namespace skin::led {
 
@@ -66,24 +64,22 @@ LedController::LedController(Options options, QObject* parent)
 LedController::~LedController() = default;
 
 bool LedController::isOpen() const {
-  return serial_ && serial_->isOpen();
+  return transport_ && transport_->isOpen();
 }
 
 void LedController::openPort() {
-  serial_ = std::make_unique<QSerialPort>();
-  serial_->setPortName(QString::fromStdString(port_));
-  serial_->setBaudRate(QSerialPort::Baud115200);  // ignored by USB CDC, needed by UARTs
-  if (!serial_->open(QIODevice::ReadWrite))
-    fail("LED controller: cannot open ", port_, ": ", serial_->errorString().toStdString());
-  // DTR tells a CDC device that a host is present; a pseudo-terminal refuses it, harmlessly.
-  serial_->setDataTerminalReady(true);
-  serial_->clearError();
+  transport_->open();
   buffer_.clear();
 }
 
 void LedController::open(const std::string& port) {
   close();
-  port_ = resolvePort(port);
+  port_ = port.rfind("usb", 0) == 0 ? port : resolvePort(port);
+  transport_ = makeTransport(port_, [this](bool arrived) {
+    // From the USB event thread: queued into this object's thread.
+    QMetaObject::invokeMethod(
+        this, [this, arrived] { emit usbHotplug(arrived); }, Qt::QueuedConnection);
+  });
   openPort();
   const Message hello = request("HELLO");
   const auto proto = hello.fields.find("proto");
@@ -100,12 +96,12 @@ void LedController::open(const std::string& port) {
 void LedController::close() {
   if (heartbeat_) heartbeat_->stop();
   const bool was = isOpen();
-  serial_.reset();
+  transport_.reset();
   if (was) emit connectionChanged(false);
 }
 
 void LedController::reconnect(const std::string& why) {
-  serial_.reset();
+  transport_->close();
   emit connectionChanged(false);
   std::string last = why;
   for (int attempt = 0; attempt <= options_.retries; ++attempt) {
@@ -118,7 +114,7 @@ void LedController::reconnect(const std::string& why) {
       return;
     } catch (const Error& e) {
       last = e.what();
-      serial_.reset();
+      transport_->close();
     }
   }
   fail("LED controller on ", port_, " was lost (", why, ") and did not come back: ", last);
@@ -133,13 +129,6 @@ void LedController::resync() {
   if (watchdogMs_ > 0) request("WATCHDOG " + std::to_string(watchdogMs_));
 }
 
-bool LedController::hungUp() const {
-  // An unplugged CDC device (and a closed pseudo-terminal master) hangs the tty up; Qt reports
-  // that only as a timeout, so ask the descriptor.
-  pollfd p{static_cast<int>(serial_->handle()), POLLIN, 0};
-  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL));
-}
-
 bool LedController::readLine(std::string& line, int timeoutMs) {
   QDeadlineTimer deadline(timeoutMs);
   for (;;) {
@@ -151,19 +140,10 @@ bool LedController::readLine(std::string& line, int timeoutMs) {
       return true;
     }
     if (buffer_.size() > 4 * kMaxLineBytes) buffer_.clear();  // a stream with no line breaks
-    if (!isOpen()) throw Error("port closed");
+    if (!isOpen()) throw TransportLost("port closed");
     const qint64 remaining = deadline.remainingTime();
     if (remaining <= 0) return false;
-    if (serial_->waitForReadyRead(static_cast<int>(remaining))) {
-      buffer_ += serial_->readAll().toStdString();
-      continue;
-    }
-    const auto error = serial_->error();
-    if (error == QSerialPort::ResourceError || error == QSerialPort::PermissionError ||
-        error == QSerialPort::DeviceNotFoundError)
-      throw Error(serial_->errorString().toStdString());
-    serial_->clearError();  // a timeout
-    if (hungUp()) throw Error("the device hung up");
+    buffer_ += transport_->read(static_cast<int>(remaining));
   }
 }
 
@@ -188,11 +168,13 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
     const std::string out = formatRequest(id, commandLine);
     bool lost = false;
     std::string lostWhy;
-    if (serial_->write(out.data(), static_cast<qint64>(out.size())) !=
-            static_cast<qint64>(out.size()) ||
-        !serial_->waitForBytesWritten(options_.timeoutMs)) {
-      lost = serial_->error() == QSerialPort::ResourceError;
-      lostWhy = serial_->errorString().toStdString();
+    try {
+      transport_->write(out, options_.timeoutMs);
+    } catch (const TransportLost& e) {
+      lost = true;
+      lostWhy = e.what();
+    } catch (const Error&) {
+      // a write timeout: this attempt waits for nothing and is retried
     }
     QDeadlineTimer deadline(options_.timeoutMs);
     while (!lost) {
@@ -225,7 +207,7 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
     }
     if (lost) {
       if (!idempotent) {
-        serial_.reset();
+        transport_->close();
         fail("LED controller on ", port_, " was lost during '", commandLine, "': ", lostWhy);
       }
       reconnect(lostWhy);

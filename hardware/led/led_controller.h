@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "hardware/led/protocol.h"
+#include "hardware/led/transport.h"
 
-class QSerialPort;
 class QTimer;
 
 namespace skin::led {
@@ -64,7 +64,8 @@ class LedController : public QObject {
   LedController(Options options, QObject* parent = nullptr);
   ~LedController() override;
 
-  // Opens the port (a path such as /dev/ttyACM0 or /dev/pts/3, a port name, or serial:SN),
+  // Opens the port (a path such as /dev/ttyACM0 or /dev/pts/3, a port name, serial:SN for a USB
+  // serial number, or usb / usb:VID:PID for the vendor-class transport),
   // checks HELLO's protocol version. Throws skin::Error naming the port.
   void open(const std::string& port);
   void close();
@@ -101,6 +102,7 @@ class LedController : public QObject {
   void eventReceived(const QString& name, const QVariantMap& fields);
   void connectionChanged(bool connected);
   void stateChanged();
+  void usbHotplug(bool arrived);  // the vendor-class device arrived or left
 
  private:
   void openPort();
@@ -108,12 +110,11 @@ class LedController : public QObject {
   void resync();
   // Reads until a complete line or the deadline; false on timeout. Throws on a lost port.
   bool readLine(std::string& line, int timeoutMs);
-  bool hungUp() const;
   void dispatch(const Message& event);
 
   Options options_;
   std::string port_;
-  std::unique_ptr<QSerialPort> serial_;
+  std::unique_ptr<Transport> transport_;
   std::unique_ptr<QTimer> heartbeat_;
   std::string buffer_;
   std::deque<Message> events_;

@@ -37,11 +37,13 @@ bool printable(std::string_view line) {
   return true;
 }
 
-std::uint32_t parseId(std::string_view text) {
+// Request ids are 1..2^31-1; a reply may also carry 0, the id of a line the device could not
+// parse.
+std::uint32_t parseId(std::string_view text, std::uint32_t lowest) {
   std::uint32_t id = 0;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (ec != std::errc() || end != text.data() + text.size() || id == 0 || id > 2147483647u)
-    throw ProtocolError("syntax", concat("request id '", text, "' is not an integer 1..2^31-1"));
+  if (ec != std::errc() || end != text.data() + text.size() || id < lowest || id > 2147483647u)
+    throw ProtocolError("syntax", concat("id '", text, "' is not an integer ", lowest, "..2^31-1"));
   return id;
 }
 
@@ -54,7 +56,7 @@ Request parseRequest(std::string_view line) {
   const auto t = tokens(line);
   if (t.size() < 2) throw ProtocolError("syntax", "expected '<id> <COMMAND> [arguments]'");
   Request r;
-  r.id = parseId(t[0]);
+  r.id = parseId(t[0], 1);
   r.command = std::string(t[1]);
   for (char& c : r.command)
     if (c >= 'a' && c <= 'z') c = static_cast<char>(c - 'a' + 'A');
@@ -74,7 +76,7 @@ Message parseMessage(std::string_view line) {
     m.name = std::string(t[1]);
     next = 2;
   } else {
-    m.id = parseId(t[0]);
+    m.id = parseId(t[0], 0);
     if (t.size() < 2) throw ProtocolError("syntax", "reply without OK or ERR");
     if (t[1] == "OK") {
       m.kind = Message::Kind::Ok;
