@@ -14,7 +14,8 @@ add_library(skin_hardware STATIC
     led/transport.cpp led/transport.h
     led/serial_transport.cpp led/serial_transport.h
     led/usb_transport.cpp led/usb_transport.h
-    led/sphere_presets.cpp led/sphere_presets.h)
+    led/sphere_presets.cpp led/sphere_presets.h
+    led/led_bench.cpp led/led_bench.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
 find_package(PkgConfig REQUIRED)

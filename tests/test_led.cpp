@@ -286,6 +286,8 @@ class TestLed : public QObject {
     QVERIFY(!errorOf([&] { c.setWeights({{"Purple", 1}}); }).isEmpty());
     c.off();
     QCOMPARE(c.status().levels[0], 0u);
+    c.close();
+    QVERIFY(errorOf([&] { c.status(); }).contains("no port is open"));
   }
 
   void presetsSwitchAtomicallyForAReader() {

@@ -5,6 +5,7 @@
 
 #include "app/cli/command.h"
 #include "core/bench/bench.h"
+#include "hardware/led/led_bench.h"
 
 namespace skin::cli {
 namespace {
@@ -44,7 +45,9 @@ nlohmann::json runBench(const Args& args) {
   options.log = [](const std::string& line) { std::cerr << "bench: " << line << "\n"; };
   nlohmann::json cases = nlohmann::json::array();
   std::size_t matched = 0;
-  for (const auto& c : bench::allCases()) {
+  std::vector<bench::Case> all = bench::allCases();
+  for (auto& c : led::benchCases()) all.push_back(std::move(c));
+  for (const auto& c : all) {
     if (!std::regex_search(c.name, filter)) continue;
     ++matched;
     if (args.has("list")) {

@@ -1,6 +1,5 @@
 // skinstudio led list|status|set|preset|sequence|emulate: the LED sphere controller (protocol v1,
 // docs/led-protocol.md) and its firmware emulator.
-#include <QCoreApplication>
 #include <atomic>
 #include <csignal>
 #include <iostream>
@@ -12,6 +11,7 @@
 #include "hardware/led/led_controller.h"
 #include "hardware/led/pty_emulator.h"
 #include "hardware/led/sphere_presets.h"
+#include "hardware/runtime_info.h"
 
 namespace skin::cli {
 namespace {
@@ -22,13 +22,7 @@ const Option kTimeout{"timeout", "MS", "reply timeout per attempt", "500"};
 const Option kRig{"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""};
 const Option kBlue{"blue", "W", "blue LED weight added for d65m-blue, before scaling", "1"};
 
-// QSerialPort needs a Qt event dispatcher in the thread that opens it.
-void ensureQtApplication() {
-  static int argc = 1;
-  static char name[] = "skinstudio";
-  static char* argv[] = {name, nullptr};
-  if (!QCoreApplication::instance()) static QCoreApplication app(argc, argv);
-}
+using hardware::ensureQtApplication;
 
 std::unique_ptr<led::LedController> connect(const Args& a) {
   ensureQtApplication();

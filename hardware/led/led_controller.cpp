@@ -80,8 +80,14 @@ void LedController::open(const std::string& port) {
     QMetaObject::invokeMethod(
         this, [this, arrived] { emit usbHotplug(arrived); }, Qt::QueuedConnection);
   });
-  openPort();
-  const Message hello = request("HELLO");
+  Message hello;
+  try {
+    openPort();
+    hello = request("HELLO");
+  } catch (const Error&) {
+    close();
+    throw;
+  }
   const auto proto = hello.fields.find("proto");
   if (proto == hello.fields.end() || proto->second != std::to_string(kProtocolVersion)) {
     const std::string got = proto == hello.fields.end() ? "none" : proto->second;
@@ -121,7 +127,13 @@ void LedController::reconnect(const std::string& why) {
 }
 
 void LedController::resync() {
-  // The controller may have rebooted: restore what this host told it.
+  // The controller may have rebooted: restore what this host told it. A loss during the resync
+  // goes back to reconnect()'s loop rather than into a nested reconnect.
+  resyncing_ = true;
+  struct Reset {
+    bool& flag;
+    ~Reset() { flag = false; }
+  } reset{resyncing_};
   const Message hello = request("HELLO");
   hello_ = hello.fields;
   if (!gains_.empty()) request(gains_);
@@ -160,11 +172,15 @@ void LedController::dispatch(const Message& event) {
 }
 
 Message LedController::request(const std::string& commandLine, bool idempotent) {
-  if (port_.empty()) fail("LED controller: no port is open");
+  if (!transport_) fail("LED controller: no port is open");
   const int attempts = idempotent ? options_.retries + 1 : 1;
   for (int attempt = 0; attempt < attempts; ++attempt) {
-    if (!isOpen()) reconnect("port closed");
+    if (!isOpen()) {
+      if (resyncing_) throw TransportLost("port closed");
+      reconnect("port closed");
+    }
     const std::uint32_t id = nextId_++;
+    ++attempts_;
     const std::string out = formatRequest(id, commandLine);
     bool lost = false;
     std::string lostWhy;
@@ -206,6 +222,7 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
       return m;
     }
     if (lost) {
+      if (resyncing_) throw TransportLost(lostWhy);
       if (!idempotent) {
         transport_->close();
         fail("LED controller on ", port_, " was lost during '", commandLine, "': ", lostWhy);

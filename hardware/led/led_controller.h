@@ -70,6 +70,7 @@ class LedController : public QObject {
   void open(const std::string& port);
   void close();
   bool isOpen() const;
+  void setOptions(const Options& options) { options_ = options; }
   const std::string& port() const { return port_; }
   const Fields& identity() const { return hello_; }  // HELLO's fields
 
@@ -97,6 +98,7 @@ class LedController : public QObject {
   void startHeartbeat(int intervalMs);
   int reconnects() const { return reconnects_; }
   int ignoredLines() const { return ignoredLines_; }
+  int attempts() const { return attempts_; }  // requests written, resends included
 
  signals:
   void eventReceived(const QString& name, const QVariantMap& fields);
@@ -125,6 +127,8 @@ class LedController : public QObject {
   std::uint32_t nextId_ = 1;
   int reconnects_ = 0;
   int ignoredLines_ = 0;
+  int attempts_ = 0;
+  bool resyncing_ = false;
 };
 
 }  // namespace skin::led
