@@ -24,7 +24,7 @@ namespace {
 
 // The reply (first line) to one request at time t.
 std::string reply(LedFirmware& fw, const std::string& line, Micros t = 0) {
-  return fw.handle(line, t).at(0);
+  return fw.handle(line, t).reply;
 }
 
 Message ok(LedFirmware& fw, const std::string& line, Micros t = 0) {
@@ -113,7 +113,9 @@ class TestLed : public QObject {
     QCOMPARE(errorCode(fw, "13 PRESET DEF 0 W27=1"), std::string("bad-preset"));
     QCOMPARE(errorCode(fw, "14 PRESET DEF 16 W27=1"), std::string("bad-value"));
     QCOMPARE(errorCode(fw, "15 HELLO extra"), std::string("syntax"));
-    QCOMPARE(errorCode(fw, "16 RUN"), std::string("bad-preset"));  // no sequence yet
+    QCOMPARE(errorCode(fw, "16 RUN"), std::string("no-sequence"));
+    QCOMPARE(errorCode(fw, "16 PRESET FOO 3"), std::string("syntax"));
+    QCOMPARE(errorCode(fw, "16 PRESET GET 0 extra"), std::string("syntax"));
     QCOMPARE(errorCode(fw, "17 SEQ 1:settle=5"), std::string("bad-preset"));
     QCOMPARE(errorCode(fw, "18 WATCHDOG soon"), std::string("bad-value"));
     const std::string longLine = "19 SET W27=1 " + std::string(300, 'x');
@@ -163,7 +165,7 @@ class TestLed : public QObject {
     ok(fw, "2 PRESET DEF 2 W27=100 Blue=50");
     ok(fw, "3 SEQ 1:settle=50:fire=3:hold=200 2:settle=10:fire=1:hold=100");
     const auto run = fw.handle("4 RUN", 1000);
-    QCOMPARE(names(run), QStringList({"", "STEP"}));  // reply, then step 1 at once
+    QCOMPARE(names(run.caused), QStringList({"STEP"}));  // step 1 at once
     QVERIFY(fw.running());
     QCOMPARE(fw.levels()[0], 100u);
     QCOMPARE(errorCode(fw, "5 SET W27=1", 2000), std::string("busy"));
@@ -189,10 +191,29 @@ class TestLed : public QObject {
     // Abort mid-run: lights off, an ABORTED event.
     fw.handle("7 RUN", 500000);
     const auto abort = fw.handle("8 ABORT", 510000);
-    QCOMPARE(names(abort), QStringList({"", "ABORTED"}));
-    QCOMPARE(parseMessage(abort[0]).fields.at("aborted"), std::string("1"));
+    QVERIFY(abort.due.empty());
+    QCOMPARE(names(abort.caused), QStringList({"ABORTED"}));
+    QCOMPARE(parseMessage(abort.reply).fields.at("aborted"), std::string("1"));
     QVERIFY(fw.levels() == (std::array<std::uint32_t, kChannelCount>{}));
     QVERIFY(fw.advance(2000000).empty());
+  }
+
+  void sequenceEdgeCases() {
+    LedFirmware fw;
+    ok(fw, "1 PRESET DEF 1 W27=100");
+    // A hold shorter than the shutter lag: every X-sync is still reported, DONE comes last.
+    ok(fw, "2 SEQ 1:settle=10:fire=3:hold=50");
+    QCOMPARE(parseMessage(fw.handle("3 RUN", 0).reply).fields.at("end"), std::string("107000"));
+    QCOMPARE(errorCode(fw, "4 PRESET DEF 1 W27=5", 1000), std::string("busy"));
+    const auto events = fw.advance(1000000);
+    QCOMPARE(names(events), QStringList({"SHOT", "XSYNC", "XSYNC", "DONE"}));
+    QCOMPARE(parseMessage(events[3]).fields.at("t"), std::string("107000"));
+    // The events that fall due before a request precede its reply.
+    ok(fw, "5 SEQ 1:settle=10:fire=1:hold=200", 2000000);
+    fw.handle("6 RUN", 2000000);
+    const auto status = fw.handle("7 STATUS", 2015000);
+    QCOMPARE(names(status.due), QStringList({"SHOT"}));
+    QVERIFY(status.caused.empty());
   }
 
   void watchdogSwitchesLightsOff() {
@@ -235,6 +256,20 @@ class TestLed : public QObject {
     QVERIFY(!fw.running());
   }
 
+  void blueFreeRunAfterABlueTrip() {
+    FirmwareOptions o;
+    o.blueLimit = 0.5;
+    LedFirmware fw(o);
+    ok(fw, "1 SET Blue=65535", 0);
+    QCOMPARE(names(fw.advance(1000000)), QStringList({"FAULT"}));
+    ok(fw, "2 PRESET DEF 1 W27=100", 1000000);
+    ok(fw, "3 PRESET DEF 2 W27=100 Blue=1", 1000000);
+    ok(fw, "4 SEQ 2:settle=0:fire=1:hold=100", 1000000);
+    QCOMPARE(errorCode(fw, "5 RUN", 1000000), std::string("blue-limit"));
+    ok(fw, "6 SEQ 1:settle=0:fire=1:hold=100", 1000000);
+    ok(fw, "7 RUN", 1000000);  // no blue in it: allowed while the blue fault stands
+  }
+
   void overTemperatureLatches() {
     FirmwareOptions o;
     o.overTemperatureC = 35;
@@ -251,6 +286,8 @@ class TestLed : public QObject {
     QCOMPARE(parseMessage(hot[0]).fields.at("channel"), std::string("W27"));
     QVERIFY(fw.levels() == (std::array<std::uint32_t, kChannelCount>{}));
     QCOMPARE(errorCode(fw, "2 SET W40=1", 5000000), std::string("fault"));
+    ok(fw, "2 SET W27=0", 5000000);  // dark settings stay allowed
+    ok(fw, "2 PRESET RECALL 0", 5000000);
     QVERIFY(ok(fw, "3 CLEAR", 5000000).fields.at("faults") == "over-temperature");  // still hot
     QVERIFY(ok(fw, "4 CLEAR", 60000000).fields.at("faults") == "none");             // cooled down
     ok(fw, "5 SET W40=1", 60000000);
@@ -346,6 +383,8 @@ class TestLed : public QObject {
       c.open(link.string());                   // HELLO: request 1
       c.definePreset(3, {{"W40", 0.5}});       // 2
       c.setWatchdog(60000);                    // 3
+      c.setGains({{"W27", 0.5}});              // 4
+      c.setGains({{"Red", 0.25}});             // 5
       for (int i = 0; i < 6; ++i) c.status();  // the unplug comes after request 6
     });
     QVERIFY2(error.isEmpty(), qPrintable(error));
@@ -353,6 +392,9 @@ class TestLed : public QObject {
     // The replugged firmware restarted empty; the controller re-sent the preset and watchdog.
     QCOMPARE(c.request("PRESET GET 3").fields.at("W40"), std::string("32768"));
     QCOMPARE(c.status().watchdogMs, 60000);
+    const Message gains = c.request("GAIN ?");
+    QCOMPARE(gains.fields.at("W27"), std::string("0.500000"));
+    QCOMPARE(gains.fields.at("Red"), std::string("0.250000"));
   }
 
   void watchdogThroughTheController() {

@@ -49,7 +49,7 @@ struct UsbFirmware {
   void consume(const char* data, int n) {
     input.append(data, static_cast<std::size_t>(n));
     for (std::size_t lf; (lf = input.find('\n')) != std::string::npos;) {
-      emitLines(firmware.handle(input.substr(0, lf), now()));
+      emitLines(firmware.handle(input.substr(0, lf), now()).lines());
       input.erase(0, lf + 1);
     }
   }

@@ -182,7 +182,10 @@ extern "C" void onStopSignal(int) {
 nlohmann::json runEmulate(const Args& a) {
   led::FirmwareOptions fw;
   if (auto uid = a.get("uid")) fw.uid = *uid;
-  if (auto limit = a.get("blue-limit")) fw.blueLimit = parseNumber(*limit, "--blue-limit");
+  if (auto limit = a.get("blue-limit")) {
+    fw.blueLimit = parseNumber(*limit, "--blue-limit");
+    if (!(fw.blueLimit > 0)) throw UsageError("--blue-limit must be positive");
+  }
   const led::FaultSpec faults = led::FaultSpec::parse(a.get("faults").value_or(""));
   led::PtyEmulator emulator(fw, faults, a.get("link").value_or(""));
   struct sigaction action {};
@@ -258,21 +261,22 @@ std::vector<Command> ledCommands() {
                  0,
                  runSequence,
                  sequenceText});
-  out.push_back({{"led", "emulate"},
-                 "serve the controller firmware emulator on a pseudo-terminal",
-                 "",
-                 "Prints the device path on stdout, then serves protocol v1 until SIGINT or "
-                 "SIGTERM. Faults: drop=P, garbage=P, delay=MSms, disconnect-after=N (unplug "
-                 "and replug after N requests), overtemp-after=Ss, seed=N.",
-                 {{"pty", "", "serve on a pseudo-terminal (the only transport emulated)", ""},
-                  {"link", "PATH", "also reachable at this symlink, kept across replugs", ""},
-                  {"faults", "SPEC", "faults to inject, e.g. drop=0.1,delay=20ms", ""},
-                  {"uid", "ID", "the unique id HELLO reports", ""},
-                  {"blue-limit", "S", "full-intensity blue seconds per 60 s window", "30"}},
-                 0,
-                 0,
-                 runEmulate,
-                 [](const nlohmann::json&) { return std::string("stopped\n"); }});
+  out.push_back(
+      {{"led", "emulate"},
+       "serve the controller firmware emulator on a pseudo-terminal",
+       "",
+       "Prints the device path on stdout, then serves protocol v1 until SIGINT or "
+       "SIGTERM. Faults: drop=P, garbage=P, delay=MSms, disconnect-after=N (unplug "
+       "and replug after N requests), overtemp-after=Ss, seed=N.",
+       {{"pty", "", "serve on a pseudo-terminal (the only transport emulated)", ""},
+        {"link", "PATH", "also reachable at this symlink, kept across replugs", ""},
+        {"faults", "SPEC", "faults to inject, e.g. drop=0.1,delay=20ms", ""},
+        {"uid", "ID", "the unique id HELLO reports", ""},
+        {"blue-limit", "S", "blue dose limit: full-intensity seconds, leaky over 60 s", "30"}},
+       0,
+       0,
+       runEmulate,
+       [](const nlohmann::json&) { return std::string("stopped\n"); }});
   return out;
 }
 

@@ -64,7 +64,8 @@ LedFirmware::Levels LedFirmware::levelsFrom(const Fields& fields, bool weights) 
 }
 
 void LedFirmware::requireNoFault(const Levels& next) const {
-  if (faults_ & kFaultOverTemperature)
+  const bool dark = std::all_of(next.begin(), next.end(), [](std::uint32_t v) { return v == 0; });
+  if ((faults_ & kFaultOverTemperature) && !dark)
     throw ProtocolError("fault", "over-temperature: lights stay off until CLEAR");
   if ((faults_ & kFaultBlueLimit) && next[kBlueChannel] > 0)
     throw ProtocolError("blue-limit", "blue exposure limit reached: blue stays off until CLEAR");
@@ -86,13 +87,13 @@ void LedFirmware::updatePhysics(Micros now, std::vector<std::string>& events) {
   blueDose_ = blueDose_ * decay + options_.blueWindowS * (1 - decay) * levels_[kBlueChannel] /
                                       static_cast<double>(kMaxLevel);
   if (blueDose_ > options_.blueLimit && levels_[kBlueChannel] > 0) {
-    Levels next = levels_;
-    next[kBlueChannel] = 0;
-    apply(next, -1);
     faults_ |= kFaultBlueLimit;
-    if (!timeline_.empty()) {
-      timeline_.clear();
-      events.push_back(concat("! ABORTED reason=blue-limit t=", now));
+    if (!timeline_.empty()) {  // a run stops as on any abort: everything off
+      lightsOff(now, events, "blue-limit");
+    } else {  // a manual setting loses only its blue
+      Levels next = levels_;
+      next[kBlueChannel] = 0;
+      apply(next, -1);
     }
     events.push_back(concat("! FAULT code=blue-limit dose=", fixedPoint(blueDose_, 3),
                             " limit=", fixedPoint(options_.blueLimit, 3), " t=", now));
@@ -144,27 +145,30 @@ std::vector<std::string> LedFirmware::advance(Micros now) {
   return events;
 }
 
-std::vector<std::string> LedFirmware::handle(std::string_view line, Micros now) {
-  std::vector<std::string> events = advance(now);
-  std::vector<std::string> out;
+std::vector<std::string> LedFirmware::Response::lines() const {
+  std::vector<std::string> out = due;
+  out.push_back(reply);
+  out.insert(out.end(), caused.begin(), caused.end());
+  return out;
+}
+
+LedFirmware::Response LedFirmware::handle(std::string_view line, Micros now) {
+  Response out;
+  out.due = advance(now);
   Request r;
   try {
     r = parseRequest(line);
   } catch (const ProtocolError& e) {
-    out.push_back(concat("0 ERR ", e.code(), " ", e.what()));
-    out.insert(out.end(), events.begin(), events.end());
+    out.reply = concat("0 ERR ", e.code(), " ", e.what());
     return out;
   }
   lastRequest_ = now;
   watchdogTripped_ = false;
-  std::string reply;
   try {
-    reply = concat(r.id, " OK", execute(r, now, events));
+    out.reply = concat(r.id, " OK", execute(r, now, out.caused));
   } catch (const ProtocolError& e) {
-    reply = concat(r.id, " ERR ", e.code(), " ", e.what());
+    out.reply = concat(r.id, " ERR ", e.code(), " ", e.what());
   }
-  out.push_back(std::move(reply));
-  out.insert(out.end(), events.begin(), events.end());
   return out;
 }
 
@@ -234,8 +238,12 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
   if (c == "PRESET") {
     if (r.args.size() < 2) throw ProtocolError("syntax", "PRESET DEF|MIX|RECALL|GET N ...");
     const std::string& verb = r.args[0];
+    if (verb != "DEF" && verb != "MIX" && verb != "RECALL" && verb != "GET")
+      throw ProtocolError("syntax",
+                          concat("PRESET verb '", verb, "': expected DEF, MIX, RECALL or GET"));
     const auto n = static_cast<std::size_t>(parseInteger(r.args[1], 0, kMaxPreset, "preset"));
     if (verb == "DEF" || verb == "MIX") {  // levels, or weights through the channel gains
+      requireIdle();  // a running sequence's dose was checked against the presets it started with
       if (n == 0) throw ProtocolError("bad-preset", "preset 0 is the fixed all-off preset");
       presets_[n] = levelsFrom(parseFields(r.args, 2), verb == "MIX");
       defined_[n] = true;
@@ -243,6 +251,7 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
     }
     if (!defined_[n]) throw ProtocolError("bad-preset", concat("preset ", n, " is not defined"));
     if (verb == "GET") {
+      if (r.args.size() != 2) throw ProtocolError("syntax", "PRESET GET N");
       std::string s = concat(" n=", n);
       for (std::size_t i = 0; i < kChannelCount; ++i)
         s += concat(" ", kChannels[i], "=", presets_[n][i]);
@@ -311,7 +320,7 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
   if (c == "RUN") {
     noArgs();
     requireIdle();
-    if (sequence_.empty()) throw ProtocolError("bad-preset", "no sequence defined (SEQ)");
+    if (sequence_.empty()) throw ProtocolError("no-sequence", "no sequence defined (SEQ)");
     // The run's blue dose is known in advance: refuse a run that would pass the limit.
     double planned = 0;
     Micros t = now;
@@ -333,8 +342,12 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
       }
       t = fire + s.holdUs;
     }
-    timeline.push_back({t, Action::Kind::Done, static_cast<int>(sequence_.size()) - 1, 0});
-    if (blueDose_ + planned > options_.blueLimit)
+    // The run ends after its last step's hold and after the last X-sync, whichever is later, so
+    // that no camera's X-sync is reported after DONE or lost.
+    Micros end = t;
+    for (const Action& a : timeline) end = std::max(end, a.at);
+    timeline.push_back({end, Action::Kind::Done, static_cast<int>(sequence_.size()) - 1, 0});
+    if (planned > 0 && blueDose_ + planned > options_.blueLimit)
       throw ProtocolError("blue-limit",
                           concat("the sequence's blue dose ", fixedPoint(planned, 3), " on top of ",
                                  fixedPoint(blueDose_, 3), " would pass the limit ",
@@ -344,7 +357,7 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
     timeline_ = std::move(timeline);
     const std::vector<std::string> first = advance(now);  // step 1 starts now
     events.insert(events.end(), first.begin(), first.end());
-    return concat(" steps=", sequence_.size(), " end=", t);
+    return concat(" steps=", sequence_.size(), " end=", end);
   }
   if (c == "ABORT") {
     noArgs();

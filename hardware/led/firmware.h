@@ -33,8 +33,16 @@ class LedFirmware {
  public:
   explicit LedFirmware(FirmwareOptions options = {});
 
-  // One request line (without its LF) at time `now`: the reply line, then any events it caused.
-  std::vector<std::string> handle(std::string_view line, Micros now);
+  // What one request sends back, in this order: the events that fell due before it, its reply,
+  // and the events it caused.
+  struct Response {
+    std::vector<std::string> due;
+    std::string reply;
+    std::vector<std::string> caused;
+    std::vector<std::string> lines() const;  // all of them, in order
+  };
+  // One request line (without its LF) at time `now`.
+  Response handle(std::string_view line, Micros now);
   // Advances the clock: the events that became due (sequence steps, X-sync, faults, watchdog).
   std::vector<std::string> advance(Micros now);
 

@@ -1,5 +1,7 @@
 #include "hardware/led/led_controller.h"
 
+#include <algorithm>
+
 #include <QDeadlineTimer>
 #include <QMetaObject>
 #include <QSerialPortInfo>
@@ -55,6 +57,20 @@ nlohmann::json LedState::toJson() const {
       {"fault_flags", faults},          {"running", running},       {"blue_dose", blueDose},
       {"blue_limit", blueLimit},        {"watchdog_ms", watchdogMs}};
 }
+
+namespace {
+
+template <class Map, class Format>
+std::string pairs(const Map& values, Format format) {
+  std::string s;
+  for (const auto& [name, v] : values) {
+    if (channelIndex(name) < 0) fail("LED controller: no channel '", name, "'");
+    s += " " + name + "=" + format(v);
+  }
+  return s;
+}
+
+}  // namespace
 
 LedController::LedController(QObject* parent) : LedController(Options{}, parent) {}
 
@@ -136,7 +152,10 @@ void LedController::resync() {
   } reset{resyncing_};
   const Message hello = request("HELLO");
   hello_ = hello.fields;
-  if (!gains_.empty()) request(gains_);
+  if (hello_.count("proto") == 0 || hello_.at("proto") != std::to_string(kProtocolVersion))
+    throw Error(concat("the device now speaks protocol ",
+                       hello_.count("proto") ? hello_.at("proto") : "none"));
+  if (!gains_.empty()) request("GAIN" + pairs(gains_, weightText));
   for (const auto& [n, line] : presets_) request(line);
   if (watchdogMs_ > 0) request("WATCHDOG " + std::to_string(watchdogMs_));
 }
@@ -174,12 +193,16 @@ void LedController::dispatch(const Message& event) {
 Message LedController::request(const std::string& commandLine, bool idempotent) {
   if (!transport_) fail("LED controller: no port is open");
   const int attempts = idempotent ? options_.retries + 1 : 1;
+  // A late reply to an earlier attempt of this same request answers it as well as a reply to the
+  // latest one does (only idempotent requests are resent).
+  std::vector<std::uint32_t> ids;
   for (int attempt = 0; attempt < attempts; ++attempt) {
     if (!isOpen()) {
       if (resyncing_) throw TransportLost("port closed");
       reconnect("port closed");
     }
     const std::uint32_t id = nextId_++;
+    ids.push_back(id);
     ++attempts_;
     const std::string out = formatRequest(id, commandLine);
     bool lost = false;
@@ -214,8 +237,8 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
         dispatch(m);
         continue;
       }
-      if (m.id != id) {
-        ++ignoredLines_;  // a late reply to an earlier attempt
+      if (std::find(ids.begin(), ids.end(), m.id) == ids.end()) {
+        ++ignoredLines_;  // a late reply to an earlier request
         continue;
       }
       if (m.kind == Message::Kind::Error) throw ProtocolError(m.name, m.text);
@@ -263,20 +286,6 @@ LedState LedController::status() {
   return s;
 }
 
-namespace {
-
-template <class Map, class Format>
-std::string pairs(const Map& values, Format format) {
-  std::string s;
-  for (const auto& [name, v] : values) {
-    if (channelIndex(name) < 0) fail("LED controller: no channel '", name, "'");
-    s += " " + name + "=" + format(v);
-  }
-  return s;
-}
-
-}  // namespace
-
 void LedController::setLevels(const std::map<std::string, unsigned>& levels) {
   request("SET" + pairs(levels, [](unsigned v) { return std::to_string(v); }));
   emit stateChanged();
@@ -288,9 +297,8 @@ void LedController::setWeights(const std::map<std::string, double>& weights) {
 }
 
 void LedController::setGains(const std::map<std::string, double>& gains) {
-  const std::string line = "GAIN" + pairs(gains, weightText);
-  request(line);
-  gains_ = line;
+  request("GAIN" + pairs(gains, weightText));
+  for (const auto& [name, gain] : gains) gains_[name] = gain;
 }
 
 void LedController::definePreset(int n, const std::map<std::string, double>& weights) {

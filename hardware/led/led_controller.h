@@ -121,8 +121,8 @@ class LedController : public QObject {
   std::string buffer_;
   std::deque<Message> events_;
   Fields hello_;
-  std::map<int, std::string> presets_;  // n → "PRESET MIX n ..." as sent
-  std::string gains_;                   // the last GAIN request
+  std::map<int, std::string> presets_;   // n → "PRESET MIX n ..." as sent
+  std::map<std::string, double> gains_;  // every gain this host set, re-sent after a reconnect
   int watchdogMs_ = 0;
   std::uint32_t nextId_ = 1;
   int reconnects_ = 0;

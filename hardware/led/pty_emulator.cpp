@@ -108,7 +108,7 @@ void PtyEmulator::closePty() {
 void PtyEmulator::serve(const std::atomic<bool>& stop,
                         const std::function<void(const std::string&)>& log) {
   using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
+  auto start = Clock::now();
   auto now = [&] {
     return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start).count();
   };
@@ -151,8 +151,10 @@ void PtyEmulator::serve(const std::atomic<bool>& stop,
             send(concat("0 ERR overflow line longer than ", kMaxLineBytes - 1, " bytes"), true);
           } else if (!input.empty()) {
             ++requests;
-            const auto lines = firmware_.handle(input, now());
-            for (std::size_t k = 0; k < lines.size(); ++k) send(lines[k], k == 0);
+            const LedFirmware::Response response = firmware_.handle(input, now());
+            for (const std::string& e : response.due) send(e, false);
+            send(response.reply, true);
+            for (const std::string& e : response.caused) send(e, false);
           }
           input.clear();
           discarding = false;
@@ -185,7 +187,9 @@ void PtyEmulator::serve(const std::atomic<bool>& stop,
       outbox.clear();
       input.clear();
       std::this_thread::sleep_for(std::chrono::milliseconds(300));
-      firmware_ = LedFirmware(options_);
+      firmware_ = LedFirmware(options_);  // a power cycle: state lost, the clock restarts
+      start = Clock::now();
+      if (heated) firmware_.setAmbient(95.0);  // the fault outlives the replug
       openPty();
       note("replugged as " + slavePath_);
     }

@@ -1,8 +1,8 @@
 // libFuzzer target for the LED controller protocol (scripts/fuzz.sh builds and runs it): any
 // bytes, split into lines, go to the firmware's line handler and the host's reply parser. Beyond
-// "no crash, no sanitizer report", the firmware must answer every line with exactly one reply
-// first, echoing the request id (or 0 for a line it cannot parse), and everything it sends must be
-// a line the host parses.
+// "no crash, no sanitizer report", the firmware must answer every line with exactly one reply,
+// echoing the request id (or 0 for a line it cannot parse), everything else it sends must be an
+// event, and every line must be one the host parses.
 #include <cstdint>
 #include <cstdlib>
 #include <string>
@@ -42,16 +42,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       skin::led::parseMessage(line);  // the host's parser on arbitrary bytes
     } catch (const skin::Error&) {
     }
-    const auto out = firmware.handle(line, now);
-    require(!out.empty());
-    const skin::led::Message reply = skin::led::parseMessage(out[0]);
+    const skin::led::LedFirmware::Response response = firmware.handle(line, now);
+    const skin::led::Message reply = skin::led::parseMessage(response.reply);
     require(reply.kind != skin::led::Message::Kind::Event);
     try {
       require(reply.id == 0 || reply.id == skin::led::parseRequest(line).id);
     } catch (const skin::Error&) {
       require(reply.id == 0);
     }
-    for (const auto& l : out) checkOutput(l);
+    for (const auto& l : response.lines()) checkOutput(l);
+    for (const auto& l : response.due)
+      require(skin::led::parseMessage(l).kind == skin::led::Message::Kind::Event);
+    for (const auto& l : response.caused)
+      require(skin::led::parseMessage(l).kind == skin::led::Message::Kind::Event);
     for (const auto& l : firmware.advance(now + 500000)) checkOutput(l);
   }
   return 0;
