@@ -205,9 +205,12 @@ class TestLed : public QObject {
     ok(fw, "2 SEQ 1:settle=10:fire=3:hold=50");
     QCOMPARE(parseMessage(fw.handle("3 RUN", 0).reply).fields.at("end"), std::string("107000"));
     QCOMPARE(errorCode(fw, "4 PRESET DEF 1 W27=5", 1000), std::string("busy"));
+    QCOMPARE(names(fw.advance(60000)), QStringList({"SHOT"}));
+    QVERIFY(fw.levels() == (std::array<std::uint32_t, kChannelCount>{}));  // off after the hold
+    QVERIFY(fw.running());  // still waiting for the X-syncs
     const auto events = fw.advance(1000000);
-    QCOMPARE(names(events), QStringList({"SHOT", "XSYNC", "XSYNC", "DONE"}));
-    QCOMPARE(parseMessage(events[3]).fields.at("t"), std::string("107000"));
+    QCOMPARE(names(events), QStringList({"XSYNC", "XSYNC", "DONE"}));
+    QCOMPARE(parseMessage(events[2]).fields.at("t"), std::string("107000"));
     // The events that fall due before a request precede its reply.
     ok(fw, "5 SEQ 1:settle=10:fire=1:hold=200", 2000000);
     fw.handle("6 RUN", 2000000);
@@ -389,7 +392,7 @@ class TestLed : public QObject {
     });
     QVERIFY2(error.isEmpty(), qPrintable(error));
     QVERIFY(c.reconnects() >= 1);
-    // The replugged firmware restarted empty; the controller re-sent the preset and watchdog.
+    // The replugged firmware restarted empty; the controller re-sent preset, watchdog and gains.
     QCOMPARE(c.request("PRESET GET 3").fields.at("W40"), std::string("32768"));
     QCOMPARE(c.status().watchdogMs, 60000);
     const Message gains = c.request("GAIN ?");

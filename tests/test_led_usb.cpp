@@ -154,6 +154,14 @@ gboolean onIoctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, gpointer self)
   }
 }
 
+LedController::Options usbOptions(int timeoutMs, int retries) {
+  LedController::Options o;
+  o.timeoutMs = timeoutMs;
+  o.retries = retries;
+  o.backoffMs = 40;
+  return o;
+}
+
 std::string deviceDescription() {
   gchar* text = nullptr;
   GError* error = nullptr;
@@ -218,11 +226,7 @@ class TestLedUsb : public QObject {
   }
 
   void controllerOverUsb() {
-    LedController::Options o;
-    o.timeoutMs = 400;
-    o.retries = 5;
-    o.backoffMs = 40;
-    LedController c(o);
+    LedController c(usbOptions(400, 5));
     c.open("usb");
     QCOMPARE(c.identity().at("proto"), std::string("1"));
     c.definePreset(1, {{"W57", 0.5}});
@@ -240,11 +244,7 @@ class TestLedUsb : public QObject {
   }
 
   void unplugAndReplugReconnects() {
-    LedController::Options o;
-    o.timeoutMs = 300;
-    o.retries = 6;
-    o.backoffMs = 40;
-    LedController c(o);
+    LedController c(usbOptions(300, 6));
     int left = 0, arrived = 0;
     connect(&c, &LedController::usbHotplug, this, [&](bool in) { (in ? arrived : left)++; });
     c.open("usb");

@@ -167,6 +167,12 @@ std::vector<Command> allCommands() {
   return all;
 }
 
+const Option kRig{"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""};
+
+RigProfile rigProfileOf(const Args& a) {
+  return a.get("rig") ? RigProfile::load(*a.get("rig")) : RigProfile{};
+}
+
 nlohmann::json vec3Json(double a, double b, double c) {
   return nlohmann::json::array({a, b, c});
 }

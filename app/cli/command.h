@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "core/rig/rig_profile.h"
+
 namespace skin::cli {
 
 struct Option {
@@ -69,6 +71,11 @@ std::vector<Command> benchCommands();
 std::vector<Command> modelCommands();
 std::vector<Command> fitCommands();
 std::vector<Command> ledCommands();
+
+// The rig-profile option shared by the fitting and LED commands, and the profile it names (the
+// shipped default without it).
+extern const Option kRig;
+RigProfile rigProfileOf(const Args& a);
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

@@ -13,13 +13,9 @@
 namespace skin::cli {
 namespace {
 
-const Option kRig{"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""};
 const Option kConfig{"config", "FILE", "model configuration JSON (docs/model.md)", ""};
 const Option kOutput{"output", "FILE", "file to write", "", 'o'};
 
-RigProfile rigOf(const Args& a) {
-  return a.get("rig") ? RigProfile::load(*a.get("rig")) : RigProfile{};
-}
 SkinModel modelOf(const Args& a) {
   return SkinModel(a.get("config") ? SkinModelConfig::load(*a.get("config")) : SkinModelConfig{});
 }
@@ -95,7 +91,7 @@ PixelOptions pixelOptions(const Args& a) {
 }
 
 nlohmann::json runIsolate(const Args& a) {
-  const RigProfile rig = rigOf(a);
+  const RigProfile rig = rigProfileOf(a);
   const Image bb = readImage(a.value("broadband")), mix = readImage(a.value("blue-mix"));
   const PixelOptions p = pixelOptions(a);
   // Linear values at the camera's scale; masked (saturated, black) pixels keep their raw values.
@@ -124,7 +120,7 @@ nlohmann::json runIsolate(const Args& a) {
 
 nlohmann::json runFit(const Args& a) {
   const SkinModel model = modelOf(a);
-  const RigProfile rig = rigOf(a);
+  const RigProfile rig = rigProfileOf(a);
   FitOptions o;
   o.mode = parseFitMode(a.value("mode"));
   o.method = parseFitMethod(a.value("method"));
@@ -158,7 +154,7 @@ nlohmann::json runFit(const Args& a) {
 
 nlohmann::json runAntera(const Args& a) {
   const SkinModel model = modelOf(a);
-  const RigProfile rig = rigOf(a);
+  const RigProfile rig = rigProfileOf(a);
   AnteraInputs in;
   if (auto d = a.get("dir")) in = findAnteraFiles(*d);
   if (auto f = a.get("albedo")) in.albedo = *f;
@@ -235,7 +231,7 @@ nlohmann::json runReconstruct(const Args& a) {
           ? SkinModelConfig::fromJson(maps.metadata["model_config"], in + " (model_config)")
           : SkinModelConfig{};
   const SkinModel model(config);
-  const RigProfile rig = rigOf(a);
+  const RigProfile rig = rigProfileOf(a);
   const Spectrum light = resolveLight(a.value("illuminant"), rig, model.grid());
   TerminalProgress progress;
   JobContext ctx;

@@ -19,7 +19,6 @@ namespace {
 const Option kPort{"port", "PATH|NAME|serial:SN",
                    "the controller's serial port (a pseudo-terminal by path)", ""};
 const Option kTimeout{"timeout", "MS", "reply timeout per attempt", "500"};
-const Option kRig{"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""};
 const Option kBlue{"blue", "W", "blue LED weight added for d65m-blue, before scaling", "1"};
 
 using hardware::ensureQtApplication;
@@ -35,10 +34,6 @@ std::unique_ptr<led::LedController> connect(const Args& a) {
   return c;
 }
 
-RigProfile rigOf(const Args& a) {
-  return a.get("rig") ? RigProfile::load(*a.get("rig")) : RigProfile{};
-}
-
 nlohmann::json weightsJson(const std::map<std::string, double>& w) {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& [k, v] : w) j[k] = v;
@@ -47,7 +42,7 @@ nlohmann::json weightsJson(const std::map<std::string, double>& w) {
 
 // Defines presets 1 (d65m) and 2 (d65m-blue) from the rig profile.
 nlohmann::json definePresets(led::LedController& c, const Args& a) {
-  const led::SpherePresets p = led::spherePresets(rigOf(a), a.number("blue"));
+  const led::SpherePresets p = led::spherePresets(rigProfileOf(a), a.number("blue"));
   c.definePreset(led::kPresetD65Metamer, p.d65m);
   c.definePreset(led::kPresetD65MetamerBlue, p.d65mBlue);
   return {{"d65m", weightsJson(p.d65m)}, {"d65m-blue", weightsJson(p.d65mBlue)}};

@@ -48,10 +48,6 @@ nlohmann::json parametersJson(const SkinParameters& p) {
           {"che_total", p.cheAbsolute()}};
 }
 
-RigProfile rigFrom(const Args& args) {
-  return args.get("rig") ? RigProfile::load(*args.get("rig")) : RigProfile::defaults();
-}
-
 nlohmann::json runSpectrum(const Args& args) {
   const SkinModel model = modelFrom(args);
   const SkinParameters p = parametersFrom(args, model);
@@ -72,8 +68,9 @@ nlohmann::json runColor(const Args& args) {
   if (args.get("illuminant").has_value() == args.get("led-mix").has_value())
     throw UsageError("give exactly one of --illuminant and --led-mix");
   const Spectrum illuminant =
-      args.get("led-mix") ? rigFrom(args).mixSpectrum(parseLedWeights(args.value("led-mix")), grid)
-                          : loadIlluminant(args.value("illuminant"), grid);
+      args.get("led-mix")
+          ? rigProfileOf(args).mixSpectrum(parseLedWeights(args.value("led-mix")), grid)
+          : loadIlluminant(args.value("illuminant"), grid);
   const Colorimeter colorimeter(loadObserver(args.value("observer"), grid), illuminant);
   const auto r = model.reflectance(p);
   const Vec3 xyz = colorimeter.xyz(r);
@@ -219,7 +216,7 @@ std::string gamutText(const nlohmann::json& r) {
 
 nlohmann::json runLutBuild(const Args& args) {
   const SkinModel model = modelFrom(args);
-  const RigProfile rig = rigFrom(args);
+  const RigProfile rig = rigProfileOf(args);
   LutBuildOptions options;
   options.bins = LutAxes::parseBins(args.value("bins"));
   options.spectra = args.has("spectra");
@@ -367,7 +364,7 @@ std::vector<Command> modelCommands() {
                  "albedo under the blue LED), antera (CIELAB under the rig's Antera illuminant), "
                  "or an illuminant name or file (CIELAB under it).",
                  {{"condition", "led-sphere|antera|ILLUMINANT", "measurement condition", ""},
-                  {"rig", "FILE", "rig profile JSON (default: the shipped profile)", ""},
+                  kRig,
                   {"bins", "CM,BETAM,CH,CHE", "bins per axis", "256,10,256,4"},
                   {"spectra", "", "also store the full spectrum of every entry", ""},
                   {"config", "FILE", "model configuration JSON", ""},

@@ -128,8 +128,10 @@ std::vector<std::string> LedFirmware::advance(Micros now) {
       case Action::Kind::XSync:
         events.push_back(concat("! XSYNC step=", a.step + 1, " cam=", a.camera, " t=", a.at));
         break;
-      case Action::Kind::Done:
+      case Action::Kind::Dark:  // the last hold is over: the lights go off on time
         apply(Levels{}, 0);
+        break;
+      case Action::Kind::Done:
         events.push_back(concat("! DONE steps=", sequence_.size(), " t=", a.at));
         break;
     }
@@ -346,6 +348,7 @@ std::string LedFirmware::execute(const Request& r, Micros now, std::vector<std::
     // that no camera's X-sync is reported after DONE or lost.
     Micros end = t;
     for (const Action& a : timeline) end = std::max(end, a.at);
+    timeline.push_back({t, Action::Kind::Dark, static_cast<int>(sequence_.size()) - 1, 0});
     timeline.push_back({end, Action::Kind::Done, static_cast<int>(sequence_.size()) - 1, 0});
     if (planned > 0 && blueDose_ + planned > options_.blueLimit)
       throw ProtocolError("blue-limit",

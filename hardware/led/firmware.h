@@ -62,7 +62,7 @@ class LedFirmware {
   };
   struct Action {
     Micros at = 0;
-    enum class Kind { Recall, Fire, XSync, Done } kind = Kind::Recall;
+    enum class Kind { Recall, Fire, XSync, Dark, Done } kind = Kind::Recall;
     int step = 0, camera = 0;
   };
   using Levels = std::array<std::uint32_t, kChannelCount>;

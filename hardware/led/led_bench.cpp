@@ -14,7 +14,8 @@ namespace {
 
 // Timeout × loss → the fraction of requests answered, the resends per request, and the latency a
 // caller sees (the bench's seconds: the mean per request). A link that answers in 20 ms shows
-// the trade-off: short timeouts fail or resend, long ones wait out every loss.
+// the trade-off: a timeout shorter than the link resends every request (the late reply to the
+// first attempt is still accepted), a long one waits out every lost reply.
 std::vector<bench::Result> timeouts(const bench::Options& opt) {
   hardware::ensureQtApplication();
   const int requests = opt.quick ? 40 : 200;

@@ -108,7 +108,8 @@ void PtyEmulator::closePty() {
 void PtyEmulator::serve(const std::atomic<bool>& stop,
                         const std::function<void(const std::string&)>& log) {
   using Clock = std::chrono::steady_clock;
-  auto start = Clock::now();
+  auto start = Clock::now();  // the firmware's clock: restarts on a replug
+  const auto began = std::chrono::steady_clock::now();  // fault injection's clock: never
   auto now = [&] {
     return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start).count();
   };
@@ -168,7 +169,8 @@ void PtyEmulator::serve(const std::atomic<bool>& stop,
       }
     }
     if (faults_.overTemperatureAfterS > 0 && !heated &&
-        static_cast<double>(now()) * 1e-6 > faults_.overTemperatureAfterS) {
+        std::chrono::duration<double>(Clock::now() - began).count() >
+            faults_.overTemperatureAfterS) {
       heated = true;
       firmware_.setAmbient(95.0);
       note("fault: ambient temperature raised to 95 C");
