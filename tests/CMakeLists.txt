@@ -35,3 +35,4 @@ pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
 skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
+skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)

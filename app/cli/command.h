@@ -71,6 +71,7 @@ std::vector<Command> benchCommands();
 std::vector<Command> modelCommands();
 std::vector<Command> fitCommands();
 std::vector<Command> ledCommands();
+std::vector<Command> simCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).

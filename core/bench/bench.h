@@ -36,5 +36,6 @@ double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = tr
 std::vector<Case> colorCases();
 std::vector<Case> modelCases();
 std::vector<Case> fitCases();
+std::vector<Case> simCases();
 
 }  // namespace skin::bench

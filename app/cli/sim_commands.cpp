@@ -1,0 +1,118 @@
+// skinstudio simulate SCENE.json | simulate capture-pair: the capture simulator (docs/formats.md
+// "Scene file", docs/simulator.md).
+#include <iostream>
+#include <sstream>
+
+#include "app/cli/command.h"
+#include "app/cli/progress.h"
+#include "core/sim/render.h"
+#include "core/util/parse.h"
+
+namespace skin::cli {
+namespace {
+
+const Option kOut{"output", "DIR", "new folder for the shots, ground truth and manifest", "", 'o'};
+
+nlohmann::json summary(const std::filesystem::path& dir, const nlohmann::json& manifest) {
+  nlohmann::json out = manifest;
+  out["output"] = dir.string();
+  return out;
+}
+
+std::string summaryText(const nlohmann::json& r) {
+  std::ostringstream o;
+  o << r["output"].get<std::string>() << ":";
+  for (const auto& f : r["files"]) o << " " << f["file"].get<std::string>();
+  o << "\neffects:";
+  if (r["counters"]["effects_run"].empty()) o << " none";
+  for (const auto& [k, v] : r["counters"]["effects_run"].items()) o << " " << k;
+  o << "\nfit with: --white-level " << formatNumber(r["fit"]["white_level"].get<double>(), 4)
+    << " --input-encoding " << r["fit"]["input_encoding"].get<std::string>() << "\n";
+  return o.str();
+}
+
+nlohmann::json run(const Scene& scene, const std::filesystem::path& dir) {
+  const SkinModel model;
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  SimResult result = simulate(scene, model, ctx);
+  return summary(dir, writeSimulation(dir, scene, result));
+}
+
+nlohmann::json runScene(const Args& a) {
+  return run(Scene::load(a.positional().at(0)), a.value("output"));
+}
+
+nlohmann::json runCapturePair(const Args& a) {
+  Scene scene;
+  scene.subject = parseSubject(a.value("subject"));
+  const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
+  scene.subject.width = static_cast<int>(size[0]);
+  scene.subject.height = static_cast<int>(size[1]);
+  scene.subject.seed = static_cast<std::uint64_t>(a.number("seed"));
+  scene.subject.skinType = static_cast<int>(a.number("skin-type"));
+  scene.subject.vein = a.has("vein");
+  scene.subject.tattoo = a.has("tattoo");
+  scene.noiseSeed = scene.subject.seed;
+  if (auto rig = a.get("rig")) scene.rig = RigProfile::load(*rig);
+  scene.camera.format = a.value("format");
+  scene.renderMethod = a.value("method");
+  if (scene.renderMethod != "lut" && scene.renderMethod != "exact")
+    throw UsageError("--method: expected lut or exact");
+  const std::string effects = a.value("effects");
+  std::size_t start = 0;
+  while (start < effects.size()) {
+    const std::size_t comma = std::min(effects.find(',', start), effects.size());
+    const std::string name = effects.substr(start, comma - start);
+    try {
+      if (!name.empty() && name != "none") scene.effects.insert(parseEffect(name));
+    } catch (const Error& e) {
+      throw UsageError(std::string("--effects: ") + e.what());
+    }
+    start = comma + 1;
+  }
+  const Scene checked = Scene::fromJson(scene.toJson(), "capture-pair options");  // one validator
+  return run(checked, a.value("output"));
+}
+
+}  // namespace
+
+std::vector<Command> simCommands() {
+  std::vector<Command> out;
+  out.push_back({{"simulate"},
+                 "render a scene file's shots with exactly the effects it lists",
+                 "SCENE.json",
+                 "Writes the shots, the ground-truth maps (truth.exr) and manifest.json into a "
+                 "new folder; the scene schema is in docs/formats.md.",
+                 {kOut},
+                 1,
+                 1,
+                 runScene,
+                 summaryText});
+  out.push_back(
+      {{"simulate", "capture-pair"},
+       "the rig's broadband and broadband+blue shots of a synthetic subject, ready for fit",
+       "",
+       "Effects (comma separated, in any order; applied in physical order): sss, specular, "
+       "shading, ao, colorchecker, defocus, vignetting, noise, clipping, response, "
+       "quantisation. Effects not listed are not computed.",
+       {{"subject", "face|patch|maps:FILE", "the ground truth", "face"},
+        {"size", "WxH", "image size in pixels", "512x512"},
+        {"seed", "N", "subject and noise seed", "1"},
+        {"skin-type", "1..6", "melanin preset (I to VI)", "2"},
+        {"vein", "", "patch: add a vein the model cannot represent", ""},
+        {"tattoo", "", "patch: add a tattoo ring", ""},
+        {"effects", "LIST", "effects to simulate", "none"},
+        {"method", "lut|exact", "radiance from an interpolated camera LUT, or per pixel", "lut"},
+        {"format", "exr|tiff|png|jpg", "image files", "exr"},
+        kRig,
+        kOut},
+       0,
+       0,
+       runCapturePair,
+       summaryText});
+  return out;
+}
+
+}  // namespace skin::cli

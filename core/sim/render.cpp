@@ -1,0 +1,517 @@
+#include "core/sim/render.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
+
+#include "core/color/camera.h"
+#include "core/color/colorimetry.h"
+#include "core/lut/lut.h"
+#include "core/spectral/registry.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+
+namespace {
+
+using Weights = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+
+// Per-light camera weights: value_c = Σ_λ css_c(λ) · light(λ) · r(λ), normalised so that the
+// perfect white's green under the first light is the camera's white level.
+std::vector<Weights> lightWeights(const Scene& scene, const WavelengthGrid& g,
+                                  const std::vector<std::pair<std::string, Spectrum>>& lights) {
+  const CameraModel camera =
+      CameraModel::load(scene.camera.css.empty() ? scene.rig.camera : scene.camera.css, g);
+  double green = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) green += camera.css[1][i] * lights[0].second.values[i];
+  if (!(green > 0)) fail("the scene's light gives the camera no green signal");
+  std::vector<Weights> out;
+  for (const auto& [name, light] : lights) {
+    Weights w(3, static_cast<Eigen::Index>(g.size()));
+    for (std::size_t i = 0; i < g.size(); ++i)
+      for (int c = 0; c < 3; ++c)
+        w(c, static_cast<Eigen::Index>(i)) = camera.css[static_cast<std::size_t>(c)][i] *
+                                             light.values[i] * scene.camera.whiteLevel / green;
+    out.push_back(std::move(w));
+  }
+  return out;
+}
+
+// Regions the model cannot represent (patch subjects): a phenomenological vein that absorbs long
+// wavelengths more than short ones, and carbon ink that is nearly flat.
+void applyForeign(const MapBundle& m, std::size_t p, const WavelengthGrid& g,
+                  std::vector<double>& r) {
+  const auto vein = m.channels.find("vein"), tattoo = m.channels.find("tattoo");
+  const double v = vein == m.channels.end() ? 0 : vein->second[p];
+  const double t = tattoo == m.channels.end() ? 0 : tattoo->second[p];
+  if (v <= 0 && t <= 0) return;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double x = (g.at(i) - g.start) / (g.end - g.start);
+    r[i] *= (1 - 0.5 * v * x) * (1 - 0.85 * t);
+  }
+}
+
+bool hasForeign(const MapBundle& m, std::size_t p) {
+  for (const char* name : {"vein", "tattoo"}) {
+    const auto it = m.channels.find(name);
+    if (it != m.channels.end() && it->second[p] > 0) return true;
+  }
+  return false;
+}
+
+SkinParameters paramsAt(const MapBundle& m, std::size_t p) {
+  return {m.channel("Cm")[p], m.channel("betam")[p], m.channel("Ch")[p], m.channel("Che")[p]};
+}
+
+Image blankImage(int w, int h) {
+  Image img;
+  img.width = w;
+  img.height = h;
+  img.channels = 3;
+  img.channelNames = {"R", "G", "B"};
+  img.pixels.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3, 0.0f);
+  return img;
+}
+
+cv::Mat channelMat(Image& img, int c, std::vector<float>& storage) {
+  storage.resize(img.pixelCount());
+  for (std::size_t p = 0; p < img.pixelCount(); ++p) storage[p] = img.at(p, c);
+  return cv::Mat(img.height, img.width, CV_32F, storage.data());
+}
+
+// A normalised 2D kernel from the radial profile R(r) at the pixel pitch (energy conserving: the
+// per-pixel value already is the total diffuse reflectance, the blur only moves it).
+// Radii for a radial profile table: 0, then geometric from pitch/64 to the kernel's reach (the
+// profile is sharply peaked near 0, where a pixel-centre sample would overweight the centre).
+std::vector<double> profileRadii(double pitchMm, int radius) {
+  std::vector<double> r = {0.0};
+  const double lo = pitchMm / 64, hi = pitchMm * (radius + 1.5);
+  for (int k = 0; k < 160; ++k) r.push_back(lo * std::pow(hi / lo, k / 159.0));
+  return r;
+}
+
+// A normalised 2D kernel: each pixel weighs the radial profile R(r) averaged over its area (8 × 8
+// samples, linear in the table), so the peak near r = 0 is integrated, not sampled. Energy is
+// kept: the per-pixel value already is the total diffuse reflectance, the blur only moves it.
+cv::Mat radialKernel(const std::vector<double>& profile, const std::vector<double>& radii,
+                     double pitchMm, int radius) {
+  auto at = [&](double r) {
+    const auto it = std::upper_bound(radii.begin(), radii.end(), r);
+    if (it == radii.end()) return 0.0;
+    const std::size_t j = static_cast<std::size_t>(it - radii.begin());
+    const double t = (r - radii[j - 1]) / (radii[j] - radii[j - 1]);
+    return std::max(0.0, (1 - t) * profile[j - 1] + t * profile[j]);
+  };
+  const int size = 2 * radius + 1;
+  cv::Mat k(size, size, CV_32F);
+  double sum = 0;
+  for (int y = -radius; y <= radius; ++y)
+    for (int x = -radius; x <= radius; ++x) {
+      double v = 0;
+      for (int sy = 0; sy < 8; ++sy)
+        for (int sx = 0; sx < 8; ++sx)
+          v += at(std::hypot(x - 0.4375 + sx / 8.0, y - 0.4375 + sy / 8.0) * pitchMm);
+      v = std::hypot(x, y) > radius + 0.5 ? 0.0 : v / 64;
+      k.at<float>(y + radius, x + radius) = static_cast<float>(v);
+      sum += v;
+    }
+  if (sum > 0) k /= sum;
+  return k;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, Spectrum>> sceneLights(const Scene& scene,
+                                                          const WavelengthGrid& grid) {
+  if (scene.lighting == "capture-pair") {
+    const Spectrum bb = scene.rig.broadbandSpectrum(grid);
+    const Spectrum blue = scene.rig.blueSpectrum(grid);
+    Spectrum mix = bb;
+    for (std::size_t i = 0; i < grid.size(); ++i)
+      mix.values[i] = scene.rig.blueMixDelta * bb.values[i] + blue.values[i];
+    mix.name = "broadband+blue";
+    return {{"broadband", bb}, {"blue-mix", mix}};
+  }
+  if (scene.lighting.find('=') != std::string::npos)
+    return {{"shot", scene.rig.mixSpectrum(parseLedWeights(scene.lighting), grid)}};
+  return {{"shot", loadIlluminant(scene.lighting, grid)}};
+}
+
+SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx) {
+  return simulate(scene, model, makeSubject(scene.subject), ctx);
+}
+
+SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& subject,
+                   const JobContext& ctx) {
+  const WavelengthGrid& g = model.grid();
+  const auto lights = sceneLights(scene, g);
+  const std::vector<Weights> weights = lightWeights(scene, g, lights);
+  const std::size_t nl = lights.size(), n = subject.pixelCount();
+  SimResult out;
+  out.truth = subject;
+  for (const auto& [name, light] : lights)
+    out.shots.push_back({name, blankImage(subject.width, subject.height), 0});
+  const auto& mask = subject.channel("mask");
+  JobContext work = ctx;
+
+  // 1. Radiance: spectral per pixel, or interpolated from a LUT of camera values built spectrally.
+  std::optional<Lut> renderLut;
+  if (scene.renderMethod == "lut") {
+    LutCondition cond;
+    cond.name = "sim-camera";
+    for (const auto& [name, light] : lights)
+      for (const char* c : {"R", "G", "B"}) cond.features.push_back(name + ":" + c);
+    cond.evaluate = [&](std::span<const double> r, std::span<float> f) {
+      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
+      for (std::size_t l = 0; l < nl; ++l) {
+        const Eigen::Vector3d v = weights[l] * rv;
+        for (int c = 0; c < 3; ++c)
+          f[l * 3 + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
+      }
+    };
+    LutBuildOptions lo;
+    lo.bins = scene.renderLutBins;
+    work.stage = "render LUT";
+    renderLut = buildLut(model, cond, lo, work);
+    out.counters.spectralEvaluations += renderLut->entries();
+  }
+  const TabulatedSkinModel fast(model);
+  std::atomic<std::size_t> spectral{0};
+  work.stage = "rendering";
+  parallelFor(
+      n,
+      [&](std::size_t b, std::size_t e) {
+        std::vector<double> r(g.size());
+        std::size_t local = 0;
+        for (std::size_t p = b; p < e; ++p) {
+          if (mask[p] < 0.5f) continue;
+          const SkinParameters sp = model.checkParameters(paramsAt(subject, p), RangePolicy::Clamp);
+          if (renderLut && !hasForeign(subject, p)) {
+            const std::vector<double> v = renderLut->interpolate(sp);
+            for (std::size_t l = 0; l < nl; ++l)
+              for (int c = 0; c < 3; ++c)
+                out.shots[l].image.at(p, c) =
+                    static_cast<float>(v[l * 3 + static_cast<std::size_t>(c)]);
+            continue;
+          }
+          fast.reflectance(sp, r);
+          applyForeign(subject, p, g, r);
+          ++local;
+          const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
+          for (std::size_t l = 0; l < nl; ++l) {
+            const Eigen::Vector3d v = weights[l] * rv;
+            for (int c = 0; c < 3; ++c) out.shots[l].image.at(p, c) = static_cast<float>(v[c]);
+          }
+        }
+        spectral += local;
+      },
+      work);
+  out.counters.spectralEvaluations += spectral;
+
+  auto ran = [&](Effect e) {
+    out.counters.effectsRun[std::string(effectName(e))] += static_cast<int>(nl);
+  };
+  const double pitch = subject.metadata.value("pixel_mm", 0.3);
+  auto requireChannel = [&](const char* name, Effect e) -> const std::vector<float>& {
+    const auto it = subject.channels.find(name);
+    if (it == subject.channels.end())
+      fail("effect '", effectName(e), "' needs the subject's '", name, "' map");
+    return it->second;
+  };
+
+  for (Effect effect : effectOrder()) {
+    if (!scene.has(effect)) continue;  // not listed: not computed, nothing allocated
+    ran(effect);
+    switch (effect) {
+      case Effect::Subsurface: {
+        // Two kernels per channel, for the subject's low and high blood (the strongest lever on
+        // the diffusion length), blended per pixel by its Ch: spatially varying, two filters.
+        std::vector<double> chs;
+        for (std::size_t p = 0; p < n; ++p)
+          if (mask[p] >= 0.5f) chs.push_back(subject.channel("Ch")[p]);
+        if (chs.empty()) break;
+        std::sort(chs.begin(), chs.end());
+        std::vector<double> cms;
+        for (std::size_t p = 0; p < n; ++p)
+          if (mask[p] >= 0.5f) cms.push_back(subject.channel("Cm")[p]);
+        std::nth_element(cms.begin(), cms.begin() + static_cast<std::ptrdiff_t>(cms.size() / 2),
+                         cms.end());
+        const double chLow = chs[chs.size() / 10], chHigh = chs[chs.size() * 9 / 10];
+        const double cm = cms[cms.size() / 2];
+        const int radius = std::clamp(static_cast<int>(std::ceil(4.0 / pitch)), 1, 60);  // 4 mm
+        const std::vector<double> rMm = profileRadii(pitch, radius);
+        std::vector<float> storage;
+        for (std::size_t l = 0; l < nl; ++l) {
+          Image& img = out.shots[l].image;
+          const auto lowProfiles =
+              model.weightedProfile({cm, 0.5, chLow, 0.25}, weights[l], rMm, {});
+          const auto highProfiles =
+              model.weightedProfile({cm, 0.5, chHigh, 0.25}, weights[l], rMm, {});
+          for (int c = 0; c < 3; ++c) {
+            cv::Mat src = channelMat(img, c, storage).clone();
+            cv::Mat low, high;
+            cv::filter2D(src, low, CV_32F,
+                         radialKernel(lowProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius),
+                         cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            cv::filter2D(
+                src, high, CV_32F,
+                radialKernel(highProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius),
+                cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            out.counters.effectBufferBytes += 3 * n * sizeof(float);
+            for (int y = 0; y < img.height; ++y)
+              for (int x = 0; x < img.width; ++x) {
+                const std::size_t p =
+                    static_cast<std::size_t>(y) * static_cast<std::size_t>(img.width) +
+                    static_cast<std::size_t>(x);
+                const double t =
+                    chHigh > chLow
+                        ? std::clamp((subject.channel("Ch")[p] - chLow) / (chHigh - chLow), 0.0,
+                                     1.0)
+                        : 0.0;
+                img.at(p, c) =
+                    static_cast<float>((1 - t) * low.at<float>(y, x) + t * high.at<float>(y, x));
+              }
+          }
+        }
+        break;
+      }
+      case Effect::Specular: {
+        // Schlick's Fresnel for skin (n ≈ 1.4, F0 ≈ 0.028), viewed along the z axis, a fraction
+        // leaking through the crossed polarisers, in the light's own colour.
+        const auto& nz = requireChannel("normal_z", effect);
+        for (std::size_t l = 0; l < nl; ++l) {
+          const Eigen::Vector3d white = weights[l].rowwise().sum();
+          for (std::size_t p = 0; p < n; ++p) {
+            if (mask[p] < 0.5f) continue;
+            const double f = 0.028 + 0.972 * std::pow(1 - std::clamp<double>(nz[p], 0, 1), 5);
+            for (int c = 0; c < 3; ++c)
+              out.shots[l].image.at(p, c) +=
+                  static_cast<float>(scene.camera.specularLeak * f * white[c]);
+          }
+        }
+        break;
+      }
+      case Effect::Shading: {
+        // The sphere's LEDs fill the hemisphere in front of the subject: irradiance (1 + n_z)/2.
+        const auto& nz = requireChannel("normal_z", effect);
+        for (auto& shot : out.shots)
+          for (std::size_t p = 0; p < n; ++p)
+            for (int c = 0; c < 3; ++c) shot.image.at(p, c) *= static_cast<float>((1 + nz[p]) / 2);
+        break;
+      }
+      case Effect::AmbientOcclusion: {
+        // Occlusion by the neighbourhood rising above a point (5 mm radius, 2 mm for full shadow).
+        const auto& h = requireChannel("height", effect);
+        cv::Mat hm(subject.height, subject.width, CV_32F, const_cast<float*>(h.data())), mean;
+        const int k = std::clamp(static_cast<int>(std::lround(5.0 / pitch)) * 2 + 1, 3, 201);
+        cv::blur(hm, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+        out.counters.effectBufferBytes += n * sizeof(float);
+        for (auto& shot : out.shots)
+          for (int y = 0; y < subject.height; ++y)
+            for (int x = 0; x < subject.width; ++x) {
+              const std::size_t p =
+                  static_cast<std::size_t>(y) * static_cast<std::size_t>(subject.width) +
+                  static_cast<std::size_t>(x);
+              const double depth = std::clamp((mean.at<float>(y, x) - h[p]) / 2.0, 0.0, 1.0);
+              for (int c = 0; c < 3; ++c)
+                shot.image.at(p, c) *= static_cast<float>(1 - scene.camera.aoStrength * depth);
+            }
+        break;
+      }
+      case Effect::ColorChecker: {
+        // 4 × 6 patches in the lower right corner (filling the frame when there is no skin in
+        // it: the chart shot), each rendered spectrally under each light.
+        const auto patches = resampleAll(loadBuiltin("colorchecker-ohta"), g);
+        const bool chartOnly =
+            std::none_of(mask.begin(), mask.end(), [](float v) { return v >= 0.5f; });
+        const int cell = chartOnly
+                             ? std::max(2, std::min(subject.width * 2 / 13, subject.height * 2 / 9))
+                             : std::max(2, std::min(subject.width, subject.height) / 24);
+        const int x0 =
+            chartOnly ? (subject.width - 6 * cell) / 2 : subject.width - 6 * cell - cell / 2;
+        const int y0 =
+            chartOnly ? (subject.height - 4 * cell) / 2 : subject.height - 4 * cell - cell / 2;
+        if (x0 < 0 || y0 < 0) fail("the image is too small for a ColorChecker");
+        for (std::size_t l = 0; l < nl; ++l)
+          for (int i = 0; i < 24; ++i) {
+            const Eigen::Map<const Eigen::VectorXd> rv(
+                patches[static_cast<std::size_t>(i)].values.data(),
+                static_cast<Eigen::Index>(g.size()));
+            const Eigen::Vector3d v = weights[l] * rv;
+            const int px = x0 + (i % 6) * cell, py = y0 + (i / 6) * cell;
+            for (int y = py; y < py + cell; ++y)
+              for (int x = px; x < px + cell; ++x) {
+                const std::size_t p =
+                    static_cast<std::size_t>(y) * static_cast<std::size_t>(subject.width) +
+                    static_cast<std::size_t>(x);
+                const bool border =
+                    x - px < std::max(1, cell / 8) || y - py < std::max(1, cell / 8);
+                for (int c = 0; c < 3; ++c)
+                  out.shots[l].image.at(p, c) = border ? 0.0f : static_cast<float>(v[c]);
+                out.truth.channel("mask")[p] = 0;
+              }
+          }
+        out.chart = {{"x", x0},   {"y", y0},      {"cell", cell},
+                     {"rows", 4}, {"columns", 6}, {"reflectances", "colorchecker-ohta"}};
+        break;
+      }
+      case Effect::Defocus: {
+        if (scene.camera.defocusSigmaPx <= 0) break;
+        for (auto& shot : out.shots) {
+          cv::Mat m(shot.image.height, shot.image.width, CV_32FC3, shot.image.pixels.data());
+          cv::GaussianBlur(m, m, cv::Size(0, 0), scene.camera.defocusSigmaPx, 0,
+                           cv::BORDER_REFLECT);
+        }
+        break;
+      }
+      case Effect::Vignetting: {
+        const double cx = 0.5 * subject.width, cy = 0.5 * subject.height,
+                     corner = std::hypot(cx, cy);
+        for (auto& shot : out.shots)
+          for (int y = 0; y < subject.height; ++y)
+            for (int x = 0; x < subject.width; ++x) {
+              const double r = std::hypot(x + 0.5 - cx, y + 0.5 - cy) / corner;
+              const double f = 1 / std::pow(1 + scene.camera.vignetting * r * r, 2);
+              for (int c = 0; c < 3; ++c)
+                shot.image.at(
+                    static_cast<std::size_t>(y) * static_cast<std::size_t>(subject.width) +
+                        static_cast<std::size_t>(x),
+                    c) *= static_cast<float>(f);
+            }
+        break;
+      }
+      case Effect::Noise: {
+        // Poisson photon noise on the electrons, Gaussian read noise; one seeded stream per
+        // shot and row, so the result does not depend on the thread count.
+        const double well = scene.camera.fullWellElectrons, read = scene.camera.readNoiseElectrons;
+        for (std::size_t l = 0; l < nl; ++l) {
+          Image& img = out.shots[l].image;
+          parallelFor(static_cast<std::size_t>(img.height), [&](std::size_t y0, std::size_t y1) {
+            for (std::size_t y = y0; y < y1; ++y) {
+              std::mt19937_64 rng(scene.noiseSeed * 0x9E3779B97F4A7C15ull + l * 1000003 + y);
+              std::normal_distribution<double> gauss(0.0, 1.0);
+              for (std::size_t x = 0; x < static_cast<std::size_t>(img.width); ++x)
+                for (int c = 0; c < 3; ++c) {
+                  float& v = img.at(y * static_cast<std::size_t>(img.width) + x, c);
+                  const double electrons = std::max(0.0, static_cast<double>(v)) * well;
+                  double e =
+                      electrons < 30
+                          ? static_cast<double>(std::poisson_distribution<long>(electrons)(rng))
+                          : electrons + std::sqrt(electrons) * gauss(rng);
+                  e += read * gauss(rng);
+                  v = static_cast<float>(e / well);
+                }
+            }
+          });
+        }
+        break;
+      }
+      case Effect::Clipping: {
+        for (auto& shot : out.shots)
+          for (std::size_t p = 0; p < n; ++p) {
+            bool clipped = false;
+            for (int c = 0; c < 3; ++c) {
+              float& v = shot.image.at(p, c);
+              if (v >= 1.0f) {
+                v = 1.0f;
+                clipped = true;
+              }
+              v = std::max(v, 0.0f);
+            }
+            shot.clippedPixels += clipped;
+          }
+        break;
+      }
+      case Effect::Response: {
+        for (auto& shot : out.shots)
+          for (std::size_t p = 0; p < n; ++p)
+            for (int c = 0; c < 3; ++c) {
+              float& v = shot.image.at(p, c);
+              v = static_cast<float>(std::pow(std::max(0.0f, v), 1.0 / scene.camera.gamma[c]));
+            }
+        break;
+      }
+      case Effect::Quantisation: {
+        const double levels = std::pow(2.0, scene.camera.bitDepth) - 1;
+        for (auto& shot : out.shots)
+          for (float& v : shot.image.pixels)
+            v = static_cast<float>(
+                std::round(std::clamp(static_cast<double>(v), 0.0, 1.0) * levels) / levels);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace skin
+
+namespace skin {
+
+nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& scene,
+                               const SimResult& result) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec))
+    fail(dir.string(), ": already exists; simulations are written to a new folder");
+  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) fail(parent.string(), ": no such folder");
+  const fs::path temporary = temporarySiblingPath(dir);
+  fs::create_directory(temporary);
+  try {
+    const std::string ext = scene.camera.format == "tiff" ? "tif" : scene.camera.format;
+    const PixelFormat format = scene.camera.format == "exr"   ? PixelFormat::Float32
+                               : scene.camera.format == "jpg" ? PixelFormat::UInt8
+                               : scene.camera.format == "png" && scene.camera.bitDepth <= 8
+                                   ? PixelFormat::UInt8
+                                   : PixelFormat::UInt16;
+    nlohmann::json files = nlohmann::json::array();
+    for (const SimShot& shot : result.shots) {
+      const std::string name = shot.name + "." + ext;
+      writeImage(temporary / name, shot.image, format);
+      files.push_back({{"file", name},
+                       {"shot", shot.name},
+                       {"sha256", sha256File(temporary / name)},
+                       {"clipped_pixels", shot.clippedPixels}});
+    }
+    writeMapBundle(temporary / "truth.exr", result.truth);
+    files.push_back({{"file", "truth.exr"},
+                     {"shot", "ground truth"},
+                     {"sha256", sha256File(temporary / "truth.exr")}});
+    nlohmann::json effects = nlohmann::json::object();
+    for (const auto& [k, v] : result.counters.effectsRun) effects[k] = v;
+    const bool encoded = scene.has(Effect::Response);
+    nlohmann::json manifest = {
+        {"format", "skinstudio-simulation"},
+        {"version", 1},
+        {"software_version", SKIN_VERSION},
+        {"files", files},
+        {"scene", scene.toJson()},
+        {"rig_sha256", scene.rig.hash()},
+        {"seeds", {{"subject", scene.subject.seed}, {"noise", scene.noiseSeed}}},
+        {"counters",
+         {{"spectral_evaluations", result.counters.spectralEvaluations},
+          {"effects_run", effects},
+          {"effect_buffer_bytes", result.counters.effectBufferBytes}}},
+        {"chart", result.chart},
+        // What `skinstudio fit` needs to read the shots back.
+        {"fit",
+         {{"white_level", scene.camera.whiteLevel},
+          {"input_encoding", encoded ? "camera" : "linear"},
+          {"gamma", {scene.camera.gamma[0], scene.camera.gamma[1], scene.camera.gamma[2]}}}}};
+    writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
+    fs::rename(temporary, dir);
+    return manifest;
+  } catch (...) {
+    fs::remove_all(temporary, ec);
+    throw;
+  }
+}
+
+}  // namespace skin

@@ -1,0 +1,57 @@
+#pragma once
+// The capture simulator: renders a scene's shots spectrally (reflectance × light × camera CSS on
+// the working grid) and applies exactly the effects the scene lists, in physical order. The
+// counters say what was computed, so tests can check that an absent effect cost nothing.
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/io/image_io.h"
+#include "core/io/map_bundle.h"
+#include "core/jobs/job.h"
+#include "core/sim/scene.h"
+#include "core/skin/skin_model.h"
+
+namespace skin {
+
+struct SimCounters {
+  std::size_t spectralEvaluations = 0;    // reflectance spectra computed (pixels or LUT entries)
+  std::map<std::string, int> effectsRun;  // effect name → shots it was applied to
+  std::size_t effectBufferBytes = 0;      // memory the effects allocated beyond the shots
+};
+
+struct SimShot {
+  std::string name;  // "broadband", "blue-mix", or "shot"
+  Image image;       // values relative to full scale (1 = saturation)
+  std::size_t clippedPixels = 0;
+};
+
+struct SimResult {
+  std::vector<SimShot> shots;
+  MapBundle truth;  // the subject's maps (mask 0 where the chart covers the skin)
+  SimCounters counters;
+  nlohmann::json chart = nullptr;  // where the ColorChecker was placed, when it was
+};
+
+// The lights a scene's `lighting` names, as (shot name, spectrum on the model's grid).
+std::vector<std::pair<std::string, Spectrum>> sceneLights(const Scene& scene,
+                                                          const WavelengthGrid& grid);
+
+SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& subject,
+                   const JobContext& ctx = {});
+SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx = {});
+
+}  // namespace skin
+
+namespace skin {
+
+// Writes the shots (in the scene's format), the ground truth `truth.exr` (a parameter-map
+// bundle) and `manifest.json` (version, files with SHA-256, the scene, seeds, counters, chart
+// placement, how to fit the shots) into a new folder `dir`: built as a temporary sibling and
+// renamed, so a failure leaves nothing; an existing `dir` is an error (captures are never
+// overwritten). Returns the manifest.
+nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& scene,
+                               const SimResult& result);
+
+}  // namespace skin

@@ -1,0 +1,197 @@
+#include "core/sim/scene.h"
+
+#include <fstream>
+
+#include "core/util/error.h"
+
+namespace skin {
+
+namespace {
+
+const std::pair<Effect, const char*> kEffectNames[] = {{Effect::Subsurface, "sss"},
+                                                       {Effect::Specular, "specular"},
+                                                       {Effect::Shading, "shading"},
+                                                       {Effect::AmbientOcclusion, "ao"},
+                                                       {Effect::ColorChecker, "colorchecker"},
+                                                       {Effect::Defocus, "defocus"},
+                                                       {Effect::Vignetting, "vignetting"},
+                                                       {Effect::Noise, "noise"},
+                                                       {Effect::Clipping, "clipping"},
+                                                       {Effect::Response, "response"},
+                                                       {Effect::Quantisation, "quantisation"}};
+
+}  // namespace
+
+Effect parseEffect(std::string_view name) {
+  std::string all;
+  for (const auto& [e, n] : kEffectNames) {
+    if (name == n) return e;
+    all += (all.empty() ? "" : ", ") + std::string(n);
+  }
+  fail("effect '", name, "': expected one of ", all);
+}
+
+std::string_view effectName(Effect e) {
+  for (const auto& [x, n] : kEffectNames)
+    if (x == e) return n;
+  return "?";
+}
+
+const std::vector<Effect>& effectOrder() {
+  static const std::vector<Effect> order = [] {
+    std::vector<Effect> o;
+    for (const auto& [e, n] : kEffectNames) o.push_back(e);
+    return o;
+  }();
+  return order;
+}
+
+nlohmann::json Scene::toJson() const {
+  nlohmann::json effectsJson = nlohmann::json::array();
+  for (Effect e : effectOrder())
+    if (has(e)) effectsJson.push_back(std::string(effectName(e)));
+  return {{"version", 1},
+          {"subject",
+           {{"kind", subject.kind},
+            {"size", {subject.width, subject.height}},
+            {"skin_type", subject.skinType},
+            {"seed", subject.seed},
+            {"vein", subject.vein},
+            {"tattoo", subject.tattoo}}},
+          {"rig", rig.toJson()},
+          {"lighting", lighting},
+          {"camera",
+           {{"css", camera.css},
+            {"white_level", camera.whiteLevel},
+            {"full_well_electrons", camera.fullWellElectrons},
+            {"read_noise_electrons", camera.readNoiseElectrons},
+            {"gamma", {camera.gamma[0], camera.gamma[1], camera.gamma[2]}},
+            {"bit_depth", camera.bitDepth},
+            {"vignetting", camera.vignetting},
+            {"defocus_sigma_px", camera.defocusSigmaPx},
+            {"specular_leak", camera.specularLeak},
+            {"ao_strength", camera.aoStrength},
+            {"format", camera.format}}},
+          {"effects", effectsJson},
+          {"render", {{"method", renderMethod}, {"lut_bins", renderLutBins}}},
+          {"noise_seed", noiseSeed}};
+}
+
+Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
+  Scene s;
+  auto where = [&](const std::string& key) { return source + ": '" + key + "'"; };
+  auto number = [&](const nlohmann::json& obj, const char* key, double lo, double hi,
+                    double fallback, const std::string& path) {
+    if (!obj.contains(key)) return fallback;
+    const auto& v = obj.at(key);
+    if (!v.is_number()) fail(where(path + key), " must be a number");
+    const double x = v.get<double>();
+    if (!(x >= lo && x <= hi)) fail(where(path + key), " = ", x, " is outside ", lo, "..", hi);
+    return x;
+  };
+  auto text = [&](const nlohmann::json& obj, const char* key, const std::string& fallback,
+                  const std::string& path) {
+    if (!obj.contains(key)) return fallback;
+    if (!obj.at(key).is_string()) fail(where(path + key), " must be a string");
+    return obj.at(key).get<std::string>();
+  };
+  auto object = [&](const char* key) {
+    if (!j.contains(key)) return nlohmann::json::object();
+    if (!j.at(key).is_object()) fail(where(key), " must be an object");
+    return j.at(key);
+  };
+  if (!j.is_object()) fail(source, ": a scene is a JSON object");
+  static const std::set<std::string> known = {"version", "subject", "rig",    "lighting",
+                                              "camera",  "effects", "render", "noise_seed"};
+  for (const auto& [k, v] : j.items())
+    if (!known.count(k)) fail(where(k), " is not a scene key");
+  if (j.contains("version") && j.at("version") != 1)
+    fail(where("version"), " = ", j.at("version").dump(), ": this build reads version 1");
+  const nlohmann::json subject = object("subject");
+  if (subject.contains("kind")) {
+    s.subject = parseSubject(text(subject, "kind", "face", "subject."));
+  }
+  if (subject.contains("size")) {
+    const auto& size = subject.at("size");
+    if (!size.is_array() || size.size() != 2 || !size[0].is_number_integer() ||
+        !size[1].is_number_integer())
+      fail(where("subject.size"), " must be [width, height]");
+    s.subject.width = size[0].get<int>();
+    s.subject.height = size[1].get<int>();
+  }
+  s.subject.skinType = static_cast<int>(number(subject, "skin_type", 1, 6, 2, "subject."));
+  s.subject.seed = static_cast<std::uint64_t>(number(subject, "seed", 0, 9e15, 1, "subject."));
+  s.subject.vein = subject.value("vein", false);
+  s.subject.tattoo = subject.value("tattoo", false);
+  if (j.contains("rig")) {
+    if (j.at("rig").is_string())
+      s.rig = RigProfile::load(j.at("rig").get<std::string>());
+    else
+      s.rig = RigProfile::fromJson(j.at("rig"), source + " rig");
+  }
+  s.lighting = text(j, "lighting", "capture-pair", "");
+  const nlohmann::json cam = object("camera");
+  s.camera.css = text(cam, "css", "", "camera.");
+  s.camera.whiteLevel = number(cam, "white_level", 0.01, 8, 0.8, "camera.");  // > 1: overexposed
+  s.camera.fullWellElectrons = number(cam, "full_well_electrons", 10, 1e7, 20000, "camera.");
+  s.camera.readNoiseElectrons = number(cam, "read_noise_electrons", 0, 1e4, 3, "camera.");
+  if (cam.contains("gamma")) {
+    const auto& g = cam.at("gamma");
+    if (!g.is_array() || g.size() != 3) fail(where("camera.gamma"), " must be [r, g, b]");
+    for (int c = 0; c < 3; ++c) {
+      if (!g[static_cast<std::size_t>(c)].is_number() ||
+          !(g[static_cast<std::size_t>(c)].get<double>() > 0))
+        fail(where("camera.gamma"), " entries must be positive numbers");
+      s.camera.gamma[c] = g[static_cast<std::size_t>(c)].get<double>();
+    }
+  }
+  s.camera.bitDepth = static_cast<int>(number(cam, "bit_depth", 8, 16, 16, "camera."));
+  s.camera.vignetting = number(cam, "vignetting", 0, 10, 0.3, "camera.");
+  s.camera.defocusSigmaPx = number(cam, "defocus_sigma_px", 0, 100, 1.5, "camera.");
+  s.camera.specularLeak = number(cam, "specular_leak", 0, 1, 0.02, "camera.");
+  s.camera.aoStrength = number(cam, "ao_strength", 0, 1, 0.5, "camera.");
+  s.camera.format = text(cam, "format", "exr", "camera.");
+  if (s.camera.format != "exr" && s.camera.format != "tiff" && s.camera.format != "png" &&
+      s.camera.format != "jpg")
+    fail(where("camera.format"), " = '", s.camera.format, "': expected exr, tiff, png or jpg");
+  if (j.contains("effects")) {
+    if (!j.at("effects").is_array()) fail(where("effects"), " must be an array of names");
+    for (const auto& e : j.at("effects")) {
+      if (!e.is_string()) fail(where("effects"), " must be an array of names");
+      try {
+        s.effects.insert(parseEffect(e.get<std::string>()));
+      } catch (const Error& err) {
+        fail(where("effects"), ": ", err.what());
+      }
+    }
+  }
+  const nlohmann::json render = object("render");
+  s.renderMethod = text(render, "method", "lut", "render.");
+  if (s.renderMethod != "lut" && s.renderMethod != "exact")
+    fail(where("render.method"), " = '", s.renderMethod, "': expected lut or exact");
+  if (render.contains("lut_bins")) {
+    const auto& b = render.at("lut_bins");
+    if (!b.is_array() || b.size() != 4) fail(where("render.lut_bins"), " must be 4 integers");
+    for (std::size_t k = 0; k < 4; ++k) {
+      if (!b[k].is_number_integer() || b[k].get<int>() < 2 || b[k].get<int>() > 512)
+        fail(where("render.lut_bins"), " entries must be integers 2..512");
+      s.renderLutBins[k] = b[k].get<int>();
+    }
+  }
+  s.noiseSeed = static_cast<std::uint64_t>(number(j, "noise_seed", 0, 9e15, 1, ""));
+  return s;
+}
+
+Scene Scene::load(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) fail(path.string(), ": cannot open the scene file");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const nlohmann::json::exception& e) {
+    fail(path.string(), ": not JSON (", e.what(), ")");
+  }
+  return fromJson(j, path.string());
+}
+
+}  // namespace skin

@@ -1,0 +1,322 @@
+// The capture simulator: deterministic subjects, the scene schema's errors, each effect's
+// statistics, counters that show an absent effect costs nothing, and the end-to-end round trip
+// through the fit.
+#include <QTemporaryDir>
+#include <QTest>
+#include <cmath>
+#include <numeric>
+
+#include "core/fit/fit.h"
+#include "core/lut/lut.h"
+#include "core/sim/render.h"
+#include "tests/test_support.h"
+
+using namespace skin;
+using skin::test::errorOf;
+using skin::test::near;
+
+namespace {
+
+const SkinModel& model() {
+  static const SkinModel m;
+  return m;
+}
+
+// A flat subject: one parameter set everywhere (maps, normals facing the camera, flat height).
+MapBundle flatSubject(int w, int h, SkinParameters p = {}) {
+  MapBundle m = MapBundle::create(w, h);
+  for (const char* extra : {"height", "normal_x", "normal_y"})
+    m.channels[extra].assign(m.pixelCount(), 0.0f);
+  m.channels["normal_z"].assign(m.pixelCount(), 1.0f);
+  for (std::size_t i = 0; i < m.pixelCount(); ++i) {
+    m.channel("Cm")[i] = static_cast<float>(p.cm);
+    m.channel("betam")[i] = static_cast<float>(p.betam);
+    m.channel("Ch")[i] = static_cast<float>(p.ch);
+    m.channel("Che")[i] = static_cast<float>(p.che);
+    m.channel("Che_total")[i] = static_cast<float>(p.cheAbsolute());
+    m.channel("mask")[i] = 1;
+  }
+  m.metadata["pixel_mm"] = 0.2;
+  return m;
+}
+
+Scene sceneWith(std::initializer_list<Effect> effects, const std::string& lighting = "D65") {
+  Scene s;
+  s.lighting = lighting;
+  s.renderMethod = "exact";
+  for (Effect e : effects) s.effects.insert(e);
+  return s;
+}
+
+}  // namespace
+
+class TestSim : public QObject {
+  Q_OBJECT
+
+ private slots:
+  void subjectsAreSeededAndPlausible() {
+    SubjectSpec s;
+    s.width = s.height = 96;
+    const MapBundle a = makeSubject(s), b = makeSubject(s);
+    QVERIFY(a.channels == b.channels);  // same seed, same maps
+    s.seed = 2;
+    QVERIFY(makeSubject(s).channel("Cm") != a.channel("Cm"));
+    const auto& mask = a.channel("mask");
+    QCOMPARE(mask[0], 0.0f);             // the corner is background
+    QCOMPARE(mask[48 * 96 + 48], 1.0f);  // the centre is skin
+    for (std::size_t p = 0; p < a.pixelCount(); ++p) {
+      if (mask[p] < 0.5f) continue;
+      QVERIFY(a.channel("Cm")[p] >= 0.002f && a.channel("Cm")[p] <= 0.5f);
+      QVERIFY(a.channel("Ch")[p] >= 0.003f && a.channel("Ch")[p] <= 0.32f);
+      QVERIFY(std::abs(a.channel("normal_z")[p]) <= 1.0f);
+    }
+    // Lips (lower centre) carry more blood than the forehead (upper centre).
+    QVERIFY(a.channel("Ch")[77 * 96 + 48] > 1.5f * a.channel("Ch")[20 * 96 + 48]);
+    // Darker types carry more melanin.
+    s.skinType = 6;
+    const MapBundle dark = makeSubject(s);
+    QVERIFY(dark.channel("Cm")[48 * 96 + 48] > 5 * a.channel("Cm")[48 * 96 + 48]);
+    SubjectSpec p;
+    p.kind = "patch";
+    p.width = p.height = 80;
+    p.vein = p.tattoo = true;
+    const MapBundle patch = makeSubject(p);
+    QVERIFY(patch.channels.count("vein") && patch.channels.count("tattoo"));
+    QVERIFY(*std::max_element(patch.channel("vein").begin(), patch.channel("vein").end()) > 0.9f);
+    QVERIFY(errorOf([] { parseSubject("statue"); }).contains("statue"));
+    QVERIFY(errorOf([] { skinTypeRange(7); }).contains("skin type 7"));
+    SubjectSpec tiny;
+    tiny.width = 4;
+    QVERIFY(errorOf([&] { makeSubject(tiny); }).contains("4x512"));
+  }
+
+  void sceneErrorsNameTheKey() {
+    const nlohmann::json good = {{"subject", {{"kind", "patch"}, {"size", {64, 48}}}},
+                                 {"effects", {"noise", "vignetting"}},
+                                 {"camera", {{"bit_depth", 12}}}};
+    const Scene s = Scene::fromJson(good, "s.json");
+    QCOMPARE(s.subject.width, 64);
+    QVERIFY(s.has(Effect::Noise) && s.has(Effect::Vignetting) && !s.has(Effect::Subsurface));
+    QVERIFY(Scene::fromJson(s.toJson()).toJson() == s.toJson());  // round trip
+    auto err = [](nlohmann::json j) { return errorOf([&] { Scene::fromJson(j, "s.json"); }); };
+    QVERIFY(err({{"effects", {"bloom"}}}).contains("'bloom'"));
+    QVERIFY(err({{"effects", {"bloom"}}}).contains("s.json: 'effects'"));
+    QVERIFY(err({{"colour", 1}}).contains("'colour' is not a scene key"));
+    QVERIFY(err({{"camera", {{"bit_depth", 20}}}}).contains("'camera.bit_depth' = 20"));
+    QVERIFY(err({{"camera", {{"format", "bmp"}}}}).contains("camera.format"));
+    QVERIFY(err({{"subject", {{"size", {10}}}}}).contains("subject.size"));
+    QVERIFY(err({{"render", {{"method", "fast"}}}}).contains("render.method"));
+    QVERIFY(err({{"version", 2}}).contains("version"));
+    QVERIFY(!errorOf([] { Scene::load("/nonexistent/scene.json"); }).isEmpty());
+  }
+
+  void noEffectsComputeNoEffects() {
+    const MapBundle subject = flatSubject(24, 16);
+    const SimResult r = simulate(sceneWith({}), model(), subject);
+    QVERIFY(r.counters.effectsRun.empty());
+    QCOMPARE(r.counters.effectBufferBytes, std::size_t{0});
+    QCOMPARE(r.counters.spectralEvaluations, subject.pixelCount());  // exact: one per pixel
+    QCOMPARE(r.shots.size(), std::size_t{1});
+    // A flat subject renders flat, and below the white level.
+    const float g = r.shots[0].image.at(0, 1);
+    for (std::size_t p = 0; p < subject.pixelCount(); ++p) QCOMPARE(r.shots[0].image.at(p, 1), g);
+    QVERIFY(g > 0.05f && g < 0.8f);
+    // The capture pair: two shots; the mixed one has more blue.
+    Scene pair = sceneWith({}, "capture-pair");
+    const SimResult two = simulate(pair, model(), subject);
+    QCOMPARE(two.shots.size(), std::size_t{2});
+    QVERIFY(two.shots[1].image.at(0, 2) > two.shots[0].image.at(0, 2));
+  }
+
+  void renderLutMatchesExact() {
+    SubjectSpec s;
+    s.width = s.height = 48;
+    const MapBundle subject = makeSubject(s);
+    Scene exact = sceneWith({}, "capture-pair"), lut = exact;
+    lut.renderMethod = "lut";
+    const SimResult a = simulate(exact, model(), subject), b = simulate(lut, model(), subject);
+    double worst = 0;
+    for (std::size_t l = 0; l < 2; ++l)
+      for (std::size_t i = 0; i < a.shots[l].image.pixels.size(); ++i)
+        worst = std::max<double>(worst,
+                                 std::abs(a.shots[l].image.pixels[i] - b.shots[l].image.pixels[i]));
+    QVERIFY2(worst < 0.01, qPrintable(QString::number(worst)));
+    QVERIFY(b.counters.spectralEvaluations == 64u * 10 * 64 * 4);  // the LUT's entries only
+  }
+
+  void noiseMatchesPoissonGaussian() {
+    Scene s = sceneWith({Effect::Noise});
+    s.camera.fullWellElectrons = 2000;
+    s.camera.readNoiseElectrons = 5;
+    const MapBundle subject = flatSubject(128, 128);
+    const SimResult clean = simulate(sceneWith({}), model(), subject);
+    const SimResult noisy = simulate(s, model(), subject);
+    QCOMPARE(noisy.counters.effectsRun.at("noise"), 1);
+    QCOMPARE(noisy.counters.effectsRun.size(), std::size_t{1});
+    for (int c = 0; c < 3; ++c) {
+      const double v = clean.shots[0].image.at(0, c);
+      double mean = 0, var = 0;
+      const auto& px = noisy.shots[0].image;
+      for (std::size_t p = 0; p < px.pixelCount(); ++p) mean += px.at(p, c);
+      mean /= static_cast<double>(px.pixelCount());
+      for (std::size_t p = 0; p < px.pixelCount(); ++p) var += std::pow(px.at(p, c) - mean, 2);
+      var /= static_cast<double>(px.pixelCount() - 1);
+      const double expected = v / 2000 + std::pow(5.0 / 2000, 2);
+      CHECKED(near(mean, v, 4 * std::sqrt(expected / 16384), "noise mean"));
+      CHECKED(near(var / expected, 1.0, 0.06, "variance / model"));  // ±3σ for 16384 samples
+    }
+    // Deterministic: the same seed gives the same bytes; another seed does not.
+    QVERIFY(simulate(s, model(), subject).shots[0].image.pixels == noisy.shots[0].image.pixels);
+    s.noiseSeed = 2;
+    QVERIFY(simulate(s, model(), subject).shots[0].image.pixels != noisy.shots[0].image.pixels);
+  }
+
+  void vignettingClippingResponseQuantisation() {
+    const MapBundle subject = flatSubject(101, 101);
+    Scene v = sceneWith({Effect::Vignetting});
+    v.camera.vignetting = 0.5;
+    const SimResult clean = simulate(sceneWith({}), model(), subject);
+    const SimResult vig = simulate(v, model(), subject);
+    const double centre = vig.shots[0].image.at(50 * 101 + 50, 1) / clean.shots[0].image.at(0, 1);
+    const double corner = vig.shots[0].image.at(0, 1) / clean.shots[0].image.at(0, 1);
+    CHECKED(near(centre, 1.0, 1e-6, "centre"));
+    CHECKED(near(
+        corner, 1 / std::pow(1 + 0.5 * std::pow(std::hypot(50, 50) / std::hypot(50.5, 50.5), 2), 2),
+        1e-4, "corner"));
+
+    Scene bright = sceneWith({Effect::Clipping});
+    bright.camera.whiteLevel = 1.0;
+    const SimResult brightClean = simulate(sceneWith({}), model(), subject);
+    SimResult clipped = simulate(bright, model(), subject);
+    QCOMPARE(clipped.shots[0].clippedPixels, std::size_t{0});  // skin stays below a white's level
+    bright.camera.whiteLevel = 8;                              // overexposed three stops
+    clipped = simulate(bright, model(), subject);
+    QCOMPARE(clipped.shots[0].clippedPixels, subject.pixelCount());
+    QVERIFY(*std::max_element(clipped.shots[0].image.pixels.begin(),
+                              clipped.shots[0].image.pixels.end()) == 1.0f);
+
+    Scene resp = sceneWith({Effect::Response});
+    resp.camera.gamma = {2.2, 2.0, 1.8};
+    const SimResult encoded = simulate(resp, model(), subject);
+    for (int c = 0; c < 3; ++c)
+      CHECKED(near(encoded.shots[0].image.at(0, c),
+                   std::pow(brightClean.shots[0].image.at(0, c), 1.0 / resp.camera.gamma[c]), 1e-6,
+                   "gamma"));
+
+    Scene q = sceneWith({Effect::Quantisation});
+    q.camera.bitDepth = 8;
+    const SimResult quant = simulate(q, model(), subject);
+    for (float x : quant.shots[0].image.pixels)
+      QVERIFY(std::abs(x * 255 - std::round(x * 255)) < 1e-3);
+  }
+
+  void blursChartShadingAndSpecular() {
+    SubjectSpec spec;
+    spec.width = spec.height = 96;
+    const MapBundle face = makeSubject(spec);
+    const SimResult clean = simulate(sceneWith({}), model(), face);
+    auto sum = [](const Image& img, int c) {
+      double s = 0;
+      for (std::size_t p = 0; p < img.pixelCount(); ++p) s += img.at(p, c);
+      return s;
+    };
+    auto roughness = [](const Image& img, int c) {  // mean squared horizontal difference
+      double s = 0;
+      for (int y = 0; y < img.height; ++y)
+        for (int x = 1; x < img.width; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y * img.width + x);
+          s += std::pow(img.at(p, c) - img.at(p - 1, c), 2);
+        }
+      return s;
+    };
+    for (Effect blur : {Effect::Subsurface, Effect::Defocus}) {
+      const SimResult r = simulate(sceneWith({blur}), model(), face);
+      for (int c = 0; c < 3; ++c) {
+        CHECKED(near(sum(r.shots[0].image, c) / sum(clean.shots[0].image, c), 1.0, 0.02,
+                     "energy kept"));
+        QVERIFY(roughness(r.shots[0].image, c) < roughness(clean.shots[0].image, c));
+      }
+    }
+    // Subsurface scattering blurs red (deeper, longer paths) more than blue.
+    const SimResult sss = simulate(sceneWith({Effect::Subsurface}), model(), face);
+    QVERIFY(roughness(sss.shots[0].image, 0) / roughness(clean.shots[0].image, 0) <
+            roughness(sss.shots[0].image, 2) / roughness(clean.shots[0].image, 2));
+    QVERIFY(sss.counters.effectBufferBytes > 0);
+
+    const SimResult chart = simulate(sceneWith({Effect::ColorChecker}), model(), face);
+    QVERIFY(chart.chart.is_object());
+    const int x0 = chart.chart["x"], y0 = chart.chart["y"], cell = chart.chart["cell"];
+    const auto at = [&](int i, int c) {
+      const int x = x0 + (i % 6) * cell + cell / 2, y = y0 + (i / 6) * cell + cell / 2;
+      return chart.shots[0].image.at(static_cast<std::size_t>(y * 96 + x), c);
+    };
+    QVERIFY(at(18, 1) > 4 * at(23, 1));  // white patch far above black
+    QVERIFY(at(14, 0) > at(14, 2));      // red patch: more red than blue
+    QCOMPARE(chart.truth.channel("mask")[static_cast<std::size_t>((y0 + 1) * 96 + x0 + 1)], 0.0f);
+
+    const SimResult shaded = simulate(sceneWith({Effect::Shading}), model(), face);
+    const SimResult shiny = simulate(sceneWith({Effect::Specular}), model(), face);
+    const SimResult occluded = simulate(sceneWith({Effect::AmbientOcclusion}), model(), face);
+    for (std::size_t p = 0; p < face.pixelCount(); ++p) {
+      QVERIFY(shaded.shots[0].image.at(p, 1) <= clean.shots[0].image.at(p, 1));
+      QVERIFY(shiny.shots[0].image.at(p, 1) >= clean.shots[0].image.at(p, 1));
+      QVERIFY(occluded.shots[0].image.at(p, 1) <= clean.shots[0].image.at(p, 1) + 1e-7f);
+    }
+    // The face's edge turns away from the camera: darker than its centre relative to clean.
+    const std::size_t edge = 48 * 96 + 13, centre = 48 * 96 + 48;
+    QVERIFY(shaded.shots[0].image.at(edge, 1) / clean.shots[0].image.at(edge, 1) <
+            shaded.shots[0].image.at(centre, 1) / clean.shots[0].image.at(centre, 1));
+    QVERIFY(errorOf([&] {
+              simulate(sceneWith({Effect::Shading}), model(), MapBundle::create(8, 8));
+            }).contains("normal_z"));
+  }
+
+  void writesANewFolderOnly() {
+    QTemporaryDir tmp;
+    const std::filesystem::path dir = tmp.filePath("sim").toStdString();
+    Scene s = sceneWith({Effect::Noise, Effect::Clipping}, "capture-pair");
+    s.subject.width = s.subject.height = 32;
+    s.camera.format = "png";
+    const SimResult r = simulate(s, model());
+    const nlohmann::json m = writeSimulation(dir, s, r);
+    QCOMPARE(m["files"].size(), std::size_t{3});
+    for (const auto& f : m["files"])
+      QVERIFY(std::filesystem::exists(dir / f["file"].get<std::string>()));
+    QVERIFY(std::filesystem::exists(dir / "manifest.json"));
+    const MapBundle truth = readMapBundle(dir / "truth.exr");
+    QVERIFY(truth.channel("Cm") == r.truth.channel("Cm"));
+    QVERIFY(errorOf([&] { writeSimulation(dir, s, r); }).contains("already exists"));
+    QVERIFY(errorOf([&] {
+              writeSimulation(tmp.filePath("no/such/sim").toStdString(), s, r);
+            }).contains("no such folder"));
+  }
+
+  void endToEndThroughTheFit() {
+    // Subject → capture pair (no effects) → joint fit → maps near the truth.
+    SubjectSpec spec;
+    spec.width = spec.height = 64;
+    Scene s = sceneWith({}, "capture-pair");
+    s.subject = spec;
+    s.renderMethod = "lut";
+    const SimResult r = simulate(s, model());
+    const Lut lut =
+        buildLut(model(), makeLutCondition("led-sphere", s.rig, model().grid()), {{64, 10, 64, 4}});
+    FitOptions o;
+    o.pixels.whiteLevel = s.camera.whiteLevel;
+    const FitResult fit =
+        fitImages(model(), s.rig, lut, r.shots[0].image, &r.shots[1].image, nullptr, o);
+    double cmError = 0;
+    std::size_t count = 0;
+    for (std::size_t p = 0; p < r.truth.pixelCount(); ++p) {
+      if (r.truth.channel("mask")[p] < 0.5f || fit.maps.channel("mask")[p] < 0.5f) continue;
+      cmError +=
+          std::abs(fit.maps.channel("Cm")[p] - r.truth.channel("Cm")[p]) / r.truth.channel("Cm")[p];
+      ++count;
+    }
+    QVERIFY(count > 2000);
+    QVERIFY2(cmError / count < 0.1, qPrintable(QString::number(cmError / count)));
+  }
+};
+
+QTEST_GUILESS_MAIN(TestSim)
+#include "test_sim.moc"
