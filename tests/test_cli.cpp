@@ -1,4 +1,6 @@
 // The CLI contract, exercised through the real skinstudio binary.
+#include <QFile>
+#include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -65,7 +67,8 @@ class CliTest : public QObject {
     for (const char* c :
          {"color convert", "color delta-e", "color adapt", "spectrum info", "spectrum color",
           "spectrum list", "model spectrum", "model color", "model diffusion", "model profile",
-          "model gamut", "lut build", "lut info", "bench"}) {
+          "model gamut", "lut build", "lut info", "simulate", "simulate capture-pair", "led status",
+          "led emulate", "bench"}) {
       QVERIFY2(top.out.contains(c), c);
       QStringList args = QString(c).split(' ');
       args << "--help";
@@ -527,6 +530,35 @@ class CliTest : public QObject {
     const Run missing = run(
         {"antera", "import", "--dir", dir.filePath("none"), "-o", dir.filePath("x.exr"), "--json"});
     QCOMPARE(missing.exitCode, 1);
+  }
+
+  void simulateThenFit() {
+    QTemporaryDir dir;
+    const QString out = dir.filePath("sim");
+    const QJsonObject m = runJson({"simulate", "capture-pair", "--subject", "face", "--size",
+                                   "48x40", "--effects", "noise,clipping", "-o", out});
+    QCOMPARE(m["files"].toArray().size(), 4);  // broadband, blue-mix, chart, truth
+    QCOMPARE(m["fit"].toObject()["input_encoding"].toString(), QString("linear"));
+    const QJsonObject fit =
+        runJson({"fit", "--broadband", out + "/broadband.exr", "--blue-mix", out + "/blue-mix.exr",
+                 "--white-level", "0.8", "-o", dir.filePath("maps.exr")});
+    QVERIFY(fit["fitted"].toInt() > 800);
+    // Never into an existing folder; a bad option is a usage error; a bad scene names its key.
+    const Run again = run({"simulate", "capture-pair", "-o", out});
+    QCOMPARE(again.exitCode, 1);
+    QVERIFY(again.err.contains("already exists"));
+    const Run bad =
+        run({"simulate", "capture-pair", "--effects", "bloom", "-o", dir.filePath("b")});
+    QCOMPARE(bad.exitCode, 2);
+    QVERIFY(bad.err.contains("'bloom'"));
+    QFile scene(dir.filePath("scene.json"));
+    QVERIFY(scene.open(QIODevice::WriteOnly));
+    scene.write(R"({"subject": {"size": [32, 32]}, "camera": {"bit_depth": 40}})");
+    scene.close();
+    const Run badScene = run({"simulate", dir.filePath("scene.json"), "-o", dir.filePath("c")});
+    QCOMPARE(badScene.exitCode, 1);
+    QVERIFY2(badScene.err.contains("'camera.bit_depth' = 40"), badScene.err.constData());
+    QVERIFY(!QFileInfo::exists(dir.filePath("c")));
   }
 
   void benchQuick() {

@@ -289,6 +289,25 @@ class TestSim : public QObject {
     QVERIFY(errorOf([&] {
               writeSimulation(tmp.filePath("no/such/sim").toStdString(), s, r);
             }).contains("no such folder"));
+    // With a chart shot: the chart alone under the broadband light, through the sensor effects.
+    s.chartShot = true;
+    const SimResult withChart = simulate(s, model());
+    QCOMPARE(withChart.shots.size(), std::size_t{3});
+    QCOMPARE(withChart.shots[2].name, std::string("chart"));
+    QVERIFY(withChart.chartShot.is_object());
+    QCOMPARE(withChart.counters.effectsRun.at("noise"), 3);  // two shots and the chart
+    QVERIFY(!withChart.counters.effectsRun.count("sss"));
+    const int cx = withChart.chartShot["x"], cy = withChart.chartShot["y"],
+              cell = withChart.chartShot["cell"];
+    const auto centreOf = [&](int i) {
+      return withChart.shots[2].image.at(
+          static_cast<std::size_t>((cy + (i / 6) * cell + cell / 2) * 32 + cx + (i % 6) * cell +
+                                   cell / 2),
+          1);
+    };
+    QVERIFY(centreOf(18) > 3 * centreOf(23));  // white above black, through the noise
+    const nlohmann::json m2 = writeSimulation(tmp.filePath("sim2").toStdString(), s, withChart);
+    QCOMPARE(m2["files"].size(), std::size_t{4});
   }
 
   void endToEndThroughTheFit() {

@@ -55,6 +55,7 @@ nlohmann::json runCapturePair(const Args& a) {
   scene.subject.vein = a.has("vein");
   scene.subject.tattoo = a.has("tattoo");
   scene.noiseSeed = scene.subject.seed;
+  scene.chartShot = true;
   if (auto rig = a.get("rig")) scene.rig = RigProfile::load(*rig);
   scene.camera.format = a.value("format");
   scene.renderMethod = a.value("method");
@@ -92,7 +93,7 @@ std::vector<Command> simCommands() {
                  summaryText});
   out.push_back(
       {{"simulate", "capture-pair"},
-       "the rig's broadband and broadband+blue shots of a synthetic subject, ready for fit",
+       "the rig's broadband and broadband+blue shots of a synthetic subject, and a chart shot",
        "",
        "Effects (comma separated, in any order; applied in physical order): sss, specular, "
        "shading, ao, colorchecker, defocus, vignetting, noise, clipping, response, "

@@ -42,9 +42,10 @@ std::vector<Result> renderMethods(const Options& opt) {
                  {{"abs_error_max", 0.0}},
                  tExact,
                  {{"spectral_evaluations", reference.counters.spectralEvaluations}}});
-  for (int bins : {32, 64, 128}) {
+  for (const std::array<int, 4> bins : std::vector<std::array<int, 4>>{
+           {32, 10, 32, 4}, {64, 10, 64, 4}, {128, 10, 128, 4}, {64, 20, 64, 8}}) {
     Scene s = base;
-    s.renderLutBins = {bins, 10, bins, 4};
+    s.renderLutBins = bins;
     SimResult r;
     const double t = seconds([&] { r = simulate(s, model, subject); });
     double worst = 0, sum = 0;
@@ -58,9 +59,9 @@ std::vector<Result> renderMethods(const Options& opt) {
         sum += e;
         ++count;
       }
-    if (opt.log) opt.log("sim.render-method: lut " + std::to_string(bins));
+    if (opt.log) opt.log("sim.render-method: lut " + std::to_string(bins[0]));
     out.push_back({"sim.render-method",
-                   {{"method", "lut"}, {"lut_bins", {bins, 10, bins, 4}}, {"image", {w, w}}},
+                   {{"method", "lut"}, {"lut_bins", bins}, {"image", {w, w}}},
                    {{"relative_error_max", worst}, {"relative_error_mean", sum / count}},
                    t,
                    {{"spectral_evaluations", r.counters.spectralEvaluations}}});
@@ -109,14 +110,21 @@ std::vector<Result> target(const Options& opt) {
   s.effects = {Effect::Noise, Effect::Response, Effect::Clipping, Effect::Quantisation};
   s.camera.gamma = {2.2, 2.2, 2.2};
   const MapBundle subject = makeSubject(s.subject);
-  SimResult r;
-  const double t = seconds([&] { r = simulate(s, model, subject); });
-  return {
-      {"sim.capture-pair",
-       {{"image", {w, w}}, {"effects", "noise,clipping,response,quantisation"}, {"method", "lut"}},
-       {{"clipped_pixels", r.shots[0].clippedPixels + r.shots[1].clippedPixels}},
-       t,
-       {{"target_seconds", 3.0}, {"subject_excluded", true}}}};
+  std::vector<Result> out;
+  for (const char* method : {"lut", "exact"}) {
+    s.renderMethod = method;
+    SimResult r;
+    const double t = seconds([&] { r = simulate(s, model, subject); });
+    if (opt.log) opt.log(std::string("sim.capture-pair: ") + method);
+    out.push_back({"sim.capture-pair",
+                   {{"image", {w, w}},
+                    {"effects", "noise,clipping,response,quantisation"},
+                    {"method", method}},
+                   {{"clipped_pixels", r.shots[0].clippedPixels + r.shots[1].clippedPixels}},
+                   t,
+                   {{"target_seconds", 3.0}, {"subject_excluded", true}}});
+  }
+  return out;
 }
 
 // Subject → capture pair → fit → maps and reconstructions under W27 against the truth.

@@ -144,7 +144,30 @@ std::vector<std::pair<std::string, Spectrum>> sceneLights(const Scene& scene,
 }
 
 SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx) {
-  return simulate(scene, model, makeSubject(scene.subject), ctx);
+  SimResult out = simulate(scene, model, makeSubject(scene.subject), ctx);
+  if (!scene.chartShot) return out;
+  // The chart alone, filling the frame, under the first light: the optics and sensor effects of
+  // the scene apply; the subject's (sss, specular, shading, ao) have nothing to act on.
+  Scene chart = scene;
+  chart.chartShot = false;
+  if (scene.lighting == "capture-pair") {
+    std::string weights;
+    for (const auto& [led, w] : scene.rig.broadbandWeights(model.grid()))
+      weights += (weights.empty() ? "" : ",") + led + "=" + concat(w);
+    chart.lighting = weights;
+  }
+  chart.effects = {Effect::ColorChecker};
+  for (Effect e : {Effect::Defocus, Effect::Vignetting, Effect::Noise, Effect::Clipping,
+                   Effect::Response, Effect::Quantisation})
+    if (scene.has(e)) chart.effects.insert(e);
+  chart.noiseSeed = scene.noiseSeed + 7;
+  SimResult c = simulate(chart, model, MapBundle::create(out.truth.width, out.truth.height), ctx);
+  c.shots.front().name = "chart";
+  out.shots.push_back(std::move(c.shots.front()));
+  out.chartShot = c.chart;
+  for (const auto& [name, count] : c.counters.effectsRun) out.counters.effectsRun[name] += count;
+  out.counters.spectralEvaluations += c.counters.spectralEvaluations;
+  return out;
 }
 
 SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& subject,
@@ -500,6 +523,7 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
           {"effects_run", effects},
           {"effect_buffer_bytes", result.counters.effectBufferBytes}}},
         {"chart", result.chart},
+        {"chart_shot", result.chartShot},
         // What `skinstudio fit` needs to read the shots back.
         {"fit",
          {{"white_level", scene.camera.whiteLevel},

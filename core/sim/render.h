@@ -31,7 +31,8 @@ struct SimResult {
   std::vector<SimShot> shots;
   MapBundle truth;  // the subject's maps (mask 0 where the chart covers the skin)
   SimCounters counters;
-  nlohmann::json chart = nullptr;  // where the ColorChecker was placed, when it was
+  nlohmann::json chart = nullptr;      // where the ColorChecker was placed, when it was
+  nlohmann::json chartShot = nullptr;  // the chart shot's placement, when the scene asked for one
 };
 
 // The lights a scene's `lighting` names, as (shot name, spectrum on the model's grid).

@@ -74,7 +74,8 @@ nlohmann::json Scene::toJson() const {
             {"format", camera.format}}},
           {"effects", effectsJson},
           {"render", {{"method", renderMethod}, {"lut_bins", renderLutBins}}},
-          {"noise_seed", noiseSeed}};
+          {"noise_seed", noiseSeed},
+          {"chart_shot", chartShot}};
 }
 
 Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
@@ -101,8 +102,9 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
     return j.at(key);
   };
   if (!j.is_object()) fail(source, ": a scene is a JSON object");
-  static const std::set<std::string> known = {"version", "subject", "rig",    "lighting",
-                                              "camera",  "effects", "render", "noise_seed"};
+  static const std::set<std::string> known = {"version",  "subject",    "rig",
+                                              "lighting", "camera",     "effects",
+                                              "render",   "noise_seed", "chart_shot"};
   for (const auto& [k, v] : j.items())
     if (!known.count(k)) fail(where(k), " is not a scene key");
   if (j.contains("version") && j.at("version") != 1)
@@ -179,6 +181,10 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
     }
   }
   s.noiseSeed = static_cast<std::uint64_t>(number(j, "noise_seed", 0, 9e15, 1, ""));
+  if (j.contains("chart_shot")) {
+    if (!j.at("chart_shot").is_boolean()) fail(where("chart_shot"), " must be true or false");
+    s.chartShot = j.at("chart_shot").get<bool>();
+  }
   return s;
 }
 

@@ -55,6 +55,9 @@ struct Scene {
   std::string renderMethod = "lut";  // lut (interpolated camera RGB) | exact
   std::array<int, 4> renderLutBins = {64, 10, 64, 4};
   std::uint64_t noiseSeed = 1;
+  // Also a chart shot: a ColorChecker filling the frame under the first light, through the same
+  // optics and sensor effects (for calibration).
+  bool chartShot = false;
 
   bool has(Effect e) const { return effects.count(e) > 0; }
   nlohmann::json toJson() const;
