@@ -270,12 +270,9 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         const int radius = std::clamp(static_cast<int>(std::ceil(4.0 / pitch)), 1, 60);  // 4 mm
         const std::vector<double> rMm = profileRadii(pitch, radius);
         std::vector<float> storage;
-        for (std::size_t l = 0; l < nl; ++l) {
-          Image& img = out.shots[l].image;
-          const auto lowProfiles =
-              model.weightedProfile({cm, 0.5, chLow, 0.25}, weights[l], rMm, {});
-          const auto highProfiles =
-              model.weightedProfile({cm, 0.5, chHigh, 0.25}, weights[l], rMm, {});
+        auto blurShot = [&](Image& img, const Eigen::MatrixXd& w) {
+          const auto lowProfiles = model.weightedProfile({cm, 0.5, chLow, 0.25}, w, rMm, {});
+          const auto highProfiles = model.weightedProfile({cm, 0.5, chHigh, 0.25}, w, rMm, {});
           for (int c = 0; c < 3; ++c) {
             cv::Mat src = channelMat(img, c, storage).clone();
             cv::Mat low, high;
@@ -301,6 +298,22 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
                     static_cast<float>((1 - t) * low.at<float>(y, x) + t * high.at<float>(y, x));
               }
           }
+        };
+        if (scene.lighting == "capture-pair") {
+          // The mixed shot is δ × broadband + the blue LED alone; blur each light with its own
+          // profiles (light is additive), so the blue LED's shorter diffusion is represented.
+          const double delta = scene.rig.blueMixDelta;
+          Image blueOnly = out.shots[1].image;
+          for (std::size_t i = 0; i < blueOnly.pixels.size(); ++i)
+            blueOnly.pixels[i] -= static_cast<float>(delta) * out.shots[0].image.pixels[i];
+          out.counters.effectBufferBytes += blueOnly.pixels.size() * sizeof(float);
+          blurShot(out.shots[0].image, weights[0]);
+          blurShot(blueOnly, weights[1] - delta * weights[0]);
+          for (std::size_t i = 0; i < blueOnly.pixels.size(); ++i)
+            out.shots[1].image.pixels[i] =
+                static_cast<float>(delta) * out.shots[0].image.pixels[i] + blueOnly.pixels[i];
+        } else {
+          for (std::size_t l = 0; l < nl; ++l) blurShot(out.shots[l].image, weights[l]);
         }
         break;
       }
