@@ -165,8 +165,12 @@ class TestSim : public QObject {
       CHECKED(near(mean, v, 4 * std::sqrt(expected / 16384), "noise mean"));
       CHECKED(near(var / expected, 1.0, 0.06, "variance / model"));  // ±3σ for 16384 samples
     }
-    // Deterministic: the same seed gives the same bytes; another seed does not.
+    // Deterministic: the same seed gives the same bytes, on one thread too; another seed not.
     QVERIFY(simulate(s, model(), subject).shots[0].image.pixels == noisy.shots[0].image.pixels);
+    JobContext oneThread;
+    oneThread.threads = 1;
+    QVERIFY(simulate(s, model(), subject, oneThread).shots[0].image.pixels ==
+            noisy.shots[0].image.pixels);
     s.noiseSeed = 2;
     QVERIFY(simulate(s, model(), subject).shots[0].image.pixels != noisy.shots[0].image.pixels);
   }
@@ -197,11 +201,13 @@ class TestSim : public QObject {
 
     Scene resp = sceneWith({Effect::Response});
     resp.camera.gamma = {2.2, 2.0, 1.8};
+    resp.camera.whiteBalance = {1.5, 1.0, 1.2};
     const SimResult encoded = simulate(resp, model(), subject);
     for (int c = 0; c < 3; ++c)
       CHECKED(near(encoded.shots[0].image.at(0, c),
-                   std::pow(brightClean.shots[0].image.at(0, c), 1.0 / resp.camera.gamma[c]), 1e-6,
-                   "gamma"));
+                   std::pow(resp.camera.whiteBalance[c] * brightClean.shots[0].image.at(0, c),
+                            1.0 / resp.camera.gamma[c]),
+                   1e-6, "gamma"));
 
     Scene q = sceneWith({Effect::Quantisation});
     q.camera.bitDepth = 8;

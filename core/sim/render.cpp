@@ -469,7 +469,8 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
           for (std::size_t p = 0; p < n; ++p)
             for (int c = 0; c < 3; ++c) {
               float& v = shot.image.at(p, c);
-              v = static_cast<float>(std::pow(std::max(0.0f, v), 1.0 / scene.camera.gamma[c]));
+              v = static_cast<float>(std::pow(std::max(0.0, scene.camera.whiteBalance[c] * v),
+                                              1.0 / scene.camera.gamma[c]));
             }
         break;
       }

@@ -50,32 +50,34 @@ nlohmann::json Scene::toJson() const {
   nlohmann::json effectsJson = nlohmann::json::array();
   for (Effect e : effectOrder())
     if (has(e)) effectsJson.push_back(std::string(effectName(e)));
-  return {{"version", 1},
-          {"subject",
-           {{"kind", subject.kind},
-            {"size", {subject.width, subject.height}},
-            {"skin_type", subject.skinType},
-            {"seed", subject.seed},
-            {"vein", subject.vein},
-            {"tattoo", subject.tattoo}}},
-          {"rig", rig.toJson()},
-          {"lighting", lighting},
-          {"camera",
-           {{"css", camera.css},
-            {"white_level", camera.whiteLevel},
-            {"full_well_electrons", camera.fullWellElectrons},
-            {"read_noise_electrons", camera.readNoiseElectrons},
-            {"gamma", {camera.gamma[0], camera.gamma[1], camera.gamma[2]}},
-            {"bit_depth", camera.bitDepth},
-            {"vignetting", camera.vignetting},
-            {"defocus_sigma_px", camera.defocusSigmaPx},
-            {"specular_leak", camera.specularLeak},
-            {"ao_strength", camera.aoStrength},
-            {"format", camera.format}}},
-          {"effects", effectsJson},
-          {"render", {{"method", renderMethod}, {"lut_bins", renderLutBins}}},
-          {"noise_seed", noiseSeed},
-          {"chart_shot", chartShot}};
+  return {
+      {"version", 1},
+      {"subject",
+       {{"kind", subject.kind},
+        {"size", {subject.width, subject.height}},
+        {"skin_type", subject.skinType},
+        {"seed", subject.seed},
+        {"vein", subject.vein},
+        {"tattoo", subject.tattoo}}},
+      {"rig", rig.toJson()},
+      {"lighting", lighting},
+      {"camera",
+       {{"css", camera.css},
+        {"white_level", camera.whiteLevel},
+        {"full_well_electrons", camera.fullWellElectrons},
+        {"read_noise_electrons", camera.readNoiseElectrons},
+        {"gamma", {camera.gamma[0], camera.gamma[1], camera.gamma[2]}},
+        {"white_balance", {camera.whiteBalance[0], camera.whiteBalance[1], camera.whiteBalance[2]}},
+        {"bit_depth", camera.bitDepth},
+        {"vignetting", camera.vignetting},
+        {"defocus_sigma_px", camera.defocusSigmaPx},
+        {"specular_leak", camera.specularLeak},
+        {"ao_strength", camera.aoStrength},
+        {"format", camera.format}}},
+      {"effects", effectsJson},
+      {"render", {{"method", renderMethod}, {"lut_bins", renderLutBins}}},
+      {"noise_seed", noiseSeed},
+      {"chart_shot", chartShot}};
 }
 
 Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
@@ -137,16 +139,19 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
   s.camera.whiteLevel = number(cam, "white_level", 0.01, 8, 0.8, "camera.");  // > 1: overexposed
   s.camera.fullWellElectrons = number(cam, "full_well_electrons", 10, 1e7, 20000, "camera.");
   s.camera.readNoiseElectrons = number(cam, "read_noise_electrons", 0, 1e4, 3, "camera.");
-  if (cam.contains("gamma")) {
-    const auto& g = cam.at("gamma");
-    if (!g.is_array() || g.size() != 3) fail(where("camera.gamma"), " must be [r, g, b]");
-    for (int c = 0; c < 3; ++c) {
-      if (!g[static_cast<std::size_t>(c)].is_number() ||
-          !(g[static_cast<std::size_t>(c)].get<double>() > 0))
-        fail(where("camera.gamma"), " entries must be positive numbers");
-      s.camera.gamma[c] = g[static_cast<std::size_t>(c)].get<double>();
+  auto triple = [&](const char* key, Vec3& into) {
+    if (!cam.contains(key)) return;
+    const auto& g = cam.at(key);
+    if (!g.is_array() || g.size() != 3)
+      fail(where(std::string("camera.") + key), " must be [r, g, b]");
+    for (std::size_t c = 0; c < 3; ++c) {
+      if (!g[c].is_number() || !(g[c].get<double>() > 0))
+        fail(where(std::string("camera.") + key), " entries must be positive numbers");
+      into[static_cast<int>(c)] = g[c].get<double>();
     }
-  }
+  };
+  triple("gamma", s.camera.gamma);
+  triple("white_balance", s.camera.whiteBalance);
   s.camera.bitDepth = static_cast<int>(number(cam, "bit_depth", 8, 16, 16, "camera."));
   s.camera.vignetting = number(cam, "vignetting", 0, 10, 0.3, "camera.");
   s.camera.defocusSigmaPx = number(cam, "defocus_sigma_px", 0, 100, 1.5, "camera.");

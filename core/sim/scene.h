@@ -35,9 +35,10 @@ struct SceneCamera {
   double whiteLevel = 0.8;  // a perfect white's green at this fraction of full scale (> 1:
                             // overexposed)
   double fullWellElectrons = 20000, readNoiseElectrons = 3;
-  Vec3 gamma{1, 1, 1};      // response: value = linear^(1/gamma)
-  int bitDepth = 16;        // quantisation: 8..16
-  double vignetting = 0.3;  // fall-off (1 + k r²)⁻² at the corner radius r = 1
+  Vec3 gamma{1, 1, 1};         // response: value = (white balance × linear)^(1/gamma)
+  Vec3 whiteBalance{1, 1, 1};  // response: per-channel gains before the curve
+  int bitDepth = 16;           // quantisation: 8..16
+  double vignetting = 0.3;     // fall-off (1 + k r²)⁻² at the corner radius r = 1
   double defocusSigmaPx = 1.5;
   double specularLeak = 0.02;  // fraction of the specular reflection the polarisers pass
   double aoStrength = 0.5;
