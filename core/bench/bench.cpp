@@ -26,4 +26,10 @@ double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp) {
   return times[times.size() / 2];
 }
 
+double wallSeconds(const std::function<void()>& fn) {
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 }  // namespace skin::bench

@@ -31,6 +31,8 @@ std::vector<Case> allCases();
 
 // Median wall time of `runs` calls of fn (after one untimed warm-up call when warmUp is set).
 double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = true);
+// Wall time of one call of fn (for work too long to repeat).
+double wallSeconds(const std::function<void()>& fn);
 
 // Per-module registrations (explicit, so static linking never drops them).
 std::vector<Case> colorCases();

@@ -52,12 +52,6 @@ nlohmann::json reconstructionError(const SkinModel& model, const MapBundle& fit,
   return {{"median", s.median}, {"p95", s.p95}, {"max", s.max}};
 }
 
-double seconds(const std::function<void()>& f) {
-  const auto t0 = std::chrono::steady_clock::now();
-  f();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 // Method × mode on one large image: kd-tree joint and broadband in full, brute force and
 // refinement on a subsample with the time extrapolated to the whole image.
 std::vector<Result> methods(const Options& opt) {
@@ -80,8 +74,8 @@ std::vector<Result> methods(const Options& opt) {
     m.mode = mode;
     if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
     FitResult r;
-    const double t =
-        seconds([&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
+    const double t = wallSeconds(
+        [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
     nlohmann::json acc = parameterErrors(r.maps, truth);
     acc["reconstruction_w27_delta_e00"] = reconstructionError(model, r.maps, truth, w27);
     acc["residual_delta_e00_median"] = r.stats.residualMedian;
@@ -138,9 +132,9 @@ std::vector<Result> methods(const Options& opt) {
       opt.log(std::string("fit.methods: ") + std::string(fitMethodName(method)) + " on subsamples");
     FitResult r;
     const double tBig =
-        seconds([&] { r = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, m); });
+        wallSeconds([&] { r = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, m); });
     const double tSmall =
-        seconds([&] { fitImages(model, rig, lut, bbSmall, &mixSmall, nullptr, m); });
+        wallSeconds([&] { fitImages(model, rig, lut, bbSmall, &mixSmall, nullptr, m); });
     const double perPixel = std::max(0.0, (tBig - tSmall) / (nBig - nSmall));
     const double fixed = std::max(0.0, tBig - perPixel * nBig);
     nlohmann::json acc = parameterErrors(r.maps, truthBig);
@@ -181,13 +175,13 @@ std::vector<Result> lutSizes(const Options& opt) {
     LutBuildOptions lo;
     lo.bins = bins;
     Lut lut;
-    const double build = seconds(
+    const double build = wallSeconds(
         [&] { lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), lo); });
     FitOptions o;
     o.pixels.whiteLevel = 0.7;
     FitResult r;
-    const double t =
-        seconds([&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, o); });
+    const double t = wallSeconds(
+        [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, o); });
     nlohmann::json acc = parameterErrors(r.maps, truth);
     acc["residual_delta_e00_median"] = r.stats.residualMedian;
     out.push_back({"fit.lut-size",

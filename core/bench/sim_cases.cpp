@@ -14,12 +14,6 @@
 namespace skin::bench {
 namespace {
 
-double seconds(const std::function<void()>& f) {
-  const auto t0 = std::chrono::steady_clock::now();
-  f();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 Scene pairScene(int size) {
   Scene s;
   s.subject.width = s.subject.height = size;
@@ -35,7 +29,7 @@ std::vector<Result> renderMethods(const Options& opt) {
   Scene exact = base;
   exact.renderMethod = "exact";
   SimResult reference;
-  const double tExact = seconds([&] { reference = simulate(exact, model, subject); });
+  const double tExact = wallSeconds([&] { reference = simulate(exact, model, subject); });
   std::vector<Result> out;
   out.push_back({"sim.render-method",
                  {{"method", "exact"}, {"image", {w, w}}},
@@ -47,7 +41,7 @@ std::vector<Result> renderMethods(const Options& opt) {
     Scene s = base;
     s.renderLutBins = bins;
     SimResult r;
-    const double t = seconds([&] { r = simulate(s, model, subject); });
+    const double t = wallSeconds([&] { r = simulate(s, model, subject); });
     double worst = 0, sum = 0;
     std::size_t count = 0;
     for (std::size_t l = 0; l < r.shots.size(); ++l)
@@ -76,7 +70,7 @@ std::vector<Result> effectsAlone(const Options& opt) {
   base.camera.gamma = {2.2, 2.2, 2.2};  // used only where `response` runs
   const MapBundle subject = makeSubject(base.subject);
   SimResult none;
-  const double tNone = seconds([&] { none = simulate(base, model, subject); });
+  const double tNone = wallSeconds([&] { none = simulate(base, model, subject); });
   std::vector<Result> out;
   out.push_back({"sim.effects",
                  {{"effect", "none"}, {"image", {w, w}}},
@@ -87,7 +81,7 @@ std::vector<Result> effectsAlone(const Options& opt) {
     Scene s = base;
     s.effects = {e};
     SimResult r;
-    const double t = seconds([&] { r = simulate(s, model, subject); });
+    const double t = wallSeconds([&] { r = simulate(s, model, subject); });
     double change = 0;
     for (std::size_t i = 0; i < r.shots[0].image.pixels.size(); ++i)
       change += std::abs(r.shots[0].image.pixels[i] - none.shots[0].image.pixels[i]);
@@ -114,7 +108,7 @@ std::vector<Result> target(const Options& opt) {
   for (const char* method : {"lut", "exact"}) {
     s.renderMethod = method;
     SimResult r;
-    const double t = seconds([&] { r = simulate(s, model, subject); });
+    const double t = wallSeconds([&] { r = simulate(s, model, subject); });
     if (opt.log) opt.log(std::string("sim.capture-pair: ") + method);
     out.push_back({"sim.capture-pair",
                    {{"image", {w, w}},
@@ -144,7 +138,7 @@ std::vector<Result> endToEnd(const Options& opt) {
       o.mode = mode;
       o.pixels.whiteLevel = s.camera.whiteLevel;
       FitResult fit;
-      const double t = seconds([&] {
+      const double t = wallSeconds([&] {
         fit = fitImages(model, rig, lut, r.shots[0].image, &r.shots[1].image, nullptr, o);
       });
       nlohmann::json acc;

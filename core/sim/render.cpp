@@ -161,6 +161,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext&
                    Effect::Response, Effect::Quantisation})
     if (scene.has(e)) chart.effects.insert(e);
   chart.noiseSeed = scene.noiseSeed + 7;
+  chart.renderMethod = "exact";  // no skin in the frame: nothing to build a LUT for
   SimResult c = simulate(chart, model, MapBundle::create(out.truth.width, out.truth.height), ctx);
   c.shots.front().name = "chart";
   out.shots.push_back(std::move(c.shots.front()));
