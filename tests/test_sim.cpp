@@ -83,6 +83,26 @@ class TestSim : public QObject {
     const MapBundle patch = makeSubject(p);
     QVERIFY(patch.channels.count("vein") && patch.channels.count("tattoo"));
     QVERIFY(*std::max_element(patch.channel("vein").begin(), patch.channel("vein").end()) > 0.9f);
+    // A non-square patch keeps square pixels: the tattoo ring is round.
+    SubjectSpec wide = p;
+    wide.width = 96;
+    wide.height = 64;
+    const MapBundle w = makeSubject(wide);
+    int xMin = 96, xMax = -1, yMin = 64, yMax = -1;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 96; ++x)
+        if (w.channel("tattoo")[static_cast<std::size_t>(y * 96 + x)] > 0.5f) {
+          xMin = std::min(xMin, x), xMax = std::max(xMax, x);
+          yMin = std::min(yMin, y), yMax = std::max(yMax, y);
+        }
+    QVERIFY(xMax > xMin);
+    QVERIFY(std::abs((xMax - xMin) - (yMax - yMin)) <= 1);
+    // maps:FILE, relative to the scene file's folder.
+    QTemporaryDir dir;
+    writeMapBundle(dir.filePath("subject.exr").toStdString(), patch);
+    const Scene fromFile = Scene::fromJson({{"subject", {{"kind", "maps:subject.exr"}}}}, "s.json",
+                                           dir.path().toStdString());
+    QVERIFY(makeSubject(fromFile.subject).channel("Cm") == patch.channel("Cm"));
     QVERIFY(errorOf([] { parseSubject("statue"); }).contains("statue"));
     QVERIFY(errorOf([] { skinTypeRange(7); }).contains("skin type 7"));
     SubjectSpec tiny;
@@ -107,6 +127,13 @@ class TestSim : public QObject {
     QVERIFY(err({{"subject", {{"size", {10}}}}}).contains("subject.size"));
     QVERIFY(err({{"render", {{"method", "fast"}}}}).contains("render.method"));
     QVERIFY(err({{"version", 2}}).contains("version"));
+    QVERIFY(
+        err({{"camera", {{"bitdepth", 12}}}}).contains("'camera.bitdepth' is not a camera key"));
+    QVERIFY(err({{"camera", {{"bit_depth", 12.5}}}}).contains("must be an integer"));
+    QVERIFY(err({{"subject", {{"vein", "yes"}}}}).contains("'subject.vein' must be true or false"));
+    QVERIFY(err({{"render", {{"lut_bins", {512, 512, 512, 4}}}}}).contains("at most 4e6"));
+    QVERIFY(err({{"subject", {{"size", {12, 12}}}}, {"effects", {"colorchecker"}}})
+                .contains("16 x 16"));
     QVERIFY(!errorOf([] { Scene::load("/nonexistent/scene.json"); }).isEmpty());
   }
 
@@ -173,6 +200,33 @@ class TestSim : public QObject {
             noisy.shots[0].image.pixels);
     s.noiseSeed = 2;
     QVERIFY(simulate(s, model(), subject).shots[0].image.pixels != noisy.shots[0].image.pixels);
+    // A few electrons per pixel (the exact Poisson branch), and black pixels that stay black
+    // without read noise.
+    Scene dim = sceneWith({Effect::Noise});
+    dim.camera.fullWellElectrons = 20;
+    dim.camera.readNoiseElectrons = 0;
+    MapBundle half = subject;
+    for (std::size_t p = 0; p < half.pixelCount() / 2; ++p) half.channel("mask")[p] = 0;
+    const SimResult few = simulate(dim, model(), half);
+    const SimResult fewClean = simulate(sceneWith({}), model(), half);
+    double mean = 0, var = 0;
+    const std::size_t lit = half.pixelCount() - half.pixelCount() / 2;
+    for (std::size_t p = 0; p < half.pixelCount(); ++p) {
+      if (p < half.pixelCount() / 2) {
+        QCOMPARE(few.shots[0].image.at(p, 1), 0.0f);
+        continue;
+      }
+      const double e = few.shots[0].image.at(p, 1) * 20;
+      QCOMPARE(e, std::round(e));  // whole electrons
+      mean += e;
+    }
+    mean /= static_cast<double>(lit);
+    for (std::size_t p = half.pixelCount() / 2; p < half.pixelCount(); ++p)
+      var += std::pow(few.shots[0].image.at(p, 1) * 20 - mean, 2);
+    var /= static_cast<double>(lit - 1);
+    const double expected = fewClean.shots[0].image.at(half.pixelCount() - 1, 1) * 20;
+    CHECKED(near(mean, expected, 4 * std::sqrt(expected / lit), "Poisson mean"));
+    CHECKED(near(var / expected, 1.0, 0.08, "Poisson variance / mean"));
   }
 
   void vignettingClippingResponseQuantisation() {
@@ -235,6 +289,28 @@ class TestSim : public QObject {
         }
       return s;
     };
+    // Subsurface light stays in the skin: the face's rim keeps its brightness.
+    {
+      const SimResult r = simulate(sceneWith({Effect::Subsurface}), model(), face);
+      double rimBefore = 0, rimAfter = 0, skinBefore = 0, skinAfter = 0;
+      const auto& mask = face.channel("mask");
+      for (int y = 1; y < 95; ++y)
+        for (int x = 1; x < 95; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y * 96 + x);
+          if (mask[p] < 0.5f) {
+            QCOMPARE(r.shots[0].image.at(p, 0), 0.0f);  // no glow into the background
+            continue;
+          }
+          skinBefore += clean.shots[0].image.at(p, 0);
+          skinAfter += r.shots[0].image.at(p, 0);
+          if (mask[p - 1] < 0.5f || mask[p + 1] < 0.5f) {
+            rimBefore += clean.shots[0].image.at(p, 0);
+            rimAfter += r.shots[0].image.at(p, 0);
+          }
+        }
+      CHECKED(near(rimAfter / rimBefore, 1.0, 0.05, "rim brightness"));
+      CHECKED(near(skinAfter / skinBefore, 1.0, 0.02, "skin energy"));
+    }
     for (Effect blur : {Effect::Subsurface, Effect::Defocus}) {
       const SimResult r = simulate(sceneWith({blur}), model(), face);
       for (int c = 0; c < 3; ++c) {
@@ -248,6 +324,18 @@ class TestSim : public QObject {
     QVERIFY(roughness(sss.shots[0].image, 0) / roughness(clean.shots[0].image, 0) <
             roughness(sss.shots[0].image, 2) / roughness(clean.shots[0].image, 2));
     QVERIFY(sss.counters.effectBufferBytes > 0);
+    // In a capture pair the blue LED's own light is blurred less than the broadband red.
+    const SimResult pairClean = simulate(sceneWith({}, "capture-pair"), model(), face);
+    const SimResult pairSss =
+        simulate(sceneWith({Effect::Subsurface}, "capture-pair"), model(), face);
+    auto blueOnly = [](const SimResult& r) {
+      Image img = r.shots[1].image;
+      for (std::size_t i = 0; i < img.pixels.size(); ++i)
+        img.pixels[i] -= r.shots[0].image.pixels[i];
+      return img;
+    };
+    QVERIFY(roughness(blueOnly(pairSss), 2) / roughness(blueOnly(pairClean), 2) >
+            roughness(pairSss.shots[0].image, 0) / roughness(pairClean.shots[0].image, 0));
 
     const SimResult chart = simulate(sceneWith({Effect::ColorChecker}), model(), face);
     QVERIFY(chart.chart.is_object());
@@ -263,11 +351,19 @@ class TestSim : public QObject {
     const SimResult shaded = simulate(sceneWith({Effect::Shading}), model(), face);
     const SimResult shiny = simulate(sceneWith({Effect::Specular}), model(), face);
     const SimResult occluded = simulate(sceneWith({Effect::AmbientOcclusion}), model(), face);
+    std::size_t darker = 0, brighter = 0, occludedPixels = 0;
     for (std::size_t p = 0; p < face.pixelCount(); ++p) {
-      QVERIFY(shaded.shots[0].image.at(p, 1) <= clean.shots[0].image.at(p, 1));
-      QVERIFY(shiny.shots[0].image.at(p, 1) >= clean.shots[0].image.at(p, 1));
-      QVERIFY(occluded.shots[0].image.at(p, 1) <= clean.shots[0].image.at(p, 1) + 1e-7f);
+      const float c0 = clean.shots[0].image.at(p, 1);
+      QVERIFY(shaded.shots[0].image.at(p, 1) <= c0);
+      QVERIFY(shiny.shots[0].image.at(p, 1) >= c0);
+      QVERIFY(occluded.shots[0].image.at(p, 1) <= c0 + 1e-7f);
+      darker += shaded.shots[0].image.at(p, 1) < 0.9f * c0;
+      brighter += shiny.shots[0].image.at(p, 1) > c0 + 1e-4f;
+      occludedPixels += occluded.shots[0].image.at(p, 1) < 0.99f * c0;
     }
+    QVERIFY2(darker > 500, qPrintable(QString::number(darker)));  // the face's sloping sides
+    QVERIFY(brighter > 3000);      // every skin pixel reflects some specular light
+    QVERIFY(occludedPixels > 20);  // pores, and the nose's surroundings
     // The face's edge turns away from the camera: darker than its centre relative to clean.
     const std::size_t edge = 48 * 96 + 13, centre = 48 * 96 + 48;
     QVERIFY(shaded.shots[0].image.at(edge, 1) / clean.shots[0].image.at(edge, 1) <

@@ -146,7 +146,9 @@ nlohmann::json runSequence(const Args& a) {
   c->takeEvents();
   const led::Fields run = c->run();
   const double wait = a.number("wait");
-  const auto done = c->waitForEvent("DONE", static_cast<int>(wait * 1000));
+  if (!(wait > 0 && wait <= 3600)) throw UsageError("--wait: 0..3600 s");
+  const auto done =
+      c->waitForEvent(std::vector<std::string>{"DONE", "ABORTED"}, static_cast<int>(wait * 1000));
   nlohmann::json events = nlohmann::json::array();
   for (const led::Message& m : c->takeEvents()) {
     nlohmann::json e = {{"event", m.name}};
@@ -155,6 +157,9 @@ nlohmann::json runSequence(const Args& a) {
   }
   if (!done)
     fail("LED controller on ", c->port(), ": the sequence did not finish within ", wait, " s");
+  if (done->name == "ABORTED")
+    fail("LED controller on ", c->port(), ": the sequence was aborted (",
+         done->fields.count("reason") ? done->fields.at("reason") : "no reason given", ")");
   return {{"steps", steps}, {"weights", weights}, {"events", events}};
 }
 

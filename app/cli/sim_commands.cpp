@@ -1,5 +1,6 @@
 // skinstudio simulate SCENE.json | simulate capture-pair: the capture simulator (docs/formats.md
 // "Scene file", docs/simulator.md).
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -26,12 +27,18 @@ std::string summaryText(const nlohmann::json& r) {
   o << "\neffects:";
   if (r["counters"]["effects_run"].empty()) o << " none";
   for (const auto& [k, v] : r["counters"]["effects_run"].items()) o << " " << k;
-  o << "\nfit with: --white-level " << formatNumber(r["fit"]["white_level"].get<double>(), 4)
-    << " --input-encoding " << r["fit"]["input_encoding"].get<std::string>() << "\n";
+  if (r["fit"].value("fittable", true))
+    o << "\nfit with: --white-level " << formatNumber(r["fit"]["white_level"].get<double>(), 4)
+      << " --input-encoding " << r["fit"]["input_encoding"].get<std::string>() << "\n";
+  else
+    o << "\nnot for skinstudio fit as they are: " << r["fit"]["why"].get<std::string>() << "\n";
   return o.str();
 }
 
 nlohmann::json run(const Scene& scene, const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec))  // before the work, not after it
+    fail(dir.string(), ": already exists; simulations are written to a new folder");
   const SkinModel model;
   TerminalProgress progress;
   JobContext ctx;
@@ -47,11 +54,17 @@ nlohmann::json runScene(const Args& a) {
 nlohmann::json runCapturePair(const Args& a) {
   Scene scene;
   scene.subject = parseSubject(a.value("subject"));
+  auto whole = [](double v, double lo, double hi, const char* what) {
+    if (!(v >= lo && v <= hi) || v != std::floor(v))
+      throw UsageError(std::string(what) + ": expected a whole number in " + formatNumber(lo) +
+                       ".." + formatNumber(hi));
+    return v;
+  };
   const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
-  scene.subject.width = static_cast<int>(size[0]);
-  scene.subject.height = static_cast<int>(size[1]);
-  scene.subject.seed = static_cast<std::uint64_t>(a.number("seed"));
-  scene.subject.skinType = static_cast<int>(a.number("skin-type"));
+  scene.subject.width = static_cast<int>(whole(size[0], 8, 16384, "--size"));
+  scene.subject.height = static_cast<int>(whole(size[1], 8, 16384, "--size"));
+  scene.subject.seed = static_cast<std::uint64_t>(whole(a.number("seed"), 0, 9e15, "--seed"));
+  scene.subject.skinType = static_cast<int>(whole(a.number("skin-type"), 1, 6, "--skin-type"));
   scene.subject.vein = a.has("vein");
   scene.subject.tattoo = a.has("tattoo");
   scene.noiseSeed = scene.subject.seed;

@@ -168,6 +168,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext&
   out.chartShot = c.chart;
   for (const auto& [name, count] : c.counters.effectsRun) out.counters.effectsRun[name] += count;
   out.counters.spectralEvaluations += c.counters.spectralEvaluations;
+  out.counters.effectBufferBytes += c.counters.effectBufferBytes;
   return out;
 }
 
@@ -182,6 +183,10 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
   for (const auto& [name, light] : lights)
     out.shots.push_back({name, blankImage(subject.width, subject.height), 0});
   const auto& mask = subject.channel("mask");
+  if ((scene.has(Effect::ColorChecker) || scene.chartShot) &&
+      (subject.width < 16 || subject.height < 16))
+    fail("a ColorChecker needs at least 16 x 16 pixels; the subject is ", subject.width, "x",
+         subject.height);
   JobContext work = ctx;
 
   // 1. Radiance: spectral per pixel, or interpolated from a LUT of camera values built spectrally.
@@ -241,7 +246,12 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
   auto ran = [&](Effect e) {
     out.counters.effectsRun[std::string(effectName(e))] += static_cast<int>(nl);
   };
-  const double pitch = subject.metadata.value("pixel_mm", 0.3);
+  // The pixel pitch: the subject's (maps: bundles without one are taken at 0.3 mm).
+  const nlohmann::json pitchJson = subject.metadata.value("pixel_mm", nlohmann::json(0.3));
+  if (!pitchJson.is_number() || !(pitchJson.get<double>() > 0) ||
+      !std::isfinite(pitchJson.get<double>()))
+    fail("the subject's pixel_mm metadata must be a positive number, got ", pitchJson.dump());
+  const double pitch = pitchJson.get<double>();
   auto requireChannel = [&](const char* name, Effect e) -> const std::vector<float>& {
     const auto it = subject.channels.find(name);
     if (it == subject.channels.end())
@@ -251,7 +261,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
 
   for (Effect effect : effectOrder()) {
     if (!scene.has(effect)) continue;  // not listed: not computed, nothing allocated
-    ran(effect);
+    bool applied = true;               // false when there was nothing to act on
     switch (effect) {
       case Effect::Subsurface: {
         // Two kernels per channel, for the subject's low and high blood (the strongest lever on
@@ -259,7 +269,10 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         std::vector<double> chs;
         for (std::size_t p = 0; p < n; ++p)
           if (mask[p] >= 0.5f) chs.push_back(subject.channel("Ch")[p]);
-        if (chs.empty()) break;
+        if (chs.empty()) {
+          applied = false;
+          break;
+        }
         std::sort(chs.begin(), chs.end());
         std::vector<double> cms;
         for (std::size_t p = 0; p < n; ++p)
@@ -268,23 +281,30 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
                          cms.end());
         const double chLow = chs[chs.size() / 10], chHigh = chs[chs.size() * 9 / 10];
         const double cm = cms[cms.size() / 2];
-        const int radius = std::clamp(static_cast<int>(std::ceil(4.0 / pitch)), 1, 60);  // 4 mm
+        const int radius = std::clamp(static_cast<int>(std::ceil(4.0 / pitch)), 1, 400);  // 4 mm
         const std::vector<double> rMm = profileRadii(pitch, radius);
-        std::vector<float> storage;
+        std::vector<float> storage, skinStorage(mask.size());
+        for (std::size_t p = 0; p < n; ++p) skinStorage[p] = mask[p] < 0.5f ? 0.0f : 1.0f;
+        const cv::Mat skin(subject.height, subject.width, CV_32F, skinStorage.data());
         auto blurShot = [&](Image& img, const Eigen::MatrixXd& w) {
           const auto lowProfiles = model.weightedProfile({cm, 0.5, chLow, 0.25}, w, rMm, {});
           const auto highProfiles = model.weightedProfile({cm, 0.5, chHigh, 0.25}, w, rMm, {});
           for (int c = 0; c < 3; ++c) {
             cv::Mat src = channelMat(img, c, storage).clone();
-            cv::Mat low, high;
-            cv::filter2D(src, low, CV_32F,
-                         radialKernel(lowProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius),
-                         cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-            cv::filter2D(
-                src, high, CV_32F,
-                radialKernel(highProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius),
-                cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-            out.counters.effectBufferBytes += 3 * n * sizeof(float);
+            const cv::Mat kLow =
+                radialKernel(lowProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius);
+            const cv::Mat kHigh =
+                radialKernel(highProfiles[static_cast<std::size_t>(c)], rMm, pitch, radius);
+            // Normalised convolution: light stays within the skin (the mask), so the face's
+            // edge neither darkens nor glows into the background.
+            cv::Mat low, high, lowWeight, highWeight;
+            cv::filter2D(src, low, CV_32F, kLow, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            cv::filter2D(src, high, CV_32F, kHigh, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            cv::filter2D(skin, lowWeight, CV_32F, kLow, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            cv::filter2D(skin, highWeight, CV_32F, kHigh, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+            low /= cv::max(lowWeight, 1e-6);
+            high /= cv::max(highWeight, 1e-6);
+            out.counters.effectBufferBytes += 5 * n * sizeof(float);
             for (int y = 0; y < img.height; ++y)
               for (int x = 0; x < img.width; ++x) {
                 const std::size_t p =
@@ -295,8 +315,9 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
                         ? std::clamp((subject.channel("Ch")[p] - chLow) / (chHigh - chLow), 0.0,
                                      1.0)
                         : 0.0;
-                img.at(p, c) =
-                    static_cast<float>((1 - t) * low.at<float>(y, x) + t * high.at<float>(y, x));
+                img.at(p, c) = mask[p] < 0.5f ? 0.0f
+                                              : static_cast<float>((1 - t) * low.at<float>(y, x) +
+                                                                   t * high.at<float>(y, x));
               }
           }
         };
@@ -346,7 +367,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         // Occlusion by the neighbourhood rising above a point (5 mm radius, 2 mm for full shadow).
         const auto& h = requireChannel("height", effect);
         cv::Mat hm(subject.height, subject.width, CV_32F, const_cast<float*>(h.data())), mean;
-        const int k = std::clamp(static_cast<int>(std::lround(5.0 / pitch)) * 2 + 1, 3, 201);
+        const int k = std::clamp(static_cast<int>(std::lround(5.0 / pitch)) * 2 + 1, 3, 4001);
         cv::blur(hm, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
         out.counters.effectBufferBytes += n * sizeof(float);
         for (auto& shot : out.shots)
@@ -399,7 +420,10 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         break;
       }
       case Effect::Defocus: {
-        if (scene.camera.defocusSigmaPx <= 0) break;
+        if (scene.camera.defocusSigmaPx <= 0) {
+          applied = false;
+          break;
+        }
         for (auto& shot : out.shots) {
           cv::Mat m(shot.image.height, shot.image.width, CV_32FC3, shot.image.pixels.data());
           cv::GaussianBlur(m, m, cv::Size(0, 0), scene.camera.defocusSigmaPx, 0,
@@ -438,7 +462,8 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
                   float& v = img.at(y * static_cast<std::size_t>(img.width) + x, c);
                   const double electrons = std::max(0.0, static_cast<double>(v)) * well;
                   double e =
-                      electrons < 30
+                      electrons <= 0 ? 0.0  // Poisson(0) is 0; the distribution needs a mean > 0
+                      : electrons < 30
                           ? static_cast<double>(std::poisson_distribution<long>(electrons)(rng))
                           : electrons + std::sqrt(electrons) * gauss(rng);
                   e += read * gauss(rng);
@@ -484,6 +509,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         break;
       }
     }
+    if (applied) ran(effect);
   }
   return out;
 }
@@ -491,6 +517,27 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
 }  // namespace skin
 
 namespace skin {
+
+namespace {
+
+// The fit decodes "camera" encoding with the rig profile's gamma and undoes no white balance.
+nlohmann::json fitHint(const Scene& scene) {
+  nlohmann::json hint = {
+      {"white_level", scene.camera.whiteLevel}, {"input_encoding", "linear"}, {"fittable", true}};
+  if (!scene.has(Effect::Response)) return hint;
+  hint["input_encoding"] = "camera";
+  const bool neutral = scene.camera.whiteBalance == Vec3(1, 1, 1);
+  const bool rigGamma = (scene.camera.gamma - scene.rig.gamma).cwiseAbs().maxCoeff() < 1e-12;
+  if (!neutral || !rigGamma) {
+    hint["fittable"] = false;
+    hint["why"] = !neutral ? "the response applied a white balance the fit does not undo"
+                           : "the response gamma differs from the rig profile's, which the fit "
+                             "uses to decode camera encoding";
+  }
+  return hint;
+}
+
+}  // namespace
 
 nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& scene,
                                const SimResult& result) {
@@ -524,7 +571,6 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
                      {"sha256", sha256File(temporary / "truth.exr")}});
     nlohmann::json effects = nlohmann::json::object();
     for (const auto& [k, v] : result.counters.effectsRun) effects[k] = v;
-    const bool encoded = scene.has(Effect::Response);
     nlohmann::json manifest = {
         {"format", "skinstudio-simulation"},
         {"version", 1},
@@ -540,10 +586,7 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
         {"chart", result.chart},
         {"chart_shot", result.chartShot},
         // What `skinstudio fit` needs to read the shots back.
-        {"fit",
-         {{"white_level", scene.camera.whiteLevel},
-          {"input_encoding", encoded ? "camera" : "linear"},
-          {"gamma", {scene.camera.gamma[0], scene.camera.gamma[1], scene.camera.gamma[2]}}}}};
+        {"fit", fitHint(scene)}};
     writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
     fs::rename(temporary, dir);
     return manifest;

@@ -39,8 +39,10 @@ struct SimResult {
 std::vector<std::pair<std::string, Spectrum>> sceneLights(const Scene& scene,
                                                           const WavelengthGrid& grid);
 
+// The scene's shots of a given subject (the scene's subject spec and chart shot are not used).
 SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& subject,
                    const JobContext& ctx = {});
+// The scene's subject, shots, and its chart shot when it asks for one.
 SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx = {});
 
 }  // namespace skin

@@ -80,8 +80,14 @@ nlohmann::json Scene::toJson() const {
       {"chart_shot", chartShot}};
 }
 
-Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
+Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
+                      const std::filesystem::path& base) {
   Scene s;
+  // Relative file names in a scene file are relative to the scene file's folder.
+  auto resolve = [&](const std::string& name) {
+    const std::filesystem::path p(name);
+    return base.empty() || p.is_absolute() ? name : (base / p).string();
+  };
   auto where = [&](const std::string& key) { return source + ": '" + key + "'"; };
   auto number = [&](const nlohmann::json& obj, const char* key, double lo, double hi,
                     double fallback, const std::string& path) {
@@ -98,10 +104,26 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
     if (!obj.at(key).is_string()) fail(where(path + key), " must be a string");
     return obj.at(key).get<std::string>();
   };
-  auto object = [&](const char* key) {
+  auto object = [&](const char* key, const std::set<std::string>& keys) {
     if (!j.contains(key)) return nlohmann::json::object();
     if (!j.at(key).is_object()) fail(where(key), " must be an object");
+    for (const auto& [k, v] : j.at(key).items())
+      if (!keys.count(k)) fail(where(std::string(key) + "." + k), " is not a ", key, " key");
     return j.at(key);
+  };
+  auto integer = [&](const nlohmann::json& obj, const char* key, long lo, long hi, long fallback,
+                     const std::string& path) {
+    if (!obj.contains(key)) return fallback;
+    const auto& v = obj.at(key);
+    if (!v.is_number_integer()) fail(where(path + key), " must be an integer");
+    const long x = v.get<long>();
+    if (x < lo || x > hi) fail(where(path + key), " = ", x, " is outside ", lo, "..", hi);
+    return x;
+  };
+  auto flag = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
+    if (!obj.contains(key)) return false;
+    if (!obj.at(key).is_boolean()) fail(where(path + key), " must be true or false");
+    return obj.at(key).get<bool>();
   };
   if (!j.is_object()) fail(source, ": a scene is a JSON object");
   static const std::set<std::string> known = {"version",  "subject",    "rig",
@@ -111,9 +133,12 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
     if (!known.count(k)) fail(where(k), " is not a scene key");
   if (j.contains("version") && j.at("version") != 1)
     fail(where("version"), " = ", j.at("version").dump(), ": this build reads version 1");
-  const nlohmann::json subject = object("subject");
+  const nlohmann::json subject =
+      object("subject", {"kind", "size", "skin_type", "seed", "vein", "tattoo"});
   if (subject.contains("kind")) {
     s.subject = parseSubject(text(subject, "kind", "face", "subject."));
+    if (s.subject.kind.rfind("maps:", 0) == 0)
+      s.subject.kind = "maps:" + resolve(s.subject.kind.substr(5));
   }
   if (subject.contains("size")) {
     const auto& size = subject.at("size");
@@ -123,18 +148,24 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
     s.subject.width = size[0].get<int>();
     s.subject.height = size[1].get<int>();
   }
-  s.subject.skinType = static_cast<int>(number(subject, "skin_type", 1, 6, 2, "subject."));
-  s.subject.seed = static_cast<std::uint64_t>(number(subject, "seed", 0, 9e15, 1, "subject."));
-  s.subject.vein = subject.value("vein", false);
-  s.subject.tattoo = subject.value("tattoo", false);
+  s.subject.skinType = static_cast<int>(integer(subject, "skin_type", 1, 6, 2, "subject."));
+  s.subject.seed = static_cast<std::uint64_t>(integer(subject, "seed", 0, 1L << 53, 1, "subject."));
+  s.subject.vein = flag(subject, "vein", "subject.");
+  s.subject.tattoo = flag(subject, "tattoo", "subject.");
   if (j.contains("rig")) {
     if (j.at("rig").is_string())
-      s.rig = RigProfile::load(j.at("rig").get<std::string>());
+      s.rig = RigProfile::load(resolve(j.at("rig").get<std::string>()));
     else
       s.rig = RigProfile::fromJson(j.at("rig"), source + " rig");
   }
   s.lighting = text(j, "lighting", "capture-pair", "");
-  const nlohmann::json cam = object("camera");
+  if (s.lighting.find('=') == std::string::npos && std::filesystem::exists(resolve(s.lighting)) &&
+      !std::filesystem::exists(s.lighting))
+    s.lighting = resolve(s.lighting);  // a spectrum file beside the scene
+  const nlohmann::json cam =
+      object("camera", {"css", "white_level", "full_well_electrons", "read_noise_electrons",
+                        "gamma", "white_balance", "bit_depth", "vignetting", "defocus_sigma_px",
+                        "specular_leak", "ao_strength", "format"});
   s.camera.css = text(cam, "css", "", "camera.");
   s.camera.whiteLevel = number(cam, "white_level", 0.01, 8, 0.8, "camera.");  // > 1: overexposed
   s.camera.fullWellElectrons = number(cam, "full_well_electrons", 10, 1e7, 20000, "camera.");
@@ -152,7 +183,7 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
   };
   triple("gamma", s.camera.gamma);
   triple("white_balance", s.camera.whiteBalance);
-  s.camera.bitDepth = static_cast<int>(number(cam, "bit_depth", 8, 16, 16, "camera."));
+  s.camera.bitDepth = static_cast<int>(integer(cam, "bit_depth", 8, 16, 16, "camera."));
   s.camera.vignetting = number(cam, "vignetting", 0, 10, 0.3, "camera.");
   s.camera.defocusSigmaPx = number(cam, "defocus_sigma_px", 0, 100, 1.5, "camera.");
   s.camera.specularLeak = number(cam, "specular_leak", 0, 1, 0.02, "camera.");
@@ -172,7 +203,7 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
       }
     }
   }
-  const nlohmann::json render = object("render");
+  const nlohmann::json render = object("render", {"method", "lut_bins"});
   s.renderMethod = text(render, "method", "lut", "render.");
   if (s.renderMethod != "lut" && s.renderMethod != "exact")
     fail(where("render.method"), " = '", s.renderMethod, "': expected lut or exact");
@@ -184,12 +215,15 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source) {
         fail(where("render.lut_bins"), " entries must be integers 2..512");
       s.renderLutBins[k] = b[k].get<int>();
     }
+    double entries = 1;
+    for (int bins : s.renderLutBins) entries *= bins;
+    if (entries > 4e6) fail(where("render.lut_bins"), " = ", entries, " entries; at most 4e6");
   }
-  s.noiseSeed = static_cast<std::uint64_t>(number(j, "noise_seed", 0, 9e15, 1, ""));
-  if (j.contains("chart_shot")) {
-    if (!j.at("chart_shot").is_boolean()) fail(where("chart_shot"), " must be true or false");
-    s.chartShot = j.at("chart_shot").get<bool>();
-  }
+  s.noiseSeed = static_cast<std::uint64_t>(integer(j, "noise_seed", 0, 1L << 53, 1, ""));
+  s.chartShot = flag(j, "chart_shot", "");
+  if ((s.has(Effect::ColorChecker) || s.chartShot) && s.subject.kind.rfind("maps:", 0) != 0 &&
+      (s.subject.width < 16 || s.subject.height < 16))
+    fail(where("subject.size"), ": a ColorChecker needs at least 16 x 16 pixels");
   return s;
 }
 
@@ -202,7 +236,7 @@ Scene Scene::load(const std::filesystem::path& path) {
   } catch (const nlohmann::json::exception& e) {
     fail(path.string(), ": not JSON (", e.what(), ")");
   }
-  return fromJson(j, path.string());
+  return fromJson(j, path.string(), path.parent_path());
 }
 
 }  // namespace skin

@@ -62,8 +62,10 @@ struct Scene {
 
   bool has(Effect e) const { return effects.count(e) > 0; }
   nlohmann::json toJson() const;
-  // Throws skin::Error naming `source` and the key at fault.
-  static Scene fromJson(const nlohmann::json& j, const std::string& source = "scene");
+  // Throws skin::Error naming `source` and the key at fault. Relative file names (rig, maps:,
+  // a lighting spectrum) are taken relative to `base` when given.
+  static Scene fromJson(const nlohmann::json& j, const std::string& source = "scene",
+                        const std::filesystem::path& base = {});
   static Scene load(const std::filesystem::path& path);
 };
 

@@ -182,7 +182,9 @@ MapBundle patch(const SubjectSpec& s) {
     for (int x = 0; x < s.width; ++x) {
       const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(s.width) +
                             static_cast<std::size_t>(x);
-      const double u = (x + 0.5) / s.width * 2 - 1, v = (y + 0.5) / s.height * 2 - 1;
+      // u, v in units of 28 mm (half the field) from the centre: square pixels on any aspect.
+      const double u = (x + 0.5 - 0.5 * s.width) * pixelMm / 28.0,
+                   v = (y + 0.5 - 0.5 * s.height) * pixelMm / 28.0;
       const double texture = noise.fractal(u, v, 5, 5);
       double cm = cmBase * (1 + 0.12 * texture);
       double ch = 0.04 * (1 + 0.25 * noise.fractal(u - 7, v, 9, 4));

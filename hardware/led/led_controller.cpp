@@ -335,13 +335,15 @@ Fields LedController::run() {
 }
 
 std::optional<Message> LedController::waitForEvent(const std::string& name, int timeoutMs) {
+  return waitForEvent(std::vector<std::string>{name}, timeoutMs);
+}
+
+std::optional<Message> LedController::waitForEvent(const std::vector<std::string>& names,
+                                                   int timeoutMs) {
   QDeadlineTimer deadline(timeoutMs);
   for (;;) {
-    for (auto it = events_.begin(); it != events_.end(); ++it)
-      if (it->name == name) {
-        Message m = *it;
-        return m;
-      }
+    for (const Message& m : events_)
+      if (std::find(names.begin(), names.end(), m.name) != names.end()) return m;
     std::string line;
     const qint64 remaining = deadline.remainingTime();
     if (remaining <= 0) return std::nullopt;

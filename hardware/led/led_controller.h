@@ -92,6 +92,8 @@ class LedController : public QObject {
   Fields run();  // starts the sequence; its events follow
   // Waits for the event `name` (reading and queueing others); nullopt on timeout.
   std::optional<Message> waitForEvent(const std::string& name, int timeoutMs);
+  // The first of several events (e.g. DONE or ABORTED) to arrive.
+  std::optional<Message> waitForEvent(const std::vector<std::string>& names, int timeoutMs);
   std::vector<Message> takeEvents();  // the events received so far, oldest first
   // A PING every `intervalMs` from a timer in this object's thread (0 stops): keeps the
   // controller's watchdog from switching the lights off while the host is alive.
