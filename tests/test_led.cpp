@@ -421,6 +421,7 @@ class TestLed : public QObject {
     c.defineSequence({"1:settle=5:fire=1FF:hold=120"});
     QVERIFY(c.run().count("end"));
     QVERIFY(c.waitForEvent("DONE", 3000).has_value());
+    QVERIFY(!c.waitForEvent("DONE", 100).has_value());  // consumed: a second wait waits anew
     int xsync = 0, shots = 0;
     for (const Message& m : c.takeEvents()) {
       xsync += m.name == "XSYNC";
@@ -428,6 +429,12 @@ class TestLed : public QObject {
     }
     QCOMPARE(shots, 1);
     QCOMPARE(xsync, kCameraOutputs);
+    LedController::Options bad;
+    bad.retries = 99;
+    QVERIFY(errorOf([&] { LedController x(bad); }).contains("99 retries"));
+    bad.retries = 3;
+    bad.timeoutMs = 0;
+    QVERIFY(errorOf([&] { c.setOptions(bad); }).contains("timeout 0 ms"));
   }
 
   void cliDrivesTheEmulator() {

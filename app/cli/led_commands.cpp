@@ -16,8 +16,9 @@
 namespace skin::cli {
 namespace {
 
-const Option kPort{"port", "PATH|NAME|serial:SN",
-                   "the controller's serial port (a pseudo-terminal by path)", ""};
+const Option kPort{"port", "PATH|NAME|serial:SN|usb[:VID:PID]",
+                   "the controller: a serial port (a pseudo-terminal by path) or USB vendor class",
+                   ""};
 const Option kTimeout{"timeout", "MS", "reply timeout per attempt", "500"};
 const Option kBlue{"blue", "W", "blue LED weight added for d65m-blue, before scaling", "1"};
 
@@ -140,13 +141,25 @@ nlohmann::json runSequence(const Args& a) {
     steps.push_back(step);
   }
   if (steps.empty()) throw UsageError("--steps: no steps given");
+  const double wait = a.number("wait");
+  if (!(wait > 0 && wait <= 3600)) throw UsageError("--wait: 0..3600 s");
   auto c = connect(a);
   const nlohmann::json weights = definePresets(*c, a);
   c->defineSequence(steps);
   c->takeEvents();
   const led::Fields run = c->run();
-  const double wait = a.number("wait");
-  if (!(wait > 0 && wait <= 3600)) throw UsageError("--wait: 0..3600 s");
+  // From here on a failure must not leave the sequence running unattended.
+  struct AbortUnlessDone {
+    led::LedController& controller;
+    bool done = false;
+    ~AbortUnlessDone() {
+      if (done) return;
+      try {
+        controller.request("ABORT");
+      } catch (const Error&) {
+      }
+    }
+  } guard{*c};
   const auto done =
       c->waitForEvent(std::vector<std::string>{"DONE", "ABORTED"}, static_cast<int>(wait * 1000));
   nlohmann::json events = nlohmann::json::array();
@@ -160,6 +173,7 @@ nlohmann::json runSequence(const Args& a) {
   if (done->name == "ABORTED")
     fail("LED controller on ", c->port(), ": the sequence was aborted (",
          done->fields.count("reason") ? done->fields.at("reason") : "no reason given", ")");
+  guard.done = true;
   return {{"steps", steps}, {"weights", weights}, {"events", events}};
 }
 

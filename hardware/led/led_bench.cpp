@@ -29,6 +29,14 @@ std::vector<bench::Result> timeouts(const bench::Options& opt) {
       std::atomic<bool> stop{false};
       PtyEmulator emulator({}, faults);
       std::thread server([&] { emulator.serve(stop); });
+      struct Join {  // the server stops and joins on every way out, exceptions included
+        std::atomic<bool>& stop;
+        std::thread& thread;
+        ~Join() {
+          stop = true;
+          if (thread.joinable()) thread.join();
+        }
+      } join{stop, server};
       LedController::Options o;
       o.timeoutMs = timeoutMs;
       o.retries = 3;
@@ -52,8 +60,6 @@ std::vector<bench::Result> timeouts(const bench::Options& opt) {
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
       const int attempts = c.attempts() - attemptsBefore;
-      stop = true;
-      server.join();
       std::sort(latency.begin(), latency.end());
       double mean = 0;
       for (double l : latency) mean += l;

@@ -1,6 +1,7 @@
 #include "hardware/led/led_controller.h"
 
 #include <algorithm>
+#include <charconv>
 
 #include <QDeadlineTimer>
 #include <QMetaObject>
@@ -74,8 +75,26 @@ std::string pairs(const Map& values, Format format) {
 
 LedController::LedController(QObject* parent) : LedController(Options{}, parent) {}
 
-LedController::LedController(Options options, QObject* parent)
-    : QObject(parent), options_(options) {}
+LedController::LedController(Options options, QObject* parent) : QObject(parent) {
+  setOptions(options);
+}
+
+void LedController::setOptions(const Options& options) {
+  if (options.timeoutMs < 1 || options.timeoutMs > 600000)
+    fail("LED controller: timeout ", options.timeoutMs, " ms is outside 1..600000");
+  if (options.retries < 0 || options.retries > 20)
+    fail("LED controller: ", options.retries, " retries is outside 0..20");
+  if (options.backoffMs < 0 || options.backoffMs > 10000)
+    fail("LED controller: backoff ", options.backoffMs, " ms is outside 0..10000");
+  options_ = options;
+}
+
+void LedController::backoff(int attempt) const {
+  // Doubling, capped at 5 s.
+  const std::int64_t ms =
+      std::min<std::int64_t>(5000, std::int64_t{options_.backoffMs} << std::min(attempt, 16));
+  QThread::msleep(static_cast<unsigned long>(ms));
+}
 
 LedController::~LedController() = default;
 
@@ -90,7 +109,14 @@ void LedController::openPort() {
 
 void LedController::open(const std::string& port) {
   close();
-  port_ = port.rfind("usb", 0) == 0 ? port : resolvePort(port);
+  // A new device: nothing configured on the last one carries over.
+  presets_.clear();
+  gains_.clear();
+  watchdogMs_ = 0;
+  events_.clear();
+  hello_.clear();
+  buffer_.clear();
+  port_ = port;  // serial:SN is looked up again on every (re)open
   transport_ = makeTransport(port_, [this](bool arrived) {
     // From the USB event thread: queued into this object's thread.
     QMetaObject::invokeMethod(
@@ -112,6 +138,7 @@ void LedController::open(const std::string& port) {
          kProtocolVersion);
   }
   hello_ = hello.fields;
+  if (heartbeatMs_ > 0) startHeartbeat(heartbeatMs_);
   emit connectionChanged(true);
 }
 
@@ -127,13 +154,15 @@ void LedController::reconnect(const std::string& why) {
   emit connectionChanged(false);
   std::string last = why;
   for (int attempt = 0; attempt <= options_.retries; ++attempt) {
-    QThread::msleep(static_cast<unsigned long>(options_.backoffMs << attempt));
+    backoff(attempt);
     try {
       openPort();
       ++reconnects_;
       resync();
       emit connectionChanged(true);
       return;
+    } catch (const ProtocolError&) {
+      throw;  // the device is there and said no: not a lost device
     } catch (const Error& e) {
       last = e.what();
       transport_->close();
@@ -196,6 +225,7 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
   // A late reply to an earlier attempt of this same request answers it as well as a reply to the
   // latest one does (only idempotent requests are resent).
   std::vector<std::uint32_t> ids;
+  int reconnectsHere = 0;
   for (int attempt = 0; attempt < attempts; ++attempt) {
     if (!isOpen()) {
       if (resyncing_) throw TransportLost("port closed");
@@ -213,7 +243,11 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
       lost = true;
       lostWhy = e.what();
     } catch (const Error&) {
-      // a write timeout: this attempt waits for nothing and is retried
+      // A write timeout: end any partial line so the resend is not glued to it.
+      try {
+        transport_->write("\n", options_.timeoutMs);
+      } catch (const Error&) {
+      }
     }
     QDeadlineTimer deadline(options_.timeoutMs);
     while (!lost) {
@@ -251,10 +285,10 @@ Message LedController::request(const std::string& commandLine, bool idempotent) 
         fail("LED controller on ", port_, " was lost during '", commandLine, "': ", lostWhy);
       }
       reconnect(lostWhy);
+      if (++reconnectsHere <= options_.retries) --attempt;  // resend on the restored device
       continue;
     }
-    if (attempt + 1 < attempts)
-      QThread::msleep(static_cast<unsigned long>(options_.backoffMs << attempt));
+    if (attempt + 1 < attempts) backoff(attempt);
   }
   fail("LED controller on ", port_, ": no reply to '", commandLine, "' within ", options_.timeoutMs,
        " ms (", attempts, attempts == 1 ? " attempt)" : " attempts)");
@@ -277,8 +311,15 @@ LedState LedController::status() {
     }
   }
   s.supplyV = fieldNumber(m.fields, "vin");
-  s.faults = static_cast<unsigned>(
-      std::stoul(m.fields.count("fault") ? m.fields.at("fault") : "0", nullptr, 16));
+  {
+    std::string fault = m.fields.count("fault") ? m.fields.at("fault") : "0x0";
+    if (fault.rfind("0x", 0) == 0) fault = fault.substr(2);
+    unsigned v = 0;
+    const auto [end, ec] = std::from_chars(fault.data(), fault.data() + fault.size(), v, 16);
+    if (ec != std::errc() || end != fault.data() + fault.size())
+      fail("LED controller: STATUS fault flags '", fault, "' are not hexadecimal");
+    s.faults = v;
+  }
   s.running = fieldNumber(m.fields, "running") != 0;
   s.blueDose = fieldNumber(m.fields, "blue_dose");
   s.blueLimit = fieldNumber(m.fields, "blue_limit");
@@ -342,8 +383,12 @@ std::optional<Message> LedController::waitForEvent(const std::vector<std::string
                                                    int timeoutMs) {
   QDeadlineTimer deadline(timeoutMs);
   for (;;) {
-    for (const Message& m : events_)
-      if (std::find(names.begin(), names.end(), m.name) != names.end()) return m;
+    for (auto it = events_.begin(); it != events_.end(); ++it)
+      if (std::find(names.begin(), names.end(), it->name) != names.end()) {
+        Message m = *it;
+        events_.erase(it);  // a second wait waits for the next one
+        return m;
+      }
     std::string line;
     const qint64 remaining = deadline.remainingTime();
     if (remaining <= 0) return std::nullopt;
@@ -367,13 +412,14 @@ std::vector<Message> LedController::takeEvents() {
 }
 
 void LedController::startHeartbeat(int intervalMs) {
+  heartbeatMs_ = std::max(0, intervalMs);
   if (intervalMs <= 0) {
     if (heartbeat_) heartbeat_->stop();
     return;
   }
   if (!heartbeat_) {
-    heartbeat_ = std::make_unique<QTimer>();
-    QObject::connect(heartbeat_.get(), &QTimer::timeout, this, [this] {
+    heartbeat_ = new QTimer(this);  // a child: it follows this object's thread
+    QObject::connect(heartbeat_, &QTimer::timeout, this, [this] {
       try {
         request("PING");
       } catch (const Error&) {

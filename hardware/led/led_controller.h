@@ -70,7 +70,7 @@ class LedController : public QObject {
   void open(const std::string& port);
   void close();
   bool isOpen() const;
-  void setOptions(const Options& options) { options_ = options; }
+  void setOptions(const Options& options);  // throws for values out of range
   const std::string& port() const { return port_; }
   const Fields& identity() const { return hello_; }  // HELLO's fields
 
@@ -114,12 +114,14 @@ class LedController : public QObject {
   void resync();
   // Reads until a complete line or the deadline; false on timeout. Throws on a lost port.
   bool readLine(std::string& line, int timeoutMs);
+  void backoff(int attempt) const;
   void dispatch(const Message& event);
 
   Options options_;
   std::string port_;
   std::unique_ptr<Transport> transport_;
-  std::unique_ptr<QTimer> heartbeat_;
+  QTimer* heartbeat_ = nullptr;  // a child of this object
+  int heartbeatMs_ = 0;
   std::string buffer_;
   std::deque<Message> events_;
   Fields hello_;

@@ -86,14 +86,21 @@ void PtyEmulator::openPty() {
   cfmakeraw(&tio);
   tcsetattr(slave_, TCSANOW, &tio);
   fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
+  fcntl(master_, F_SETFD, FD_CLOEXEC);  // not inherited by processes the emulator starts
+  fcntl(slave_, F_SETFD, FD_CLOEXEC);
   slavePath_ = name;
   if (!link_.empty()) {
     // Replace the link atomically: a host reopening it never sees it missing or half-made.
     const std::filesystem::path temporary = link_.string() + ".new";
     std::error_code ec;
     std::filesystem::remove(temporary, ec);
-    std::filesystem::create_symlink(slavePath_, temporary);
-    std::filesystem::rename(temporary, link_);
+    try {
+      std::filesystem::create_symlink(slavePath_, temporary);
+      std::filesystem::rename(temporary, link_);
+    } catch (const std::filesystem::filesystem_error& e) {
+      closePty();
+      fail("led emulate: cannot make the link ", link_.string(), ": ", e.code().message());
+    }
   }
 }
 
@@ -179,7 +186,19 @@ void PtyEmulator::serve(const std::atomic<bool>& stop,
     while (!outbox.empty() && outbox.front().first <= now()) {
       const std::string& line = outbox.front().second;
       // A host that is not reading must not stall the emulator: drop what the pty cannot take.
-      [[maybe_unused]] const ssize_t written = ::write(master_, line.data(), line.size());
+      // Whole lines only: a host that stops reading loses lines, never half of one.
+      std::size_t sent = 0;
+      for (int tries = 0; sent < line.size() && tries < 100; ++tries) {
+        const ssize_t w = ::write(master_, line.data() + sent, line.size() - sent);
+        if (w > 0) {
+          sent += static_cast<std::size_t>(w);
+        } else if (errno == EAGAIN) {
+          pollfd out{master_, POLLOUT, 0};
+          ::poll(&out, 1, 1);
+        } else {
+          break;
+        }
+      }
       outbox.pop_front();
     }
     if (faults_.disconnectAfter > 0 && requests >= faults_.disconnectAfter) {

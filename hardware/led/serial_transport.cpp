@@ -4,6 +4,8 @@
 
 #include <QSerialPort>
 
+#include "hardware/led/led_controller.h"
+
 namespace skin::led {
 
 SerialTransport::SerialTransport(std::string path) : path_(std::move(path)) {}
@@ -11,7 +13,8 @@ SerialTransport::~SerialTransport() = default;
 
 void SerialTransport::open() {
   port_ = std::make_unique<QSerialPort>();
-  port_->setPortName(QString::fromStdString(path_));
+  // serial:SN is looked up on every open: a replugged device may come back as another ttyACM.
+  port_->setPortName(QString::fromStdString(resolvePort(path_)));
   port_->setBaudRate(QSerialPort::Baud115200);  // ignored by USB CDC, needed by UARTs
   if (!port_->open(QIODevice::ReadWrite)) {
     const std::string why = port_->errorString().toStdString();
@@ -45,6 +48,7 @@ void SerialTransport::write(const std::string& bytes, int timeoutMs) {
       !port_->waitForBytesWritten(timeoutMs)) {
     if (port_->error() == QSerialPort::ResourceError || hungUp())
       throw TransportLost(port_->errorString().toStdString());
+    port_->clear(QSerialPort::Output);  // never send this request later, after giving up on it
     fail("LED controller on ", path_, ": write timed out");
   }
 }

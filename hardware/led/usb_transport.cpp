@@ -111,7 +111,8 @@ std::string UsbTransport::read(int timeoutMs) {
   int got = 0;
   const int r = libusb_bulk_transfer(handle_, kBulkIn, buffer, sizeof buffer, &got,
                                      static_cast<unsigned>(std::max(1, timeoutMs)));
-  if (r == LIBUSB_ERROR_TIMEOUT) return {};
+  if (r == LIBUSB_ERROR_TIMEOUT)  // what arrived before the timeout still counts
+    return std::string(reinterpret_cast<const char*>(buffer), static_cast<std::size_t>(got));
   if (lostDevice(r) || left_) throw TransportLost(concat(name(), ": ", libusb_error_name(r)));
   if (r != 0) fail("LED controller on ", name(), ": bulk IN failed: ", libusb_error_name(r));
   return std::string(reinterpret_cast<const char*>(buffer), static_cast<std::size_t>(got));
