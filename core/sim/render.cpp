@@ -43,30 +43,41 @@ std::vector<Weights> lightWeights(const Scene& scene, const WavelengthGrid& g,
   return out;
 }
 
+// The subject's maps, looked up once rather than per pixel.
+struct SubjectMaps {
+  const std::vector<float>&cm, &betam, &ch, &che, &mask;
+  const std::vector<float>* vein;  // null when absent
+  const std::vector<float>* tattoo;
+  explicit SubjectMaps(const MapBundle& m)
+      : cm(m.channel("Cm")),
+        betam(m.channel("betam")),
+        ch(m.channel("Ch")),
+        che(m.channel("Che")),
+        mask(m.channel("mask")),
+        vein(optional(m, "vein")),
+        tattoo(optional(m, "tattoo")) {}
+  SkinParameters at(std::size_t p) const { return {cm[p], betam[p], ch[p], che[p]}; }
+  double veinAt(std::size_t p) const { return vein ? (*vein)[p] : 0.0; }
+  double tattooAt(std::size_t p) const { return tattoo ? (*tattoo)[p] : 0.0; }
+  bool foreign(std::size_t p) const { return veinAt(p) > 0 || tattooAt(p) > 0; }
+
+ private:
+  static const std::vector<float>* optional(const MapBundle& m, const char* name) {
+    const auto it = m.channels.find(name);
+    return it == m.channels.end() ? nullptr : &it->second;
+  }
+};
+
 // Regions the model cannot represent (patch subjects): a phenomenological vein that absorbs long
 // wavelengths more than short ones, and carbon ink that is nearly flat.
-void applyForeign(const MapBundle& m, std::size_t p, const WavelengthGrid& g,
+void applyForeign(const SubjectMaps& m, std::size_t p, const WavelengthGrid& g,
                   std::vector<double>& r) {
-  const auto vein = m.channels.find("vein"), tattoo = m.channels.find("tattoo");
-  const double v = vein == m.channels.end() ? 0 : vein->second[p];
-  const double t = tattoo == m.channels.end() ? 0 : tattoo->second[p];
+  const double v = m.veinAt(p), t = m.tattooAt(p);
   if (v <= 0 && t <= 0) return;
   for (std::size_t i = 0; i < g.size(); ++i) {
     const double x = (g.at(i) - g.start) / (g.end - g.start);
     r[i] *= (1 - 0.5 * v * x) * (1 - 0.85 * t);
   }
-}
-
-bool hasForeign(const MapBundle& m, std::size_t p) {
-  for (const char* name : {"vein", "tattoo"}) {
-    const auto it = m.channels.find(name);
-    if (it != m.channels.end() && it->second[p] > 0) return true;
-  }
-  return false;
-}
-
-SkinParameters paramsAt(const MapBundle& m, std::size_t p) {
-  return {m.channel("Cm")[p], m.channel("betam")[p], m.channel("Ch")[p], m.channel("Che")[p]};
 }
 
 Image blankImage(int w, int h) {
@@ -182,7 +193,8 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
   out.truth = subject;
   for (const auto& [name, light] : lights)
     out.shots.push_back({name, blankImage(subject.width, subject.height), 0});
-  const auto& mask = subject.channel("mask");
+  const SubjectMaps maps(subject);
+  const auto& mask = maps.mask;
   if ((scene.has(Effect::ColorChecker) || scene.chartShot) &&
       (subject.width < 16 || subject.height < 16))
     fail("a ColorChecker needs at least 16 x 16 pixels; the subject is ", subject.width, "x",
@@ -220,8 +232,8 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         std::size_t local = 0;
         for (std::size_t p = b; p < e; ++p) {
           if (mask[p] < 0.5f) continue;
-          const SkinParameters sp = model.checkParameters(paramsAt(subject, p), RangePolicy::Clamp);
-          if (renderLut && !hasForeign(subject, p)) {
+          const SkinParameters sp = model.checkParameters(maps.at(p), RangePolicy::Clamp);
+          if (renderLut && !maps.foreign(p)) {
             const std::vector<double> v = renderLut->interpolate(sp);
             for (std::size_t l = 0; l < nl; ++l)
               for (int c = 0; c < 3; ++c)
@@ -230,7 +242,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
             continue;
           }
           fast.reflectance(sp, r);
-          applyForeign(subject, p, g, r);
+          applyForeign(maps, p, g, r);
           ++local;
           const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
           for (std::size_t l = 0; l < nl; ++l) {
@@ -268,7 +280,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         // the diffusion length), blended per pixel by its Ch: spatially varying, two filters.
         std::vector<double> chs;
         for (std::size_t p = 0; p < n; ++p)
-          if (mask[p] >= 0.5f) chs.push_back(subject.channel("Ch")[p]);
+          if (mask[p] >= 0.5f) chs.push_back(maps.ch[p]);
         if (chs.empty()) {
           applied = false;
           break;
@@ -276,7 +288,7 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         std::sort(chs.begin(), chs.end());
         std::vector<double> cms;
         for (std::size_t p = 0; p < n; ++p)
-          if (mask[p] >= 0.5f) cms.push_back(subject.channel("Cm")[p]);
+          if (mask[p] >= 0.5f) cms.push_back(maps.cm[p]);
         std::nth_element(cms.begin(), cms.begin() + static_cast<std::ptrdiff_t>(cms.size() / 2),
                          cms.end());
         const double chLow = chs[chs.size() / 10], chHigh = chs[chs.size() * 9 / 10];
@@ -310,11 +322,9 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
                 const std::size_t p =
                     static_cast<std::size_t>(y) * static_cast<std::size_t>(img.width) +
                     static_cast<std::size_t>(x);
-                const double t =
-                    chHigh > chLow
-                        ? std::clamp((subject.channel("Ch")[p] - chLow) / (chHigh - chLow), 0.0,
-                                     1.0)
-                        : 0.0;
+                const double t = chHigh > chLow
+                                     ? std::clamp((maps.ch[p] - chLow) / (chHigh - chLow), 0.0, 1.0)
+                                     : 0.0;
                 img.at(p, c) = mask[p] < 0.5f ? 0.0f
                                               : static_cast<float>((1 - t) * low.at<float>(y, x) +
                                                                    t * high.at<float>(y, x));

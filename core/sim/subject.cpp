@@ -4,6 +4,8 @@
 #include <cmath>
 #include <random>
 
+#include "core/skin/model_config.h"
+#include "core/skin/skin_model.h"
 #include "core/util/error.h"
 
 namespace skin {
@@ -86,6 +88,18 @@ void addNormals(MapBundle& m, double pixelMm) {
     }
 }
 
+// One skin pixel, its parameters clamped to the model's default ranges.
+void storeSkin(MapBundle& m, std::size_t p, const SkinParameters& v, double height) {
+  static const SkinModelConfig config;
+  m.channel("Cm")[p] = static_cast<float>(std::clamp(v.cm, config.cm.min, config.cm.max));
+  m.channel("betam")[p] =
+      static_cast<float>(std::clamp(v.betam, config.betam.min, config.betam.max));
+  m.channel("Ch")[p] = static_cast<float>(std::clamp(v.ch, config.ch.min, config.ch.max));
+  m.channel("Che")[p] = static_cast<float>(std::clamp(v.che, config.che.min, config.che.max));
+  m.channel("mask")[p] = 1;
+  m.channel("height")[p] = static_cast<float>(height);
+}
+
 void finish(MapBundle& m) {
   for (std::size_t p = 0; p < m.pixelCount(); ++p)
     m.channel("Che_total")[p] = m.channel("Che")[p] * m.channel("Ch")[p];
@@ -152,12 +166,7 @@ MapBundle face(const SubjectSpec& s) {
         cm *= 1 + po.strength * g;
         height -= 0.05 * g;
       }
-      m.channel("Cm")[p] = static_cast<float>(std::clamp(cm, 0.002, 0.5));
-      m.channel("betam")[p] = static_cast<float>(std::clamp(betam, 0.0, 1.0));
-      m.channel("Ch")[p] = static_cast<float>(std::clamp(ch, 0.003, 0.32));
-      m.channel("Che")[p] = static_cast<float>(std::clamp(che, 0.0, 0.6));
-      m.channel("mask")[p] = 1;
-      m.channel("height")[p] = static_cast<float>(height);
+      storeSkin(m, p, {cm, betam, ch, che}, height);
     }
   addNormals(m, pixelMm);
   finish(m);
@@ -199,12 +208,7 @@ MapBundle patch(const SubjectSpec& s) {
         cm *= 1 + (sp.strength - 1) * gaussian(u - sp.x, v - sp.y, sp.radius);
       // Skin micro-relief: fine furrows (mm).
       const double relief = 0.04 * noise.fractal(u, v, 40, 3);
-      m.channel("Cm")[p] = static_cast<float>(std::clamp(cm, 0.002, 0.5));
-      m.channel("betam")[p] = static_cast<float>(std::clamp(betam, 0.0, 1.0));
-      m.channel("Ch")[p] = static_cast<float>(std::clamp(ch, 0.003, 0.32));
-      m.channel("Che")[p] = static_cast<float>(std::clamp(che, 0.0, 0.6));
-      m.channel("mask")[p] = 1;
-      m.channel("height")[p] = static_cast<float>(relief);
+      storeSkin(m, p, {cm, betam, ch, che}, relief);
       if (s.vein) {  // a sinuous vein across the patch, 1.5 mm wide
         const double centre = 0.25 * std::sin(3.0 * u) - 0.3;
         m.channel("vein")[p] =
