@@ -260,7 +260,7 @@ class TestSim : public QObject {
     for (int c = 0; c < 3; ++c)
       CHECKED(near(encoded.shots[0].image.at(0, c),
                    std::pow(resp.camera.whiteBalance[c] * brightClean.shots[0].image.at(0, c),
-                            1.0 / resp.camera.gamma[c]),
+                            resp.camera.gamma[c]),
                    1e-6, "gamma"));
 
     Scene q = sceneWith({Effect::Quantisation});

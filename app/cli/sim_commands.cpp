@@ -2,6 +2,7 @@
 // "Scene file", docs/simulator.md).
 #include <cmath>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include "app/cli/command.h"
@@ -51,15 +52,91 @@ nlohmann::json runScene(const Args& a) {
   return run(Scene::load(a.positional().at(0)), a.value("output"));
 }
 
+std::set<Effect> effectsOf(const Args& a) {
+  std::set<Effect> out;
+  const std::string effects = a.value("effects");
+  std::size_t start = 0;
+  while (start < effects.size()) {
+    const std::size_t comma = std::min(effects.find(',', start), effects.size());
+    const std::string name = effects.substr(start, comma - start);
+    try {
+      if (!name.empty() && name != "none") out.insert(parseEffect(name));
+    } catch (const Error& e) {
+      throw UsageError(std::string("--effects: ") + e.what());
+    }
+    start = comma + 1;
+  }
+  return out;
+}
+
+double wholeNumber(double v, double lo, double hi, const char* what) {
+  if (!(v >= lo && v <= hi) || v != std::floor(v))
+    throw UsageError(std::string(what) + ": expected a whole number in " + formatNumber(lo) + ".." +
+                     formatNumber(hi));
+  return v;
+}
+
+nlohmann::json runChartSeries(const Args& a) {
+  ChartSeriesSpec spec;
+  if (auto rig = a.get("rig")) spec.scene.rig = RigProfile::load(*rig);
+  const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
+  spec.width = static_cast<int>(wholeNumber(size[0], 16, 16384, "--size"));
+  spec.height = static_cast<int>(wholeNumber(size[1], 16, 16384, "--size"));
+  spec.scene.noiseSeed =
+      static_cast<std::uint64_t>(wholeNumber(a.number("seed"), 0, 9e15, "--seed"));
+  spec.scene.effects = effectsOf(a);
+  spec.scene.camera.format = a.value("format");
+  spec.scene.camera.whiteLevel = a.number("white-level");
+  spec.scene.camera.exposureLight = a.value("exposure-light");
+  const auto g = parseNumberList(a.value("gamma"), ',', 3, "--gamma");
+  spec.scene.camera.gamma = Vec3(g[0], g[1], g[2]);
+  spec.leds.clear();
+  const std::string leds = a.value("leds");
+  for (std::size_t start = 0; start <= leds.size();) {
+    const std::size_t comma = std::min(leds.find(',', start), leds.size());
+    if (comma > start) spec.leds.push_back(leds.substr(start, comma - start));
+    start = comma + 1;
+  }
+  spec.intensities.clear();
+  const std::string levels = a.value("intensities");
+  for (std::size_t start = 0; start <= levels.size();) {
+    const std::size_t comma = std::min(levels.find(',', start), levels.size());
+    if (comma > start)
+      spec.intensities.push_back(
+          parseNumber(std::string_view(levels).substr(start, comma - start), "--intensities"));
+    start = comma + 1;
+  }
+  if (auto alpha = a.get("alpha")) spec.alpha = parseLedWeights(*alpha);
+  // One validator for the scene part.
+  spec.scene = Scene::fromJson(spec.scene.toJson(), "chart-series options");
+  const std::filesystem::path dir = a.value("output");
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec))
+    fail(dir.string(), ": already exists; chart series are written to a new folder");
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  ctx.stage = "rendering chart shots";
+  nlohmann::json m = writeChartSeries(dir, spec, SkinModel(), ctx);
+  m["output"] = dir.string();
+  return m;
+}
+
+std::string chartSeriesText(const nlohmann::json& r) {
+  std::ostringstream o;
+  o << r["output"].get<std::string>() << ": " << r["shots"].size() << " chart shots";
+  std::size_t clipped = 0;
+  for (const auto& s : r["shots"]) clipped += s["clipped_pixels"].get<std::size_t>();
+  if (clipped) o << " (" << clipped << " clipped pixels)";
+  o << "\ncalibrate with: skinstudio calibrate response --shots " << r["output"].get<std::string>()
+    << " -o rig.json\n";
+  return o.str();
+}
+
 nlohmann::json runCapturePair(const Args& a) {
   Scene scene;
   scene.subject = parseSubject(a.value("subject"));
-  auto whole = [](double v, double lo, double hi, const char* what) {
-    if (!(v >= lo && v <= hi) || v != std::floor(v))
-      throw UsageError(std::string(what) + ": expected a whole number in " + formatNumber(lo) +
-                       ".." + formatNumber(hi));
-    return v;
-  };
+  const auto whole = wholeNumber;
   const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
   scene.subject.width = static_cast<int>(whole(size[0], 8, 16384, "--size"));
   scene.subject.height = static_cast<int>(whole(size[1], 8, 16384, "--size"));
@@ -74,18 +151,7 @@ nlohmann::json runCapturePair(const Args& a) {
   scene.renderMethod = a.value("method");
   if (scene.renderMethod != "lut" && scene.renderMethod != "exact")
     throw UsageError("--method: expected lut or exact");
-  const std::string effects = a.value("effects");
-  std::size_t start = 0;
-  while (start < effects.size()) {
-    const std::size_t comma = std::min(effects.find(',', start), effects.size());
-    const std::string name = effects.substr(start, comma - start);
-    try {
-      if (!name.empty() && name != "none") scene.effects.insert(parseEffect(name));
-    } catch (const Error& e) {
-      throw UsageError(std::string("--effects: ") + e.what());
-    }
-    start = comma + 1;
-  }
+  scene.effects = effectsOf(a);
   const Scene checked = Scene::fromJson(scene.toJson(), "capture-pair options");  // one validator
   return run(checked, a.value("output"));
 }
@@ -126,6 +192,32 @@ std::vector<Command> simCommands() {
        0,
        runCapturePair,
        summaryText});
+  out.push_back(
+      {{"simulate", "chart-series"},
+       "a ColorChecker under each LED at several drive levels, for calibrate response",
+       "",
+       "Renders the chart filling the frame under each LED alone at each drive level at one "
+       "exposure (--exposure-light), through the listed sensor effects (defocus, vignetting, "
+       "noise, clipping, response, quantisation), and writes the shots and manifest.json "
+       "(with the true gamma and LED intensities) into a new folder.",
+       {{"leds", "LIST", "LEDs", "W27,W40,W57,Red,Green,Blue"},
+        {"intensities", "LIST", "drive levels in (0, 1]", "1,0.5,0.25"},
+        {"alpha", "LED=A,...", "true relative LED intensities (default 1 each)", ""},
+        {"gamma", "R,G,B", "the camera response DG = linear^gamma (with the response effect)",
+         "1,1,1"},
+        {"white-level", "V", "the exposure light's white green, as a fraction of full scale",
+         "0.8"},
+        {"exposure-light", "LIGHT", "the light that sets the exposure", "W57=1"},
+        {"effects", "LIST", "sensor effects", "none"},
+        {"size", "WxH", "image size in pixels", "480x320"},
+        {"seed", "N", "noise seed", "1"},
+        {"format", "exr|tiff|png|jpg", "image files", "exr"},
+        kRig,
+        kOut},
+       0,
+       0,
+       runChartSeries,
+       chartSeriesText});
   return out;
 }
 

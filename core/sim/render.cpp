@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <random>
+#include <set>
 
 #include "core/color/camera.h"
 #include "core/color/colorimetry.h"
@@ -28,8 +29,13 @@ std::vector<Weights> lightWeights(const Scene& scene, const WavelengthGrid& g,
                                   const std::vector<std::pair<std::string, Spectrum>>& lights) {
   const CameraModel camera =
       CameraModel::load(scene.camera.css.empty() ? scene.rig.camera : scene.camera.css, g);
+  const std::string& ref = scene.camera.exposureLight;
+  const Spectrum exposure = ref.empty() ? lights[0].second
+                            : ref.find('=') != std::string::npos
+                                ? scene.rig.mixSpectrum(parseLedWeights(ref), g)
+                                : loadIlluminant(ref, g);
   double green = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) green += camera.css[1][i] * lights[0].second.values[i];
+  for (std::size_t i = 0; i < g.size(); ++i) green += camera.css[1][i] * exposure.values[i];
   if (!(green > 0)) fail("the scene's light gives the camera no green signal");
   std::vector<Weights> out;
   for (const auto& [name, light] : lights) {
@@ -501,12 +507,14 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
         break;
       }
       case Effect::Response: {
+        // DG = (wb · linear)^γ, the paper's camera model (Appendix A, Eq. 5) and the rig
+        // profile's convention, so the same γ encodes here and decodes in the fit.
         for (auto& shot : out.shots)
           for (std::size_t p = 0; p < n; ++p)
             for (int c = 0; c < 3; ++c) {
               float& v = shot.image.at(p, c);
-              v = static_cast<float>(std::pow(std::max(0.0, scene.camera.whiteBalance[c] * v),
-                                              1.0 / scene.camera.gamma[c]));
+              v = static_cast<float>(
+                  std::pow(std::max(0.0, scene.camera.whiteBalance[c] * v), scene.camera.gamma[c]));
             }
         break;
       }
@@ -549,23 +557,23 @@ nlohmann::json fitHint(const Scene& scene) {
 
 }  // namespace
 
+std::string shotExtension(const SceneCamera& camera) {
+  return camera.format == "tiff" ? "tif" : camera.format;
+}
+
+PixelFormat shotPixelFormat(const SceneCamera& camera) {
+  return camera.format == "exr"                           ? PixelFormat::Float32
+         : camera.format == "jpg"                         ? PixelFormat::UInt8
+         : camera.format == "png" && camera.bitDepth <= 8 ? PixelFormat::UInt8
+                                                          : PixelFormat::UInt16;
+}
+
 nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& scene,
                                const SimResult& result) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::exists(dir, ec))
-    fail(dir.string(), ": already exists; simulations are written to a new folder");
-  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) fail(parent.string(), ": no such folder");
-  const fs::path temporary = temporarySiblingPath(dir);
-  fs::create_directory(temporary);
-  try {
-    const std::string ext = scene.camera.format == "tiff" ? "tif" : scene.camera.format;
-    const PixelFormat format = scene.camera.format == "exr"   ? PixelFormat::Float32
-                               : scene.camera.format == "jpg" ? PixelFormat::UInt8
-                               : scene.camera.format == "png" && scene.camera.bitDepth <= 8
-                                   ? PixelFormat::UInt8
-                                   : PixelFormat::UInt16;
+  nlohmann::json manifest;
+  createFolderAtomic(dir, "simulations", [&](const std::filesystem::path& temporary) {
+    const std::string ext = shotExtension(scene.camera);
+    const PixelFormat format = shotPixelFormat(scene.camera);
     nlohmann::json files = nlohmann::json::array();
     for (const SimShot& shot : result.shots) {
       const std::string name = shot.name + "." + ext;
@@ -581,29 +589,87 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
                      {"sha256", sha256File(temporary / "truth.exr")}});
     nlohmann::json effects = nlohmann::json::object();
     for (const auto& [k, v] : result.counters.effectsRun) effects[k] = v;
-    nlohmann::json manifest = {
-        {"format", "skinstudio-simulation"},
-        {"version", 1},
-        {"software_version", SKIN_VERSION},
-        {"files", files},
-        {"scene", scene.toJson()},
-        {"rig_sha256", scene.rig.hash()},
-        {"seeds", {{"subject", scene.subject.seed}, {"noise", scene.noiseSeed}}},
-        {"counters",
-         {{"spectral_evaluations", result.counters.spectralEvaluations},
-          {"effects_run", effects},
-          {"effect_buffer_bytes", result.counters.effectBufferBytes}}},
-        {"chart", result.chart},
-        {"chart_shot", result.chartShot},
-        // What `skinstudio fit` needs to read the shots back.
-        {"fit", fitHint(scene)}};
+    manifest = {{"format", "skinstudio-simulation"},
+                {"version", 1},
+                {"software_version", SKIN_VERSION},
+                {"files", files},
+                {"scene", scene.toJson()},
+                {"rig_sha256", scene.rig.hash()},
+                {"seeds", {{"subject", scene.subject.seed}, {"noise", scene.noiseSeed}}},
+                {"counters",
+                 {{"spectral_evaluations", result.counters.spectralEvaluations},
+                  {"effects_run", effects},
+                  {"effect_buffer_bytes", result.counters.effectBufferBytes}}},
+                {"chart", result.chart},
+                {"chart_shot", result.chartShot},
+                // What `skinstudio fit` needs to read the shots back.
+                {"fit", fitHint(scene)}};
     writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
-    fs::rename(temporary, dir);
-    return manifest;
-  } catch (...) {
-    fs::remove_all(temporary, ec);
-    throw;
-  }
+  });
+  return manifest;
+}
+
+nlohmann::json writeChartSeries(const std::filesystem::path& dir, const ChartSeriesSpec& spec,
+                                const SkinModel& model, const JobContext& ctx) {
+  if (spec.leds.empty()) fail("a chart series needs at least one LED");
+  if (spec.intensities.empty()) fail("a chart series needs at least one drive level");
+  for (double t : spec.intensities)
+    if (!(t > 0 && t <= 1)) fail("chart series drive level ", t, " is not in (0, 1]");
+  for (const auto& led : spec.leds)
+    if (!spec.scene.rig.leds.count(led)) fail("chart series: the rig has no LED named '", led, "'");
+  for (const auto& [led, a] : spec.alpha)
+    if (!spec.scene.rig.leds.count(led) || !(a > 0))
+      fail("chart series: true intensity ", led, "=", a, " names no LED or is not positive");
+  Scene base = spec.scene;
+  if (base.camera.exposureLight.empty()) base.camera.exposureLight = "W57=1";
+  base.chartShot = false;
+  base.renderMethod = "exact";
+  std::set<Effect> effects = {Effect::ColorChecker};
+  for (Effect e : {Effect::Defocus, Effect::Vignetting, Effect::Noise, Effect::Clipping,
+                   Effect::Response, Effect::Quantisation})
+    if (spec.scene.has(e)) effects.insert(e);
+  base.effects = effects;
+  nlohmann::json manifest;
+  createFolderAtomic(dir, "chart series", [&](const std::filesystem::path& temporary) {
+    nlohmann::json shots = nlohmann::json::array();
+    nlohmann::json alpha = nlohmann::json::object();
+    nlohmann::json placement;
+    const std::size_t total = spec.leds.size() * spec.intensities.size();
+    std::size_t done = 0;
+    for (const auto& led : spec.leds) {
+      const auto a = spec.alpha.find(led);
+      const double trueAlpha = a == spec.alpha.end() ? 1.0 : a->second;
+      alpha[led] = trueAlpha;
+      for (double t : spec.intensities) {
+        if (ctx.cancelled()) throw Cancelled();
+        Scene shot = base;
+        shot.lighting = concat(led, "=", trueAlpha * t);
+        shot.noiseSeed = base.noiseSeed + 101 * done;
+        const SimResult r = simulate(shot, model, MapBundle::create(spec.width, spec.height));
+        const std::string name = concat(led, "-", static_cast<int>(std::lround(t * 1000)), ".",
+                                        shotExtension(base.camera));
+        writeImage(temporary / name, r.shots.front().image, shotPixelFormat(base.camera));
+        shots.push_back({{"file", name},
+                         {"led", led},
+                         {"intensity", t},
+                         {"sha256", sha256File(temporary / name)},
+                         {"clipped_pixels", r.shots.front().clippedPixels}});
+        placement = r.chart;
+        ctx.report(static_cast<double>(++done) / static_cast<double>(total));
+      }
+    }
+    const Vec3 gamma = base.has(Effect::Response) ? base.camera.gamma : Vec3(1, 1, 1);
+    manifest = {{"format", "skinstudio-chart-series"},
+                {"version", 1},
+                {"software_version", SKIN_VERSION},
+                {"shots", shots},
+                {"scene", base.toJson()},
+                {"rig_sha256", base.rig.hash()},
+                {"chart", placement},
+                {"truth", {{"gamma", {gamma[0], gamma[1], gamma[2]}}, {"alpha", alpha}}}};
+    writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
+  });
+  return manifest;
 }
 
 }  // namespace skin

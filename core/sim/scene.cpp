@@ -64,6 +64,7 @@ nlohmann::json Scene::toJson() const {
       {"camera",
        {{"css", camera.css},
         {"white_level", camera.whiteLevel},
+        {"exposure_light", camera.exposureLight},
         {"full_well_electrons", camera.fullWellElectrons},
         {"read_noise_electrons", camera.readNoiseElectrons},
         {"gamma", {camera.gamma[0], camera.gamma[1], camera.gamma[2]}},
@@ -163,11 +164,12 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
       !std::filesystem::exists(s.lighting))
     s.lighting = resolve(s.lighting);  // a spectrum file beside the scene
   const nlohmann::json cam =
-      object("camera", {"css", "white_level", "full_well_electrons", "read_noise_electrons",
-                        "gamma", "white_balance", "bit_depth", "vignetting", "defocus_sigma_px",
-                        "specular_leak", "ao_strength", "format"});
+      object("camera", {"css", "white_level", "exposure_light", "full_well_electrons",
+                        "read_noise_electrons", "gamma", "white_balance", "bit_depth", "vignetting",
+                        "defocus_sigma_px", "specular_leak", "ao_strength", "format"});
   s.camera.css = text(cam, "css", "", "camera.");
   s.camera.whiteLevel = number(cam, "white_level", 0.01, 8, 0.8, "camera.");  // > 1: overexposed
+  s.camera.exposureLight = text(cam, "exposure_light", "", "camera.");
   s.camera.fullWellElectrons = number(cam, "full_well_electrons", 10, 1e7, 20000, "camera.");
   s.camera.readNoiseElectrons = number(cam, "read_noise_electrons", 0, 1e4, 3, "camera.");
   auto triple = [&](const char* key, Vec3& into) {

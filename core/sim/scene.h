@@ -34,8 +34,12 @@ struct SceneCamera {
   std::string css;          // empty: the rig's camera
   double whiteLevel = 0.8;  // a perfect white's green at this fraction of full scale (> 1:
                             // overexposed)
+  // The light whose perfect white sets that exposure, as LED weights or a spectrum; empty: the
+  // scene's first light. A fixed exposure light lets a series of shots keep one exposure while
+  // the LEDs change (chart series for the response calibration).
+  std::string exposureLight;
   double fullWellElectrons = 20000, readNoiseElectrons = 3;
-  Vec3 gamma{1, 1, 1};         // response: value = (white balance × linear)^(1/gamma)
+  Vec3 gamma{1, 1, 1};         // response: value = (white balance × linear)^gamma (Eq. 5)
   Vec3 whiteBalance{1, 1, 1};  // response: per-channel gains before the curve
   int bitDepth = 16;           // quantisation: 8..16
   double vignetting = 0.3;     // fall-off (1 + k r²)⁻² at the corner radius r = 1

@@ -43,4 +43,24 @@ void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes) 
   }
 }
 
+void createFolderAtomic(const std::filesystem::path& dir, std::string_view what,
+                        const std::function<void(const std::filesystem::path& temporary)>& fill) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec)) fail(dir.string(), ": already exists; ", what, " go to a new folder");
+  const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) fail(parent.string(), ": no such folder");
+  const fs::path temporary = temporarySiblingPath(dir);
+  if (!fs::create_directory(temporary, ec))
+    fail(temporary.string(), ": cannot create (", ec.message(), ")");
+  try {
+    fill(temporary);
+    fs::rename(temporary, dir, ec);
+    if (ec) fail(dir.string(), ": cannot move the finished folder into place (", ec.message(), ")");
+  } catch (...) {
+    fs::remove_all(temporary, ec);
+    throw;
+  }
+}
+
 }  // namespace skin
