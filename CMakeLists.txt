@@ -43,7 +43,7 @@ endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc mcc)
 find_package(OpenImageIO 2.4 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(nanoflann 1.4 REQUIRED)

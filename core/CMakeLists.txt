@@ -17,6 +17,11 @@ add_library(skin_core STATIC
     skin/model_config.cpp
     skin/skin_model.cpp
     rig/rig_profile.cpp
+    calib/calibration.cpp
+    calib/chart.cpp
+    calib/response.cpp
+    calib/metamer.cpp
+    calib/illuminant.cpp
     lut/lut.cpp
     lut/gamut.cpp
     io/image_io.cpp
@@ -35,7 +40,8 @@ add_library(skin_core STATIC
     bench/color_cases.cpp
     bench/model_cases.cpp
     bench/fit_cases.cpp
-    bench/sim_cases.cpp)
+    bench/sim_cases.cpp
+    bench/calib_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core

@@ -8,6 +8,8 @@ PACKAGES=(
   g++ cmake ninja-build ccache pkg-config clang-format
   # core: linear algebra, images, JSON
   libeigen3-dev libopencv-dev libopenimageio-dev nlohmann-json3-dev libnanoflann-dev
+  # calibration: OpenCV's ColorChecker detector (mcc, from opencv_contrib)
+  libopencv-contrib-dev
   # OpenImageIO's CMake package file references its tools and Imath's Python module
   openimageio-tools python3-imath
   # hardware and ui: Qt 6 (Core, Widgets, Test)

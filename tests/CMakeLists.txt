@@ -36,3 +36,4 @@ find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
 skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)
+skin_add_test(test_calib SOURCES test_calib.cpp LIBS skin_core)

@@ -64,11 +64,29 @@ class CliTest : public QObject {
   void helpForEveryCommand() {
     const Run top = run({"--help"});
     QCOMPARE(top.exitCode, 0);
-    for (const char* c :
-         {"color convert", "color delta-e", "color adapt", "spectrum info", "spectrum color",
-          "spectrum list", "model spectrum", "model color", "model diffusion", "model profile",
-          "model gamut", "lut build", "lut info", "simulate", "simulate capture-pair", "led status",
-          "led emulate", "bench"}) {
+    for (const char* c : {"color convert",
+                          "color delta-e",
+                          "color adapt",
+                          "spectrum info",
+                          "spectrum color",
+                          "spectrum list",
+                          "model spectrum",
+                          "model color",
+                          "model diffusion",
+                          "model profile",
+                          "model gamut",
+                          "lut build",
+                          "lut info",
+                          "simulate",
+                          "simulate capture-pair",
+                          "led status",
+                          "led emulate",
+                          "simulate chart-series",
+                          "chart detect",
+                          "calibrate response",
+                          "calibrate metamer",
+                          "calibrate illuminant",
+                          "bench"}) {
       QVERIFY2(top.out.contains(c), c);
       QStringList args = QString(c).split(' ');
       args << "--help";
@@ -559,6 +577,71 @@ class CliTest : public QObject {
     QCOMPARE(badScene.exitCode, 1);
     QVERIFY2(badScene.err.contains("'camera.bit_depth' = 40"), badScene.err.constData());
     QVERIFY(!QFileInfo::exists(dir.filePath("c")));
+  }
+
+  void calibrationOnSimulatedCharts() {
+    QTemporaryDir dir;
+    // Response: a chart series with a known response and LED intensities, fitted back.
+    const QString series = dir.filePath("series");
+    const QJsonObject m =
+        runJson({"simulate", "chart-series", "--leds", "W57,Red,Blue", "--intensities", "1,0.5",
+                 "--alpha", "Red=0.6", "--gamma", "0.5,0.5,0.5", "--effects", "response,noise",
+                 "--size", "240x160", "-o", series});
+    QCOMPARE(m["shots"].toArray().size(), 6);
+    const QString rig = dir.filePath("rig.json");
+    const QJsonObject resp = runJson({"calibrate", "response", "--shots", series, "-o", rig});
+    for (const auto& g : resp["gamma"].toArray()) QVERIFY(std::abs(num(g) - 0.5) < 0.01);
+    QVERIFY(std::abs(num(resp["alpha"].toObject()["Red"]) - 0.6) < 0.015);
+    QFile rigFile(rig);
+    QVERIFY(rigFile.open(QIODevice::ReadOnly));
+    const QJsonObject profile = QJsonDocument::fromJson(rigFile.readAll()).object();
+    rigFile.close();
+    const QJsonObject record = profile["provenance"].toArray()[0].toObject();
+    QCOMPARE(record["kind"].toString(), QString("response"));
+    QCOMPARE(record["inputs"].toArray().size(), 7);  // the manifest and six shots
+    QCOMPARE(record["inputs"].toArray()[0].toObject()["sha256"].toString().size(), 64);
+
+    // Metamer into the same profile: weights, ΔE00 report, subsets, a second provenance record.
+    const QJsonObject met =
+        runJson({"calibrate", "metamer", "--rig", rig, "--starts", "3", "-o", rig});
+    QVERIFY(num(met["delta_e00"].toObject()["mean"]) < 2);
+    for (const auto& w : met["weights"].toObject()) QVERIFY(num(w) >= 0);
+    QCOMPARE(met["ranking"].toArray().size(), 4);
+    QVERIFY(rigFile.open(QIODevice::ReadOnly));
+    QCOMPARE(QJsonDocument::fromJson(rigFile.readAll()).object()["provenance"].toArray().size(), 2);
+    rigFile.close();
+
+    // Chart detection on the capture simulator's chart shot, then illuminant recovery from it,
+    // from the image and from the CSV, scored against the rig's broadband light.
+    const QString sim = dir.filePath("sim");
+    runJson({"simulate", "capture-pair", "--size", "480x320", "--rig", rig, "-o", sim});
+    const QJsonObject chart =
+        runJson({"chart", "detect", sim + "/chart.exr", "-o", dir.filePath("patches.csv")});
+    QCOMPARE(chart["patches"].toArray().size(), 24);
+    QCOMPARE(chart["method"].toString(), QString("mcc"));
+    QVERIFY(!chart["patches"].toArray()[18].toObject()["saturated"].toBool());
+    for (const QString& source : {sim + "/chart.exr", dir.filePath("patches.csv")}) {
+      const QJsonObject ill =
+          runJson({"calibrate", "illuminant", "--chart", source, "--rig", rig, "--gamma", "1,1,1",
+                   "--truth", "broadband", "-o", dir.filePath("spd.csv"), "--write-rig",
+                   dir.filePath("antera.json")});
+      QVERIFY2(num(ill["score"].toObject()["xy_error"]) < 0.01, qPrintable(source));
+      QVERIFY(QFileInfo::exists(dir.filePath("spd.csv")));
+    }
+    const QJsonObject spd = runJson({"spectrum", "info", dir.filePath("spd.csv")});
+    QVERIFY(!spd.isEmpty());
+
+    // Errors: no chart in the image; bad corners; an unknown method.
+    const Run noChart = run({"chart", "detect", sim + "/truth.exr"});
+    QCOMPARE(noChart.exitCode, 1);
+    QVERIFY2(noChart.err.contains("truth.exr"), noChart.err.constData());
+    const Run badCorners = run({"chart", "detect", sim + "/chart.exr", "--corners", "1,2,3"});
+    QCOMPARE(badCorners.exitCode, 2);
+    QVERIFY(badCorners.err.contains("--corners"));
+    const Run badMethod = run({"calibrate", "illuminant", "--chart", dir.filePath("patches.csv"),
+                               "--method", "pso", "-o", dir.filePath("x.csv")});
+    QCOMPARE(badMethod.exitCode, 2);
+    QVERIFY(!QFileInfo::exists(dir.filePath("x.csv")));
   }
 
   void benchQuick() {

@@ -72,6 +72,7 @@ std::vector<Command> modelCommands();
 std::vector<Command> fitCommands();
 std::vector<Command> ledCommands();
 std::vector<Command> simCommands();
+std::vector<Command> calibCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).

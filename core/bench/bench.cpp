@@ -11,6 +11,7 @@ std::vector<Case> allCases() {
   for (auto& c : modelCases()) all.push_back(std::move(c));
   for (auto& c : fitCases()) all.push_back(std::move(c));
   for (auto& c : simCases()) all.push_back(std::move(c));
+  for (auto& c : calibCases()) all.push_back(std::move(c));
   return all;
 }
 

@@ -39,5 +39,6 @@ std::vector<Case> colorCases();
 std::vector<Case> modelCases();
 std::vector<Case> fitCases();
 std::vector<Case> simCases();
+std::vector<Case> calibCases();
 
 }  // namespace skin::bench

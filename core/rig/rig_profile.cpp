@@ -128,7 +128,15 @@ Spectrum RigProfile::ledSpectrum(const std::string& led, const WavelengthGrid& g
 
 std::map<std::string, double> RigProfile::broadbandWeights(const WavelengthGrid& grid) const {
   if (broadband == "W57") return {{"W57", 1.0}};
-  if (!metamerWeights.empty()) return metamerWeights;
+  // Relative amplitudes, the largest 1: the scale is set by the exposure, not by the weights.
+  auto normalised = [](std::map<std::string, double> w) {
+    double top = 0;
+    for (const auto& [led, v] : w) top = std::max(top, v);
+    if (top > 0)
+      for (auto& [led, v] : w) v /= top;
+    return w;
+  };
+  if (!metamerWeights.empty()) return normalised(metamerWeights);
   // Until the rig is calibrated (camera and ΔE terms, Appendix A), the metamer is the
   // non-negative least-squares fit of the six LEDs to the D65 spectrum, with three heavily
   // weighted rows that make its XYZ (2° observer) match D65's: a metamer first, a spectral match
@@ -155,7 +163,7 @@ std::map<std::string, double> RigProfile::broadbandWeights(const WavelengthGrid&
   std::map<std::string, double> out;
   for (int k = 0; k < 6; ++k)
     out[kLedNames[static_cast<std::size_t>(k)]] = w[static_cast<std::size_t>(k)];
-  return out;
+  return normalised(out);
 }
 
 Spectrum RigProfile::mixSpectrum(const std::map<std::string, double>& weights,
@@ -252,6 +260,8 @@ nlohmann::json RigProfile::toJson() const {
                       {"cat", cat},
                       {"antera_illuminant", anteraIlluminant}};
   j["metamer_weights"] = metamerWeights;
+  if (!ledIntensities.empty()) j["led_intensities"] = ledIntensities;
+  if (!provenance.empty()) j["provenance"] = provenance;
   return j;
 }
 
@@ -263,9 +273,9 @@ RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& sour
     fail(source, ": key 'version' must be ", kRigVersion);
   RigProfile r;
   static const char* known[] = {
-      "format",          "version",   "name",           "camera", "leds",
-      "gamma",           "broadband", "blue_mix_delta", "cat",    "antera_illuminant",
-      "metamer_weights", "provenance"};
+      "format",          "version",         "name",           "camera", "leds",
+      "gamma",           "broadband",       "blue_mix_delta", "cat",    "antera_illuminant",
+      "metamer_weights", "led_intensities", "provenance"};
   for (const auto& [key, value] : j.items()) {
     (void)value;
     if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) ==
@@ -319,6 +329,23 @@ RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& sour
         fail(source, ": key 'metamer_weights.", k, "' must be a number >= 0");
       r.metamerWeights[k] = v.get<double>();
     }
+  }
+  if (j.contains("led_intensities")) {
+    if (!j["led_intensities"].is_object())
+      fail(source, ": key 'led_intensities' must be an object");
+    for (const auto& [k, v] : j["led_intensities"].items()) {
+      if (!r.leds.count(k)) fail(source, ": key 'led_intensities.", k, "' names no LED");
+      if (!v.is_number() || !(v.get<double>() > 0))
+        fail(source, ": key 'led_intensities.", k, "' must be a positive number");
+      r.ledIntensities[k] = v.get<double>();
+    }
+  }
+  if (j.contains("provenance")) {
+    if (!j["provenance"].is_array()) fail(source, ": key 'provenance' must be an array");
+    for (const auto& e : j["provenance"])
+      if (!e.is_object() || !e.contains("kind"))
+        fail(source, ": key 'provenance' must hold objects with a 'kind'");
+    r.provenance = j["provenance"];
   }
   return r;
 }

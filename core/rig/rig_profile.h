@@ -32,6 +32,12 @@ struct RigProfile {
   double blueMixDelta = 1.0;  // ratio of broadband drive between the two shots (Eq. 1)
   std::string cat = "bianco-2010";
   std::string anteraIlluminant = "D65";
+  // Each LED's relative intensity α_k (radiance of its peak-normalised spectrum per unit drive,
+  // W57 = 1) from the response calibration (Appendix A); empty until calibrated.
+  std::map<std::string, double> ledIntensities;
+  // One record per calibration that wrote this profile (kind, date, software version, inputs
+  // with SHA-256, settings, residuals), oldest first.
+  nlohmann::json provenance = nlohmann::json::array();
 
   static RigProfile defaults() { return {}; }
   nlohmann::json toJson() const;
@@ -42,7 +48,7 @@ struct RigProfile {
 
   // Each LED normalised to unit peak on the grid.
   Spectrum ledSpectrum(const std::string& led, const WavelengthGrid& grid = {}) const;
-  // LED weights of the broadband light; computed (and cached in the returned map) when empty.
+  // LED weights of the broadband light, the largest 1; computed when metamerWeights is empty.
   std::map<std::string, double> broadbandWeights(const WavelengthGrid& grid = {}) const;
   Spectrum broadbandSpectrum(const WavelengthGrid& grid = {}) const;
   Spectrum blueSpectrum(const WavelengthGrid& grid = {}) const { return ledSpectrum("Blue", grid); }

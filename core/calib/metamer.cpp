@@ -1,0 +1,220 @@
+#include "core/calib/metamer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/calib/calibration.h"
+#include "core/color/cct.h"
+#include "core/color/colorimetry.h"
+#include "core/util/error.h"
+
+namespace skin {
+
+nlohmann::json MetamerResult::toJson() const {
+  return {{"leds", leds},
+          {"weights", weights},
+          {"drive", drive},
+          {"delta_e00", {{"mean", meanDeltaE00}, {"max", maxDeltaE00}, {"patches", deltaE00}}},
+          {"camera_rms", cameraRms},
+          {"camera_term", cameraTerm},
+          {"perceptual_term", perceptualTerm},
+          {"objective", objective},
+          {"cct_kelvin", cctKelvin},
+          {"duv", duv},
+          {"multistart",
+           {{"starts", starts},
+            {"agreeing", startsAgreeing},
+            {"weight_spread", weightSpread},
+            {"worst_excess", worstStartExcess}}},
+          {"blue_mix",
+           {{"delta", recommendedDelta},
+            {"blue_drive", recommendedBlueDrive},
+            {"blue_weight", recommendedBlueWeight},
+            {"white_peak", mixWhitePeak}}}};
+}
+
+MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
+  if (o.leds.empty()) fail("metamer: no LEDs to mix");
+  for (const auto& led : o.leds)
+    if (!rig.leds.count(led)) fail("metamer: the rig has no LED named '", led, "'");
+  if (!(o.cameraWeight >= 0 && o.perceptualWeight >= 0 && o.cameraWeight + o.perceptualWeight > 0))
+    fail("metamer: the weights w_c, w_h must be >= 0 and not both 0, got ", o.cameraWeight, ", ",
+         o.perceptualWeight);
+  const WavelengthGrid grid;
+  const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
+  const auto cmf = colourMatching(grid);
+  const Eigen::MatrixXd R = chartReflectances(grid);
+  const auto n = static_cast<Eigen::Index>(grid.size());
+  const int K = static_cast<int>(o.leds.size());
+
+  // True D65, scaled so that the camera's perfect-white green is 1.
+  const Spectrum d65s = loadIlluminant("D65", grid);
+  Eigen::VectorXd D = Eigen::Map<const Eigen::VectorXd>(d65s.values.data(), n);
+  D /= C.row(1).dot(D);
+  const double k = 100.0 / cmf.row(1).dot(D);  // XYZ scale: the perfect white under D65 has Y = 100
+  const Vec3 white = k * cmf * D;
+  Eigen::MatrixXd targetDg(24, 3);
+  std::vector<Vec3> targetLab(24);
+  for (int j = 0; j < 24; ++j) {
+    const Eigen::VectorXd lit = D.cwiseProduct(R.row(j).transpose());
+    for (int c = 0; c < 3; ++c) targetDg(j, c) = std::pow(C.row(c).dot(lit), rig.gamma[c]);
+    targetLab[static_cast<std::size_t>(j)] = xyzToLab(k * cmf * lit, white);
+  }
+  // Per LED: linear camera values P (72) and XYZ (72) of every patch.
+  Eigen::MatrixXd P(72, K), X(72, K), S(n, K);
+  for (int q = 0; q < K; ++q) {
+    const Spectrum led = rig.ledSpectrum(o.leds[static_cast<std::size_t>(q)], grid);
+    S.col(q) = Eigen::Map<const Eigen::VectorXd>(led.values.data(), n);
+    for (int j = 0; j < 24; ++j) {
+      const Eigen::VectorXd lit = S.col(q).cwiseProduct(R.row(j).transpose());
+      for (int c = 0; c < 3; ++c) {
+        P(3 * j + c, q) = C.row(c).dot(lit);
+        X(3 * j + c, q) = k * cmf.row(c).dot(lit);
+      }
+    }
+  }
+  if (P.colwise().sum().maxCoeff() <= 0) fail("metamer: the camera sees none of the LEDs");
+  const double wc = std::sqrt(o.cameraWeight), wh = std::sqrt(o.perceptualWeight / 24.0);
+
+  auto deltaEs = [&](const Eigen::VectorXd& a) {
+    std::vector<double> out(24);
+    const Eigen::VectorXd xyz = X * a;
+    for (int j = 0; j < 24; ++j)
+      out[static_cast<std::size_t>(j)] = deltaE2000(targetLab[static_cast<std::size_t>(j)],
+                                                    xyzToLab(xyz.segment<3>(3 * j), white));
+    return out;
+  };
+  auto residuals = [&](const Eigen::VectorXd& a) {
+    Eigen::VectorXd r(96);
+    const Eigen::VectorXd lin = P * a;
+    for (int i = 0; i < 72; ++i)
+      r[i] = wc * (targetDg(i / 3, i % 3) - std::pow(std::max(0.0, lin[i]), rig.gamma[i % 3]));
+    const auto de = deltaEs(a);
+    for (int j = 0; j < 24; ++j) r[72 + j] = wh * de[static_cast<std::size_t>(j)];
+    return r;
+  };
+
+  // Linearised start (numerics.md §3, step 1): camera rows in linear units and XYZ rows standing
+  // in for Lab, solved exactly over every LED subset.
+  Eigen::MatrixXd A(144, K);
+  Eigen::VectorXd b(144);
+  A.topRows(72) = std::max(wc, 1e-3) * P;
+  A.bottomRows(72) = std::max(wh, 1e-3) * X;
+  for (int i = 0; i < 72; ++i) {
+    b[i] = std::max(wc, 1e-3) * std::pow(targetDg(i / 3, i % 3), 1.0 / rig.gamma[i % 3]);
+    b[72 + i] =
+        std::max(wh, 1e-3) * k * cmf.row(i % 3).dot(D.cwiseProduct(R.row(i / 3).transpose()));
+  }
+  const std::vector<double> nnls = nonNegativeLeastSquares(A, b);
+  Eigen::VectorXd start = Eigen::Map<const Eigen::VectorXd>(nnls.data(), K);
+  if (start.sum() <= 0) start.setConstant(1.0 / P.row(1).sum() * K);
+  const Eigen::VectorXd lower = Eigen::VectorXd::Zero(K);
+  LmResult best = boundedLevenbergMarquardt(residuals, start, lower);
+
+  // Multi-start (numerics.md §3, step 3): Dirichlet starts with the same total amplitude.
+  std::mt19937_64 rng(o.seed);
+  std::gamma_distribution<double> gammaDist(1.0, 1.0);
+  std::vector<LmResult> runs;
+  for (int s = 0; s < o.starts; ++s) {
+    Eigen::VectorXd x(K);
+    for (int q = 0; q < K; ++q) x[q] = gammaDist(rng);
+    x *= start.sum() / x.sum();
+    runs.push_back(boundedLevenbergMarquardt(residuals, x, lower));
+    if (runs.back().cost < best.cost) best = runs.back();
+  }
+  MetamerResult out;
+  out.leds = o.leds;
+  out.starts = o.starts;
+  const double scale = std::max(best.x.maxCoeff(), 1e-300);
+  for (const auto& run : runs) {
+    const double spread = (run.x - best.x).cwiseAbs().maxCoeff() / scale;
+    if (run.cost <= best.cost * (1 + 1e-6) + 1e-15 || spread < 1e-4) ++out.startsAgreeing;
+    if (run.cost <= best.cost * (1 + 1e-3) + 1e-12)
+      out.weightSpread = std::max(out.weightSpread, spread);
+    out.worstStartExcess =
+        std::max(out.worstStartExcess, run.cost / std::max(best.cost, 1e-300) - 1);
+  }
+  const Eigen::VectorXd& a = best.x;
+  double maxDrive = 0;
+  for (int q = 0; q < K; ++q) {
+    const std::string& led = o.leds[static_cast<std::size_t>(q)];
+    out.weights[led] = a[q];
+    const auto it = rig.ledIntensities.find(led);
+    out.drive[led] = a[q] / (it == rig.ledIntensities.end() ? 1.0 : it->second);
+    maxDrive = std::max(maxDrive, out.drive[led]);
+  }
+  for (auto& [led, d] : out.drive) d = maxDrive > 0 ? d / maxDrive : 0;
+  out.spectrum = {"D65 metamer", grid, std::vector<double>(static_cast<std::size_t>(n))};
+  const Eigen::VectorXd spd = S * a;
+  for (Eigen::Index i = 0; i < n; ++i) out.spectrum.values[static_cast<std::size_t>(i)] = spd[i];
+  out.deltaE00 = deltaEs(a);
+  out.meanDeltaE00 = 0;
+  for (double d : out.deltaE00) {
+    out.meanDeltaE00 += d / 24.0;
+    out.maxDeltaE00 = std::max(out.maxDeltaE00, d);
+  }
+  const Eigen::VectorXd lin = P * a;
+  double camSq = 0;
+  for (int i = 0; i < 72; ++i)
+    camSq +=
+        std::pow(targetDg(i / 3, i % 3) - std::pow(std::max(0.0, lin[i]), rig.gamma[i % 3]), 2);
+  out.cameraTerm = camSq;
+  out.cameraRms = std::sqrt(camSq / 72.0);
+  out.perceptualTerm = 0;
+  for (double d : out.deltaE00) out.perceptualTerm += d * d / 24.0;
+  out.objective = o.cameraWeight * out.cameraTerm + o.perceptualWeight * out.perceptualTerm;
+  if (spd.maxCoeff() > 0) {
+    const CctResult cct = cctOfEmitter(out.spectrum, loadObserver("2", grid));
+    out.cctKelvin = cct.cctKelvin;
+    out.duv = cct.duv;
+  }
+
+  // The broadband+blue shot (Eq. 1): the broadband at δ of its drive plus added blue, in the
+  // broadband shot's exposure (its white's green at the white level). The added blue is at least
+  // the blue the broadband part already has, within the blue LED's range (δ·d_blue + b ≤ 1);
+  // both shrink together if the perfect white would pass the headroom.
+  if (rig.leds.count("Blue") && maxDrive > 0) {
+    const Spectrum blue = rig.ledSpectrum("Blue", grid);
+    const auto bi = rig.ledIntensities.find("Blue");
+    const double alphaBlue = bi == rig.ledIntensities.end() ? 1.0 : bi->second;
+    const double green = C.row(1).dot(spd);
+    const Eigen::Vector3d broad = o.whiteLevel * C * spd / green;
+    // Drive 1 of LED k is amplitude α_k · maxDrive in the units of `a`.
+    const Eigen::Vector3d blueFull = o.whiteLevel * alphaBlue * maxDrive / green *
+                                     (C * Eigen::Map<const Eigen::VectorXd>(blue.values.data(), n));
+    const auto own = out.drive.find("Blue");
+    const double dBlue = own == out.drive.end() ? 0.0 : own->second;
+    double delta = dBlue > 0 ? std::min(1.0, 0.5 / dBlue) : 1.0;
+    double added = 1 - delta * dBlue;
+    const double peak = (delta * broad + added * blueFull).maxCoeff();
+    if (peak > o.headroom) {
+      delta *= o.headroom / peak;
+      added *= o.headroom / peak;
+    }
+    out.recommendedDelta = delta;
+    out.recommendedBlueDrive = added;
+    out.recommendedBlueWeight = added * alphaBlue * maxDrive / a.maxCoeff();
+    out.mixWhitePeak = (delta * broad + added * blueFull).maxCoeff();
+  }
+  for (auto& [led, w] : out.weights) w /= a.maxCoeff();
+  return out;
+}
+
+std::vector<MetamerResult> rankMetamerSubsets(const RigProfile& rig, MetamerOptions options) {
+  std::vector<MetamerResult> out;
+  const std::vector<std::vector<std::string>> subsets = {{kLedNames.begin(), kLedNames.end()},
+                                                         {"W57", "Red", "Green", "Blue"},
+                                                         {"W40", "Red", "Green", "Blue"},
+                                                         {"W27", "Red", "Green", "Blue"}};
+  for (const auto& s : subsets) {
+    options.leds = s;
+    out.push_back(fitMetamer(rig, options));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const MetamerResult& a, const MetamerResult& b) {
+    return a.meanDeltaE00 < b.meanDeltaE00;
+  });
+  return out;
+}
+
+}  // namespace skin

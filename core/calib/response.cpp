@@ -1,0 +1,280 @@
+#include "core/calib/response.h"
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/calib/calibration.h"
+#include "core/spectral/table_io.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin {
+namespace {
+
+struct Point {
+  int channel, led;
+  double logDrive, logSignal, logValue;
+};
+
+const char* kChannel[3] = {"R", "G", "B"};
+
+}  // namespace
+
+nlohmann::json ResponseFit::toJson() const {
+  nlohmann::json byLed = nlohmann::json::object();
+  for (const auto& [led, v] : rmsByLed) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < 3; ++c) row.push_back(std::isfinite(v[c]) ? nlohmann::json(v[c]) : nullptr);
+    byLed[led] = row;
+  }
+  return {{"gamma", {gamma[0], gamma[1], gamma[2]}},
+          {"gain", {gain[0], gain[1], gain[2]}},
+          {"alpha", alpha},
+          {"reference", reference},
+          {"points_used", pointsUsed},
+          {"left_out_saturated", leftOutSaturated},
+          {"left_out_range", leftOutRange},
+          {"rms_log_residual", rmsLogResidual},
+          {"max_log_residual", maxLogResidual},
+          {"rms_log_residual_by_led", byLed},
+          {"iterations", iterations}};
+}
+
+ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
+                        const ResponseOptions& o) {
+  if (shots.empty()) fail("response calibration: no chart shots");
+  if (!(o.minSignal >= 0 && o.minSignal < o.maxSignal))
+    fail("response calibration: the usable signal range [", o.minSignal, ", ", o.maxSignal,
+         "] is empty");
+  const WavelengthGrid grid;
+  const CameraModel camera = CameraModel::load(rig.camera, grid);
+  const auto C = cameraSensitivities(camera);
+  const Eigen::MatrixXd R = chartReflectances(grid);
+
+  // LEDs in the order first seen; the reference first if present.
+  std::vector<std::string> leds;
+  auto ledIndex = [&](const std::string& name) {
+    for (std::size_t k = 0; k < leds.size(); ++k)
+      if (leds[k] == name) return static_cast<int>(k);
+    return -1;
+  };
+  for (const auto& s : shots)
+    if (s.led == o.reference && ledIndex(s.led) < 0) leds.push_back(s.led);
+  for (const auto& s : shots) {
+    if (!rig.leds.count(s.led))
+      fail("response calibration: the rig has no LED named '", s.led, "'");
+    if (!(s.intensity > 0) || !std::isfinite(s.intensity))
+      fail("response calibration: drive level ", s.intensity, " of ", s.led, " is not positive");
+    if (s.rgb.size() != 24)
+      fail("response calibration: a shot of ", s.led, " has ", s.rgb.size(), " patches");
+    if (ledIndex(s.led) < 0) leds.push_back(s.led);
+  }
+  ResponseFit fit;
+  fit.reference = leds.front();
+
+  // Patch signals s_j,ch,k in units of the reference LED's perfect-white green.
+  std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> signal;
+  double unit = 0;
+  for (const auto& led : leds) {
+    const Spectrum S = rig.ledSpectrum(led, grid);
+    const Eigen::Map<const Eigen::VectorXd> sv(S.values.data(),
+                                               static_cast<Eigen::Index>(S.values.size()));
+    const Eigen::Matrix<double, 3, Eigen::Dynamic> weighted = C * sv.asDiagonal();
+    if (signal.empty()) unit = weighted.row(1).sum();
+    signal.push_back(weighted * R.transpose());
+  }
+  if (!(unit > 0)) fail("response calibration: the camera sees nothing of ", fit.reference);
+
+  std::vector<Point> points;
+  for (const auto& s : shots) {
+    const int k = ledIndex(s.led);
+    for (int j = 0; j < 24; ++j)
+      for (int c = 0; c < 3; ++c) {
+        if (!s.saturated.empty() && s.saturated[static_cast<std::size_t>(j)]) {
+          ++fit.leftOutSaturated;
+          continue;
+        }
+        const double v = s.rgb[static_cast<std::size_t>(j)][c] - o.blackLevel;
+        const double sig = signal[static_cast<std::size_t>(k)](c, j) / unit;
+        if (!std::isfinite(v) || v < o.minSignal || v > o.maxSignal || !(sig > 0)) {
+          ++fit.leftOutRange;
+          continue;
+        }
+        points.push_back({c, k, std::log(s.intensity), std::log(sig), std::log(v)});
+      }
+  }
+  const int K = static_cast<int>(leds.size());
+  for (int k = 0; k < K; ++k)
+    if (std::none_of(points.begin(), points.end(), [&](const Point& p) { return p.led == k; }))
+      fail("response calibration: no usable chart value for LED ",
+           leds[static_cast<std::size_t>(k)], " (every patch saturated or outside [", o.minSignal,
+           ", ", o.maxSignal, "])");
+
+  // Linear start, per channel: log DG = γ (log t + log s) + c_k (numerics.md §7, step 1).
+  Vec3 gamma;
+  Eigen::MatrixXd intercept = Eigen::MatrixXd::Constant(K, 3, std::nan(""));
+  for (int c = 0; c < 3; ++c) {
+    std::vector<const Point*> ps;
+    for (const auto& p : points)
+      if (p.channel == c) ps.push_back(&p);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(ps.size()), 1 + K);
+    Eigen::VectorXd b(static_cast<Eigen::Index>(ps.size()));
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      A(static_cast<Eigen::Index>(i), 0) = ps[i]->logDrive + ps[i]->logSignal;
+      A(static_cast<Eigen::Index>(i), 1 + ps[i]->led) = 1;
+      b[static_cast<Eigen::Index>(i)] = ps[i]->logValue;
+    }
+    // LEDs without points in this channel: drop their columns.
+    std::vector<int> present;
+    for (int k = 0; k < K; ++k)
+      if (A.col(1 + k).sum() > 0) present.push_back(k);
+    Eigen::MatrixXd sub(A.rows(), 1 + static_cast<Eigen::Index>(present.size()));
+    sub.col(0) = A.col(0);
+    for (std::size_t q = 0; q < present.size(); ++q)
+      sub.col(1 + static_cast<Eigen::Index>(q)) = A.col(1 + present[q]);
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(sub);
+    if (ps.empty() || qr.rank() < sub.cols())
+      fail("response calibration: channel ", kChannel[c],
+           " has too few distinct chart values to fit its response (", ps.size(), " usable)");
+    const Eigen::VectorXd x = qr.solve(b);
+    gamma[c] = x[0];
+    for (std::size_t q = 0; q < present.size(); ++q)
+      intercept(present[q], c) = x[1 + static_cast<Eigen::Index>(q)];
+  }
+  // Step 2: c_k,ch = γ_ch log α_k + log g_ch with log α_reference = 0, jointly over channels.
+  std::vector<std::pair<int, int>> rows;
+  for (int k = 0; k < K; ++k)
+    for (int c = 0; c < 3; ++c)
+      if (std::isfinite(intercept(k, c))) rows.emplace_back(k, c);
+  Eigen::MatrixXd A2 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(rows.size()), 3 + K - 1);
+  Eigen::VectorXd b2(static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto [k, c] = rows[i];
+    A2(static_cast<Eigen::Index>(i), c) = 1;
+    if (k > 0) A2(static_cast<Eigen::Index>(i), 3 + k - 1) = gamma[c];
+    b2[static_cast<Eigen::Index>(i)] = intercept(k, c);
+  }
+  const Eigen::VectorXd start2 = A2.colPivHouseholderQr().solve(b2);
+
+  // Step 3: all parameters together (bounded LM; γ ≥ 0.05).
+  Eigen::VectorXd x(6 + K - 1);
+  x << gamma, start2;
+  Eigen::VectorXd lower = Eigen::VectorXd::Constant(x.size(), -1e6);
+  lower.head(3).setConstant(0.05);
+  auto residuals = [&](const Eigen::VectorXd& p) {
+    Eigen::VectorXd r(static_cast<Eigen::Index>(points.size()));
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Point& q = points[i];
+      const double la = q.led == 0 ? 0.0 : p[6 + q.led - 1];
+      // In the linear domain, where the noise is (shot and read noise are not relative).
+      r[static_cast<Eigen::Index>(i)] =
+          std::exp(p[q.channel] * (q.logDrive + la + q.logSignal) + p[3 + q.channel]) -
+          std::exp(q.logValue);
+    }
+    return r;
+  };
+  const LmResult lm = boundedLevenbergMarquardt(residuals, x, lower, 100);
+  Eigen::VectorXd r(static_cast<Eigen::Index>(points.size()));  // log residuals, for the report
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Point& q = points[i];
+    const double la = q.led == 0 ? 0.0 : lm.x[6 + q.led - 1];
+    r[static_cast<Eigen::Index>(i)] =
+        lm.x[q.channel] * (q.logDrive + la + q.logSignal) + lm.x[3 + q.channel] - q.logValue;
+  }
+  fit.iterations = lm.iterations;
+  for (int c = 0; c < 3; ++c) {
+    fit.gamma[c] = lm.x[c];
+    fit.gain[c] = std::exp(lm.x[3 + c]);
+  }
+  for (int k = 0; k < K; ++k)
+    fit.alpha[leds[static_cast<std::size_t>(k)]] = k == 0 ? 1.0 : std::exp(lm.x[6 + k - 1]);
+  fit.pointsUsed = points.size();
+  fit.rmsLogResidual = std::sqrt(r.squaredNorm() / static_cast<double>(r.size()));
+  fit.maxLogResidual = r.cwiseAbs().maxCoeff();
+  for (int k = 0; k < K; ++k) {
+    Vec3 sum = Vec3::Zero(), count = Vec3::Zero();
+    for (std::size_t i = 0; i < points.size(); ++i)
+      if (points[i].led == k) {
+        sum[points[i].channel] += r[static_cast<Eigen::Index>(i)] * r[static_cast<Eigen::Index>(i)];
+        count[points[i].channel] += 1;
+      }
+    Vec3 rms;
+    for (int c = 0; c < 3; ++c)
+      rms[c] =
+          count[c] > 0 ? std::sqrt(sum[c] / count[c]) : std::numeric_limits<double>::quiet_NaN();
+    fit.rmsByLed[leds[static_cast<std::size_t>(k)]] = rms;
+  }
+  return fit;
+}
+
+std::vector<ResponseShot> readChartSeries(const std::filesystem::path& path,
+                                          const std::optional<std::array<double, 8>>& corners,
+                                          const ChartOptions& chart,
+                                          std::vector<std::filesystem::path>* inputs) {
+  const std::filesystem::path manifestPath =
+      std::filesystem::is_directory(path) ? path / "manifest.json" : path;
+  const std::filesystem::path dir = manifestPath.parent_path();
+  nlohmann::json m;
+  try {
+    m = nlohmann::json::parse(readTextFile(manifestPath));
+  } catch (const nlohmann::json::parse_error& e) {
+    fail(manifestPath.string(), ": not valid JSON (", e.what(), ")");
+  }
+  const std::string where = manifestPath.string();
+  if (!m.is_object() || m.value("format", "") != "skinstudio-chart-series")
+    fail(where, ": key 'format' must be \"skinstudio-chart-series\"");
+  if (m.value("version", 0) != 1) fail(where, ": key 'version' must be 1");
+  if (!m.contains("shots") || !m["shots"].is_array() || m["shots"].empty())
+    fail(where, ": key 'shots' must be a non-empty array");
+  std::vector<ResponseShot> out;
+  std::vector<Image> images;
+  for (std::size_t i = 0; i < m["shots"].size(); ++i) {
+    const auto& s = m["shots"][i];
+    const std::string key = concat(where, ": shots[", i, "]");
+    if (!s.is_object() || !s.contains("file") || !s["file"].is_string() || !s.contains("led") ||
+        !s["led"].is_string() || !s.contains("intensity") || !s["intensity"].is_number())
+      fail(key, " needs 'file' (string), 'led' (string) and 'intensity' (number)");
+    ResponseShot shot;
+    shot.file = dir / s["file"].get<std::string>();
+    shot.led = s["led"].get<std::string>();
+    shot.intensity = s["intensity"].get<double>();
+    if (s.contains("sha256") && sha256File(shot.file) != s["sha256"].get<std::string>())
+      fail(shot.file.string(), ": its SHA-256 differs from the manifest's (the file changed)");
+    images.push_back(readImage(shot.file));
+    out.push_back(std::move(shot));
+    if (inputs) inputs->push_back(out.back().file);
+  }
+  if (inputs) inputs->insert(inputs->begin(), manifestPath);
+  // The chart and camera do not move within a series: find the chart once, in the brightest
+  // shot where mcc finds it (narrow-band shots are the hardest to read), and sample every shot
+  // at that placement.
+  std::optional<std::array<double, 8>> placement = corners;
+  if (!placement) {
+    std::vector<std::pair<double, std::size_t>> byBrightness;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      double sum = 0;
+      for (float v : images[i].pixels) sum += std::isfinite(v) ? v : 0;
+      byBrightness.emplace_back(
+          -sum / static_cast<double>(std::max<std::size_t>(1, images[i].pixels.size())), i);
+    }
+    std::sort(byBrightness.begin(), byBrightness.end());
+    for (const auto& [brightness, i] : byBrightness) {
+      try {
+        placement = detectChart(images[i], chart, out[i].file.string()).corners;
+        break;
+      } catch (const Error&) {
+      }
+    }
+  }
+  if (!placement) fail(where, ": no ColorChecker found in any shot of the series (give --corners)");
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const ChartSample s = sampleChart(images[i], *placement, chart, out[i].file.string());
+    out[i].rgb = s.rgb();
+    for (const auto& p : s.patches) out[i].saturated.push_back(p.saturated);
+  }
+  return out;
+}
+
+}  // namespace skin

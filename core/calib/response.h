@@ -1,0 +1,60 @@
+#pragma once
+// Camera response γ_ch and LED relative intensities α_k from chart shots under each LED at
+// several drive levels (paper Appendix A; numerics.md §7): DG = g_ch · (t · α_k · s_j,ch,k)^γ_ch
+// with s the chart patch's camera signal computed from the camera sensitivities, the LED
+// spectrum and the patch reflectance.
+#include <array>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/calib/chart.h"
+#include "core/rig/rig_profile.h"
+
+namespace skin {
+
+struct ResponseShot {
+  std::string led;
+  double intensity = 1;   // relative drive level (or drive × exposure)
+  std::vector<Vec3> rgb;  // 24 patch means
+  std::vector<bool> saturated;
+  std::filesystem::path file;  // empty for synthetic data
+};
+
+struct ResponseOptions {
+  double blackLevel = 0;    // subtracted from every value (from a dark frame)
+  double minSignal = 0.02;  // values outside [min, max] of full scale are left out
+  double maxSignal = 0.9;
+  std::string reference = "W57";  // α_reference = 1 (the first LED present when it is absent)
+};
+
+struct ResponseFit {
+  Vec3 gamma{1, 1, 1};
+  Vec3 gain{1, 1, 1};                   // g_ch: exposure and the signal's units
+  std::map<std::string, double> alpha;  // α_k, reference = 1
+  std::string reference;
+  std::size_t pointsUsed = 0, leftOutSaturated = 0, leftOutRange = 0;
+  double rmsLogResidual = 0, maxLogResidual = 0;  // natural log: ≈ relative error
+  std::map<std::string, Vec3> rmsByLed;           // per LED and channel (NaN: no data)
+  int iterations = 0;
+  nlohmann::json toJson() const;
+};
+
+// Throws skin::Error when a channel or an LED has no usable point, naming it.
+ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
+                        const ResponseOptions& options = {});
+
+// Reads a chart series: a folder with manifest.json or the manifest itself (format
+// skinstudio-chart-series, as `skinstudio simulate chart-series` writes; shots with file, led and
+// intensity, and optionally sha256 which is checked). The chart is found with mcc in the
+// brightest shot where it can be (or placed by `corners`) and every shot is sampled there: the
+// chart and camera do not move within a series.
+std::vector<ResponseShot> readChartSeries(const std::filesystem::path& path,
+                                          const std::optional<std::array<double, 8>>& corners,
+                                          const ChartOptions& chart = {},
+                                          std::vector<std::filesystem::path>* inputs = nullptr);
+
+}  // namespace skin
