@@ -50,9 +50,11 @@ std::array<double, 8> truthCorners(const SimResult& r) {
   const int cellPx = r.chart["cell"];
   const double cell = cellPx, x0 = r.chart["x"], y0 = r.chart["y"];
   const double border = std::max(1, cellPx / 8);
+  // Pixel centres at integer coordinates (OpenCV's convention): a square over pixels [a, b)
+  // has its centre at (a + b - 1) / 2.
   auto c = [&](int col, int row) {
-    return std::pair<double, double>(x0 + col * cell + border + (cell - border) / 2,
-                                     y0 + row * cell + border + (cell - border) / 2);
+    return std::pair<double, double>(x0 + col * cell + border + (cell - border - 1) / 2.0,
+                                     y0 + row * cell + border + (cell - border - 1) / 2.0);
   };
   const auto a = c(0, 0), b = c(5, 0), d = c(5, 3), e = c(0, 3);
   return {a.first, a.second, b.first, b.second, d.first, d.second, e.first, e.second};
@@ -161,6 +163,9 @@ class CalibTest : public QObject {
   void chartCornersValidatedAndCsvRoundTrips() {
     QVERIFY(errorOf([] { parseChartCorners("1,2,3"); }).contains("chart corners"));
     QVERIFY(errorOf([] { parseChartCorners("0,0,10,0,20,0,30,0"); }).contains("quadrilateral"));
+    // Row by row (1, 6, 19, 24) crosses itself: refused, with the expected order named.
+    QVERIFY(errorOf([] { parseChartCorners("0,0,50,0,0,30,50,30"); }).contains("1, 6, 24 and 19"));
+    QVERIFY(!throws([] { parseChartCorners("0,0,50,0,50,30,0,30"); }));
     const SimResult r = chartShot(480, 320);
     // Corners that put patches outside the image name the patch.
     auto far = truthCorners(r);
@@ -170,9 +175,15 @@ class CalibTest : public QObject {
     QTemporaryDir dir;
     const std::filesystem::path csv = dir.filePath("p.csv").toStdString();
     writeFileAtomic(csv, s.toCsv());
-    const std::vector<Vec3> back = readChartCsv(csv);
+    const ChartSample back = readChartCsv(csv);
     for (std::size_t i = 0; i < 24; ++i)
-      CHECKED(nearVecRel(back[i], s.patches[i].rgb, 1e-8, "csv"));
+      CHECKED(nearVecRel(back.patches[i].rgb, s.patches[i].rgb, 1e-8, "csv"));
+    QCOMPARE(back.saturatedCount(), std::size_t(0));
+    // The saturated flag survives the CSV, so a clipped chart is refused from a CSV as well.
+    const ChartSample clipped =
+        sampleChart(chartShot(480, 320, {Effect::Clipping}, 1.6).shots[0].image, truthCorners(r));
+    writeFileAtomic(csv, clipped.toCsv());
+    QCOMPARE(readChartCsv(csv).saturatedCount(), clipped.saturatedCount());
     writeFileAtomic(csv, "index,r,g,b\n1,0.1,0.2,0.3\n");
     QVERIFY(errorOf([&] { readChartCsv(csv); }).contains("patch 2 is missing"));
     writeFileAtomic(csv, "index,r,g,b\n25,0.1,0.2,0.3\n");
@@ -292,6 +303,18 @@ class CalibTest : public QObject {
     for (int c = 0; c < 3; ++c)
       QVERIFY(std::isfinite(noisy.gamma[c]) && std::abs(noisy.gamma[c] - 0.5) < 0.15);
     for (const auto& [led, a] : noisy.alpha) QVERIFY2(std::isfinite(a) && a > 0, led.c_str());
+    // Values clipped to exactly 0 (blue under the red LED) never reach the log; a zero lower
+    // bound is refused.
+    auto dark = modelShots(rig, {0.5, 0.5, 0.5}, kAlpha, 0);
+    for (auto& sh : dark)
+      for (auto& v : sh.rgb) v[2] = sh.led == "Red" ? 0.0 : v[2];
+    ResponseOptions tiny;
+    tiny.minSignal = 1e-300;
+    const ResponseFit clippedFit = fitResponse(dark, rig, tiny);
+    QVERIFY(clippedFit.gamma.allFinite());
+    CHECKED(near(clippedFit.alpha.at("Red"), 0.6, 1e-6, "Red with its blue clipped to 0"));
+    tiny.minSignal = 0;
+    QVERIFY(errorOf([&] { fitResponse(dark, rig, tiny); }).contains("signal range"));
     // Unknown LED, no shots.
     shots[0].led = "UV";
     QVERIFY(errorOf([&] { fitResponse(shots, rig); }).contains("'UV'"));
@@ -359,6 +382,10 @@ class CalibTest : public QObject {
     QVERIFY(fitMetamer(RigProfile{}, o).meanDeltaE00 < 2);
     o.perceptualWeight = 0;
     QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("not both 0"));
+    RigProfile partial;
+    partial.ledIntensities = {{"W57", 1.0}, {"Red", 0.6}};
+    o.perceptualWeight = 1;
+    QVERIFY(errorOf([&] { fitMetamer(partial, o); }).contains("only 2 of the 6"));
     o.leds = {"Amber"};
     QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("'Amber'"));
   }
@@ -366,7 +393,7 @@ class CalibTest : public QObject {
   // --- illuminant --------------------------------------------------------------------------
   void illuminantKnownCameraBothMethods() {
     const RigProfile rig;
-    const WavelengthGrid g{380, 730, 10};
+    const WavelengthGrid g = IlluminantOptions{}.grid;
     const Spectrum truth = rig.broadbandSpectrum(g);
     const auto css = cameraSensitivities(CameraModel::load(rig.camera, g));
     const auto patches = renderChartPatches(truth, css, {1, 1, 1}, 0, 1);
@@ -388,7 +415,7 @@ class CalibTest : public QObject {
   }
 
   void illuminantGammaDecodedAndLutherFits() {
-    const WavelengthGrid g{380, 730, 10};
+    const WavelengthGrid g = IlluminantOptions{}.grid;
     const Spectrum truth = loadIlluminant("A", g);
     Mat3 M;
     M << 0.9, 0.35, -0.05, 0.15, 1.0, 0.0, 0.0, 0.05, 1.0;
@@ -404,7 +431,7 @@ class CalibTest : public QObject {
   }
 
   void illuminantDeterministicAndStableUnderNoise() {
-    const WavelengthGrid g{380, 730, 10};
+    const WavelengthGrid g = IlluminantOptions{}.grid;
     const RigProfile rig;
     const auto css = cameraSensitivities(CameraModel::load(rig.camera, g));
     const auto patches = renderChartPatches(rig.broadbandSpectrum(g), css, {1, 1, 1}, 0.05, 3);

@@ -583,11 +583,10 @@ class CliTest : public QObject {
     QTemporaryDir dir;
     // Response: a chart series with a known response and LED intensities, fitted back.
     const QString series = dir.filePath("series");
-    const QJsonObject m =
-        runJson({"simulate", "chart-series", "--leds", "W57,Red,Blue", "--intensities", "1,0.5",
-                 "--alpha", "Red=0.6", "--gamma", "0.5,0.5,0.5", "--effects", "response,noise",
-                 "--size", "240x160", "-o", series});
-    QCOMPARE(m["shots"].toArray().size(), 6);
+    const QJsonObject m = runJson({"simulate", "chart-series", "--intensities", "1,0.5", "--alpha",
+                                   "Red=0.6", "--gamma", "0.5,0.5,0.5", "--effects",
+                                   "response,noise", "--size", "240x160", "-o", series});
+    QCOMPARE(m["shots"].toArray().size(), 12);
     const QString rig = dir.filePath("rig.json");
     const QJsonObject resp = runJson({"calibrate", "response", "--shots", series, "-o", rig});
     for (const auto& g : resp["gamma"].toArray()) QVERIFY(std::abs(num(g) - 0.5) < 0.01);
@@ -598,7 +597,7 @@ class CliTest : public QObject {
     rigFile.close();
     const QJsonObject record = profile["provenance"].toArray()[0].toObject();
     QCOMPARE(record["kind"].toString(), QString("response"));
-    QCOMPARE(record["inputs"].toArray().size(), 7);  // the manifest and six shots
+    QCOMPARE(record["inputs"].toArray().size(), 13);  // the manifest and 12 shots
     QCOMPARE(record["inputs"].toArray()[0].toObject()["sha256"].toString().size(), 64);
 
     // Metamer into the same profile: weights, ΔE00 report, subsets, a second provenance record.
@@ -622,9 +621,9 @@ class CliTest : public QObject {
     QVERIFY(!chart["patches"].toArray()[18].toObject()["saturated"].toBool());
     for (const QString& source : {sim + "/chart.exr", dir.filePath("patches.csv")}) {
       const QJsonObject ill =
-          runJson({"calibrate", "illuminant", "--chart", source, "--rig", rig, "--gamma", "1,1,1",
-                   "--truth", "broadband", "-o", dir.filePath("spd.csv"), "--write-rig",
-                   dir.filePath("antera.json")});
+          runJson({"calibrate", "illuminant", "--chart", source, "--rig", rig, "--camera", "rig",
+                   "--gamma", "1,1,1", "--truth", "broadband", "-o", dir.filePath("spd.csv"),
+                   "--write-rig", dir.filePath("antera.json")});
       QVERIFY2(num(ill["score"].toObject()["xy_error"]) < 0.01, qPrintable(source));
       QVERIFY(QFileInfo::exists(dir.filePath("spd.csv")));
     }

@@ -48,6 +48,15 @@ ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
                  : detectChart(image, chartOptions(a), file.string());
 }
 
+// A whole-number option within [lo, hi], or a usage error naming it.
+double wholeOption(const Args& a, const std::string& name, double lo, double hi) {
+  const double v = a.number(name);
+  if (!(v >= lo && v <= hi) || v != std::floor(v))
+    throw UsageError("--" + name + ": expected a whole number in " + formatNumber(lo) + ".." +
+                     formatNumber(hi));
+  return v;
+}
+
 std::vector<std::string> splitList(const std::string& text) {
   std::vector<std::string> out;
   std::size_t start = 0;
@@ -93,13 +102,26 @@ nlohmann::json runResponse(const Args& a) {
   RigProfile rig = rigProfileOf(a);
   ResponseOptions o;
   o.blackLevel = a.number("black-level");
+  o.fullScale = chartOptions(a).saturationLevel;
   o.minSignal = a.number("min-signal");
   o.maxSignal = a.number("max-signal");
+  if (!(o.minSignal > 0 && o.minSignal < o.maxSignal && o.maxSignal <= 1))
+    throw UsageError("--min-signal, --max-signal: expected 0 < min < max <= 1");
   std::vector<std::filesystem::path> inputs;
   const auto shots = readChartSeries(a.value("shots"), cornersOf(a), chartOptions(a), &inputs);
   const ResponseFit fit = fitResponse(shots, rig, o);
   rig.gamma = fit.gamma;
-  rig.ledIntensities = fit.alpha;
+  // LED intensities share one reference (W57 = 1): a series without W57 joins the profile's
+  // earlier values through its own reference LED, or is refused.
+  double scale = 1;
+  if (fit.reference != "W57") {
+    const auto known = rig.ledIntensities.find(fit.reference);
+    if (known == rig.ledIntensities.end())
+      fail(a.value("shots"), ": the series has no W57 shots and the rig profile no intensity for ",
+           fit.reference, " to relate its LEDs to W57; include W57 in the series");
+    scale = known->second;
+  }
+  for (const auto& [led, alpha] : fit.alpha) rig.ledIntensities[led] = alpha * scale;
   if (a.get("rig")) inputs.push_back(*a.get("rig"));
   rig.provenance.push_back(provenanceEntry("response", inputs,
                                            {{"black_level", o.blackLevel},
@@ -142,8 +164,9 @@ nlohmann::json runMetamer(const Args& a) {
   if (!(starts >= 0 && starts <= 1000 && starts == std::floor(starts)))
     throw UsageError("--starts: expected a whole number 0..1000");
   o.starts = static_cast<int>(starts);
-  o.seed = static_cast<std::uint64_t>(a.number("seed"));
+  o.seed = static_cast<std::uint64_t>(wholeOption(a, "seed", 0, 9e15));
   o.whiteLevel = a.number("white-level");
+  if (!(o.whiteLevel > 0 && o.whiteLevel <= 1)) throw UsageError("--white-level: expected (0, 1]");
   const MetamerResult m = fitMetamer(rig, o);
   const std::vector<MetamerResult> ranked = rankMetamerSubsets(rig, o);
   rig.metamerWeights = m.weights;
@@ -206,33 +229,33 @@ std::string metamerText(const nlohmann::json& r) {
 
 nlohmann::json runIlluminant(const Args& a) {
   const std::filesystem::path chart = a.value("chart");
-  std::vector<Vec3> rgb;
-  nlohmann::json sample = nullptr;
-  if (chart.extension() == ".csv") {
-    rgb = readChartCsv(chart);
-  } else {
-    const ChartSample s = sampleImage(chart, a);
-    if (s.saturatedCount() > 0)
-      fail(chart.string(), ": ", s.saturatedCount(),
-           " chart patches are saturated; recovery needs an unclipped chart (lower the exposure)");
-    rgb = s.rgb();
-    sample = {{"method", s.method}, {"corners", s.corners}};
-  }
-  const RigProfile rig = rigProfileOf(a);
   IlluminantOptions o;
   o.method = a.value("method");
   if (o.method != "ga" && o.method != "basis") throw UsageError("--method: expected ga or basis");
-  o.camera = a.get("camera") ? *a.get("camera") : a.get("rig") ? rig.camera : "luther";
-  // The rig's response applies to the rig's camera; any other camera is taken as linear.
-  o.gamma = a.get("rig") && o.camera == rig.camera ? rig.gamma : Vec3(1, 1, 1);
+  o.seed = static_cast<std::uint64_t>(wholeOption(a, "seed", 0, 9e15));
+  o.generations = static_cast<int>(wholeOption(a, "generations", 1, 1e6));
+  o.basisSize = static_cast<int>(wholeOption(a, "basis-size", 4, 41));
+  o.smoothness = a.number("smoothness");
+  if (!(o.smoothness >= 0)) throw UsageError("--smoothness: expected a number >= 0");
+  const ChartSample patches =
+      chart.extension() == ".csv" ? readChartCsv(chart) : sampleImage(chart, a);
+  if (patches.saturatedCount() > 0)
+    fail(chart.string(), ": ", patches.saturatedCount(),
+         " chart patches are saturated; recovery needs an unclipped chart (lower the exposure)");
+  const std::vector<Vec3> rgb = patches.rgb();
+  const nlohmann::json sample = {{"method", patches.method}, {"corners", patches.corners}};
+  const RigProfile rig = rigProfileOf(a);
+  // Luther unless told: the Antera's camera is colorimetric and its sensitivities unknown.
+  // "rig" is the rig profile's camera, with its response γ; any other camera is taken as linear.
+  const std::string camera = a.get("camera").value_or("luther");
+  o.camera = camera == "rig" ? rig.camera : camera;
+  o.gamma = camera == "rig" ? rig.gamma : Vec3(1, 1, 1);
   if (a.has("gamma")) {
     const auto g = parseNumberList(a.value("gamma"), ',', 3, "--gamma");
+    for (double v : g)
+      if (!(v > 0)) throw UsageError("--gamma: expected three positive numbers");
     o.gamma = Vec3(g[0], g[1], g[2]);
   }
-  o.seed = static_cast<std::uint64_t>(a.number("seed"));
-  o.generations = static_cast<int>(a.number("generations"));
-  o.basisSize = static_cast<int>(a.number("basis-size"));
-  o.smoothness = a.number("smoothness");
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();
@@ -359,15 +382,18 @@ std::vector<Command> calibCommands() {
       {{"calibrate", "illuminant"},
        "recover an unknown light from one chart photograph (Appendix C)",
        "",
-       "With --camera luther (the default without --rig) the camera is taken to be colorimetric "
-       "(CSS = M * CMF, M unknown), as the paper does for the Antera; otherwise its sensitivities "
-       "are known. --method ga is the paper's genetic algorithm, basis a B-spline basis with a "
+       "With --camera luther (the default) the camera is taken to be colorimetric (CSS = M * "
+       "CMF, M unknown), as the paper does for the Antera; --camera rig uses the rig profile's "
+       "camera and response, a name or file gives sensitivities. --method ga is the paper's "
+       "genetic algorithm, basis a B-spline basis with a "
        "smoothness term. --truth scores the result against a known spectrum.",
        {{"chart", "IMG|CSV", "the chart photograph, or patch values (chart detect -o x.csv)", ""},
         kCorners,
         kSaturation,
-        {"camera", "NAME|FILE|luther", "the camera (default: luther, or the rig's with --rig)", ""},
-        {"gamma", "R,G,B", "the camera response (default: the rig's, or 1)", ""},
+        {"camera", "luther|rig|NAME|FILE", "the camera: colorimetric, the rig's, or sensitivities",
+         "luther"},
+        {"gamma", "R,G,B", "the camera response (default: the rig's with --camera rig, else 1)",
+         ""},
         {"method", "ga|basis", "recovery method", "basis"},
         {"seed", "N", "GA seed", "1"},
         {"generations", "N", "GA generations", "400"},

@@ -36,7 +36,7 @@ Spectrum sevenLeds(const WavelengthGrid& g) {
 }
 
 std::vector<Result> illuminantMethods(const Options& opt) {
-  const WavelengthGrid g{380, 730, 10};
+  const WavelengthGrid g = IlluminantOptions{}.grid;
   const RigProfile rig;
   struct Light {
     std::string name;
@@ -81,7 +81,7 @@ std::vector<Result> illuminantMethods(const Options& opt) {
 
 // The user's knobs: GA generations, basis size and smoothness.
 std::vector<Result> illuminantBudget(const Options& opt) {
-  const WavelengthGrid g{380, 730, 10};
+  const WavelengthGrid g = IlluminantOptions{}.grid;
   const RigProfile rig;
   const Spectrum truth = rig.broadbandSpectrum(g);
   const auto patches = renderChartPatches(truth, lutherCamera(g), {1, 1, 1}, 0.002, 7);

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <limits>
 
 #include "core/color/colorimetry.h"
 #include "core/spectral/registry.h"
@@ -46,8 +47,11 @@ Eigen::VectorXd lawsonHansonNnls(const Eigen::MatrixXd& A, const Eigen::VectorXd
   if (maxIterations <= 0) maxIterations = static_cast<int>(3 * n + 30);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
   std::vector<bool> passive(static_cast<std::size_t>(n), false);
-  const double tol = 1e-12 * std::max(1.0, A.cwiseAbs().maxCoeff() * b.cwiseAbs().maxCoeff()) *
-                     static_cast<double>(std::max<Eigen::Index>(n, A.rows()));
+  // Scale-free tolerances (Lawson and Hanson's): the data's own units never make a gradient look
+  // like zero.
+  const double eps = std::numeric_limits<double>::epsilon();
+  const double tol = 10 * eps * static_cast<double>(std::max<Eigen::Index>(n, A.rows())) *
+                     A.cwiseAbs().colwise().sum().maxCoeff() * b.cwiseAbs().maxCoeff();
   // Least squares on the passive set only.
   auto solvePassive = [&](Eigen::VectorXd& z) {
     std::vector<Eigen::Index> cols;
@@ -83,12 +87,16 @@ Eigen::VectorXd lawsonHansonNnls(const Eigen::MatrixXd& A, const Eigen::VectorXd
       }
       // Step from x toward z as far as feasibility allows, then drop the columns that hit 0.
       double alpha = 1;
+      Eigen::Index blocking = -1;
       for (Eigen::Index k = 0; k < n; ++k)
-        if (passive[static_cast<std::size_t>(k)] && z[k] <= 0)
-          alpha = std::min(alpha, x[k] / (x[k] - z[k]));
+        if (passive[static_cast<std::size_t>(k)] && z[k] <= 0 && x[k] / (x[k] - z[k]) < alpha) {
+          alpha = x[k] / (x[k] - z[k]);
+          blocking = k;
+        }
       x += alpha * (z - x);
+      const double small = 10 * eps * std::max(x.cwiseAbs().maxCoeff(), 1e-300);
       for (Eigen::Index k = 0; k < n; ++k)
-        if (passive[static_cast<std::size_t>(k)] && x[k] <= 1e-15) {
+        if (passive[static_cast<std::size_t>(k)] && (k == blocking || x[k] <= small)) {
           passive[static_cast<std::size_t>(k)] = false;
           x[k] = 0;
         }
@@ -106,15 +114,23 @@ LmResult boundedLevenbergMarquardt(const std::function<Eigen::VectorXd(const Eig
   double cost = 0.5 * r.squaredNorm();
   double lambda = 1e-3;
   LmResult out;
+  if (!std::isfinite(cost)) {  // nothing to descend from: report it, never "converged"
+    out.x = x;
+    out.cost = cost;
+    return out;
+  }
   for (int it = 0; it < maxIterations; ++it) {
     out.iterations = it + 1;
     Eigen::MatrixXd J(r.size(), n);
+    const double typical = 1e-2 * std::max(x.cwiseAbs().maxCoeff(), 1e-10);
     for (Eigen::Index k = 0; k < n; ++k) {
-      const double h = 1e-7 * std::max(1.0, std::abs(x[k]));
+      // A step relative to the parameter's size (or to the others' when it sits at zero).
+      const double h = 1.5e-8 * std::max(std::abs(x[k]), typical);
       Eigen::VectorXd xp = x;
       xp[k] += h;  // forward differences stay inside the lower bound
       J.col(k) = (f(xp) - r) / h;
     }
+    if (!J.allFinite()) break;  // not converged
     const Eigen::MatrixXd JtJ = J.transpose() * J;
     const Eigen::VectorXd g = J.transpose() * r;
     // Variables held at their bound by a gradient that pushes outward stay there this step; the

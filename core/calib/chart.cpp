@@ -18,10 +18,25 @@ namespace {
 // 6, 24 and 19.
 const std::vector<cv::Point2f> kCornerGrid = {{0, 0}, {5, 0}, {5, 3}, {0, 3}};
 
+// A reading of the chart that puts a patch outside the image (other failures are real errors).
+struct OutsideImage : Error {
+  using Error::Error;
+};
+
 void requireRgb(const Image& image, const std::string& source) {
   if (image.channels < 3)
     fail(source, ": a chart photograph needs three colour channels, the image has ",
          image.channels);
+  if (image.pixelCount() == 0) fail(source, ": the image is empty");
+}
+
+void validate(const ChartOptions& o, const std::string& source) {
+  if (!(o.innerFraction > 0 && o.innerFraction <= 0.9))
+    fail(source, ": the sampled fraction of a patch must be in (0, 0.9], got ", o.innerFraction);
+  if (!(o.trimFraction >= 0 && o.trimFraction < 0.5))
+    fail(source, ": the trimmed fraction must be in [0, 0.5), got ", o.trimFraction);
+  if (!(o.saturationLevel > 0))
+    fail(source, ": the saturation level must be positive, got ", o.saturationLevel);
 }
 
 double trimmedMean(std::vector<float>& v, double trim) {
@@ -35,10 +50,7 @@ double trimmedMean(std::vector<float>& v, double trim) {
 
 ChartSample sampleWith(const Image& image, const cv::Mat& gridToImage, const ChartOptions& o,
                        const std::string& source) {
-  if (!(o.innerFraction > 0 && o.innerFraction <= 0.9))
-    fail(source, ": the sampled fraction of a patch must be in (0, 0.9], got ", o.innerFraction);
-  if (!(o.trimFraction >= 0 && o.trimFraction < 0.5))
-    fail(source, ": the trimmed fraction must be in [0, 0.5), got ", o.trimFraction);
+  validate(o, source);
   ChartSample out;
   std::vector<cv::Point2f> cornerPts;
   cv::perspectiveTransform(kCornerGrid, cornerPts, gridToImage);
@@ -63,10 +75,11 @@ ChartSample sampleWith(const Image& image, const cv::Mat& gridToImage, const Cha
     cv::perspectiveTransform(grid, pts, gridToImage);
     std::set<std::size_t> pixels;
     for (const auto& p : pts) {
-      const long x = std::lround(p.x - 0.5), y = std::lround(p.y - 0.5);
+      // OpenCV's convention: pixel centres at integer coordinates.
+      const long x = std::lround(p.x), y = std::lround(p.y);
       if (x < 0 || y < 0 || x >= image.width || y >= image.height)
-        fail(source, ": patch ", i + 1, " falls outside the ", image.width, "x", image.height,
-             " image (at ", p.x, ", ", p.y, ")");
+        throw OutsideImage(concat(source, ": patch ", i + 1, " falls outside the ", image.width,
+                                  "x", image.height, " image (at ", p.x, ", ", p.y, ")"));
       pixels.insert(static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) +
                     static_cast<std::size_t>(x));
     }
@@ -102,14 +115,15 @@ cv::Mat cornersToHomography(const std::array<double, 8>& c) {
   return cv::getPerspectiveTransform(kCornerGrid, dst);
 }
 
-// How well patches 19..24 read as the neutral row, white to black: the sum of the (capped) log
-// luminance drops between neighbours. A chart read upside down scores low.
+// How well patches 19..24 read as the neutral row, white to black, under any light and response:
+// 10 per step that drops by more than 1 %, plus the sum of the (capped) log drops. The right
+// reading scores 50 and more; a chart read upside down or mirrored has steps that rise.
 double neutralRowScore(const ChartSample& s) {
   double score = 0;
   for (int i = 18; i < 23; ++i) {
-    const double a = s.patches[static_cast<std::size_t>(i)].rgb.sum();
-    const double b = s.patches[static_cast<std::size_t>(i + 1)].rgb.sum();
-    score += std::clamp(std::log(std::max(a, 1e-9) / std::max(b, 1e-9)), -1.0, 1.0);
+    const double a = std::max(s.patches[static_cast<std::size_t>(i)].rgb.sum(), 1e-9);
+    const double b = std::max(s.patches[static_cast<std::size_t>(i + 1)].rgb.sum(), 1e-9);
+    score += (a > 1.01 * b ? 10 : 0) + std::clamp(std::log(a / b), -1.0, 1.0);
   }
   return score;
 }
@@ -120,9 +134,25 @@ std::array<double, 8> parseChartCorners(std::string_view text) {
   const std::vector<double> v = parseNumberList(text, ',', 8, "chart corners");
   std::array<double, 8> out{};
   std::copy(v.begin(), v.end(), out.begin());
-  const cv::Mat h = cornersToHomography(out);
-  if (h.empty() || !std::isfinite(cv::determinant(h)) || std::abs(cv::determinant(h)) < 1e-12)
-    fail("chart corners '", text, "': the four points do not span a quadrilateral");
+  // Patches 1, 6, 24, 19 go round the chart: the quadrilateral must be convex with one turning
+  // direction (a row-by-row order such as 1, 6, 19, 24 crosses itself).
+  int positive = 0, negative = 0;
+  for (int k = 0; k < 4; ++k) {
+    const auto at = [&](int i) {
+      return std::pair<double, double>(out[static_cast<std::size_t>(2 * (i % 4))],
+                                       out[static_cast<std::size_t>(2 * (i % 4) + 1)]);
+    };
+    const auto [ax, ay] = at(k);
+    const auto [bx, by] = at(k + 1);
+    const auto [cx, cy] = at(k + 2);
+    const double cross = (bx - ax) * (cy - by) - (by - ay) * (cx - bx);
+    positive += cross > 0;
+    negative += cross < 0;
+  }
+  if (positive != 4 && negative != 4)
+    fail("chart corners '", text,
+         "': expected the centres of patches 1, 6, 24 and 19 in that order, going round the "
+         "chart (the four points must form a convex quadrilateral)");
   return out;
 }
 
@@ -137,68 +167,80 @@ ChartSample sampleChart(const Image& image, const std::array<double, 8>& corners
 ChartSample detectChart(const Image& image, const ChartOptions& options,
                         const std::string& source) {
   requireRgb(image, source);
+  validate(options, source);
   // mcc works on 8-bit BGR: scale by a high percentile so dim (single-LED) shots are visible too,
-  // and encode with a display gamma.
+  // and encode with a display gamma; a small chart in a dark frame may need a higher percentile.
   std::vector<float> maxima(image.pixelCount());
   for (std::size_t p = 0; p < maxima.size(); ++p)
     maxima[p] = std::max({image.at(p, 0), image.at(p, 1), image.at(p, 2)});
-  auto nth = maxima.begin() + static_cast<std::ptrdiff_t>(0.995 * (maxima.size() - 1));
-  std::nth_element(maxima.begin(), nth, maxima.end());
-  const double scale = *nth > 0 ? 1.0 / *nth : 1.0;
-  cv::Mat bgr(image.height, image.width, CV_8UC3);
-  for (int y = 0; y < image.height; ++y)
-    for (int x = 0; x < image.width; ++x) {
-      const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) +
-                            static_cast<std::size_t>(x);
-      auto& px = bgr.at<cv::Vec3b>(y, x);
-      for (int c = 0; c < 3; ++c) {
-        const double v = std::clamp(image.at(p, c) * scale, 0.0, 1.0);
-        px[2 - c] = static_cast<unsigned char>(std::lround(255 * std::pow(v, 1 / 2.2)));
+  std::vector<cv::Point2f> box;
+  for (const double percentile : {0.995, 0.9999, 1.0}) {
+    auto nth = maxima.begin() +
+               static_cast<std::ptrdiff_t>(percentile * static_cast<double>(maxima.size() - 1));
+    std::nth_element(maxima.begin(), nth, maxima.end());
+    const double scale = *nth > 0 ? 1.0 / *nth : 1.0;
+    cv::Mat bgr(image.height, image.width, CV_8UC3);
+    for (int y = 0; y < image.height; ++y)
+      for (int x = 0; x < image.width; ++x) {
+        const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) +
+                              static_cast<std::size_t>(x);
+        auto& px = bgr.at<cv::Vec3b>(y, x);
+        for (int c = 0; c < 3; ++c) {
+          const double v = std::clamp(image.at(p, c) * scale, 0.0, 1.0);
+          px[2 - c] = static_cast<unsigned char>(std::lround(255 * std::pow(v, 1 / 2.2)));
+        }
       }
+    auto detector = cv::mcc::CCheckerDetector::create();
+    if (detector->process(bgr, cv::mcc::MCC24, 1)) {
+      box = detector->getBestColorChecker()->getBox();
+      if (box.size() == 4) break;
     }
-  auto detector = cv::mcc::CCheckerDetector::create();
-  if (!detector->process(bgr, cv::mcc::MCC24, 1))
+  }
+  if (box.size() != 4)
     fail(source,
          ": no ColorChecker Classic found (give its corners with --corners: the centres "
          "of patches 1, 6, 24 and 19)");
-  std::vector<cv::Point2f> box = detector->getBestColorChecker()->getBox();
-  if (box.size() != 4) fail(source, ": the chart detector returned no usable outline");
   // The box runs along the outer edges of the patch grid: 6 pitches of 2.75 units (a patch of
-  // 2.5 and a gap of 0.25) plus a gap, so 16.75 × 11.25, with the long side first.
-  // A photograph is never mirrored: wind the box clockwise on screen (y down), so that only the
-  // chart's two upright readings remain.
-  double area = 0;
-  for (std::size_t k = 0; k < 4; ++k)
-    area += box[k].x * box[(k + 1) % 4].y - box[(k + 1) % 4].x * box[k].y;
-  if (area < 0) std::reverse(box.begin(), box.end());
-  if (cv::norm(box[1] - box[0]) < cv::norm(box[2] - box[1]))
-    std::rotate(box.begin(), box.begin() + 1, box.end());
+  // 2.5 and a gap of 0.25) plus a gap, so 16.75 × 11.25. Which corner is patch 1's, and which
+  // way round the box goes, is not trusted (mcc's colour match can come out flipped, a chart
+  // may be upside down or foreshortened): all eight readings are scored on the neutral row, and
+  // the best must be clearly ahead.
   const std::vector<cv::Point2f> boxUnits = {{0, 0}, {16.75f, 0}, {16.75f, 11.25f}, {0, 11.25f}};
-  std::vector<cv::Point2f> centres = {{1.5f, 1.5f}, {15.25f, 1.5f}, {15.25f, 9.75f}, {1.5f, 9.75f}};
+  const std::vector<cv::Point2f> centres = {
+      {1.5f, 1.5f}, {15.25f, 1.5f}, {15.25f, 9.75f}, {1.5f, 9.75f}};
   std::optional<ChartSample> best;
-  double bestScore = -1e300;
-  for (int turn = 0; turn < 2; ++turn) {
-    if (turn == 1) std::rotate(box.begin(), box.begin() + 2, box.end());
-    std::vector<cv::Point2f> img;
-    cv::perspectiveTransform(centres, img, cv::getPerspectiveTransform(boxUnits, box));
-    std::array<double, 8> corners{};
-    for (std::size_t k = 0; k < 4; ++k) {
-      corners[2 * k] = img[k].x;
-      corners[2 * k + 1] = img[k].y;
+  double bestScore = -1e300, runnerUp = -1e300;
+  for (int winding = 0; winding < 2; ++winding)
+    for (int start = 0; start < 4; ++start) {
+      std::vector<cv::Point2f> b = box;
+      if (winding == 1) std::reverse(b.begin(), b.end());
+      std::rotate(b.begin(), b.begin() + start, b.end());
+      std::vector<cv::Point2f> img;
+      cv::perspectiveTransform(centres, img, cv::getPerspectiveTransform(boxUnits, b));
+      std::array<double, 8> corners{};
+      for (std::size_t k = 0; k < 4; ++k) {
+        corners[2 * k] = img[k].x;
+        corners[2 * k + 1] = img[k].y;
+      }
+      ChartSample s;
+      try {
+        s = sampleWith(image, cornersToHomography(corners), options, source);
+      } catch (const OutsideImage&) {
+        continue;  // this reading puts a patch outside the image
+      }
+      const double score = neutralRowScore(s);
+      if (score > bestScore) {
+        runnerUp = bestScore;
+        bestScore = score;
+        best = std::move(s);
+      } else {
+        runnerUp = std::max(runnerUp, score);
+      }
     }
-    ChartSample s;
-    try {
-      s = sampleWith(image, cornersToHomography(corners), options, source);
-    } catch (const Error&) {
-      continue;  // this reading puts a patch outside the image
-    }
-    const double score = neutralRowScore(s);
-    if (score > bestScore) {
-      bestScore = score;
-      best = std::move(s);
-    }
-  }
   if (!best) fail(source, ": the detected chart does not fit inside the image");
+  if (bestScore < 50 || (runnerUp >= 50 && bestScore - runnerUp < 0.5))
+    fail(source, ": found a chart but cannot tell its orientation (neutral-row scores ", bestScore,
+         " and ", runnerUp, "); give its corners with --corners");
   best->method = "mcc";
   return *best;
 }
@@ -239,11 +281,13 @@ std::string ChartSample::toCsv() const {
   return o.str();
 }
 
-std::vector<Vec3> readChartCsv(const std::filesystem::path& path) {
+ChartSample readChartCsv(const std::filesystem::path& path) {
   const std::string text = readTextFile(path);
   std::istringstream in(text);
   std::string line;
-  std::vector<Vec3> out(24, Vec3::Constant(std::nan("")));
+  ChartSample out;
+  out.method = "csv";
+  out.patches.resize(24);
   std::vector<bool> seen(24, false);
   int lineNo = 0;
   while (std::getline(in, line)) {
@@ -251,22 +295,25 @@ std::vector<Vec3> readChartCsv(const std::filesystem::path& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#' || std::isalpha(static_cast<unsigned char>(line[0])))
       continue;  // header or comment
-    std::vector<double> v;
-    std::size_t pos = 0;
-    while (v.size() < 4 && pos <= line.size()) {
+    std::vector<std::string_view> fields;
+    for (std::size_t pos = 0; pos <= line.size();) {
       const std::size_t comma = std::min(line.find(',', pos), line.size());
-      v.push_back(parseNumber(std::string_view(line).substr(pos, comma - pos),
-                              concat(path.string(), ":", lineNo)));
+      fields.push_back(std::string_view(line).substr(pos, comma - pos));
       pos = comma + 1;
     }
-    if (v.size() < 4) fail(path.string(), ":", lineNo, ": expected index,r,g,b");
-    const int index = static_cast<int>(v[0]);
-    if (index != v[0] || index < 1 || index > 24)
-      fail(path.string(), ":", lineNo, ": patch index must be 1..24, got ", v[0]);
-    if (seen[static_cast<std::size_t>(index - 1)])
-      fail(path.string(), ":", lineNo, ": patch ", index, " appears twice");
-    seen[static_cast<std::size_t>(index - 1)] = true;
-    out[static_cast<std::size_t>(index - 1)] = Vec3(v[1], v[2], v[3]);
+    if (fields.size() < 4) fail(path.string(), ":", lineNo, ": expected index,r,g,b");
+    const std::string where = concat(path.string(), ":", lineNo);
+    const double index = parseNumber(fields[0], where);
+    if (!(index >= 1 && index <= 24 && index == std::floor(index)))
+      fail(where, ": patch index must be 1..24, got ", fields[0]);
+    const auto i = static_cast<std::size_t>(index) - 1;
+    if (seen[i]) fail(where, ": patch ", index, " appears twice");
+    seen[i] = true;
+    ChartPatch& p = out.patches[i];
+    p.index = static_cast<int>(index);
+    for (int c = 0; c < 3; ++c)
+      p.rgb[c] = parseNumber(fields[static_cast<std::size_t>(1 + c)], where);
+    if (fields.size() >= 9) p.saturated = parseNumber(fields[8], where) != 0;  // toCsv's layout
   }
   for (int i = 0; i < 24; ++i)
     if (!seen[static_cast<std::size_t>(i)]) fail(path.string(), ": patch ", i + 1, " is missing");

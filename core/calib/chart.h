@@ -23,7 +23,7 @@ struct ChartPatch {
 struct ChartSample {
   std::vector<ChartPatch> patches;  // 24
   std::array<double, 8> corners{};  // centres of patches 1, 6, 24, 19 (x, y pairs)
-  std::string method;               // "mcc" or "corners"
+  std::string method;               // "mcc", "corners" or "csv"
   nlohmann::json toJson() const;    // {"patches": [...], "corners": [...], ...}
   std::string toCsv() const;        // index,r,g,b,sd_r,sd_g,sd_b,pixels,saturated
   std::vector<Vec3> rgb() const;    // the 24 means
@@ -37,7 +37,8 @@ struct ChartOptions {
 };
 
 // "x1,y1,x2,y2,x3,y3,x4,y4": the centres of patches 1 (dark skin), 6 (bluish green), 24 (black)
-// and 19 (white), in pixels. Throws naming the text.
+// and 19 (white), in pixels with pixel centres at integer coordinates (OpenCV's convention).
+// Throws naming the text when there are not 8 numbers or the points do not go round the chart.
 std::array<double, 8> parseChartCorners(std::string_view text);
 
 // Samples the 24 patches from four patch centres (the manual fallback).
@@ -50,8 +51,8 @@ ChartSample sampleChart(const Image& image, const std::array<double, 8>& corners
 ChartSample detectChart(const Image& image, const ChartOptions& options = {},
                         const std::string& source = "image");
 
-// Per-patch RGB from a CSV written by ChartSample::toCsv (or any CSV with index,r,g,b columns
-// first, 24 rows). Throws naming the file and line.
-std::vector<Vec3> readChartCsv(const std::filesystem::path& path);
+// Patches from a CSV written by ChartSample::toCsv (or any CSV with index,r,g,b columns first,
+// 24 rows; the ninth column, when present, is the saturated flag). Throws naming file and line.
+ChartSample readChartCsv(const std::filesystem::path& path);
 
 }  // namespace skin

@@ -1,6 +1,7 @@
 #include "core/calib/illuminant.h"
 
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -64,9 +65,12 @@ struct ChartModel {
     Eigen::Matrix<double, 3, 24> z;
     for (int n = 0; n < 24; ++n) z.col(n) = G[static_cast<std::size_t>(n)] * S;
     if (Z) *Z = z;
-    const Mat3 zz = z * z.transpose();
-    if (std::abs(zz.determinant()) < 1e-300) return Mat3::Zero();
-    return Y * z.transpose() * zz.inverse();
+    // M zᵀ... solved as zᵀ Mᵀ = Yᵀ by QR (not the normal equations: a spiky candidate makes z
+    // nearly rank-deficient); rank below 3 means no colorimetric camera explains the chart.
+    Eigen::ColPivHouseholderQR<Eigen::Matrix<double, 24, 3>> qr(z.transpose());
+    qr.setThreshold(1e-10);
+    if (qr.rank() < 3) return Mat3::Zero();
+    return qr.solve(Y.transpose()).transpose();
   }
   // Squared residual of the best M (or gain) for S.
   double residual(const Eigen::VectorXd& S) const {
@@ -124,6 +128,9 @@ IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const Illuminan
     fail("illuminant recovery: the basis size must be 4..", N, ", got ", o.basisSize);
   if (o.method == "ga" && (o.population < 8 || o.generations < 1))
     fail("illuminant recovery: the GA needs a population of at least 8 and one generation");
+  for (int c = 0; c < 3; ++c)
+    if (!(o.gamma[c] > 0) || !std::isfinite(o.gamma[c]))
+      fail("illuminant recovery: the response gamma must be finite and positive, got ", o.gamma[c]);
   if (!(o.smoothness >= 0) || !(o.roughnessScale > 0))
     fail("illuminant recovery: smoothness must be >= 0 and the roughness scale > 0");
   const Eigen::MatrixXd R = chartReflectances(o.grid);

@@ -4,6 +4,8 @@
 // CSS = M · CMF (the Luther condition) with M unknown. Two methods:
 //  - "ga": the paper's genetic algorithm over the spectrum's samples, fitness Eq. 10 times the
 //    roughness factor of Eq. 11 (M or the exposure solved in closed form for each candidate);
+//    the residuals are taken on the values decoded to linear (DG^(1/γ)), not on the recorded
+//    ones, so that M and the exposure stay linear least-squares problems;
 //  - "basis": the spectrum in a non-negative cubic B-spline basis with a second-difference
 //    (Tikhonov) penalty, solved by alternating least squares (M in closed form, the spectrum by
 //    exact non-negative least squares).
@@ -24,7 +26,9 @@ struct IlluminantOptions {
   std::string camera = "luther";  // luther, or a camera (builtin name or file)
   Vec3 gamma{1, 1, 1};            // the camera's response: DG = linear^γ (decoded first)
   double blackLevel = 0;
-  WavelengthGrid grid{380, 730, 10};
+  // 380-780 nm at 10 nm: the model's whole range, so the spectrum loads as a rig light (the
+  // chart tells little beyond 700 nm; those samples come from the smoothness prior).
+  WavelengthGrid grid{380, 780, 10};
   // basis
   int basisSize = 20;        // cubic B-splines over the grid
   double smoothness = 1e-3;  // Tikhonov weight, relative to the data term's scale

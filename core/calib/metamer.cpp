@@ -22,6 +22,7 @@ nlohmann::json MetamerResult::toJson() const {
           {"objective", objective},
           {"cct_kelvin", cctKelvin},
           {"duv", duv},
+          {"converged", converged},
           {"multistart",
            {{"starts", starts},
             {"agreeing", startsAgreeing},
@@ -36,8 +37,15 @@ nlohmann::json MetamerResult::toJson() const {
 
 MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
   if (o.leds.empty()) fail("metamer: no LEDs to mix");
-  for (const auto& led : o.leds)
+  int calibrated = 0;
+  for (const auto& led : o.leds) {
     if (!rig.leds.count(led)) fail("metamer: the rig has no LED named '", led, "'");
+    calibrated += static_cast<int>(rig.ledIntensities.count(led));
+  }
+  // Drive levels divide by α: all of the mixed LEDs need one, on one reference, or none.
+  if (calibrated != 0 && calibrated != static_cast<int>(o.leds.size()))
+    fail("metamer: the rig profile has LED intensities for only ", calibrated, " of the ",
+         o.leds.size(), " LEDs to mix; calibrate the response with all of them");
   if (!(o.cameraWeight >= 0 && o.perceptualWeight >= 0 && o.cameraWeight + o.perceptualWeight > 0))
     fail("metamer: the weights w_c, w_h must be >= 0 and not both 0, got ", o.cameraWeight, ", ",
          o.perceptualWeight);
@@ -108,7 +116,8 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
   }
   const std::vector<double> nnls = nonNegativeLeastSquares(A, b);
   Eigen::VectorXd start = Eigen::Map<const Eigen::VectorXd>(nnls.data(), K);
-  if (start.sum() <= 0) start.setConstant(1.0 / P.row(1).sum() * K);
+  if (start.sum() <= 0)  // nothing fits linearly: equal amplitudes with patch 19's green at ~1
+    start.setConstant(1.0 / std::max(P.row(3 * 18 + 1).sum(), 1e-300));
   const Eigen::VectorXd lower = Eigen::VectorXd::Zero(K);
   LmResult best = boundedLevenbergMarquardt(residuals, start, lower);
 
@@ -136,6 +145,9 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
         std::max(out.worstStartExcess, run.cost / std::max(best.cost, 1e-300) - 1);
   }
   const Eigen::VectorXd& a = best.x;
+  if (!a.allFinite() || !(a.maxCoeff() > 0))
+    fail("metamer: the fit found no LED mix the camera sees (objective ", best.cost, ")");
+  out.converged = best.converged;
   double maxDrive = 0;
   for (int q = 0; q < K; ++q) {
     const std::string& led = o.leds[static_cast<std::size_t>(q)];
@@ -187,15 +199,18 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
     const double dBlue = own == out.drive.end() ? 0.0 : own->second;
     double delta = dBlue > 0 ? std::min(1.0, 0.5 / dBlue) : 1.0;
     double added = 1 - delta * dBlue;
-    const double peak = (delta * broad + added * blueFull).maxCoeff();
-    if (peak > o.headroom) {
-      delta *= o.headroom / peak;
-      added *= o.headroom / peak;
-    }
+    // The headroom is a recorded value: the linear white goes through the response γ.
+    const Eigen::Vector3d mix = delta * broad + added * blueFull;
+    double shrink = 1;
+    for (int c = 0; c < 3; ++c)
+      if (mix[c] > 0) shrink = std::min(shrink, std::pow(o.headroom, 1 / rig.gamma[c]) / mix[c]);
+    delta *= shrink;
+    added *= shrink;
     out.recommendedDelta = delta;
     out.recommendedBlueDrive = added;
     out.recommendedBlueWeight = added * alphaBlue * maxDrive / a.maxCoeff();
-    out.mixWhitePeak = (delta * broad + added * blueFull).maxCoeff();
+    for (int c = 0; c < 3; ++c)
+      out.mixWhitePeak = std::max(out.mixWhitePeak, std::pow(shrink * mix[c], rig.gamma[c]));
   }
   for (auto& [led, w] : out.weights) w /= a.maxCoeff();
   return out;

@@ -20,8 +20,8 @@ struct MetamerOptions {
   double cameraWeight = 100, perceptualWeight = 1;
   int starts = 20;  // random restarts that confirm the optimum
   std::uint64_t seed = 1;
-  double whiteLevel = 0.8;  // the broadband shot's exposure: perfect white's green
-  double headroom = 0.95;   // highest value the broadband+blue shot may reach
+  double whiteLevel = 0.8;  // the broadband shot's exposure: perfect white's linear green
+  double headroom = 0.95;   // highest recorded value (after γ) the broadband+blue shot may reach
 };
 
 struct MetamerResult {
@@ -35,6 +35,7 @@ struct MetamerResult {
   double cameraTerm = 0, perceptualTerm = 0, objective = 0;
   double cctKelvin = 0, duv = 0;
   int startsAgreeing = 0, starts = 0;
+  bool converged = false;   // the best run's LM met its tolerance
   double weightSpread = 0;  // largest difference between near-optimal restarts' weights (relative
                             // to the largest weight): how flat the valley is
   double worstStartExcess = 0;  // the worst restart's objective over the best's, minus 1

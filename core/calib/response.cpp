@@ -39,13 +39,17 @@ nlohmann::json ResponseFit::toJson() const {
           {"rms_log_residual", rmsLogResidual},
           {"max_log_residual", maxLogResidual},
           {"rms_log_residual_by_led", byLed},
-          {"iterations", iterations}};
+          {"iterations", iterations},
+          {"converged", converged}};
 }
 
 ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
                         const ResponseOptions& o) {
   if (shots.empty()) fail("response calibration: no chart shots");
-  if (!(o.minSignal >= 0 && o.minSignal < o.maxSignal))
+  if (!(o.fullScale > o.blackLevel))
+    fail("response calibration: full scale ", o.fullScale, " must exceed the black level ",
+         o.blackLevel);
+  if (!(o.minSignal > 0 && o.minSignal < o.maxSignal))
     fail("response calibration: the usable signal range [", o.minSignal, ", ", o.maxSignal,
          "] is empty");
   const WavelengthGrid grid;
@@ -63,12 +67,13 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
   for (const auto& s : shots)
     if (s.led == o.reference && ledIndex(s.led) < 0) leds.push_back(s.led);
   for (const auto& s : shots) {
+    const std::string shot = s.file.empty() ? concat("a shot of ", s.led) : s.file.string();
     if (!rig.leds.count(s.led))
-      fail("response calibration: the rig has no LED named '", s.led, "'");
+      fail("response calibration: ", shot, ": the rig has no LED named '", s.led, "'");
     if (!(s.intensity > 0) || !std::isfinite(s.intensity))
-      fail("response calibration: drive level ", s.intensity, " of ", s.led, " is not positive");
+      fail("response calibration: ", shot, ": drive level ", s.intensity, " is not positive");
     if (s.rgb.size() != 24)
-      fail("response calibration: a shot of ", s.led, " has ", s.rgb.size(), " patches");
+      fail("response calibration: ", shot, " has ", s.rgb.size(), " patches, not 24");
     if (ledIndex(s.led) < 0) leds.push_back(s.led);
   }
   ResponseFit fit;
@@ -96,9 +101,12 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
           ++fit.leftOutSaturated;
           continue;
         }
-        const double v = s.rgb[static_cast<std::size_t>(j)][c] - o.blackLevel;
+        // Relative to the range between black and full scale; strictly above zero so the log
+        // is finite.
+        const double v =
+            (s.rgb[static_cast<std::size_t>(j)][c] - o.blackLevel) / (o.fullScale - o.blackLevel);
         const double sig = signal[static_cast<std::size_t>(k)](c, j) / unit;
-        if (!std::isfinite(v) || v < o.minSignal || v > o.maxSignal || !(sig > 0)) {
+        if (!std::isfinite(v) || !(v > 0) || v < o.minSignal || v > o.maxSignal || !(sig > 0)) {
           ++fit.leftOutRange;
           continue;
         }
@@ -184,6 +192,10 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
         lm.x[q.channel] * (q.logDrive + la + q.logSignal) + lm.x[3 + q.channel] - q.logValue;
   }
   fit.iterations = lm.iterations;
+  fit.converged = lm.converged;
+  if (!lm.x.allFinite() || !r.allFinite())
+    fail("response calibration: the fit did not reach finite values (", points.size(),
+         " chart values used); check the drive levels and the black level");
   for (int c = 0; c < 3; ++c) {
     fit.gamma[c] = lm.x[c];
     fit.gain[c] = std::exp(lm.x[3 + c]);
@@ -223,56 +235,60 @@ std::vector<ResponseShot> readChartSeries(const std::filesystem::path& path,
     fail(manifestPath.string(), ": not valid JSON (", e.what(), ")");
   }
   const std::string where = manifestPath.string();
-  if (!m.is_object() || m.value("format", "") != "skinstudio-chart-series")
+  if (!m.is_object() || !m.contains("format") || m["format"] != "skinstudio-chart-series")
     fail(where, ": key 'format' must be \"skinstudio-chart-series\"");
-  if (m.value("version", 0) != 1) fail(where, ": key 'version' must be 1");
+  if (!m.contains("version") || m["version"] != 1) fail(where, ": key 'version' must be 1");
   if (!m.contains("shots") || !m["shots"].is_array() || m["shots"].empty())
     fail(where, ": key 'shots' must be a non-empty array");
   std::vector<ResponseShot> out;
-  std::vector<Image> images;
   for (std::size_t i = 0; i < m["shots"].size(); ++i) {
     const auto& s = m["shots"][i];
     const std::string key = concat(where, ": shots[", i, "]");
     if (!s.is_object() || !s.contains("file") || !s["file"].is_string() || !s.contains("led") ||
         !s["led"].is_string() || !s.contains("intensity") || !s["intensity"].is_number())
       fail(key, " needs 'file' (string), 'led' (string) and 'intensity' (number)");
+    if (s.contains("sha256") && !s["sha256"].is_string())
+      fail(key, ": key 'sha256' must be a string");
     ResponseShot shot;
     shot.file = dir / s["file"].get<std::string>();
     shot.led = s["led"].get<std::string>();
     shot.intensity = s["intensity"].get<double>();
     if (s.contains("sha256") && sha256File(shot.file) != s["sha256"].get<std::string>())
       fail(shot.file.string(), ": its SHA-256 differs from the manifest's (the file changed)");
-    images.push_back(readImage(shot.file));
     out.push_back(std::move(shot));
     if (inputs) inputs->push_back(out.back().file);
   }
   if (inputs) inputs->insert(inputs->begin(), manifestPath);
-  // The chart and camera do not move within a series: find the chart once, in the brightest
-  // shot where mcc finds it (narrow-band shots are the hardest to read), and sample every shot
-  // at that placement.
+  // The chart and camera do not move within a series: find the chart once and sample every shot
+  // at that placement. It is looked for in the shots most likely to show it well first (white
+  // LEDs, then the highest drive level: narrow-band shots are the hardest to read). Images are
+  // read one at a time, so a series of large shots never sits in memory at once.
   std::optional<std::array<double, 8>> placement = corners;
   if (!placement) {
-    std::vector<std::pair<double, std::size_t>> byBrightness;
-    for (std::size_t i = 0; i < images.size(); ++i) {
-      double sum = 0;
-      for (float v : images[i].pixels) sum += std::isfinite(v) ? v : 0;
-      byBrightness.emplace_back(
-          -sum / static_cast<double>(std::max<std::size_t>(1, images[i].pixels.size())), i);
-    }
-    std::sort(byBrightness.begin(), byBrightness.end());
-    for (const auto& [brightness, i] : byBrightness) {
+    std::vector<std::size_t> order(out.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    auto white = [](const std::string& led) { return led.size() == 3 && led[0] == 'W'; };
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      if (white(out[a].led) != white(out[b].led)) return white(out[a].led);
+      return out[a].intensity > out[b].intensity;
+    });
+    std::string lastError;
+    for (std::size_t i : order) {
       try {
-        placement = detectChart(images[i], chart, out[i].file.string()).corners;
+        placement = detectChart(readImage(out[i].file), chart, out[i].file.string()).corners;
         break;
-      } catch (const Error&) {
+      } catch (const Error& e) {
+        lastError = e.what();
       }
     }
+    if (!placement)
+      fail(where,
+           ": no ColorChecker found in any shot of the series (give --corners); last: ", lastError);
   }
-  if (!placement) fail(where, ": no ColorChecker found in any shot of the series (give --corners)");
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    const ChartSample s = sampleChart(images[i], *placement, chart, out[i].file.string());
-    out[i].rgb = s.rgb();
-    for (const auto& p : s.patches) out[i].saturated.push_back(p.saturated);
+  for (auto& shot : out) {
+    const ChartSample s = sampleChart(readImage(shot.file), *placement, chart, shot.file.string());
+    shot.rgb = s.rgb();
+    for (const auto& p : s.patches) shot.saturated.push_back(p.saturated);
   }
   return out;
 }

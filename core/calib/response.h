@@ -25,8 +25,10 @@ struct ResponseShot {
 };
 
 struct ResponseOptions {
-  double blackLevel = 0;    // subtracted from every value (from a dark frame)
-  double minSignal = 0.02;  // values outside [min, max] of full scale are left out
+  double blackLevel = 0;  // subtracted from every value (from a dark frame)
+  double fullScale = 1;   // the value of saturation (the chart's saturation level)
+  // Values outside [min, max] of the range from black to full scale are left out (min > 0).
+  double minSignal = 0.02;
   double maxSignal = 0.9;
   std::string reference = "W57";  // α_reference = 1 (the first LED present when it is absent)
 };
@@ -40,6 +42,7 @@ struct ResponseFit {
   double rmsLogResidual = 0, maxLogResidual = 0;  // natural log: ≈ relative error
   std::map<std::string, Vec3> rmsByLed;           // per LED and channel (NaN: no data)
   int iterations = 0;
+  bool converged = false;
   nlohmann::json toJson() const;
 };
 
