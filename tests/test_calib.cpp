@@ -60,37 +60,9 @@ std::array<double, 8> truthCorners(const SimResult& r) {
   return {a.first, a.second, b.first, b.second, d.first, d.second, e.first, e.second};
 }
 
-// Patch values from the response model itself: DG = (k·t·α·s)^γ + noise, clipped to [0, 1].
 std::vector<ResponseShot> modelShots(const RigProfile& rig, const Vec3& gamma,
-                                     const std::map<std::string, double>& alpha, double noise,
-                                     std::uint64_t seed = 5) {
-  const WavelengthGrid grid;
-  const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
-  const Eigen::MatrixXd R = chartReflectances(grid);
-  const Spectrum w57 = rig.ledSpectrum("W57", grid);
-  const double unit = C.row(1).dot(
-      Eigen::Map<const Eigen::VectorXd>(w57.values.data(), static_cast<Eigen::Index>(grid.size())));
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> gauss(0, 1);
-  std::vector<ResponseShot> shots;
-  for (const auto& [led, a] : alpha) {
-    const Spectrum S = rig.ledSpectrum(led, grid);
-    const Eigen::Map<const Eigen::VectorXd> sv(S.values.data(),
-                                               static_cast<Eigen::Index>(S.values.size()));
-    for (double t : {1.0, 0.5, 0.25}) {
-      ResponseShot shot{led, t, {}, {}, {}};
-      for (int j = 0; j < 24; ++j) {
-        const Vec3 lin = 0.7 * t * a * (C * sv.cwiseProduct(R.row(j).transpose())) / unit;
-        Vec3 v;
-        for (int c = 0; c < 3; ++c)
-          v[c] = std::clamp(std::pow(lin[c], gamma[c]) + noise * gauss(rng), 0.0, 1.0);
-        shot.rgb.push_back(v);
-        shot.saturated.push_back(v.maxCoeff() >= 0.999);
-      }
-      shots.push_back(shot);
-    }
-  }
-  return shots;
+                                     const std::map<std::string, double>& alpha, double noise) {
+  return renderResponseShots(rig, gamma, alpha, noise, 5);
 }
 
 const std::map<std::string, double> kAlpha = {{"W27", 1.3}, {"W40", 0.8},   {"W57", 1.0},

@@ -57,17 +57,6 @@ double wholeOption(const Args& a, const std::string& name, double lo, double hi)
   return v;
 }
 
-std::vector<std::string> splitList(const std::string& text) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', start), text.size());
-    if (comma > start) out.push_back(text.substr(start, comma - start));
-    start = comma + 1;
-  }
-  return out;
-}
-
 // --- chart detect ----------------------------------------------------------------------------
 
 nlohmann::json runChartDetect(const Args& a) {

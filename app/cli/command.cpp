@@ -177,6 +177,17 @@ nlohmann::json vec3Json(double a, double b, double c) {
   return nlohmann::json::array({a, b, c});
 }
 
+std::vector<std::string> splitList(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    if (comma > start) out.push_back(text.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return out;
+}
+
 std::string formatNumber(double v, int precision) {
   std::ostringstream out;
   out.precision(precision);

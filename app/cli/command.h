@@ -82,5 +82,7 @@ RigProfile rigProfileOf(const Args& a);
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);
 std::string formatNumber(double v, int precision = 6);
+// "a,b,,c" → {"a", "b", "c"} (empty items dropped).
+std::vector<std::string> splitList(const std::string& text);
 
 }  // namespace skin::cli

@@ -90,22 +90,10 @@ nlohmann::json runChartSeries(const Args& a) {
   spec.scene.camera.exposureLight = a.value("exposure-light");
   const auto g = parseNumberList(a.value("gamma"), ',', 3, "--gamma");
   spec.scene.camera.gamma = Vec3(g[0], g[1], g[2]);
-  spec.leds.clear();
-  const std::string leds = a.value("leds");
-  for (std::size_t start = 0; start <= leds.size();) {
-    const std::size_t comma = std::min(leds.find(',', start), leds.size());
-    if (comma > start) spec.leds.push_back(leds.substr(start, comma - start));
-    start = comma + 1;
-  }
+  spec.leds = splitList(a.value("leds"));
   spec.intensities.clear();
-  const std::string levels = a.value("intensities");
-  for (std::size_t start = 0; start <= levels.size();) {
-    const std::size_t comma = std::min(levels.find(',', start), levels.size());
-    if (comma > start)
-      spec.intensities.push_back(
-          parseNumber(std::string_view(levels).substr(start, comma - start), "--intensities"));
-    start = comma + 1;
-  }
+  for (const auto& level : splitList(a.value("intensities")))
+    spec.intensities.push_back(parseNumber(level, "--intensities"));
   if (auto alpha = a.get("alpha")) spec.alpha = parseLedWeights(*alpha);
   // One validator for the scene part.
   spec.scene = Scene::fromJson(spec.scene.toJson(), "chart-series options");

@@ -145,36 +145,12 @@ std::vector<Result> metamerSubsets(const Options& opt) {
 // Response fit on patch values rendered from the model itself, at several noise levels.
 std::vector<Result> responseNoise(const Options& opt) {
   const RigProfile rig;
-  const WavelengthGrid grid;
-  const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
-  const Eigen::MatrixXd R = chartReflectances(grid);
   const Vec3 gamma(0.45, 0.5, 0.55);
   const std::map<std::string, double> alpha = {{"W27", 1.3}, {"W40", 0.8},   {"W57", 1.0},
                                                {"Red", 0.6}, {"Green", 0.9}, {"Blue", 1.1}};
-  const double unit = C.row(1).dot(Eigen::Map<const Eigen::VectorXd>(
-      rig.ledSpectrum("W57", grid).values.data(), static_cast<Eigen::Index>(grid.size())));
   std::vector<Result> out;
   for (double noise : {0.0, 0.002, 0.01}) {
-    std::mt19937_64 rng(3);
-    std::normal_distribution<double> gauss(0, 1);
-    std::vector<ResponseShot> shots;
-    for (const auto& [led, a] : alpha) {
-      const Spectrum S = rig.ledSpectrum(led, grid);
-      const Eigen::Map<const Eigen::VectorXd> sv(S.values.data(),
-                                                 static_cast<Eigen::Index>(S.values.size()));
-      for (double t : {1.0, 0.5, 0.25}) {
-        ResponseShot shot{led, t, {}, {}, {}};
-        for (int j = 0; j < 24; ++j) {
-          const Vec3 lin = 0.7 * t * a * (C * sv.cwiseProduct(R.row(j).transpose())) / unit;
-          Vec3 v;
-          for (int c = 0; c < 3; ++c)
-            v[c] = std::clamp(std::pow(lin[c], gamma[c]) + noise * gauss(rng), 0.0, 1.0);
-          shot.rgb.push_back(v);
-          shot.saturated.push_back(v.maxCoeff() >= 0.999);
-        }
-        shots.push_back(shot);
-      }
-    }
+    const std::vector<ResponseShot> shots = renderResponseShots(rig, gamma, alpha, noise, 3);
     ResponseFit fit;
     const double secs = medianSeconds(opt.quick ? 1 : 5, [&] { fit = fitResponse(shots, rig); });
     double gammaErr = (fit.gamma - gamma).cwiseAbs().maxCoeff(), alphaErr = 0;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "core/calib/calibration.h"
 #include "core/spectral/table_io.h"
@@ -291,6 +292,38 @@ std::vector<ResponseShot> readChartSeries(const std::filesystem::path& path,
     for (const auto& p : s.patches) shot.saturated.push_back(p.saturated);
   }
   return out;
+}
+
+std::vector<ResponseShot> renderResponseShots(const RigProfile& rig, const Vec3& gamma,
+                                              const std::map<std::string, double>& alpha,
+                                              double noise, std::uint64_t seed,
+                                              const std::vector<double>& intensities) {
+  const WavelengthGrid grid;
+  const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
+  const Eigen::MatrixXd R = chartReflectances(grid);
+  const auto n = static_cast<Eigen::Index>(grid.size());
+  const double unit = C.row(1).dot(
+      Eigen::Map<const Eigen::VectorXd>(rig.ledSpectrum("W57", grid).values.data(), n));
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss(0, 1);
+  std::vector<ResponseShot> shots;
+  for (const auto& [led, a] : alpha) {
+    const Spectrum S = rig.ledSpectrum(led, grid);
+    const Eigen::Map<const Eigen::VectorXd> sv(S.values.data(), n);
+    for (double t : intensities) {
+      ResponseShot shot{led, t, {}, {}, {}};
+      for (int j = 0; j < 24; ++j) {
+        const Vec3 lin = 0.7 * t * a * (C * sv.cwiseProduct(R.row(j).transpose())) / unit;
+        Vec3 v;
+        for (int c = 0; c < 3; ++c)
+          v[c] = std::clamp(std::pow(lin[c], gamma[c]) + noise * gauss(rng), 0.0, 1.0);
+        shot.rgb.push_back(v);
+        shot.saturated.push_back(v.maxCoeff() >= 0.999);
+      }
+      shots.push_back(std::move(shot));
+    }
+  }
+  return shots;
 }
 
 }  // namespace skin

@@ -50,6 +50,14 @@ struct ResponseFit {
 ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
                         const ResponseOptions& options = {});
 
+// A chart series at patch level, drawn from the model itself: each LED of `alpha` (its true
+// relative intensity) at each drive level, DG = (0.7 · t · α · s / s_white,W57)^γ plus Gaussian
+// noise of `noise` (of full scale), clipped to [0, 1] with clipped patches flagged. For tests and
+// the bench: what the fit must recover exactly without noise.
+std::vector<ResponseShot> renderResponseShots(
+    const RigProfile& rig, const Vec3& gamma, const std::map<std::string, double>& alpha,
+    double noise, std::uint64_t seed, const std::vector<double>& intensities = {1, 0.5, 0.25});
+
 // Reads a chart series: a folder with manifest.json or the manifest itself (format
 // skinstudio-chart-series, as `skinstudio simulate chart-series` writes; shots with file, led and
 // intensity, and optionally sha256 which is checked). The chart is found with mcc in the
