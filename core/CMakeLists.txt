@@ -22,6 +22,9 @@ add_library(skin_core STATIC
     calib/response.cpp
     calib/metamer.cpp
     calib/illuminant.cpp
+    nn/mlp.cpp
+    nn/train.cpp
+    nn/cascade.cpp
     lut/lut.cpp
     lut/gamut.cpp
     io/image_io.cpp
@@ -41,7 +44,8 @@ add_library(skin_core STATIC
     bench/model_cases.cpp
     bench/fit_cases.cpp
     bench/sim_cases.cpp
-    bench/calib_cases.cpp)
+    bench/calib_cases.cpp
+    bench/nn_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core

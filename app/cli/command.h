@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/lut/lut.h"
 #include "core/rig/rig_profile.h"
 
 namespace skin::cli {
@@ -73,11 +74,18 @@ std::vector<Command> fitCommands();
 std::vector<Command> ledCommands();
 std::vector<Command> simCommands();
 std::vector<Command> calibCommands();
+std::vector<Command> nnCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).
 extern const Option kRig;
 RigProfile rigProfileOf(const Args& a);
+// The model-configuration option and the model it names; the LUT for a condition (--lut FILE,
+// checked, or the cached default), with where it came from in `provenance`.
+extern const Option kConfig;
+SkinModel modelOf(const Args& a);
+Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
+           const std::string& condition, nlohmann::json& provenance);
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

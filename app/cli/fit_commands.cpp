@@ -11,10 +11,8 @@
 #include "core/util/sha256.h"
 
 namespace skin::cli {
-namespace {
 
 const Option kConfig{"config", "FILE", "model configuration JSON (docs/model.md)", ""};
-const Option kOutput{"output", "FILE", "file to write", "", 'o'};
 
 SkinModel modelOf(const Args& a) {
   return SkinModel(a.get("config") ? SkinModelConfig::load(*a.get("config")) : SkinModelConfig{});
@@ -42,6 +40,10 @@ Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
   provenance = {{"file", file.string()}, {"cached", true}};
   return lut;
 }
+
+namespace {
+
+const Option kOutput{"output", "FILE", "file to write", "", 'o'};
 
 std::unique_ptr<Image> optionalImage(const Args& a, const char* option) {
   if (auto f = a.get(option)) return std::make_unique<Image>(readImage(*f));
@@ -128,6 +130,12 @@ nlohmann::json runFit(const Args& a) {
   o.pixels = pixelOptions(a);
   o.blueWeight = a.number("blue-weight");
   if (auto il = a.get("illuminant")) o.illuminant = *il;
+  if (o.method == FitMethod::Nn) {
+    if (!a.get("model")) throw UsageError("--method nn needs --model F (skinstudio nn train)");
+    o.network = std::make_shared<const NnCascade>(NnCascade::load(*a.get("model")));
+  } else if (a.get("model")) {
+    throw UsageError("--model is for --method nn");
+  }
   if (o.mode == FitMode::Joint && !a.get("blue-mix"))
     throw UsageError("--mode joint needs --blue-mix (or use --mode broadband)");
   const Image broadband = readImage(a.value("broadband"));
@@ -142,6 +150,7 @@ nlohmann::json runFit(const Args& a) {
   nlohmann::json inputs = {{a.value("broadband"), sha256File(a.value("broadband"))}};
   if (mix) inputs[a.value("blue-mix")] = sha256File(a.value("blue-mix"));
   if (mask) inputs[a.value("mask")] = sha256File(a.value("mask"));
+  if (auto m = a.get("model")) inputs[*m] = sha256File(*m);
   r.maps.metadata["inputs_sha256"] = inputs;
   r.maps.metadata["lut"]["source"] = lutInfo;
   writeMapBundle(a.value("output"), r.maps);
@@ -333,7 +342,9 @@ std::vector<Command> fitCommands() {
              {"blue-mix", "FILE", "broadband+blue shot (joint mode)", ""},
              {"mask", "FILE", "pixels below 0.5 are not fitted", ""},
              {"mode", "joint|broadband|2d", "what is searched", "joint"},
-             {"method", "lut|lut-refine", "LUT hit, or LUT hit refined on the model", "lut"},
+             {"method", "lut|lut-refine|nn",
+              "LUT hit, LUT hit refined on the model, or the neural cascade", "lut"},
+             {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
              {"search", "kdtree|brute", "exact nearest-neighbour search", "kdtree"},
              {"blue-weight", "W", "weight of the blue albedo against CIELAB units", "100"},
              {"illuminant", "NAME|FILE", "fit an albedo under this light", ""},

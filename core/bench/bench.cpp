@@ -12,6 +12,7 @@ std::vector<Case> allCases() {
   for (auto& c : fitCases()) all.push_back(std::move(c));
   for (auto& c : simCases()) all.push_back(std::move(c));
   for (auto& c : calibCases()) all.push_back(std::move(c));
+  for (auto& c : nnCases()) all.push_back(std::move(c));
   return all;
 }
 

@@ -40,5 +40,6 @@ std::vector<Case> modelCases();
 std::vector<Case> fitCases();
 std::vector<Case> simCases();
 std::vector<Case> calibCases();
+std::vector<Case> nnCases();
 
 }  // namespace skin::bench

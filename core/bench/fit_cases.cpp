@@ -4,14 +4,13 @@
 #include <random>
 
 #include "core/bench/bench.h"
+#include "core/bench/fit_support.h"
 #include "core/fit/fit.h"
 #include "core/fit/maps_ops.h"
 #include "core/sim/capture.h"
 
 namespace skin::bench {
-namespace {
 
-// A smooth synthetic subject over the whole parameter box (seeded by its frequencies).
 MapBundle subject(int w) {
   MapBundle m = MapBundle::create(w, w);
   const double s = 256.0 / w;
@@ -51,6 +50,8 @@ nlohmann::json reconstructionError(const SkinModel& model, const MapBundle& fit,
                     reconstructAlbedo(model, truth, light), InputEncoding::Linear);
   return {{"median", s.median}, {"p95", s.p95}, {"max", s.max}};
 }
+
+namespace {
 
 // Method × mode on one large image: kd-tree joint and broadband in full, brute force and
 // refinement on a subsample with the time extrapolated to the whole image.

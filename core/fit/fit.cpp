@@ -1,5 +1,7 @@
 #include "core/fit/fit.h"
 
+#include "core/util/sha256.h"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
@@ -25,11 +27,12 @@ std::string_view fitModeName(FitMode m) {
 FitMethod parseFitMethod(std::string_view s) {
   if (s == "lut") return FitMethod::Lut;
   if (s == "lut-refine") return FitMethod::LutRefine;
-  fail("fit method '", s, "': expected lut or lut-refine");
+  if (s == "nn") return FitMethod::Nn;
+  fail("fit method '", s, "': expected lut, lut-refine or nn");
 }
 
 std::string_view fitMethodName(FitMethod m) {
-  return m == FitMethod::Lut ? "lut" : "lut-refine";
+  return m == FitMethod::Lut ? "lut" : m == FitMethod::LutRefine ? "lut-refine" : "nn";
 }
 
 std::string requiredLutCondition(const FitOptions& o) {
@@ -117,6 +120,19 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   if (o.mode == FitMode::Joint && !blueMix)
     fail("joint mode needs the broadband+blue shot (--blue-mix)");
   if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
+  if (o.method == FitMethod::Nn) {
+    if (!o.network) fail("the nn method needs a trained model (--model)");
+    const NnInput wanted = o.mode == FitMode::Joint ? NnInput::BroadbandBlue : NnInput::Broadband;
+    if (o.mode == FitMode::TwoD)
+      fail("the nn method estimates all four parameters: use mode joint or broadband");
+    if (o.network->input != wanted)
+      fail("the model was trained for ", nnInputName(o.network->input), " input; mode ",
+           fitModeName(o.mode), " needs ", nnInputName(wanted));
+    if (o.network->condition != condition)
+      fail("the model was trained on condition '", o.network->condition, "', this fit needs '",
+           condition, "'");
+    o.network->requireCompatible(model, rig, "the model");
+  }
   const WavelengthGrid& grid = model.grid();
 
   DecodedImage bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
@@ -195,26 +211,34 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   if (dims == 4 && searched.featureCount() < 4)
     fail("joint mode needs a LUT with the blue feature");
   const double weights[4] = {1, 1, 1, o.blueWeight};
-  std::vector<double> points(searched.entries() * static_cast<std::size_t>(dims));
-  for (std::size_t e = 0; e < searched.entries(); ++e) {
-    const auto f = searched.featuresAt(e);
-    for (int k = 0; k < dims; ++k)
-      points[e * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
-          weights[k] * f[static_cast<std::size_t>(k)];
-  }
   JobContext work = ctx;
   if (work.stage.empty()) work.stage = "fitting";
-  const NearestSearch search(std::move(points), dims, o.search);
-  const std::vector<std::size_t> hits = search.nearestAll(queries, work);
-
-  MapBundle maps = MapBundle::create(bb.width, bb.height);
+  std::vector<std::size_t> hits;
   std::vector<SkinParameters> params(fittedPixels.size());
-  parallelFor(
-      params.size(),
-      [&](std::size_t b, std::size_t e) {
-        for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
-      },
-      quiet);
+  MapBundle maps = MapBundle::create(bb.width, bb.height);
+  if (o.method == FitMethod::Nn) {
+    // The cascade takes the unweighted features (paper §6).
+    std::vector<double> in = queries;
+    if (dims == 4)
+      for (std::size_t k = 0; k < fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
+    params = o.network->predict(in, fittedPixels.size(), work);
+  } else {
+    std::vector<double> points(searched.entries() * static_cast<std::size_t>(dims));
+    for (std::size_t e = 0; e < searched.entries(); ++e) {
+      const auto f = searched.featuresAt(e);
+      for (int k = 0; k < dims; ++k)
+        points[e * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
+            weights[k] * f[static_cast<std::size_t>(k)];
+    }
+    const NearestSearch search(std::move(points), dims, o.search);
+    hits = search.nearestAll(queries, work);
+    parallelFor(
+        params.size(),
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
+        },
+        quiet);
+  }
   std::vector<double> residual(fittedPixels.size());
   std::optional<TabulatedSkinModel> fast;
   std::optional<LutCondition> cond;
@@ -253,6 +277,9 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
             fast->reflectance(params[k], r);
             cond->evaluate(r, f);
             modelLab = Vec3(f[0], f[1], f[2]);
+          } else if (hits.empty()) {  // nn: the LUT interpolated at the estimate
+            const std::vector<double> fi = searched.interpolate(params[k]);
+            modelLab = Vec3(fi[0], fi[1], fi[2]);
           } else {
             const auto entry = searched.featuresAt(hits[k]);
             modelLab = Vec3(entry[0], entry[1], entry[2]);
@@ -294,6 +321,11 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   maps.metadata["lut"] = {
       {"condition", lut.condition}, {"hashes", lut.hashes}, {"bins", lut.info()["bins"]}};
   if (o.illuminant) maps.metadata["illuminant"] = *o.illuminant;
+  if (o.network)
+    maps.metadata["network"] = {{"input", nnInputName(o.network->input)},
+                                {"condition", o.network->condition},
+                                {"sha256", sha256Hex(o.network->toJson().dump())},
+                                {"hashes", o.network->hashes}};
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return {std::move(maps), stats};
 }

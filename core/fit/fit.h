@@ -1,6 +1,7 @@
 #pragma once
 // Per-pixel parameter estimation by exact LUT search (paper §4.3), with optional bounded
 // continuous refinement on the forward model.
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -8,6 +9,7 @@
 #include "core/fit/pixels.h"
 #include "core/io/map_bundle.h"
 #include "core/lut/lut.h"
+#include "core/nn/cascade.h"
 
 namespace skin {
 
@@ -19,8 +21,9 @@ enum class FitMode {
 FitMode parseFitMode(std::string_view);  // "joint" | "broadband" | "2d"
 std::string_view fitModeName(FitMode);
 
-enum class FitMethod { Lut, LutRefine };
-FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine"
+// LUT hit, LUT hit refined on the model, or the neural cascade (paper §6; FitOptions::network).
+enum class FitMethod { Lut, LutRefine, Nn };
+FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine" | "nn"
 std::string_view fitMethodName(FitMethod);
 
 struct FitOptions {
@@ -34,6 +37,7 @@ struct FitOptions {
   std::optional<std::string> illuminant;
   double twoDBetam = 0.5, twoDChe = 0.25;  // the slice used by 2d (nearest bins)
   int refineIterations = 20;
+  std::shared_ptr<const NnCascade> network;  // the nn method's trained cascade
 };
 
 struct FitStats {

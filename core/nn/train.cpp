@@ -1,0 +1,237 @@
+#include "core/nn/train.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "core/util/error.h"
+
+namespace skin {
+
+nlohmann::json TrainReport::toJson() const {
+  return {{"method", method},
+          {"epochs", epochs},
+          {"parameters", parameters},
+          {"train_samples", trainSamples},
+          {"validation_samples", validationSamples},
+          {"train_rmse", trainRmse},
+          {"validation_rmse", validationRmse},
+          {"effective_parameters", effectiveParameters},
+          {"alpha", alpha},
+          {"beta", beta},
+          {"seconds", seconds},
+          {"stop", stopReason}};
+}
+
+namespace {
+
+// Σ ||y - t||² over the given sample columns.
+double sumSquaredError(const Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
+                       const std::vector<Eigen::Index>& cols, const JobContext& ctx) {
+  const std::size_t chunks = std::max<std::size_t>(1, std::min<std::size_t>(64, cols.size() / 512));
+  std::vector<double> partial(chunks, 0.0);
+  parallelFor(
+      chunks,
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t c = b; c < e; ++c)
+          for (std::size_t i = c * cols.size() / chunks; i < (c + 1) * cols.size() / chunks; ++i)
+            partial[c] += (net.forward(X.col(cols[i])) - T.col(cols[i])).squaredNorm();
+      },
+      ctx, 1);
+  return std::accumulate(partial.begin(), partial.end(), 0.0);
+}
+
+// JᵀJ and Jᵀ(t − y) with J = ∂y/∂w, accumulated in fixed chunks (deterministic whatever the
+// thread count) and never stored whole.
+void normalEquations(const Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
+                     const std::vector<Eigen::Index>& cols, Eigen::MatrixXd& JtJ,
+                     Eigen::VectorXd& Jte, double& sse, const JobContext& ctx) {
+  const int n = net.parameterCount();
+  const std::size_t chunks = std::max<std::size_t>(1, std::min<std::size_t>(64, cols.size() / 256));
+  std::vector<Eigen::MatrixXd> A(chunks, Eigen::MatrixXd::Zero(n, n));
+  std::vector<Eigen::VectorXd> g(chunks, Eigen::VectorXd::Zero(n));
+  std::vector<double> e2(chunks, 0.0);
+  parallelFor(
+      chunks,
+      [&](std::size_t b, std::size_t e) {
+        Eigen::VectorXd y;
+        Eigen::MatrixXd J;
+        for (std::size_t c = b; c < e; ++c)
+          for (std::size_t i = c * cols.size() / chunks; i < (c + 1) * cols.size() / chunks; ++i) {
+            net.jacobian(X.col(cols[i]), y, J);
+            const Eigen::VectorXd err = T.col(cols[i]) - y;
+            A[c].selfadjointView<Eigen::Lower>().rankUpdate(J.transpose());
+            g[c].noalias() += J.transpose() * err;
+            e2[c] += err.squaredNorm();
+          }
+      },
+      ctx, 1);
+  JtJ = Eigen::MatrixXd::Zero(n, n);
+  Jte = Eigen::VectorXd::Zero(n);
+  sse = 0;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    JtJ += A[c];
+    Jte += g[c];
+    sse += e2[c];
+  }
+  JtJ = JtJ.selfadjointView<Eigen::Lower>();
+}
+
+}  // namespace
+
+TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
+                     const TrainOptions& o, const JobContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (X.cols() != T.cols() || X.rows() != net.inputs() || T.rows() != net.outputs())
+    fail("training data: ", X.rows(), "x", X.cols(), " inputs and ", T.rows(), "x", T.cols(),
+         " targets do not fit a ", net.inputs(), "-input, ", net.outputs(), "-output network");
+  if (!X.allFinite() || !T.allFinite()) fail("training data holds non-finite values");
+  if (o.method != "lm-br" && o.method != "adamw")
+    fail("training method '", o.method, "' is not lm-br or adamw");
+  if (!(o.validationFraction >= 0 && o.validationFraction < 0.9))
+    fail("the validation fraction must be in [0, 0.9), got ", o.validationFraction);
+  if (o.epochs < 1) fail("training needs at least one epoch");
+  // Seeded split.
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(X.cols()));
+  std::iota(order.begin(), order.end(), Eigen::Index(0));
+  std::mt19937_64 rng(o.seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  const auto nVal =
+      static_cast<std::size_t>(o.validationFraction * static_cast<double>(order.size()));
+  std::vector<Eigen::Index> train(order.begin(), order.end() - static_cast<std::ptrdiff_t>(nVal));
+  std::vector<Eigen::Index> val(order.end() - static_cast<std::ptrdiff_t>(nVal), order.end());
+  if (train.size() < 2) fail("training needs at least two samples, got ", train.size());
+
+  TrainReport rep;
+  rep.method = o.method;
+  rep.parameters = net.parameterCount();
+  rep.trainSamples = train.size();
+  rep.validationSamples = val.size();
+  const double Ne = static_cast<double>(train.size()) * net.outputs();
+  const double Nw = net.parameterCount();
+  JobContext quiet;
+  quiet.cancel = ctx.cancel;
+  quiet.threads = ctx.threads;
+  auto validationError = [&]() {
+    return val.empty() ? 0.0 : sumSquaredError(net, X, T, val, quiet);
+  };
+  Eigen::VectorXd w = net.parameters(), best = w;
+  double bestVal = validationError();
+  int fails = 0;
+  rep.stopReason = "epochs";
+
+  if (o.method == "lm-br") {
+    Eigen::MatrixXd JtJ;
+    Eigen::VectorXd Jte;
+    double ED = 0;
+    normalEquations(net, X, T, train, JtJ, Jte, ED, quiet);
+    // Foresee and Hagan's start, α = 0 and β = 1: the first step fits the data unregularised.
+    // (trainbr's start, α = N_w / 2E_W from the random initial weights, weighs the prior so
+    // heavily against a poor first fit that a network can settle on the constant output.)
+    double gamma = Nw, EW = std::max(w.squaredNorm(), 1e-12);
+    double alpha = 0, beta = 1;
+    double mu = o.mu;
+    for (int epoch = 0; epoch < o.epochs; ++epoch) {
+      if (ctx.cancelled()) throw Cancelled();
+      const double F = beta * ED + alpha * w.squaredNorm();
+      bool accepted = false;
+      while (!accepted && mu <= o.muMax) {
+        // ∇F = −2βJᵀ(t − y) + 2αw with J = ∂y/∂w; Gauss–Newton Hessian 2(βJᵀJ + αI).
+        Eigen::MatrixXd H = beta * JtJ;
+        H.diagonal().array() += alpha + mu;
+        const Eigen::VectorXd step = H.ldlt().solve(beta * Jte - alpha * w);
+        const Eigen::VectorXd trial = w + step;
+        net.setParameters(trial);
+        const double EDt = sumSquaredError(net, X, T, train, quiet);
+        const double Ft = beta * EDt + alpha * trial.squaredNorm();
+        if (std::isfinite(Ft) && Ft < F) {
+          w = trial;
+          mu = std::max(mu * o.muDecrease, 1e-20);
+          accepted = true;
+        } else {
+          mu *= o.muIncrease;
+        }
+      }
+      if (!accepted) {
+        net.setParameters(w);
+        rep.stopReason = "mu reached its maximum";
+        break;
+      }
+      normalEquations(net, X, T, train, JtJ, Jte, ED, quiet);
+      // MacKay's updates: γ = N_w − α tr((βJᵀJ + αI)⁻¹), α = γ / 2E_W, β = (N_e − γ) / 2E_D.
+      Eigen::MatrixXd A = beta * JtJ;
+      A.diagonal().array() += alpha;
+      const Eigen::MatrixXd inv = A.ldlt().solve(Eigen::MatrixXd::Identity(A.rows(), A.cols()));
+      gamma = std::clamp(Nw - alpha * inv.trace(), 1e-6, Nw);
+      EW = std::max(w.squaredNorm(), 1e-12);
+      alpha = gamma / (2 * EW);
+      beta = std::max(Ne - gamma, 1.0) / (2 * std::max(ED, 1e-300));
+      rep.epochs = epoch + 1;
+      rep.effectiveParameters = gamma;
+      rep.alpha = alpha;
+      rep.beta = beta;
+      const double v = validationError();
+      if (v < bestVal || val.empty()) {
+        bestVal = v;
+        best = w;
+        fails = 0;
+      } else if (++fails >= o.maxFail) {
+        rep.stopReason = "validation error stopped improving";
+        break;
+      }
+      ctx.report(static_cast<double>(epoch + 1) / o.epochs);
+    }
+  } else {
+    // AdamW on minibatches of the mean squared error.
+    Eigen::VectorXd m = Eigen::VectorXd::Zero(w.size()), v2 = Eigen::VectorXd::Zero(w.size());
+    const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
+    long step = 0;
+    Eigen::VectorXd y;
+    Eigen::MatrixXd J;
+    for (int epoch = 0; epoch < o.epochs; ++epoch) {
+      if (ctx.cancelled()) throw Cancelled();
+      std::shuffle(train.begin(), train.end(), rng);
+      for (std::size_t start = 0; start < train.size();
+           start += static_cast<std::size_t>(o.batchSize)) {
+        const std::size_t end =
+            std::min(train.size(), start + static_cast<std::size_t>(o.batchSize));
+        Eigen::VectorXd grad = Eigen::VectorXd::Zero(w.size());
+        for (std::size_t i = start; i < end; ++i) {
+          net.jacobian(X.col(train[i]), y, J);
+          grad.noalias() -= 2.0 * J.transpose() * (T.col(train[i]) - y);
+        }
+        grad /= static_cast<double>(end - start);
+        ++step;
+        m = b1 * m + (1 - b1) * grad;
+        v2 = b2 * v2 + (1 - b2) * grad.cwiseProduct(grad);
+        const Eigen::VectorXd mh = m / (1 - std::pow(b1, step));
+        const Eigen::VectorXd vh = v2 / (1 - std::pow(b2, step));
+        w -= o.learningRate * (mh.array() / (vh.array().sqrt() + eps)).matrix() +
+             o.learningRate * o.weightDecay * w;
+        net.setParameters(w);
+      }
+      rep.epochs = epoch + 1;
+      const double v = validationError();
+      if (v < bestVal || val.empty()) {
+        bestVal = v;
+        best = w;
+        fails = 0;
+      } else if (++fails >= o.maxFail) {
+        rep.stopReason = "validation error stopped improving";
+        break;
+      }
+      ctx.report(static_cast<double>(epoch + 1) / o.epochs);
+    }
+  }
+  net.setParameters(best);
+  rep.trainRmse = std::sqrt(sumSquaredError(net, X, T, train, quiet) / Ne);
+  rep.validationRmse =
+      val.empty() ? 0.0 : std::sqrt(bestVal / (static_cast<double>(val.size()) * net.outputs()));
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace skin
