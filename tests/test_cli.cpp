@@ -643,6 +643,47 @@ class CliTest : public QObject {
     QVERIFY(!QFileInfo::exists(dir.filePath("x.csv")));
   }
 
+  void neuralCascade() {
+    QTemporaryDir dir;
+    const QString lut = dir.filePath("small.skinlut"), model = dir.filePath("m.skinnn");
+    runJson({"lut", "build", "--condition", "led-sphere", "--bins", "16,4,16,3", "-o", lut});
+    const QJsonObject t = runJson({"nn", "train", "--lut", lut, "--samples", "400", "--epochs", "5",
+                                   "--seed", "3", "-o", model});
+    QCOMPARE(t["networks"].toArray().size(), 5);  // four parameters and the albedo network
+    QCOMPARE(t["input"].toString(), QString("broadband+blue"));
+    QCOMPARE(t["sha256"].toString().size(), 64);
+    const QJsonObject info = runJson({"nn", "info", model});
+    QCOMPARE(info["targets"].toArray().size(), 4);
+    QCOMPARE(info["sha256"], t["sha256"]);
+    // Fit with it, through the same pipeline as the LUT search.
+    const QString sim = dir.filePath("sim");
+    runJson({"simulate", "capture-pair", "--size", "32x24", "-o", sim});
+    const QJsonObject fit =
+        runJson({"fit", "--broadband", sim + "/broadband.exr", "--blue-mix", sim + "/blue-mix.exr",
+                 "--white-level", "0.8", "--lut", lut, "--method", "nn", "--model", model, "-o",
+                 dir.filePath("maps.exr")});
+    QVERIFY(fit["fitted"].toInt() > 200);  // the face, not the background
+    QCOMPARE(fit["method"].toString(), QString("nn"));
+    // Usage and file errors.
+    const Run noModel = run({"fit", "--broadband", sim + "/broadband.exr", "--blue-mix",
+                             sim + "/blue-mix.exr", "--method", "nn", "-o", dir.filePath("x.exr")});
+    QCOMPARE(noModel.exitCode, 2);
+    QVERIFY(noModel.err.contains("--model"));
+    const Run wrongMode =
+        run({"fit", "--broadband", sim + "/broadband.exr", "--mode", "broadband", "--lut", lut,
+             "--method", "nn", "--model", model, "-o", dir.filePath("y.exr")});
+    QCOMPARE(wrongMode.exitCode, 1);
+    QVERIFY2(wrongMode.err.contains("broadband+blue"), wrongMode.err.constData());
+    QFile f(dir.filePath("bad.skinnn"));
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write(R"({"format": "skinstudio-nn-model", "version": 1, "input": "broadband"})");
+    f.close();
+    const Run bad = run({"nn", "info", dir.filePath("bad.skinnn")});
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY2(bad.err.contains("bad.skinnn"), bad.err.constData());
+    QVERIFY(!QFileInfo::exists(dir.filePath("x.exr")) && !QFileInfo::exists(dir.filePath("y.exr")));
+  }
+
   void benchQuick() {
     const auto o = runJson({"bench", "--quick", "--filter", "color"});
     const QJsonArray cases = o["cases"].toArray();

@@ -308,6 +308,30 @@ class NnTest : public QObject {
             }).contains("--model"));
   }
 
+  void anteraCascadeTakesCmAndCh() {
+    // On an albedo light's LUT: βm and Che are estimated, the given Cm and Ch pass through.
+    static const Lut d65 = [] {
+      LutBuildOptions o;
+      o.bins = {16, 5, 16, 4};
+      return buildLut(SkinModel{}, makeLutCondition("D65", RigProfile{}, WavelengthGrid{}), o);
+    }();
+    NnTrainOptions o;
+    o.input = NnInput::Antera;
+    o.samples = 600;
+    o.train.epochs = 10;
+    const NnCascade c = trainCascade(SkinModel{}, RigProfile{}, d65, o);
+    QVERIFY((c.targets == std::vector<std::string>{"betam", "Che"}));
+    QCOMPARE(c.fixedInputs(), 5);
+    QCOMPARE(nnLutCondition(NnInput::Antera, std::nullopt, RigProfile{}), std::string("D65"));
+    const SkinParameters truth{0.03, 0.4, 0.06, 0.2};
+    const auto f = d65.interpolate(truth);
+    const std::vector<double> in = {f[0], f[1], f[2], truth.cm, truth.ch};
+    const SkinParameters p = c.predict(in, 1)[0];
+    CHECKED(near(p.cm, truth.cm, 1e-5, "Cm passes through"));
+    CHECKED(near(p.ch, truth.ch, 1e-5, "Ch passes through"));
+    QVERIFY(p.betam >= 0 && p.betam <= 1 && p.che >= 0 && p.che <= 0.6);
+  }
+
   void noiseFromChartPatches() {
     ChartSample s;
     const double a = 2e-4, b = 1e-6, white = 0.8;

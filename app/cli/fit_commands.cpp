@@ -190,7 +190,10 @@ nlohmann::json runAntera(const Args& a) {
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();
-  AnteraResult r = importAntera(model, rig, lut, in, parseAnteraMode(a.value("mode")), ctx);
+  std::optional<NnCascade> network;
+  if (auto m = a.get("model")) network = NnCascade::load(*m);
+  AnteraResult r = importAntera(model, rig, lut, in, parseAnteraMode(a.value("mode")), ctx,
+                                network ? &*network : nullptr);
   r.maps.metadata["lut"]["source"] = lutInfo;
   writeMapBundle(a.value("output"), r.maps);
   nlohmann::json out = statsJson(r.stats, static_cast<std::size_t>(r.maps.pixelCount()));
@@ -380,6 +383,7 @@ std::vector<Command> fitCommands() {
          "augmented"},
         {"region", "X,Y,W,H", "Antera-style region statistics for this rectangle", ""},
         {"lut", "FILE", "LUT under the Antera illuminant", ""},
+        {"model", "FILE", "an antera cascade (nn train --input antera) for betam and Che", ""},
         kRig,
         kConfig,
         kOutput},

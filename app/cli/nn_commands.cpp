@@ -74,7 +74,7 @@ nlohmann::json runTrain(const Args& a) {
     noiseSource = "given";
   }
   nlohmann::json lutInfo;
-  const Lut lut = lutFor(a, model, rig, nnLutCondition(o.input, illuminant), lutInfo);
+  const Lut lut = lutFor(a, model, rig, nnLutCondition(o.input, illuminant, rig), lutInfo);
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();

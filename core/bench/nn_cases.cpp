@@ -38,48 +38,72 @@ nlohmann::json accuracy(const Setup& s, const FitResult& r) {
   return acc;
 }
 
+// The shots with the camera noise the default training assumes (σ² = a·μ + b, μ relative to the
+// white), added in their linear values.
+CapturePair withNoise(const CapturePair& clean, double whiteLevel, const NoiseModel& n) {
+  CapturePair out = clean;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0, 1);
+  for (Image* im : {&out.broadband, &out.blueMix})
+    for (float& v : im->pixels) {
+      const double mu = std::max(0.0, static_cast<double>(v)) / whiteLevel;
+      v = static_cast<float>(v + whiteLevel * std::sqrt(n.a * mu + n.b) * g(rng));
+    }
+  return out;
+}
+
 std::vector<Result> compare(const Options& opt) {
   const int w = opt.quick ? 64 : 256;
   const Setup s = setup(opt, w);
+  const CapturePair noisy = withNoise(s.pair, 0.7, NoiseModel{});
   std::vector<Result> out;
   FitOptions base;
   base.pixels.whiteLevel = 0.7;
-  for (FitMethod method : {FitMethod::Lut, FitMethod::LutRefine}) {
-    FitOptions o = base;
-    o.method = method;
+  auto run = [&](const FitOptions& o, const CapturePair& pair, nlohmann::json params,
+                 nlohmann::json extra) {
     FitResult r;
-    if (opt.log) opt.log(std::string("nn.compare: ") + std::string(fitMethodName(method)));
-    const double t = wallSeconds([&] {
-      r = fitImages(s.model, s.rig, s.lut, s.pair.broadband, &s.pair.blueMix, nullptr, o);
-    });
-    out.push_back({"nn.compare",
-                   {{"method", fitMethodName(method)}, {"image", {w, w}}},
-                   accuracy(s, r),
-                   t,
-                   {}});
-  }
-  NnTrainOptions to;
-  to.samples = opt.quick ? 4000 : 20000;
-  to.train.epochs = opt.quick ? 40 : 300;
-  for (double k : {100.0, 10.0}) {
-    to.hiddenDivisor = k;
-    if (opt.log) opt.log("nn.compare: training k = " + std::to_string(static_cast<int>(k)));
+    const double t = wallSeconds(
+        [&] { r = fitImages(s.model, s.rig, s.lut, pair.broadband, &pair.blueMix, nullptr, o); });
+    params["image"] = {w, w};
+    params["input_noise"] = &pair == &noisy ? "camera" : "none";
+    out.push_back({"nn.compare", params, accuracy(s, r), t, extra});
+  };
+  for (const CapturePair* pair : {&s.pair, &noisy})
+    for (FitMethod method : {FitMethod::Lut, FitMethod::LutRefine}) {
+      if (opt.log) opt.log(std::string("nn.compare: ") + std::string(fitMethodName(method)));
+      FitOptions o = base;
+      o.method = method;
+      run(o, *pair, {{"method", fitMethodName(method)}}, nlohmann::json::object());
+    }
+  struct Variant {
+    std::optional<std::pair<int, int>> hidden;
+    bool noise;
+  };
+  std::vector<Variant> variants = {
+      {std::nullopt, true}, {std::nullopt, false}, {std::pair<int, int>(12, 6), true}};
+  if (opt.quick) variants.resize(1);
+  for (const auto& v : variants) {
+    NnTrainOptions to;
+    to.samples = opt.quick ? 4000 : 20000;
+    to.train.epochs = opt.quick ? 40 : 300;
+    to.hidden = v.hidden;
+    if (!v.noise) to.noise = {0, 0};
+    if (opt.log) opt.log("nn.compare: training");
     NnCascade c;
     const double train = wallSeconds([&] { c = trainCascade(s.model, s.rig, s.lut, to); });
     FitOptions o = base;
     o.method = FitMethod::Nn;
     o.network = std::make_shared<const NnCascade>(c);
-    FitResult r;
-    const double t = wallSeconds([&] {
-      r = fitImages(s.model, s.rig, s.lut, s.pair.broadband, &s.pair.blueMix, nullptr, o);
-    });
     nlohmann::json sizes = nlohmann::json::array();
     for (const auto& n : c.nets) sizes.push_back(n.sizes());
-    out.push_back({"nn.compare",
-                   {{"method", "nn"}, {"image", {w, w}}, {"k", k}, {"samples", to.samples}},
-                   accuracy(s, r),
-                   t,
-                   {{"training_seconds", train}, {"sizes", sizes}}});
+    nlohmann::json params = {
+        {"method", "nn"}, {"samples", to.samples}, {"training_noise", v.noise ? "camera" : "none"}};
+    if (v.hidden)
+      params["hidden"] = {v.hidden->first, v.hidden->second};
+    else
+      params["k"] = to.hiddenDivisor;
+    for (const CapturePair* pair : {&s.pair, &noisy})
+      run(o, *pair, params, {{"training_seconds", train}, {"sizes", sizes}});
   }
   return out;
 }
@@ -95,9 +119,10 @@ std::vector<Result> hidden(const Options& opt) {
     std::optional<std::pair<int, int>> sizes;
     std::string trainer;
   };
+  // lm-br's cost per epoch grows with the square of the parameter count (JᵀJ), AdamW's linearly.
   std::vector<Choice> choices = {{"k=100", 100, std::nullopt, "lm-br"},
                                  {"k=30", 30, std::nullopt, "lm-br"},
-                                 {"16x16", 100, std::pair<int, int>(16, 16), "lm-br"},
+                                 {"12x6", 100, std::pair<int, int>(12, 6), "lm-br"},
                                  {"16x16", 100, std::pair<int, int>(16, 16), "adamw"}};
   if (opt.quick) choices.resize(2);
   for (const auto& ch : choices) {

@@ -179,7 +179,18 @@ AnteraInputs findAnteraFiles(const std::filesystem::path& dir) {
 }
 
 AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const Lut& lut,
-                          const AnteraInputs& in, AnteraMode mode, const JobContext& ctx) {
+                          const AnteraInputs& in, AnteraMode mode, const JobContext& ctx,
+                          const NnCascade* network) {
+  if (network) {
+    if (mode != AnteraMode::Augmented)
+      fail("the antera network estimates βm and Che given Cm and Ch: use mode augmented");
+    if (network->input != NnInput::Antera)
+      fail("the model was trained for ", nnInputName(network->input), " input, not antera");
+    if (network->condition != lut.condition)
+      fail("the model was trained on condition '", network->condition, "', this import uses '",
+           lut.condition, "'");
+    network->requireCompatible(model, rig, "the model");
+  }
   requireFinite(in.pitchMm, "pixel pitch");
   if (!(in.pitchMm > 0)) fail("pixel pitch must be positive, got ", in.pitchMm, " mm");
   const Image albedo = readImage(in.albedo);
@@ -243,6 +254,7 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
     const DecodedImage decoded = decodeImage(albedo, o.pixels, rig.gamma, nullptr, "albedo");
     const Vec3 white = colorimeter.white();
     const Mat3 toXyz = displaySrgbToXyzUnder(white, rig.cat);
+    std::vector<Vec3> pixelLab(network ? mask.size() : 0);
     parallelFor(
         mask.size(),
         [&](std::size_t begin, std::size_t end) {
@@ -253,6 +265,12 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
             const double chNew =
                 std::clamp(result.ch.scale * red[p] + result.ch.offset, cfg.ch.min, cfg.ch.max);
             const Vec3 lab = xyzToLab(toXyz * decoded.rgb[p], white);
+            cm[p] = static_cast<float>(cmNew);
+            ch[p] = static_cast<float>(chNew);
+            if (network) {  // estimated below, all pixels at once
+              pixelLab[p] = lab;
+              continue;
+            }
             const std::size_t probe = lut.nearestEntry({cmNew, 0.5, chNew, 0.0});
             const std::size_t i = probe / (s[1] * s[2] * s[3]), k = (probe / s[3]) % s[2];
             double bestD = INFINITY;
@@ -269,8 +287,6 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
               }
             const SkinParameters hit = lut.parametersAt(bestE);
             const auto f2 = lut.featuresAt(bestE);
-            cm[p] = static_cast<float>(cmNew);
-            ch[p] = static_cast<float>(chNew);
             betam[p] = static_cast<float>(hit.betam);
             che[p] = static_cast<float>(hit.che);
             total[p] = static_cast<float>(hit.che * chNew);
@@ -278,6 +294,35 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
           }
         },
         ctx);
+    if (network) {
+      // The cascade takes (L, a, b, Cm, Ch) per pixel.
+      std::vector<std::size_t> pixels;
+      std::vector<double> features;
+      for (std::size_t p = 0; p < mask.size(); ++p) {
+        if (mask[p] < 0.5f || !decoded.mask[p]) continue;
+        pixels.push_back(p);
+        features.insert(features.end(), {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
+      }
+      const auto est = network->predict(features, pixels.size(), ctx);
+      parallelFor(
+          pixels.size(),
+          [&](std::size_t b, std::size_t e) {
+            for (std::size_t k = b; k < e; ++k) {
+              const std::size_t p = pixels[k];
+              const Vec3& lab = pixelLab[p];
+              SkinParameters q = est[k];
+              q.cm = cm[p];
+              q.ch = ch[p];
+              betam[p] = static_cast<float>(q.betam);
+              che[p] = static_cast<float>(q.che);
+              total[p] = static_cast<float>(q.che * q.ch);
+              const auto f2 = lut.interpolate(q);
+              residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
+            }
+          },
+          ctx);
+      maps.metadata["network"] = {{"input", "antera"}, {"hashes", network->hashes}};
+    }
     maps.metadata["antera_remap"] = {{"cm",
                                       {{"scale", result.cm.scale},
                                        {"offset", result.cm.offset},

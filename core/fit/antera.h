@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/fit/fit.h"
+#include "core/nn/cascade.h"
 
 namespace skin {
 
@@ -52,8 +53,11 @@ struct AnteraResult {
   FitStats stats;
 };
 
+// `network` (augmented mode): an antera cascade (paper §6) estimates βm and Che from the albedo's
+// CIELAB with the remapped Cm and Ch given, instead of the search among the LUT's bins.
 AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const Lut& lut,
-                          const AnteraInputs& in, AnteraMode mode, const JobContext& ctx = {});
+                          const AnteraInputs& in, AnteraMode mode, const JobContext& ctx = {},
+                          const NnCascade* network = nullptr);
 
 // Antera-style region statistics over a rectangle (masked-in pixels only).
 struct RegionStats {

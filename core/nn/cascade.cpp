@@ -80,8 +80,10 @@ std::string_view nnInputName(NnInput i) {
   return "?";
 }
 
-std::string nnLutCondition(NnInput input, const std::optional<std::string>& illuminant) {
-  if (input == NnInput::Antera) return "antera";
+std::string nnLutCondition(NnInput input, const std::optional<std::string>& illuminant,
+                           const RigProfile& rig) {
+  // The Antera import searches a LUT of its albedo light (docs/formats.md, antera import).
+  if (input == NnInput::Antera) return illuminant ? *illuminant : rig.anteraIlluminant;
   if (input == NnInput::BroadbandBlue) {
     if (illuminant)
       fail("the broadband+blue input is the LED sphere's; --illuminant does not apply");
@@ -129,11 +131,10 @@ int NnCascade::fixedInputs() const {
 
 NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                        const NnTrainOptions& o, const JobContext& ctx) {
-  // broadband+blue needs the LED sphere's LUT, antera the Antera's; broadband takes the sphere's
-  // or an albedo light's.
+  // broadband+blue needs the LED sphere's LUT, antera an albedo light's; broadband takes either.
   const bool fits = o.input == NnInput::BroadbandBlue ? lut.condition == "led-sphere"
-                    : o.input == NnInput::Antera      ? lut.condition == "antera"
-                                                      : lut.condition != "antera";
+                    : o.input == NnInput::Antera      ? lut.condition != "led-sphere"
+                                                      : true;
   if (!fits)
     fail("a ", nnInputName(o.input), " network cannot be trained on a '", lut.condition, "' LUT");
   if (lut.hashes.value("model_config", "") != model.config().hash())

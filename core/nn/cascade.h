@@ -21,7 +21,8 @@ namespace skin {
 enum class NnInput {
   Broadband,      // CIELAB of the broadband shot (or an albedo under a named light)
   BroadbandBlue,  // CIELAB + the isolated blue albedo (the paper's two-shot protocol)
-  Antera,         // CIELAB of the Antera albedo, with the remapped Cm and Ch given
+  Antera,         // CIELAB of the Antera albedo (under the rig's Antera illuminant), with the
+                  // remapped Cm and Ch given
 };
 NnInput parseNnInput(std::string_view);  // "broadband" | "broadband+blue" | "antera"
 std::string_view nnInputName(NnInput);
@@ -82,7 +83,9 @@ class NnCascade {
 };
 
 // The LUT condition a cascade for this input (and optional albedo light) is trained on.
-std::string nnLutCondition(NnInput input, const std::optional<std::string>& illuminant);
+// Antera: the rig's Antera illuminant unless `illuminant` names another.
+std::string nnLutCondition(NnInput input, const std::optional<std::string>& illuminant,
+                           const RigProfile& rig);
 
 NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                        const NnTrainOptions& options, const JobContext& ctx = {});
