@@ -301,7 +301,8 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
       for (std::size_t p = 0; p < mask.size(); ++p) {
         if (mask[p] < 0.5f || !decoded.mask[p]) continue;
         pixels.push_back(p);
-        features.insert(features.end(), {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
+        features.insert(features.end(),
+                        {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
       }
       const auto est = network->predict(features, pixels.size(), ctx);
       parallelFor(
