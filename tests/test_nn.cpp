@@ -151,6 +151,38 @@ class NnTest : public QObject {
     QVERIFY(errorOf([&] { trainMlp(net2, Xs, T, o); }).contains("do not fit"));
   }
 
+  void deterministicWhateverTheThreadCount() {
+    Eigen::MatrixXd X, T;
+    regression(1500, 0.05, X, T);
+    TrainOptions o;
+    o.epochs = 15;
+    Eigen::VectorXd w[2];
+    std::vector<SkinParameters> p[2];
+    for (int threads : {1, 2}) {
+      std::mt19937_64 rng(8);
+      Mlp net({2, 6, 3, 1}, rng);
+      JobContext ctx;
+      ctx.threads = threads;
+      trainMlp(net, X, T, o, ctx);
+      w[threads - 1] = net.parameters();
+    }
+    QVERIFY(w[0] == w[1]);
+    NnTrainOptions no;
+    no.samples = 300;
+    no.train.epochs = 3;
+    const NnCascade c = trainCascade(SkinModel{}, RigProfile{}, smallLut(), no);
+    std::vector<double> in;
+    for (int i = 0; i < 20000; ++i) in.insert(in.end(), {40.0 + i % 30, 10.0, 15.0, 0.2});
+    for (int threads : {1, 2}) {
+      JobContext ctx;
+      ctx.threads = threads;
+      p[threads - 1] = c.predict(in, 20000, ctx);
+    }
+    for (std::size_t i = 0; i < p[0].size(); ++i) QCOMPARE(p[0][i].cm, p[1][i].cm);
+    in[7] = kNaN;
+    QVERIFY(errorOf([&] { c.predict(in, 20000); }).contains("row 1 is not finite"));
+  }
+
   void adamwTrainsToo() {
     Eigen::MatrixXd X, T;
     regression(2000, 0.02, X, T);

@@ -133,6 +133,7 @@ nlohmann::json runFit(const Args& a) {
   if (o.method == FitMethod::Nn) {
     if (!a.get("model")) throw UsageError("--method nn needs --model F (skinstudio nn train)");
     o.network = std::make_shared<const NnCascade>(NnCascade::load(*a.get("model")));
+    requireNetworkFor(o, model, rig);  // before a LUT is built for nothing
   } else if (a.get("model")) {
     throw UsageError("--model is for --method nn");
   }
@@ -185,16 +186,23 @@ nlohmann::json runAntera(const Args& a) {
   in.pitchMm = a.number("pitch");
   in.heightScale = a.number("height-scale");
   in.albedoEncoding = parseInputEncoding(a.value("albedo-encoding"));
+  // The model is checked before a LUT is built for it.
+  std::optional<NnCascade> network;
+  if (auto m = a.get("model")) {
+    network = NnCascade::load(*m);
+    if (network->input != NnInput::Antera)
+      fail(*m, ": trained for ", nnInputName(network->input), " input, not antera");
+    network->requireCompatible(model, rig, *m);
+  }
   nlohmann::json lutInfo;
   const Lut lut = lutFor(a, model, rig, rig.anteraIlluminant, lutInfo);
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();
-  std::optional<NnCascade> network;
-  if (auto m = a.get("model")) network = NnCascade::load(*m);
   AnteraResult r = importAntera(model, rig, lut, in, parseAnteraMode(a.value("mode")), ctx,
                                 network ? &*network : nullptr);
   r.maps.metadata["lut"]["source"] = lutInfo;
+  if (auto m = a.get("model")) r.maps.metadata["network"]["file_sha256"] = sha256File(*m);
   writeMapBundle(a.value("output"), r.maps);
   nlohmann::json out = statsJson(r.stats, static_cast<std::size_t>(r.maps.pixelCount()));
   out["output"] = a.value("output");

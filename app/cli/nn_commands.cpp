@@ -27,7 +27,7 @@ nlohmann::json summary(const NnCascade& c) {
     nets.push_back({{"target", r.value("target", "")},
                     {"sizes", r.value("sizes", nlohmann::json::array())},
                     {"epochs", r.value("epochs", 0)},
-                    {"effective_parameters", r.value("effective_parameters", 0.0)},
+                    {"effective_parameters", r.value("effective_parameters", nlohmann::json())},
                     {"parameters", r.value("parameters", 0)},
                     {"validation_rmse", r.value("validation_rmse", 0.0)},
                     {"seconds", r.value("seconds", 0.0)},
@@ -111,10 +111,14 @@ std::string text(const nlohmann::json& r) {
     for (const auto& s : n["sizes"])
       sizes += (sizes.empty() ? "" : "-") + std::to_string(s.get<int>());
     o << "  " << n["target"].get<std::string>() << ": " << sizes << ", " << n["epochs"].get<int>()
-      << " epochs, " << formatNumber(n["effective_parameters"].get<double>(), 3) << " of "
-      << n["parameters"].get<int>() << " parameters effective, validation RMSE "
-      << formatNumber(n["validation_rmse"].get<double>(), 3) << " (" << n["stop"].get<std::string>()
-      << ")\n";
+      << " epochs, "
+      << (n["effective_parameters"].is_number()
+              ? formatNumber(n["effective_parameters"].get<double>(), 3) + " of "
+              : std::string())
+      << n["parameters"].get<int>()
+      << (n["effective_parameters"].is_number() ? " parameters effective" : " parameters")
+      << ", validation RMSE " << formatNumber(n["validation_rmse"].get<double>(), 3) << " ("
+      << n["stop"].get<std::string>() << ")\n";
   }
   if (r.contains("seconds"))
     o << "trained in " << formatNumber(r["seconds"].get<double>(), 3) << " s\n";
@@ -146,7 +150,7 @@ std::vector<Command> nnCommands() {
          "noise variance a*mu + b, mu relative to the white (default: the simulator camera, "
          "6.25e-5,3.5e-8)",
          ""},
-        {"noise-chart", "IMG", "estimate the noise from a chart photograph", ""},
+        {"noise-chart", "IMG", "estimate the noise from a linear chart photograph (EXR, RAW)", ""},
         {"seed", "N", "sampling, split and initial weights", "1"},
         {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
         kRig,

@@ -185,11 +185,11 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
     if (mode != AnteraMode::Augmented)
       fail("the antera network estimates βm and Che given Cm and Ch: use mode augmented");
     if (network->input != NnInput::Antera)
-      fail("the model was trained for ", nnInputName(network->input), " input, not antera");
+      fail(network->source, ": trained for ", nnInputName(network->input), " input, not antera");
     if (network->condition != lut.condition)
-      fail("the model was trained on condition '", network->condition, "', this import uses '",
+      fail(network->source, ": trained on condition '", network->condition, "', this import uses '",
            lut.condition, "'");
-    network->requireCompatible(model, rig, "the model");
+    network->requireCompatible(model, rig, network->source);
   }
   requireFinite(in.pitchMm, "pixel pitch");
   if (!(in.pitchMm > 0)) fail("pixel pitch must be positive, got ", in.pitchMm, " mm");
@@ -259,7 +259,10 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
         mask.size(),
         [&](std::size_t begin, std::size_t end) {
           for (std::size_t p = begin; p < end; ++p) {
-            if (mask[p] < 0.5f || !decoded.mask[p]) continue;
+            // A device map without a value here (non-finite) leaves the pixel unfitted.
+            if (mask[p] < 0.5f || !decoded.mask[p] || !std::isfinite(pig[p]) ||
+                !std::isfinite(red[p]))
+              continue;
             const double cmNew =
                 std::clamp(result.cm.scale * pig[p] + result.cm.offset, cfg.cm.min, cfg.cm.max);
             const double chNew =
@@ -299,7 +302,8 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
       std::vector<std::size_t> pixels;
       std::vector<double> features;
       for (std::size_t p = 0; p < mask.size(); ++p) {
-        if (mask[p] < 0.5f || !decoded.mask[p]) continue;
+        if (mask[p] < 0.5f || !decoded.mask[p] || !std::isfinite(pig[p]) || !std::isfinite(red[p]))
+          continue;
         pixels.push_back(p);
         features.insert(features.end(),
                         {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
@@ -322,7 +326,10 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
             }
           },
           ctx);
-      maps.metadata["network"] = {{"input", "antera"}, {"hashes", network->hashes}};
+      maps.metadata["network"] = {{"input", "antera"},
+                                  {"condition", network->condition},
+                                  {"sha256", sha256Hex(network->toJson().dump())},
+                                  {"hashes", network->hashes}};
     }
     maps.metadata["antera_remap"] = {{"cm",
                                       {{"scale", result.cm.scale},

@@ -35,6 +35,22 @@ std::string_view fitMethodName(FitMethod m) {
   return m == FitMethod::Lut ? "lut" : m == FitMethod::LutRefine ? "lut-refine" : "nn";
 }
 
+void requireNetworkFor(const FitOptions& o, const SkinModel& model, const RigProfile& rig) {
+  if (o.method != FitMethod::Nn) return;
+  if (!o.network) fail("the nn method needs a trained model (--model)");
+  if (o.mode == FitMode::TwoD)
+    fail("the nn method estimates all four parameters: use mode joint or broadband");
+  const NnInput wanted = o.mode == FitMode::Joint ? NnInput::BroadbandBlue : NnInput::Broadband;
+  if (o.network->input != wanted)
+    fail(o.network->source, ": trained for ", nnInputName(o.network->input), " input; mode ",
+         fitModeName(o.mode), " needs ", nnInputName(wanted));
+  const std::string condition = requiredLutCondition(o);
+  if (o.network->condition != condition)
+    fail(o.network->source, ": trained on condition '", o.network->condition, "', this fit needs '",
+         condition, "'");
+  o.network->requireCompatible(model, rig, o.network->source);
+}
+
 std::string requiredLutCondition(const FitOptions& o) {
   if (o.illuminant) {
     if (o.mode == FitMode::Joint)
@@ -120,19 +136,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   if (o.mode == FitMode::Joint && !blueMix)
     fail("joint mode needs the broadband+blue shot (--blue-mix)");
   if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
-  if (o.method == FitMethod::Nn) {
-    if (!o.network) fail("the nn method needs a trained model (--model)");
-    const NnInput wanted = o.mode == FitMode::Joint ? NnInput::BroadbandBlue : NnInput::Broadband;
-    if (o.mode == FitMode::TwoD)
-      fail("the nn method estimates all four parameters: use mode joint or broadband");
-    if (o.network->input != wanted)
-      fail("the model was trained for ", nnInputName(o.network->input), " input; mode ",
-           fitModeName(o.mode), " needs ", nnInputName(wanted));
-    if (o.network->condition != condition)
-      fail("the model was trained on condition '", o.network->condition, "', this fit needs '",
-           condition, "'");
-    o.network->requireCompatible(model, rig, "the model");
-  }
+  requireNetworkFor(o, model, rig);
   const WavelengthGrid& grid = model.grid();
 
   DecodedImage bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
@@ -311,7 +315,8 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   }
   maps.metadata["method"] = std::string(fitMethodName(o.method));
   maps.metadata["mode"] = std::string(fitModeName(o.mode));
-  maps.metadata["search"] = o.search == SearchMethod::KdTree ? "kdtree" : "brute";
+  if (o.method != FitMethod::Nn)
+    maps.metadata["search"] = o.search == SearchMethod::KdTree ? "kdtree" : "brute";
   maps.metadata["input_encoding"] = std::string(inputEncodingName(o.pixels.encoding));
   maps.metadata["white_level"] = o.pixels.whiteLevel;
   maps.metadata["blue_weight"] = o.blueWeight;

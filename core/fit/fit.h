@@ -54,6 +54,9 @@ struct FitResult {
 
 // The LUT condition a fit needs: led-sphere for the rig path, the illuminant for albedo fits.
 std::string requiredLutCondition(const FitOptions& options);
+// For the nn method: the network is there, suits the mode and the condition, and was trained for
+// this model configuration and rig; throws naming the model file. Nothing for the other methods.
+void requireNetworkFor(const FitOptions& options, const SkinModel& model, const RigProfile& rig);
 
 // broadband and blueMix as read from disk (encoded per options.pixels.encoding); blueMix is
 // required for joint mode. The LUT must match requiredLutCondition(options).

@@ -83,7 +83,13 @@ std::string_view nnInputName(NnInput i) {
 std::string nnLutCondition(NnInput input, const std::optional<std::string>& illuminant,
                            const RigProfile& rig) {
   // The Antera import searches a LUT of its albedo light (docs/formats.md, antera import).
-  if (input == NnInput::Antera) return illuminant ? *illuminant : rig.anteraIlluminant;
+  if (input == NnInput::Antera) {
+    if (illuminant && *illuminant != rig.anteraIlluminant)
+      fail("the antera input is the albedo under the rig's Antera illuminant (",
+           rig.anteraIlluminant, "); set antera_illuminant in the rig profile instead of '",
+           *illuminant, "'");
+    return rig.anteraIlluminant;
+  }
   if (input == NnInput::BroadbandBlue) {
     if (illuminant)
       fail("the broadband+blue input is the LED sphere's; --illuminant does not apply");
@@ -94,6 +100,8 @@ std::string nnLutCondition(NnInput input, const std::optional<std::string>& illu
 
 NoiseModel estimateNoise(const ChartSample& chart, const std::string& source) {
   if (chart.patches.size() != 24) fail(source, ": a chart has 24 patches");
+  if (chart.patches[18].saturated)
+    fail(source, ": the white patch (19) is saturated; the noise needs an unclipped chart");
   const double white = chart.patches[18].rgb[1] / 0.9;
   if (!(white > 0)) fail(source, ": the white patch (19) holds no signal");
   std::vector<std::pair<double, double>> pts;  // (μ, σ²) relative to the white
@@ -138,9 +146,11 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
   if (!fits)
     fail("a ", nnInputName(o.input), " network cannot be trained on a '", lut.condition, "' LUT");
   if (lut.hashes.value("model_config", "") != model.config().hash())
-    fail("the LUT was built for another model configuration");
+    fail("the LUT was built for model configuration ", lut.hashes.value("model_config", "?"),
+         ", this run uses ", model.config().hash());
   if (o.samples < 50) fail("training needs at least 50 samples, got ", o.samples);
-  if (!(o.noise.a >= 0 && o.noise.b >= 0)) fail("noise parameters must be >= 0");
+  if (!(o.noise.a >= 0 && o.noise.b >= 0))
+    fail("noise parameters must be >= 0, got a = ", o.noise.a, ", b = ", o.noise.b);
   NnCascade net;
   net.input = o.input;
   net.condition = lut.condition;
@@ -172,15 +182,21 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
     const std::vector<double> f = lut.interpolate(p);
     Vec3 lab(f[0], f[1], f[2]);
     for (int c = 0; c < dims; ++c) Fclean(c, i) = f[static_cast<std::size_t>(c)];
-    Vec3 rgb = space.fromXyz * labToXyz(lab, space.white);
-    for (int c = 0; c < 3; ++c)
-      rgb[c] += std::sqrt(std::max(0.0, o.noise.a * rgb[c] + o.noise.b)) * gauss(rng);
+    const Vec3 clean = space.fromXyz * labToXyz(lab, space.white);
+    Vec3 rgb = clean;
+    auto noisy = [&](double v) {
+      return v + std::sqrt(std::max(0.0, o.noise.a * v + o.noise.b)) * gauss(rng);
+    };
+    for (int c = 0; c < 3; ++c) rgb[c] = noisy(clean[c]);
     lab = xyzToLab(space.toXyz * rgb, space.white);
     for (int c = 0; c < 3; ++c) F(c, i) = lab[c];
-    if (dims == 4) {  // isolated blue: the difference of two shots carries both shots' noise
-      const double s = f[3] * space.blueWhite;
-      F(3, i) = f[3] + std::sqrt(std::max(0.0, 2 * (o.noise.a * s + o.noise.b))) / space.blueWhite *
-                           gauss(rng);
+    if (dims == 4) {
+      // Both shots as the rig takes them (Eq. 1): the broadband+blue shot's camera blue is
+      // δ·broadband + the blue LED's signal, with its own noise; the isolation subtracts δ times
+      // the broadband shot's noisy blue (the same draw as in L, a, b above) and clamps at 0.
+      const double delta = rig.blueMixDelta;
+      const double mix = noisy(delta * clean[2] + f[3] * space.blueWhite);
+      F(3, i) = std::max(0.0, mix - delta * rgb[2]) / space.blueWhite;
     }
   }
   // Inputs: the features (and, for Antera, the given Cm and Ch axes), scaled to [-1, 1].
@@ -206,8 +222,10 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
   nlohmann::json reports = nlohmann::json::array();
   Eigen::MatrixXd X = Xfixed;
   std::mt19937_64 init(o.train.seed + 17);
+  // As trainMlp splits: n − ⌊f·n⌋ samples train.
   const std::size_t trainSamples =
-      static_cast<std::size_t>(static_cast<double>(o.samples) * (1 - o.train.validationFraction));
+      o.samples -
+      static_cast<std::size_t>(o.train.validationFraction * static_cast<double>(o.samples));
   for (std::size_t t = 0; t < net.targets.size(); ++t) {
     const int k = parameterIndex(net.targets[t]);
     const auto [h1, h2] = o.hidden ? *o.hidden : huangHiddenSizes(trainSamples, 1, o.hiddenDivisor);
@@ -276,8 +294,12 @@ std::vector<SkinParameters> NnCascade::predict(std::span<const double> in, std::
               double v =
                   in[(first + static_cast<std::size_t>(i)) * static_cast<std::size_t>(fixed) +
                      static_cast<std::size_t>(r)];
+              if (!std::isfinite(v))
+                fail(source, ": input row ", first + static_cast<std::size_t>(i), " is not finite");
               if (r >= dims) v = std::cbrt(v);  // Antera's Cm, Ch enter as their LUT axes
-              X(r, i) = static_cast<float>((v - inputOffset[r]) * inputScale[r]);
+              // Far outside the training range a tanh net extrapolates flat; keep float finite.
+              X(r, i) =
+                  static_cast<float>(std::clamp((v - inputOffset[r]) * inputScale[r], -4.0, 4.0));
             }
           for (std::size_t t = 0; t < nets.size(); ++t) {
             const int rows = fixed + static_cast<int>(t);
@@ -285,10 +307,14 @@ std::vector<SkinParameters> NnCascade::predict(std::span<const double> in, std::
           }
           for (Eigen::Index i = 0; i < cols; ++i) {
             SkinParameters p;
-            if (input == NnInput::Antera) {  // Cm and Ch are given, not estimated
+            if (input == NnInput::Antera) {  // Cm and Ch are given, not estimated: passed through
+              const std::size_t row =
+                  (first + static_cast<std::size_t>(i)) * static_cast<std::size_t>(fixed);
               for (int k : {0, 2}) {
-                const int r = static_cast<int>(features.size()) + (k == 0 ? 0 : 1);
-                set(p, k, fromAxis(k, X(r, i) / inputScale[r] + inputOffset[r]));
+                const std::size_t r = features.size() + (k == 0 ? 0 : 1);
+                const double lo = box[static_cast<std::size_t>(2 * k)],
+                             hi = box[static_cast<std::size_t>(2 * k + 1)];
+                set(p, k, fromAxis(k, std::clamp(std::cbrt(in[row + r]), lo, hi)));
               }
             }
             for (std::size_t t = 0; t < targets.size(); ++t) {
@@ -364,12 +390,42 @@ NnCascade NnCascade::fromJson(const nlohmann::json& j, const std::string& where)
     c.box = j.at("box").get<std::array<double, 8>>();
     for (const auto& n : j.at("networks")) {
       c.targets.push_back(n.at("target").get<std::string>());
-      parameterIndex(c.targets.back());
+      if (c.targets.back() != "Cm" && c.targets.back() != "betam" && c.targets.back() != "Ch" &&
+          c.targets.back() != "Che")
+        fail(where, ": network target '", c.targets.back(), "' is not Cm, betam, Ch or Che");
       c.nets.push_back(Mlp::fromJson(n.at("network"), where + ": network " + c.targets.back()));
       if (c.nets.back().inputs() != c.fixedInputs() + static_cast<int>(c.nets.size()) - 1 ||
           c.nets.back().outputs() != 1)
         fail(where, ": network ", c.targets.back(), " does not fit its place in the cascade");
     }
+    // The targets are exactly the sequence the input implies.
+    const std::vector<std::string> expected =
+        c.input == NnInput::Antera ? std::vector<std::string>{"betam", "Che"}
+                                   : std::vector<std::string>{"Cm", "betam", "Che", "Ch"};
+    if (c.targets != expected)
+      fail(where, ": the networks' targets are not the ", nnInputName(c.input), " cascade's");
+    const std::size_t dims = c.input == NnInput::BroadbandBlue ? 4 : 3;
+    if (c.features.size() != dims)
+      fail(where, ": a ", nnInputName(c.input), " model has ", dims, " features, this one ",
+           c.features.size());
+    if ((c.input == NnInput::BroadbandBlue) != (c.condition == "led-sphere") &&
+        c.input != NnInput::Broadband)
+      fail(where, ": condition '", c.condition, "' does not fit the ", nnInputName(c.input),
+           " input");
+    for (Eigen::Index r = 0; r < c.inputScale.size(); ++r)
+      if (!std::isfinite(c.inputOffset[r]) || !std::isfinite(c.inputScale[r]) ||
+          c.inputScale[r] == 0)
+        fail(where, ": 'input_offset' / 'input_scale' [", r,
+             "] must be finite, the scale non-zero");
+    for (int k = 0; k < 4; ++k)
+      if (!(c.box[static_cast<std::size_t>(2 * k)] < c.box[static_cast<std::size_t>(2 * k + 1)]))
+        fail(where, ": 'box' pair ", k, " must have low < high");
+    if (!j.at("hashes").is_object() ||
+        !j["hashes"].value("model_config", nlohmann::json()).is_string() ||
+        !j["hashes"].value("rig", nlohmann::json()).is_string())
+      fail(where, ": 'hashes' must hold the model_config and rig hashes");
+    if (j.contains("training") && !j["training"].is_object())
+      fail(where, ": 'training' must be an object");
     c.albedo = Mlp::fromJson(j.at("albedo"), where + ": albedo network");
     if (c.albedo.inputs() != 4 || c.albedo.outputs() != static_cast<int>(c.features.size()))
       fail(where, ": the albedo network must map 4 parameters to ", c.features.size(), " features");
@@ -393,7 +449,9 @@ NnCascade NnCascade::load(const std::filesystem::path& path) {
   } catch (const nlohmann::json::parse_error& e) {
     fail(path.string(), ": not a valid model file (", e.what(), ")");
   }
-  return fromJson(j, path.string());
+  NnCascade c = fromJson(j, path.string());
+  c.source = path.string();
+  return c;
 }
 
 void NnCascade::requireCompatible(const SkinModel& model, const RigProfile& rig,

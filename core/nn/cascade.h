@@ -63,6 +63,7 @@ class NnCascade {
   std::array<double, 8> box{};
   nlohmann::json hashes = nlohmann::json::object();    // model_config, rig, lut
   nlohmann::json training = nlohmann::json::object();  // options and per-network reports
+  std::string source = "the network model";            // the file it was loaded from, for messages
 
   int fixedInputs() const;  // features, plus Cm and Ch for Antera
   // features: n rows of fixedInputs() values (L, a, b[, blue] and, for Antera, the remapped Cm

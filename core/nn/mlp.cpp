@@ -9,7 +9,7 @@ namespace skin {
 Mlp::Mlp(std::vector<int> sizes, std::mt19937_64& rng) : sizes_(std::move(sizes)) {
   if (sizes_.size() < 2) fail("a network needs an input and an output layer");
   for (int s : sizes_)
-    if (s < 1) fail("a network layer must have at least one node, got ", s);
+    if (s < 1 || s > 100000) fail("a network layer must have 1..100000 nodes, got ", s);
   std::uniform_real_distribution<double> u(-1, 1);
   for (std::size_t l = 0; l + 1 < sizes_.size(); ++l) {
     const int in = sizes_[l], out = sizes_[l + 1];
@@ -154,10 +154,11 @@ Mlp Mlp::fromJson(const nlohmann::json& j, const std::string& where) {
       !j["layers"].is_array())
     fail(where, ": a network needs 'sizes' and 'layers'");
   Mlp net;
-  for (const auto& s : j["sizes"]) {
-    if (!s.is_number_integer() || s.get<int>() < 1 || s.get<int>() > 100000)
-      fail(where, ": 'sizes' must hold positive integers");
-    net.sizes_.push_back(s.get<int>());
+  for (std::size_t i = 0; i < j["sizes"].size(); ++i) {
+    const auto& s = j["sizes"][i];
+    if (!s.is_number_integer() || s.get<std::int64_t>() < 1 || s.get<std::int64_t>() > 100000)
+      fail(where, ": 'sizes[", i, "]' = ", s.dump(), " is not an integer 1..100000");
+    net.sizes_.push_back(static_cast<int>(s.get<std::int64_t>()));
   }
   if (net.sizes_.size() < 2 || j["layers"].size() != net.sizes_.size() - 1)
     fail(where, ": ", j["layers"].size(), " layers do not match sizes of length ",
@@ -169,22 +170,28 @@ Mlp Mlp::fromJson(const nlohmann::json& j, const std::string& where) {
         layer["weights"].size() != static_cast<std::size_t>(out) || !layer.contains("biases") ||
         !layer["biases"].is_array() || layer["biases"].size() != static_cast<std::size_t>(out))
       fail(where, ": layer ", l, " must have ", out, " weight rows and ", out, " biases");
+    for (int r = 0; r < out; ++r) {  // shapes first, before anything is allocated
+      const auto& row = layer["weights"][static_cast<std::size_t>(r)];
+      if (!row.is_array() || row.size() != static_cast<std::size_t>(in))
+        fail(where, ": layer ", l, " row ", r, " must have ", in, " weights");
+    }
     Eigen::MatrixXd W(out, in);
     Eigen::VectorXd b(out);
     for (int r = 0; r < out; ++r) {
       const auto& row = layer["weights"][static_cast<std::size_t>(r)];
-      if (!row.is_array() || row.size() != static_cast<std::size_t>(in))
-        fail(where, ": layer ", l, " row ", r, " must have ", in, " weights");
       for (int c = 0; c < in; ++c) {
         if (!row[static_cast<std::size_t>(c)].is_number())
-          fail(where, ": layer ", l, " holds a weight that is not a number");
+          fail(where, ": layer ", l, " weight [", r, "][", c, "] is not a number");
         W(r, c) = row[static_cast<std::size_t>(c)].get<double>();
       }
       if (!layer["biases"][static_cast<std::size_t>(r)].is_number())
         fail(where, ": layer ", l, " holds a bias that is not a number");
       b[r] = layer["biases"][static_cast<std::size_t>(r)].get<double>();
     }
-    if (!W.allFinite() || !b.allFinite()) fail(where, ": layer ", l, " holds non-finite values");
+    // Finite in float too: inference runs in float.
+    if (!W.allFinite() || !b.allFinite() || !W.cast<float>().allFinite() ||
+        !b.cast<float>().allFinite())
+      fail(where, ": layer ", l, " holds values that are not finite in float");
     net.weights_.push_back(std::move(W));
     net.biases_.push_back(std::move(b));
   }
@@ -197,8 +204,10 @@ std::pair<int, int> huangHiddenSizes(std::size_t samples, int outputs, double k)
   const double N = static_cast<double>(samples), m = outputs;
   const double u1 = std::sqrt((m + 2) * N) + 2 * std::sqrt(N / (m + 2));
   const double u2 = m * std::sqrt(N / (m + 2));
-  return {std::max(2, static_cast<int>(std::ceil(u1 / k))),
-          std::max(2, static_cast<int>(std::ceil(u2 / k)))};
+  const double h1 = std::ceil(u1 / k), h2 = std::ceil(u2 / k);
+  if (!(h1 <= 4096 && h2 <= 4096))
+    fail("hidden sizes ", h1, " and ", h2, " from k = ", k, " exceed 4096 nodes; use a larger k");
+  return {std::max(2, static_cast<int>(h1)), std::max(2, static_cast<int>(h2))};
 }
 
 }  // namespace skin

@@ -12,26 +12,35 @@
 namespace skin {
 
 nlohmann::json TrainReport::toJson() const {
-  return {{"method", method},
-          {"epochs", epochs},
-          {"parameters", parameters},
-          {"train_samples", trainSamples},
-          {"validation_samples", validationSamples},
-          {"train_rmse", trainRmse},
-          {"validation_rmse", validationRmse},
-          {"effective_parameters", effectiveParameters},
-          {"alpha", alpha},
-          {"beta", beta},
-          {"seconds", seconds},
-          {"stop", stopReason}};
+  return {
+      {"method", method},
+      {"epochs", epochs},
+      {"parameters", parameters},
+      {"train_samples", trainSamples},
+      {"validation_samples", validationSamples},
+      {"train_rmse", trainRmse},
+      {"validation_rmse", validationRmse},
+      // γ, α and β are lm-br's (for the weights returned); AdamW has none.
+      {"effective_parameters", method == "lm-br" ? nlohmann::json(effectiveParameters) : nullptr},
+      {"alpha", method == "lm-br" ? nlohmann::json(alpha) : nullptr},
+      {"beta", method == "lm-br" ? nlohmann::json(beta) : nullptr},
+      {"seconds", seconds},
+      {"stop", stopReason}};
 }
 
 namespace {
 
+// Every reduction over the samples uses the same fixed partition into chunks, so a sum never
+// depends on the thread count, and the training error of the same weights is the same number
+// whichever function computes it (the LM accept test compares them).
+std::size_t chunkCount(std::size_t samples) {
+  return std::max<std::size_t>(1, std::min<std::size_t>(8, samples / 256));
+}
+
 // Σ ||y - t||² over the given sample columns.
 double sumSquaredError(const Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
                        const std::vector<Eigen::Index>& cols, const JobContext& ctx) {
-  const std::size_t chunks = std::max<std::size_t>(1, std::min<std::size_t>(64, cols.size() / 512));
+  const std::size_t chunks = chunkCount(cols.size());
   std::vector<double> partial(chunks, 0.0);
   parallelFor(
       chunks,
@@ -50,7 +59,7 @@ void normalEquations(const Mlp& net, const Eigen::MatrixXd& X, const Eigen::Matr
                      const std::vector<Eigen::Index>& cols, Eigen::MatrixXd& JtJ,
                      Eigen::VectorXd& Jte, double& sse, const JobContext& ctx) {
   const int n = net.parameterCount();
-  const std::size_t chunks = std::max<std::size_t>(1, std::min<std::size_t>(64, cols.size() / 256));
+  const std::size_t chunks = chunkCount(cols.size());
   std::vector<Eigen::MatrixXd> A(chunks, Eigen::MatrixXd::Zero(n, n));
   std::vector<Eigen::VectorXd> g(chunks, Eigen::VectorXd::Zero(n));
   std::vector<double> e2(chunks, 0.0);
@@ -94,6 +103,19 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
   if (!(o.validationFraction >= 0 && o.validationFraction < 0.9))
     fail("the validation fraction must be in [0, 0.9), got ", o.validationFraction);
   if (o.epochs < 1) fail("training needs at least one epoch");
+  if (o.method == "lm-br") {
+    if (!(o.mu > 0 && o.muIncrease > 1 && o.muDecrease > 0 && o.muDecrease < 1 && o.muMax > o.mu))
+      fail("lm-br: need mu > 0, mu increase > 1, 0 < mu decrease < 1 and mu max > mu");
+    // JᵀJ is N_w × N_w per chunk and inverted every epoch: beyond a few thousand weights AdamW
+    // is the method (the paper's networks have tens).
+    if (net.parameterCount() > 2000)
+      fail("lm-br: the network has ", net.parameterCount(),
+           " weights; beyond 2000 use the adamw trainer");
+  } else {
+    if (o.batchSize < 1) fail("adamw: the batch size must be at least 1, got ", o.batchSize);
+    if (!(o.learningRate > 0) || !(o.weightDecay >= 0))
+      fail("adamw: need a positive learning rate and a weight decay >= 0");
+  }
   // Seeded split.
   std::vector<Eigen::Index> order(static_cast<std::size_t>(X.cols()));
   std::iota(order.begin(), order.end(), Eigen::Index(0));
@@ -134,14 +156,16 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
     double gamma = Nw, EW = std::max(w.squaredNorm(), 1e-12);
     double alpha = 0, beta = 1;
     double mu = o.mu;
+    rep.effectiveParameters = gamma;
     for (int epoch = 0; epoch < o.epochs; ++epoch) {
       if (ctx.cancelled()) throw Cancelled();
       const double F = beta * ED + alpha * w.squaredNorm();
       bool accepted = false;
       while (!accepted && mu <= o.muMax) {
         // ∇F = −2βJᵀ(t − y) + 2αw with J = ∂y/∂w; Gauss–Newton Hessian 2(βJᵀJ + αI).
+        // The damping scales with β so that it still damps when β is huge (noise-free data).
         Eigen::MatrixXd H = beta * JtJ;
-        H.diagonal().array() += alpha + mu;
+        H.diagonal().array() += alpha + beta * mu;
         const Eigen::VectorXd step = H.ldlt().solve(beta * Jte - alpha * w);
         const Eigen::VectorXd trial = w + step;
         net.setParameters(trial);
@@ -165,20 +189,26 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
       Eigen::MatrixXd A = beta * JtJ;
       A.diagonal().array() += alpha;
       const Eigen::MatrixXd inv = A.ldlt().solve(Eigen::MatrixXd::Identity(A.rows(), A.cols()));
-      gamma = std::clamp(Nw - alpha * inv.trace(), 1e-6, Nw);
+      const double g = alpha == 0 ? Nw : Nw - alpha * inv.trace();
+      if (std::isfinite(g)) gamma = std::clamp(g, 1e-6, Nw);
       EW = std::max(w.squaredNorm(), 1e-12);
-      alpha = gamma / (2 * EW);
-      beta = std::max(Ne - gamma, 1.0) / (2 * std::max(ED, 1e-300));
+      const double nextAlpha = gamma / (2 * EW);
+      const double nextBeta = std::max(Ne - gamma, 1.0) / (2 * std::max(ED, 1e-300));
+      if (std::isfinite(nextAlpha) && std::isfinite(nextBeta)) {  // else keep the last ones
+        alpha = nextAlpha;
+        beta = nextBeta;
+      }
       rep.epochs = epoch + 1;
-      rep.effectiveParameters = gamma;
-      rep.alpha = alpha;
-      rep.beta = beta;
       const double v = validationError();
       if (v < bestVal || val.empty()) {
         bestVal = v;
         best = w;
         fails = 0;
-      } else if (++fails >= o.maxFail) {
+        // The report describes the weights returned.
+        rep.effectiveParameters = gamma;
+        rep.alpha = alpha;
+        rep.beta = beta;
+      } else if (o.maxFail > 0 && ++fails >= o.maxFail) {
         rep.stopReason = "validation error stopped improving";
         break;
       }
@@ -219,7 +249,7 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
         bestVal = v;
         best = w;
         fails = 0;
-      } else if (++fails >= o.maxFail) {
+      } else if (o.maxFail > 0 && ++fails >= o.maxFail) {
         rep.stopReason = "validation error stopped improving";
         break;
       }
