@@ -48,15 +48,6 @@ ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
                  : detectChart(image, chartOptions(a), file.string());
 }
 
-// A whole-number option within [lo, hi], or a usage error naming it.
-double wholeOption(const Args& a, const std::string& name, double lo, double hi) {
-  const double v = a.number(name);
-  if (!(v >= lo && v <= hi) || v != std::floor(v))
-    throw UsageError("--" + name + ": expected a whole number in " + formatNumber(lo) + ".." +
-                     formatNumber(hi));
-  return v;
-}
-
 // --- chart detect ----------------------------------------------------------------------------
 
 nlohmann::json runChartDetect(const Args& a) {
@@ -153,7 +144,7 @@ nlohmann::json runMetamer(const Args& a) {
   if (!(starts >= 0 && starts <= 1000 && starts == std::floor(starts)))
     throw UsageError("--starts: expected a whole number 0..1000");
   o.starts = static_cast<int>(starts);
-  o.seed = static_cast<std::uint64_t>(wholeOption(a, "seed", 0, 9e15));
+  o.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
   o.whiteLevel = a.number("white-level");
   if (!(o.whiteLevel > 0 && o.whiteLevel <= 1)) throw UsageError("--white-level: expected (0, 1]");
   const MetamerResult m = fitMetamer(rig, o);
@@ -221,9 +212,9 @@ nlohmann::json runIlluminant(const Args& a) {
   IlluminantOptions o;
   o.method = a.value("method");
   if (o.method != "ga" && o.method != "basis") throw UsageError("--method: expected ga or basis");
-  o.seed = static_cast<std::uint64_t>(wholeOption(a, "seed", 0, 9e15));
-  o.generations = static_cast<int>(wholeOption(a, "generations", 1, 1e6));
-  o.basisSize = static_cast<int>(wholeOption(a, "basis-size", 4, 41));
+  o.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
+  o.generations = static_cast<int>(a.wholeNumber("generations", 1, 1e6));
+  o.basisSize = static_cast<int>(a.wholeNumber("basis-size", 4, 41));
   o.smoothness = a.number("smoothness");
   if (!(o.smoothness >= 0)) throw UsageError("--smoothness: expected a number >= 0");
   const ChartSample patches =

@@ -64,6 +64,17 @@ double Args::number(const std::string& name) const {
   return parseNumber(value(name), "--" + name);
 }
 
+double requireWholeNumber(double v, double lo, double hi, const std::string& what) {
+  if (!(v >= lo && v <= hi) || v != std::floor(v))
+    throw UsageError(what + ": expected a whole number in " + formatNumber(lo) + ".." +
+                     formatNumber(hi));
+  return v;
+}
+
+double Args::wholeNumber(const std::string& name, double lo, double hi) const {
+  return requireWholeNumber(number(name), lo, hi, "--" + name);
+}
+
 double Args::positionalNumber(std::size_t i, const std::string& what) const {
   if (i >= positional_.size()) throw UsageError("missing " + what);
   return parseNumber(positional_[i], what);

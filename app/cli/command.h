@@ -29,6 +29,8 @@ class Args {
   std::optional<std::string> get(const std::string& name) const;
   std::string value(const std::string& name) const;  // throws UsageError when absent
   double number(const std::string& name) const;      // throws UsageError naming the option
+  // A whole number within [lo, hi]; throws UsageError naming the option otherwise.
+  double wholeNumber(const std::string& name, double lo, double hi) const;
   const std::vector<std::string>& positional() const { return positional_; }
   double positionalNumber(std::size_t i, const std::string& what) const;
   bool json() const { return has("json"); }
@@ -90,6 +92,8 @@ Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);
 std::string formatNumber(double v, int precision = 6);
+// v if it is a whole number within [lo, hi], else a UsageError naming `what`.
+double requireWholeNumber(double v, double lo, double hi, const std::string& what);
 // "a,b,,c" → {"a", "b", "c"} (empty items dropped).
 std::vector<std::string> splitList(const std::string& text);
 

@@ -13,14 +13,6 @@
 namespace skin::cli {
 namespace {
 
-double whole(const Args& a, const std::string& name, double lo, double hi) {
-  const double v = a.number(name);
-  if (!(v >= lo && v <= hi) || v != std::floor(v))
-    throw UsageError("--" + name + ": expected a whole number in " + formatNumber(lo) + ".." +
-                     formatNumber(hi));
-  return v;
-}
-
 nlohmann::json summary(const NnCascade& c) {
   nlohmann::json nets = nlohmann::json::array();
   for (const auto& r : c.training.value("networks", nlohmann::json::array()))
@@ -49,7 +41,7 @@ nlohmann::json runTrain(const Args& a) {
   o.input = parseNnInput(a.value("input"));
   std::optional<std::string> illuminant;
   if (auto il = a.get("illuminant")) illuminant = *il;
-  o.samples = static_cast<std::size_t>(whole(a, "samples", 50, 1e7));
+  o.samples = static_cast<std::size_t>(a.wholeNumber("samples", 50, 1e7));
   o.hiddenDivisor = a.number("k");
   if (!(o.hiddenDivisor > 0)) throw UsageError("--k: expected a positive number");
   if (auto h = a.get("hidden")) {
@@ -61,8 +53,8 @@ nlohmann::json runTrain(const Args& a) {
   o.train.method = a.value("trainer");
   if (o.train.method != "lm-br" && o.train.method != "adamw")
     throw UsageError("--trainer: expected lm-br or adamw");
-  o.train.epochs = static_cast<int>(whole(a, "epochs", 1, 1e6));
-  o.train.seed = static_cast<std::uint64_t>(whole(a, "seed", 0, 9e15));
+  o.train.epochs = static_cast<int>(a.wholeNumber("epochs", 1, 1e6));
+  o.train.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
   nlohmann::json noiseSource = "default camera";
   if (auto chart = a.get("noise-chart")) {
     o.noise = estimateNoise(detectChart(readImage(*chart), {}, *chart), *chart);

@@ -69,21 +69,14 @@ std::set<Effect> effectsOf(const Args& a) {
   return out;
 }
 
-double wholeNumber(double v, double lo, double hi, const char* what) {
-  if (!(v >= lo && v <= hi) || v != std::floor(v))
-    throw UsageError(std::string(what) + ": expected a whole number in " + formatNumber(lo) + ".." +
-                     formatNumber(hi));
-  return v;
-}
-
 nlohmann::json runChartSeries(const Args& a) {
   ChartSeriesSpec spec;
   if (auto rig = a.get("rig")) spec.scene.rig = RigProfile::load(*rig);
   const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
-  spec.width = static_cast<int>(wholeNumber(size[0], 16, 16384, "--size"));
-  spec.height = static_cast<int>(wholeNumber(size[1], 16, 16384, "--size"));
+  spec.width = static_cast<int>(requireWholeNumber(size[0], 16, 16384, "--size"));
+  spec.height = static_cast<int>(requireWholeNumber(size[1], 16, 16384, "--size"));
   spec.scene.noiseSeed =
-      static_cast<std::uint64_t>(wholeNumber(a.number("seed"), 0, 9e15, "--seed"));
+      static_cast<std::uint64_t>(requireWholeNumber(a.number("seed"), 0, 9e15, "--seed"));
   spec.scene.effects = effectsOf(a);
   spec.scene.camera.format = a.value("format");
   spec.scene.camera.whiteLevel = a.number("white-level");
@@ -124,7 +117,7 @@ std::string chartSeriesText(const nlohmann::json& r) {
 nlohmann::json runCapturePair(const Args& a) {
   Scene scene;
   scene.subject = parseSubject(a.value("subject"));
-  const auto whole = wholeNumber;
+  const auto whole = requireWholeNumber;
   const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
   scene.subject.width = static_cast<int>(whole(size[0], 8, 16384, "--size"));
   scene.subject.height = static_cast<int>(whole(size[1], 8, 16384, "--size"));

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <random>
 
@@ -144,6 +145,25 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
   double bestVal = validationError();
   int fails = 0;
   rep.stopReason = "epochs";
+  // After each epoch: keep the weights if the validation error improved (onBest records what
+  // belongs to them), and say whether to stop early.
+  auto endEpoch = [&](int epoch, const std::function<void()>& onBest) {
+    rep.epochs = epoch + 1;
+    ctx.report(static_cast<double>(epoch + 1) / o.epochs);
+    const double v = validationError();
+    if (v < bestVal || val.empty()) {
+      bestVal = v;
+      best = w;
+      fails = 0;
+      onBest();
+      return false;
+    }
+    if (o.maxFail > 0 && ++fails >= o.maxFail) {
+      rep.stopReason = "validation error stopped improving";
+      return true;
+    }
+    return false;
+  };
 
   if (o.method == "lm-br") {
     Eigen::MatrixXd JtJ;
@@ -198,21 +218,12 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
         alpha = nextAlpha;
         beta = nextBeta;
       }
-      rep.epochs = epoch + 1;
-      const double v = validationError();
-      if (v < bestVal || val.empty()) {
-        bestVal = v;
-        best = w;
-        fails = 0;
-        // The report describes the weights returned.
-        rep.effectiveParameters = gamma;
-        rep.alpha = alpha;
-        rep.beta = beta;
-      } else if (o.maxFail > 0 && ++fails >= o.maxFail) {
-        rep.stopReason = "validation error stopped improving";
+      if (endEpoch(epoch, [&] {  // the report describes the weights returned
+            rep.effectiveParameters = gamma;
+            rep.alpha = alpha;
+            rep.beta = beta;
+          }))
         break;
-      }
-      ctx.report(static_cast<double>(epoch + 1) / o.epochs);
     }
   } else {
     // AdamW on minibatches of the mean squared error.
@@ -243,17 +254,7 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
              o.learningRate * o.weightDecay * w;
         net.setParameters(w);
       }
-      rep.epochs = epoch + 1;
-      const double v = validationError();
-      if (v < bestVal || val.empty()) {
-        bestVal = v;
-        best = w;
-        fails = 0;
-      } else if (o.maxFail > 0 && ++fails >= o.maxFail) {
-        rep.stopReason = "validation error stopped improving";
-        break;
-      }
-      ctx.report(static_cast<double>(epoch + 1) / o.epochs);
+      if (endEpoch(epoch, [] {})) break;
     }
   }
   net.setParameters(best);
