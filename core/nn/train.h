@@ -17,7 +17,7 @@ struct TrainOptions {
   std::string method = "lm-br";  // lm-br | adamw
   int epochs = 300;
   double validationFraction = 0.15;
-    int maxFail = 10;  // epochs without a better validation error before stopping; 0: never
+  int maxFail = 10;  // epochs without a better validation error before stopping; 0: never
   std::uint64_t seed = 1;
   // LM (MATLAB trainbr defaults)
   double mu = 0.005, muDecrease = 0.1, muIncrease = 10, muMax = 1e10;
