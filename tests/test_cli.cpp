@@ -545,6 +545,24 @@ class CliTest : public QObject {
     const auto only = runJson({"antera", "import", "--dir", dir.path(), "--mode", "albedo-only",
                                "--lut", lut, "-o", dir.filePath("a.exr")});
     QCOMPARE(only["fitted"].toInt(), 256);
+    // βm and Che by an antera cascade trained on the same LUT; a sphere model is refused.
+    const QString network = dir.filePath("antera.skinnn");
+    const auto t = runJson({"nn", "train", "--input", "antera", "--lut", lut, "--samples", "600",
+                            "--epochs", "10", "-o", network});
+    QCOMPARE(t["targets"].toArray().size(), 2);
+    const auto nn = runJson({"antera", "import", "--dir", dir.path(), "--lut", lut, "--model",
+                             network, "-o", dir.filePath("n.exr")});
+    QCOMPARE(nn["fitted"].toInt(), 256);
+    const skin::MapBundle maps = skin::readMapBundle(dir.filePath("n.exr").toStdString());
+    QVERIFY(maps.metadata.contains("network"));
+    QCOMPARE(maps.metadata["network"]["file_sha256"].get<std::string>().size(), std::size_t(64));
+    for (std::size_t p = 0; p < maps.pixelCount(); ++p)
+      QVERIFY(maps.channel("betam")[p] >= 0 && maps.channel("betam")[p] <= 1 &&
+              maps.channel("Che")[p] >= 0 && maps.channel("Che")[p] <= 0.6f);
+    const Run wrongInput = run({"antera", "import", "--dir", dir.path(), "--lut", lut, "--model",
+                                dir.filePath("none.skinnn"), "-o", dir.filePath("w.exr")});
+    QCOMPARE(wrongInput.exitCode, 1);
+    QVERIFY(wrongInput.err.contains("none.skinnn"));
     const Run missing = run(
         {"antera", "import", "--dir", dir.filePath("none"), "-o", dir.filePath("x.exr"), "--json"});
     QCOMPARE(missing.exitCode, 1);
