@@ -15,10 +15,17 @@ add_library(skin_hardware STATIC
     led/serial_transport.cpp led/serial_transport.h
     led/usb_transport.cpp led/usb_transport.h
     led/sphere_presets.cpp led/sphere_presets.h
-    led/led_bench.cpp led/led_bench.h)
+    led/led_bench.cpp led/led_bench.h
+    camera/ptp.cpp camera/ptp.h
+    camera/emulated_camera.cpp camera/emulated_camera.h
+    camera/ptpip_server.cpp camera/ptpip_server.h
+    camera/emulator_scene.cpp camera/emulator_scene.h
+    camera/emulator_rig.cpp camera/emulator_rig.h
+    camera/camera_rig.cpp camera/camera_rig.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0>=1.0.26)
+pkg_check_modules(GPHOTO2 REQUIRED IMPORTED_TARGET libgphoto2>=2.5.30)
 target_link_libraries(skin_hardware PUBLIC skin_core skin_led_protocol Qt6::Core Qt6::SerialPort
-                      PRIVATE PkgConfig::LIBUSB skin_project_options)
+                      PRIVATE PkgConfig::LIBUSB PkgConfig::GPHOTO2 skin_project_options)

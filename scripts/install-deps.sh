@@ -16,6 +16,8 @@ PACKAGES=(
   qt6-base-dev
   # hardware: the LED controller's USB CDC serial and vendor-class (libusb) transports
   qt6-serialport-dev libusb-1.0-0-dev
+  # hardware: the camera rig (libgphoto2 2.5.30; the PTP/IP emulator is the project's own)
+  libgphoto2-dev
   # tests: the libusb path against an emulated device inside a umockdev testbed
   umockdev libumockdev-dev
   # tests: the protocol parser's fuzz target (libFuzzer)

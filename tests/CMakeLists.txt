@@ -38,3 +38,4 @@ skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig
 skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)
 skin_add_test(test_calib SOURCES test_calib.cpp LIBS skin_core)
 skin_add_test(test_nn SOURCES test_nn.cpp LIBS skin_core)
+skin_add_test(test_camera SOURCES test_camera.cpp LIBS skin_hardware)

@@ -127,6 +127,7 @@ std::vector<std::string> LedFirmware::advance(Micros now) {
         break;
       case Action::Kind::XSync:
         events.push_back(concat("! XSYNC step=", a.step + 1, " cam=", a.camera, " t=", a.at));
+        if (shutterListener_) shutterListener_(a.camera, levels_);
         break;
       case Action::Kind::Dark:  // the last hold is over: the lights go off on time
         apply(Levels{}, 0);

@@ -4,6 +4,7 @@
 // emulator runs it on a pseudo-terminal; tests drive it directly with chosen times. Plain C++.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -53,6 +54,11 @@ class LedFirmware {
   double blueDose() const { return blueDose_; }
   // Fault injection: the boards' ambient temperature (e.g. a failed fan).
   void setAmbient(double celsius) { options_.ambientC = celsius; }
+  // Called at each camera's X-sync (its shutter opening) with the levels lit at that moment:
+  // the camera emulators photograph the sphere through it (hardware triggering).
+  using ShutterListener =
+      std::function<void(int camera, const std::array<std::uint32_t, kChannelCount>& levels)>;
+  void setShutterListener(ShutterListener listener) { shutterListener_ = std::move(listener); }
 
  private:
   struct Step {
@@ -89,6 +95,7 @@ class LedFirmware {
   bool watchdogTripped_ = false;
   std::vector<Step> sequence_;
   std::vector<Action> timeline_;  // pending actions of a running sequence, in time order
+  ShutterListener shutterListener_;
 };
 
 }  // namespace skin::led

@@ -112,6 +112,13 @@ void PtyEmulator::closePty() {
   master_ = slave_ = -1;
 }
 
+std::array<std::uint32_t, kChannelCount> PtyEmulator::levels() const {
+  std::array<std::uint32_t, kChannelCount> out{};
+  for (int c = 0; c < kChannelCount; ++c)
+    out[static_cast<std::size_t>(c)] = lit_[static_cast<std::size_t>(c)].load();
+  return out;
+}
+
 void PtyEmulator::serve(const std::atomic<bool>& stop,
                         const std::function<void(const std::string&)>& log) {
   using Clock = std::chrono::steady_clock;
@@ -183,6 +190,8 @@ void PtyEmulator::serve(const std::atomic<bool>& stop,
       note("fault: ambient temperature raised to 95 C");
     }
     for (const std::string& e : firmware_.advance(now())) send(e, false);
+    for (int c = 0; c < kChannelCount; ++c)
+      lit_[static_cast<std::size_t>(c)].store(firmware_.levels()[static_cast<std::size_t>(c)]);
     while (!outbox.empty() && outbox.front().first <= now()) {
       const std::string& line = outbox.front().second;
       // A host that is not reading must not stall the emulator: drop what the pty cannot take.

@@ -38,6 +38,12 @@ class PtyEmulator {
   // The path a host should open: the link if there is one.
   std::string devicePath() const { return link_.empty() ? slavePath_ : link_.string(); }
 
+  // The levels lit now (any thread), and the camera outputs' shutters (LedFirmware).
+  std::array<std::uint32_t, kChannelCount> levels() const;
+  void setShutterListener(LedFirmware::ShutterListener listener) {
+    firmware_.setShutterListener(std::move(listener));
+  }
+
   // Serves until `stop` is set. `log` gets connection events (replug, faults injected).
   void serve(const std::atomic<bool>& stop,
              const std::function<void(const std::string&)>& log = {});
@@ -48,6 +54,7 @@ class PtyEmulator {
 
   FirmwareOptions options_;
   LedFirmware firmware_;
+  std::array<std::atomic<std::uint32_t>, kChannelCount> lit_{};  // levels(), updated by serve()
   FaultSpec faults_;
   std::filesystem::path link_;
   std::mt19937 rng_;

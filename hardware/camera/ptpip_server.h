@@ -1,0 +1,47 @@
+#pragma once
+// A PTP/IP responder on loopback for one EmulatedCamera (docs/hardware.md §2.1): the command and
+// event connections libgphoto2 opens to one port, TCP_NODELAY, data phases in pieces so that the
+// rate and hang faults act mid-download. start()/stop() are a plug and an unplug. POSIX, no Qt.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include "hardware/camera/emulated_camera.h"
+
+namespace skin::camera {
+
+class PtpIpServer {
+ public:
+  // `port` 0 takes a free port. `log` gets connection events (may be empty).
+  PtpIpServer(EmulatedCamera& camera, std::uint16_t port,
+              std::function<void(const std::string&)> log = {});
+  ~PtpIpServer();
+  PtpIpServer(const PtpIpServer&) = delete;
+  PtpIpServer& operator=(const PtpIpServer&) = delete;
+
+  // Binds 127.0.0.1:port and serves on a thread; throws skin::Error naming the port.
+  void start();
+  void stop();  // closes every connection and the listening socket (an unplug)
+  bool running() const { return thread_.joinable(); }
+  std::uint16_t port() const { return port_; }
+  // libgphoto2's port string; the event port is repeated (§2.1: it defaults to 15740 otherwise).
+  std::string portString() const;
+
+ private:
+  void serve();
+  bool serveCommand();  // false: the host closed the connection
+  void sendPacket(int fd, std::uint32_t type, const std::string& body);
+  void sendData(std::uint32_t transaction, const std::string& payload, bool file);
+  void closeConnections();
+
+  EmulatedCamera& camera_;
+  std::uint16_t port_;
+  std::function<void(const std::string&)> log_;
+  int listen_ = -1, command_ = -1, event_ = -1;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace skin::camera
