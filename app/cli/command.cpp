@@ -173,7 +173,7 @@ Args Command::parse(const std::vector<std::string>& tokens) const {
 std::vector<Command> allCommands() {
   std::vector<Command> all;
   for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands,
-                      &simCommands, &calibCommands, &nnCommands, &benchCommands})
+                      &simCommands, &calibCommands, &nnCommands, &cameraCommands, &benchCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }

@@ -6,11 +6,13 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "core/lut/lut.h"
 #include "core/rig/rig_profile.h"
+#include "core/sim/scene.h"
 
 namespace skin::cli {
 
@@ -77,6 +79,7 @@ std::vector<Command> ledCommands();
 std::vector<Command> simCommands();
 std::vector<Command> calibCommands();
 std::vector<Command> nnCommands();
+std::vector<Command> cameraCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).
@@ -94,6 +97,8 @@ nlohmann::json vec3Json(double a, double b, double c);
 std::string formatNumber(double v, int precision = 6);
 // v if it is a whole number within [lo, hi], else a UsageError naming `what`.
 double requireWholeNumber(double v, double lo, double hi, const std::string& what);
+// The simulator's --effects list ("noise,clipping"; "none"); a UsageError names a bad one.
+std::set<Effect> effectsOf(const Args& a);
 // "a,b,,c" → {"a", "b", "c"} (empty items dropped).
 std::vector<std::string> splitList(const std::string& text);
 

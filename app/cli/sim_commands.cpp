@@ -52,23 +52,6 @@ nlohmann::json runScene(const Args& a) {
   return run(Scene::load(a.positional().at(0)), a.value("output"));
 }
 
-std::set<Effect> effectsOf(const Args& a) {
-  std::set<Effect> out;
-  const std::string effects = a.value("effects");
-  std::size_t start = 0;
-  while (start < effects.size()) {
-    const std::size_t comma = std::min(effects.find(',', start), effects.size());
-    const std::string name = effects.substr(start, comma - start);
-    try {
-      if (!name.empty() && name != "none") out.insert(parseEffect(name));
-    } catch (const Error& e) {
-      throw UsageError(std::string("--effects: ") + e.what());
-    }
-    start = comma + 1;
-  }
-  return out;
-}
-
 nlohmann::json runChartSeries(const Args& a) {
   ChartSeriesSpec spec;
   if (auto rig = a.get("rig")) spec.scene.rig = RigProfile::load(*rig);
@@ -138,6 +121,23 @@ nlohmann::json runCapturePair(const Args& a) {
 }
 
 }  // namespace
+
+std::set<Effect> effectsOf(const Args& a) {
+  std::set<Effect> out;
+  const std::string effects = a.value("effects");
+  std::size_t start = 0;
+  while (start < effects.size()) {
+    const std::size_t comma = std::min(effects.find(',', start), effects.size());
+    const std::string name = effects.substr(start, comma - start);
+    try {
+      if (!name.empty() && name != "none") out.insert(parseEffect(name));
+    } catch (const Error& e) {
+      throw UsageError(std::string("--effects: ") + e.what());
+    }
+    start = comma + 1;
+  }
+  return out;
+}
 
 std::vector<Command> simCommands() {
   std::vector<Command> out;

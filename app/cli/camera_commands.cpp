@@ -1,0 +1,507 @@
+// skinstudio camera emulate|list|name|config|capture|liveview: the nine-camera rig through
+// libgphoto2 (docs/cameras.md). With no camera found and none configured, the commands start the
+// built-in emulated rig (nine Canon EOS emulators and the LED controller emulator) in-process and
+// drive it through the same libgphoto2 path.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "app/cli/command.h"
+#include "core/sim/subject.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/parse.h"
+#include "hardware/camera/camera_rig.h"
+#include "hardware/camera/emulator_rig.h"
+#include "hardware/led/led_controller.h"
+#include "hardware/led/sphere_presets.h"
+#include "hardware/runtime_info.h"
+
+namespace skin::cli {
+namespace {
+
+using namespace skin::camera;
+
+std::atomic<bool> gStop{false};
+void onStopSignal(int) {
+  gStop = true;
+}
+
+const Option kPorts{"port", "LIST",
+                    "PTP/IP cameras (ptpip:HOST:PORT:PORT, comma separated) besides USB ones; "
+                    "default: $SKINSTUDIO_CAMERA_PORTS, else running `camera emulate`",
+                    ""};
+const Option kTarget{"capture-target", "card|sdram",
+                     "where shots are stored before the download (process-wide)", "card"};
+const Option kCallTimeout{"call-timeout", "S", "watchdog: a camera call longer than this is hung",
+                          "20"};
+
+// Where a running `camera emulate` announces its ports.
+std::filesystem::path announcementPath() {
+  if (const char* runtime = std::getenv("XDG_RUNTIME_DIR"); runtime && *runtime)
+    return std::filesystem::path(runtime) / "skinstudio" / "camera-emulators.json";
+  return std::filesystem::temp_directory_path() / concat("skinstudio-", ::getuid()) /
+         "camera-emulators.json";
+}
+
+struct Announcement {
+  std::vector<std::string> ports;
+  std::string led;
+};
+
+std::optional<Announcement> runningEmulators() {
+  std::ifstream in(announcementPath());
+  if (!in) return std::nullopt;
+  try {
+    nlohmann::json j;
+    in >> j;
+    const auto pid = j.at("pid").get<int>();
+    if (::kill(pid, 0) != 0) return std::nullopt;  // stale: its process is gone
+    return Announcement{j.at("ports").get<std::vector<std::string>>(), j.value("led", "")};
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+// The rig a command drives: the configured or found cameras, else the built-in emulated rig.
+struct RigSession {
+  std::unique_ptr<EmulatorRig> builtIn;
+  std::unique_ptr<CameraRig> rig;
+  std::string ledPort;  // the LED controller for hardware triggering, when known
+  bool emulated = false;
+};
+
+RigSession openRig(const Args& a) {
+  RigSession s;
+  std::vector<std::string> ports;
+  if (auto p = a.get("port"); p && !p->empty())
+    ports = splitList(*p);
+  else if (const char* env = std::getenv("SKINSTUDIO_CAMERA_PORTS"); env && *env)
+    ports = splitList(env);
+  else if (auto running = runningEmulators()) {
+    ports = running->ports;
+    s.ledPort = running->led;
+  }
+  if (auto led = a.get("led-port"); led && !led->empty()) s.ledPort = *led;
+  std::vector<CameraInfo> cameras = detectCameras(ports);
+  if (cameras.empty()) {
+    // No hardware configured: the embedded default rig, through the real libgphoto2 path.
+    EmulatorRigSpec spec;
+    spec.scene = defaultEmulatorScene();
+    spec.led = true;
+    s.builtIn = std::make_unique<EmulatorRig>(spec);
+    s.ledPort = s.builtIn->ledDevice();
+    s.emulated = true;
+    std::cerr << "skinstudio: no camera found or configured: using the built-in emulated rig ("
+              << spec.count << " Canon EOS 800D emulators and the LED controller emulator)\n";
+    cameras = detectCameras(s.builtIn->ports());
+  }
+  RigOptions o;
+  o.captureTarget = a.value("capture-target");
+  if (o.captureTarget != "card" && o.captureTarget != "sdram")
+    throw UsageError("--capture-target: expected card or sdram");
+  o.callTimeoutS = a.number("call-timeout");
+  if (!(o.callTimeoutS >= 1 && o.callTimeoutS <= 600)) throw UsageError("--call-timeout: 1..600 s");
+  o.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  s.rig = std::make_unique<CameraRig>(o);
+  s.rig->open(cameras, CameraNames::load());
+  return s;
+}
+
+nlohmann::json camerasJson(const CameraRig& rig) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& c : rig.cameras()) list.push_back(c.toJson());
+  return list;
+}
+
+nlohmann::json runList(const Args& a) {
+  RigSession s = openRig(a);
+  return {{"cameras", camerasJson(*s.rig)}, {"emulated", s.emulated}, {"advice", s.rig->advice()}};
+}
+
+std::string listText(const nlohmann::json& r) {
+  std::ostringstream o;
+  for (const auto& c : r["cameras"])
+    o << c["name"].get<std::string>() << "  " << c["model"].get<std::string>() << "  "
+      << c["port"].get<std::string>() << "  serial " << c["serial"].get<std::string>() << "\n";
+  o << r["cameras"].size() << " camera(s)"
+    << (r["emulated"].get<bool>() ? " (built-in emulated rig)" : "") << "\n";
+  for (const auto& advice : r["advice"]) o << "advice: " << advice.get<std::string>() << "\n";
+  return o.str();
+}
+
+nlohmann::json runName(const Args& a) {
+  CameraNames names = CameraNames::load();
+  names.set(a.positional().at(0), a.positional().at(1));
+  names.save();
+  return {{"serial", a.positional().at(0)},
+          {"name", a.positional().at(1)},
+          {"file", CameraNames::defaultPath().string()}};
+}
+
+std::vector<std::pair<std::string, std::string>> settingsOf(const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const std::string& item : splitList(text)) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw UsageError("--set: expected KEY=VALUE, got '" + item + "'");
+    out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+  }
+  return out;
+}
+
+nlohmann::json runConfig(const Args& a) {
+  RigSession s = openRig(a);
+  nlohmann::json out = {{"cameras", camerasJson(*s.rig)}};
+  if (auto set = a.get("set"); set && !set->empty()) {
+    nlohmann::json checks = nlohmann::json::array();
+    bool allOk = true;
+    for (const auto& c : s.rig->configure(settingsOf(*set))) {
+      nlohmann::json j = {{"camera", c.camera},
+                          {"key", c.key},
+                          {"wanted", c.wanted},
+                          {"read_back", c.readBack},
+                          {"ok", c.ok()}};
+      if (!c.error.empty()) j["error"] = c.error;
+      allOk = allOk && c.ok();
+      checks.push_back(j);
+    }
+    out["settings"] = checks;
+    if (!allOk) {
+      std::cerr << "skinstudio: some settings did not take:\n";
+      for (const auto& c : checks)
+        if (!c["ok"].get<bool>())
+          std::cerr << "  " << c["camera"].get<std::string>() << ": " << c["key"].get<std::string>()
+                    << " = '" << c["read_back"].get<std::string>() << "'"
+                    << (c.contains("error") ? " (" + c["error"].get<std::string>() + ")" : "")
+                    << "\n";
+      out["failed"] = true;
+    }
+  }
+  if (auto get = a.get("get"); get && !get->empty()) {
+    nlohmann::json values = nlohmann::json::object();
+    for (std::size_t i = 0; i < s.rig->cameras().size(); ++i) {
+      nlohmann::json v = nlohmann::json::object();
+      for (const auto& key : splitList(*get)) v[key] = s.rig->setting(static_cast<int>(i), key);
+      values[s.rig->cameras()[i].name] = v;
+    }
+    out["values"] = values;
+  }
+  if (a.has("list")) out["names"] = s.rig->settingNames(0);
+  if (out.value("failed", false)) fail("camera config: settings were not applied on every camera");
+  return out;
+}
+
+std::string configText(const nlohmann::json& r) {
+  std::ostringstream o;
+  if (r.contains("settings"))
+    for (const auto& c : r["settings"])
+      o << c["camera"].get<std::string>() << ": " << c["key"].get<std::string>() << " = "
+        << c["read_back"].get<std::string>() << (c["ok"].get<bool>() ? "" : "  (MISMATCH)") << "\n";
+  if (r.contains("values"))
+    for (const auto& [camera, v] : r["values"].items())
+      for (const auto& [key, value] : v.items())
+        o << camera << ": " << key << " = " << value.get<std::string>() << "\n";
+  if (r.contains("names"))
+    for (const auto& n : r["names"]) o << n.get<std::string>() << "\n";
+  return o.str();
+}
+
+// Hardware triggering: the LED controller's sequence engine fires the camera outputs.
+std::vector<double> fireThroughController(const std::string& port, const std::string& preset,
+                                          int cameras, const RigProfile& rig) {
+  if (port.empty())
+    throw UsageError(
+        "--trigger hardware: no LED controller (give --led-port, or run "
+        "`camera emulate --led`)");
+  hardware::ensureQtApplication();
+  led::LedController c;
+  c.open(port);
+  const led::SpherePresets p = led::spherePresets(rig);
+  c.definePreset(led::kPresetD65Metamer, p.d65m);
+  c.definePreset(led::kPresetD65MetamerBlue, p.d65mBlue);
+  const unsigned mask = (1u << cameras) - 1u;
+  char step[96];
+  std::snprintf(step, sizeof step, "%d:settle=50:fire=%X:hold=300", led::presetNumber(preset),
+                mask);
+  c.defineSequence({step});
+  c.takeEvents();
+  c.run();
+  const auto done = c.waitForEvent(std::vector<std::string>{"DONE", "ABORTED"}, 10000);
+  if (!done || done->name != "DONE") {
+    try {
+      c.request("ABORT");
+    } catch (const Error&) {
+    }
+    fail("LED controller on ", port, ": the firing sequence did not finish");
+  }
+  std::vector<double> xsync(static_cast<std::size_t>(cameras), -1.0);
+  double shot = 0;
+  const auto events = c.takeEvents();
+  for (const auto& e : events)
+    if (e.name == "SHOT") shot = std::stod(e.fields.at("t")) * 1e-6;
+  for (const auto& e : events)
+    if (e.name == "XSYNC") {
+      const int k = std::stoi(e.fields.at("cam"));
+      if (k >= 0 && k < cameras)
+        xsync[static_cast<std::size_t>(k)] = std::stod(e.fields.at("t")) * 1e-6 - shot;
+    }
+  c.off();
+  return xsync;
+}
+
+nlohmann::json runCapture(const Args& a) {
+  if (!a.has("all")) throw UsageError("camera capture: --all is required (every camera fires)");
+  const std::filesystem::path dir = a.value("output");
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec))
+    fail(dir.string(), ": exists (a capture never writes into an existing folder)");
+  const std::string trigger = a.value("trigger");
+  if (trigger != "software" && trigger != "hardware")
+    throw UsageError("--trigger: expected software or hardware");
+  CaptureOptions o;
+  o.filesPerCamera = static_cast<int>(a.wholeNumber("files", 1, 2));
+  o.keepOnCard = a.has("keep-on-card");
+  RigSession s = openRig(a);
+  const std::string preset = a.value("preset");
+  led::presetNumber(preset);  // validates the name
+  if (trigger == "hardware") {
+    const std::string port = s.ledPort;
+    const int n = static_cast<int>(s.rig->cameras().size());
+    const RigProfile rig = rigProfileOf(a);
+    o.fire = [port, preset, n, rig] { return fireThroughController(port, preset, n, rig); };
+  }
+  std::filesystem::create_directories(dir);
+  CancelToken cancel;
+  JobContext ctx;
+  ctx.cancel = &cancel;
+  const CaptureReport report = s.rig->capture(dir, o, ctx);
+  nlohmann::json r = report.toJson();
+  r["output"] = dir.string();
+  r["emulated"] = s.emulated;
+  r["preset"] = preset;
+  nlohmann::json manifest = {{"format", "skinstudio-camera-capture"},
+                             {"version", 1},
+                             {"cameras", camerasJson(*s.rig)},
+                             {"capture", r}};
+  writeFileAtomic(dir / "capture.json", manifest.dump(2) + "\n");
+  if (!report.complete()) {
+    std::cerr << "skinstudio: capture incomplete:\n";
+    for (const auto& c : report.cameras)
+      if (!c.error.empty()) std::cerr << "  " << c.camera << ": " << c.error << "\n";
+    fail("camera capture: ", dir.string(),
+         ": not every camera delivered its files (the files that "
+         "arrived are kept, see capture.json)");
+  }
+  return r;
+}
+
+std::string captureText(const nlohmann::json& r) {
+  std::ostringstream o;
+  std::size_t files = 0;
+  for (const auto& c : r["cameras"]) files += c["files"].size();
+  o << r["output"].get<std::string>() << ": " << files << " file(s) from " << r["cameras"].size()
+    << " camera(s), " << r["trigger"].get<std::string>() << " trigger, spread "
+    << formatNumber(r["spread_s"].get<double>() * 1000, 4) << " ms, "
+    << formatNumber(r["seconds"].get<double>(), 4) << " s to disk\n";
+  return o.str();
+}
+
+nlohmann::json runLiveView(const Args& a) {
+  const std::filesystem::path dir = a.value("output");
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec) && !std::filesystem::is_empty(dir, ec))
+    fail(dir.string(), ": exists and is not empty");
+  const int frames = static_cast<int>(a.wholeNumber("frames", 1, 100000));
+  const double fps = a.number("fps");
+  if (!(fps > 0 && fps <= 120)) throw UsageError("--fps: 0..120");
+  RigSession s = openRig(a);
+  const int camera = s.rig->indexOf(a.value("camera"));
+  std::filesystem::create_directories(dir);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto files = s.rig->liveView(camera, frames, fps, dir);
+  // The rate between the first frame and the last (the first is taken at once).
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double rate = frames > 1 ? (frames - 1) / std::max(seconds, 1e-9) : 0.0;
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& f : files) list.push_back(f.filename().string());
+  return {{"camera", s.rig->cameras()[static_cast<std::size_t>(camera)].name},
+          {"frames", list},
+          {"output", dir.string()},
+          {"fps", rate}};
+}
+
+nlohmann::json runEmulate(const Args& a) {
+  EmulatorRigSpec spec;
+  spec.count = static_cast<int>(a.wholeNumber("count", 1, 64));
+  spec.basePort = static_cast<std::uint16_t>(a.wholeNumber("base-port", 0, 65535 - 64));
+  spec.canon = a.has("canon");
+  spec.scene = defaultEmulatorScene();
+  spec.scene.subject = parseSubject(a.value("subject"));
+  const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
+  spec.scene.subject.width = static_cast<int>(requireWholeNumber(size[0], 16, 8192, "--size"));
+  spec.scene.subject.height = static_cast<int>(requireWholeNumber(size[1], 16, 8192, "--size"));
+  spec.scene.effects = effectsOf(a);
+  if (auto rig = a.get("rig")) spec.scene.rig = RigProfile::load(*rig);
+  // "2:hang-after-bytes=1MB;5:card=10MB": faults by camera number (1-based).
+  if (auto faults = a.get("faults"); faults && !faults->empty()) {
+    std::stringstream in(*faults);
+    for (std::string part; std::getline(in, part, ';');) {
+      const auto colon = part.find(':');
+      if (colon == std::string::npos)
+        throw UsageError("--faults: expected CAMERA:SPEC;..., got '" + part + "'");
+      const double k = requireWholeNumber(parseNumber(part.substr(0, colon), "--faults camera"), 1,
+                                          spec.count, "--faults camera");
+      spec.faults[static_cast<int>(k) - 1] = CameraFaults::parse(part.substr(colon + 1));
+    }
+  }
+  spec.led = a.has("led");
+  spec.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  EmulatorRig rig(spec);
+  struct sigaction action {};
+  action.sa_handler = onStopSignal;
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  const auto announcement = announcementPath();
+  std::filesystem::create_directories(announcement.parent_path());
+  nlohmann::json j = {{"format", "skinstudio-camera-emulators"},
+                      {"version", 1},
+                      {"pid", ::getpid()},
+                      {"ports", rig.ports()},
+                      {"led", rig.ledDevice()}};
+  writeFileAtomic(announcement, j.dump(2) + "\n");
+  // The ports alone on stdout, first, one per line, so that scripts can read them.
+  for (const auto& p : rig.ports()) std::cout << p << "\n";
+  std::cout.flush();
+  std::cerr << "skinstudio: " << spec.count << (spec.canon ? " Canon EOS 800D" : " generic PTP")
+            << " camera emulator(s) on 127.0.0.1"
+            << (spec.led ? ", LED controller emulator on " + rig.ledDevice() : std::string())
+            << "; announced in " << announcement.string() << "; Ctrl-C stops\n";
+  while (!gStop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::error_code ignored;
+  std::filesystem::remove(announcement, ignored);
+  return {{"ports", rig.ports()}, {"stopped", true}};
+}
+
+}  // namespace
+
+std::vector<Command> cameraCommands() {
+  const Option ledPort{"led-port", "PATH", "the LED controller (hardware triggering)", ""};
+  std::vector<Command> out;
+  out.push_back(
+      {{"camera", "emulate"},
+       "serve PTP/IP camera emulators on loopback that photograph the simulated subject",
+       "",
+       "Each camera has its own serial number (EMU800D0001, ...) and viewpoint, and "
+       "renders the subject under the light the sphere shows while its shutter is open. "
+       "With --led the LED controller emulator runs too: its presets light the shots "
+       "and its camera outputs fire the shutters (hardware triggering). Faults by "
+       "camera number: '2:hang-after-bytes=1MB;5:card=10MB;3:rate=2MB/s'.",
+       {{"count", "N", "cameras", "9"},
+        {"base-port", "P", "camera i listens on P+i-1 (0: free ports)", "15741"},
+        {"canon", "", "Canon EOS vendor extension (remote release, GetEvent)", ""},
+        {"subject", "face|patch|maps:FILE", "what the cameras see", "face"},
+        {"size", "WxH", "the rendered frame (each camera sees 8/9 of its width)", "600x400"},
+        {"effects", "LIST", "simulator effects (docs/simulator.md)", "noise,clipping"},
+        {"led", "", "also emulate the LED controller on a pseudo-terminal", ""},
+        {"faults", "LIST", "faults to inject", ""},
+        kRig},
+       0,
+       0,
+       runEmulate,
+       [](const nlohmann::json&) { return std::string("stopped\n"); }});
+  out.push_back({{"camera", "list"},
+                 "the cameras found (USB and PTP/IP), with serial numbers and names",
+                 "",
+                 "",
+                 {kPorts, kTarget, kCallTimeout},
+                 0,
+                 0,
+                 runList,
+                 listText});
+  out.push_back({{"camera", "name"},
+                 "give the camera with this serial number a name (persisted)",
+                 "SERIAL NAME",
+                 "Names are kept in $XDG_CONFIG_HOME/skinstudio/cameras.json and used in file "
+                 "names.",
+                 {},
+                 2,
+                 2,
+                 runName,
+                 [](const nlohmann::json& r) {
+                   return r["serial"].get<std::string>() + " is now " +
+                          r["name"].get<std::string>() + "\n";
+                 }});
+  out.push_back({{"camera", "config"},
+                 "set settings on every camera and read them back; get or list settings",
+                 "",
+                 "KEY is a libgphoto2 setting name: iso, shutterspeed, aperture (Canon) or "
+                 "f-number (generic), whitebalance, imageformat (Canon), capturetarget. Every "
+                 "camera reads back what it took; a mismatch is reported per camera.",
+                 {{"set", "KEY=VALUE,...", "settings to apply to every camera", ""},
+                  {"get", "KEY,...", "settings to print per camera", ""},
+                  {"list", "", "the first camera's setting names", ""},
+                  kPorts,
+                  kTarget,
+                  kCallTimeout},
+                 0,
+                 0,
+                 runConfig,
+                 configText});
+  out.push_back(
+      {{"camera", "capture"},
+       "fire every camera once and download the files with checksums",
+       "",
+       "Software trigger: every camera's remote release at one instant, timed per "
+       "camera. Hardware trigger: the LED controller's sequence recalls --preset and "
+       "fires the camera outputs; X-sync times come back per camera. Files are "
+       "<camera>-<name on camera>, with capture.json (SHA-256 per file); a camera that "
+       "fails is reported and the others' files are kept.",
+       {{"all", "", "every camera (required)", ""},
+        {"trigger", "software|hardware", "how the cameras are fired", "software"},
+        {"preset", "d65m|d65m-blue", "hardware trigger: the light during the shot", "d65m"},
+        {"files", "1|2", "files per shot (2 for RAW+JPEG)", "1"},
+        {"keep-on-card", "", "do not delete downloaded files from the cards", ""},
+        {"output", "DIR", "a new folder for the files", "", 'o'},
+        ledPort,
+        kRig,
+        kPorts,
+        kTarget,
+        kCallTimeout},
+       0,
+       0,
+       runCapture,
+       captureText});
+  out.push_back({{"camera", "liveview"},
+                 "save live-view frames of one camera",
+                 "",
+                 "",
+                 {{"camera", "NAME|SERIAL", "which camera", ""},
+                  {"frames", "N", "frames to save", "10"},
+                  {"fps", "F", "at most this many frames per second", "10"},
+                  {"output", "DIR", "a new or empty folder", "", 'o'},
+                  kPorts,
+                  kTarget,
+                  kCallTimeout},
+                 0,
+                 0,
+                 runLiveView,
+                 [](const nlohmann::json& r) {
+                   return concat(r["frames"].size(), " frame(s) of ",
+                                 r["camera"].get<std::string>(), " in ",
+                                 r["output"].get<std::string>(), " at ",
+                                 formatNumber(r["fps"].get<double>(), 3), " fps\n");
+                 }});
+  return out;
+}
+
+}  // namespace skin::cli
