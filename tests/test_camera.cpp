@@ -2,6 +2,10 @@
 // (generic and Canon EOS modes), nine cameras at once, configuration read-back, simultaneous
 // capture of two lighting conditions, checksummed downloads, live view, and the faults: a camera
 // that hangs mid-download, one unplugged and replugged, a full card.
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
 #include <QTemporaryDir>
 #include <QTest>
 #include <cstdlib>
@@ -248,6 +252,71 @@ class TestCamera : public QObject {
     }
     QVERIFY2(b.complete(), b.toJson().dump().c_str());
     QVERIFY(rig.health()[1].reconnects >= 1);
+  }
+
+  // The CLI against `camera emulate --led` in another process: found through its announcement,
+  // fired in hardware by the LED emulator's camera outputs; clear errors for bad input.
+  void commandLine() {
+    QTemporaryDir dir;
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert("HOME", dir.path());
+    env.insert("XDG_RUNTIME_DIR", dir.path() + "/run");
+    env.insert("XDG_CONFIG_HOME", dir.path() + "/config");
+    env.remove("SKINSTUDIO_CAMERA_PORTS");
+    QProcess emulator;
+    emulator.setProcessEnvironment(env);
+    emulator.start(QStringLiteral(SKINSTUDIO_BIN),
+                   {"camera", "emulate", "--count", "3", "--canon", "--led", "--base-port", "0",
+                    "--size", "120x80"});
+    QStringList ports;
+    for (int i = 0; i < 3; ++i) {
+      while (!emulator.canReadLine()) QVERIFY(emulator.waitForReadyRead(10000));
+      ports << QString::fromUtf8(emulator.readLine()).trimmed();
+    }
+    QVERIFY(ports[0].startsWith("ptpip:127.0.0.1:"));
+    QTRY_VERIFY_WITH_TIMEOUT(QFile::exists(dir.path() + "/run/skinstudio/camera-emulators.json"),
+                             5000);
+    auto cli = [&](const QStringList& args, int& code, QByteArray* err = nullptr) {
+      QProcess p;
+      p.setProcessEnvironment(env);
+      p.setWorkingDirectory(dir.path());
+      p.start(QStringLiteral(SKINSTUDIO_BIN), args);
+      p.waitForFinished(60000);
+      code = p.exitCode();
+      if (err) *err = p.readAllStandardError();
+      return p.readAllStandardOutput();
+    };
+    int code = 0;
+    QByteArray err;
+    const QJsonObject r = QJsonDocument::fromJson(
+                              cli({"camera", "capture", "--all", "--trigger", "hardware", "--preset",
+                                   "d65m-blue", "-o", "shots", "--json"},
+                                  code, &err))
+                              .object();
+    QVERIFY2(code == 0, err.constData());
+    QCOMPARE(r["trigger"].toString(), QString("hardware"));
+    QCOMPARE(r["cameras"].toArray().size(), 3);
+    for (const auto& c : r["cameras"].toArray()) {
+      QVERIFY(c.toObject()["xsync_s"].toDouble() > 0.05);  // the cable-release lag
+      const QString file = c.toObject()["files"].toArray()[0].toObject()["file"].toString();
+      QVERIFY(QFile::exists(dir.path() + "/shots/" + file));
+    }
+    QVERIFY(QFile::exists(dir.path() + "/shots/capture.json"));
+    // Never into an existing folder.
+    cli({"camera", "capture", "--all", "-o", "shots"}, code, &err);
+    QCOMPARE(code, 1);
+    QVERIFY(err.contains("exists"));
+    cli({"camera", "config", "--set", "iso=12345"}, code, &err);
+    QCOMPARE(code, 1);
+    QVERIFY2(err.contains("not one of"), err.constData());
+    cli({"camera", "liveview", "--camera", "nosuch", "-o", "lv"}, code, &err);
+    QCOMPARE(code, 1);
+    QVERIFY(err.contains("no camera 'nosuch'"));
+    cli({"camera", "capture", "--all", "--trigger", "flash", "-o", "x"}, code, &err);
+    QCOMPARE(code, 2);
+    emulator.terminate();
+    QVERIFY(emulator.waitForFinished(10000));
+    QVERIFY(!QFile::exists(dir.path() + "/run/skinstudio/camera-emulators.json"));
   }
 };
 
