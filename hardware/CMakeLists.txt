@@ -21,7 +21,8 @@ add_library(skin_hardware STATIC
     camera/ptpip_server.cpp camera/ptpip_server.h
     camera/emulator_scene.cpp camera/emulator_scene.h
     camera/emulator_rig.cpp camera/emulator_rig.h
-    camera/camera_rig.cpp camera/camera_rig.h)
+    camera/camera_rig.cpp camera/camera_rig.h
+    camera/camera_bench.cpp camera/camera_bench.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
 find_package(PkgConfig REQUIRED)

@@ -288,11 +288,11 @@ class TestCamera : public QObject {
     };
     int code = 0;
     QByteArray err;
-    const QJsonObject r = QJsonDocument::fromJson(
-                              cli({"camera", "capture", "--all", "--trigger", "hardware", "--preset",
-                                   "d65m-blue", "-o", "shots", "--json"},
-                                  code, &err))
-                              .object();
+    const QJsonObject r =
+        QJsonDocument::fromJson(cli({"camera", "capture", "--all", "--trigger", "hardware",
+                                     "--preset", "d65m-blue", "-o", "shots", "--json"},
+                                    code, &err))
+            .object();
     QVERIFY2(code == 0, err.constData());
     QCOMPARE(r["trigger"].toString(), QString("hardware"));
     QCOMPARE(r["cameras"].toArray().size(), 3);

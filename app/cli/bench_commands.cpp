@@ -5,6 +5,7 @@
 
 #include "app/cli/command.h"
 #include "core/bench/bench.h"
+#include "hardware/camera/camera_bench.h"
 #include "hardware/led/led_bench.h"
 
 namespace skin::cli {
@@ -47,6 +48,7 @@ nlohmann::json runBench(const Args& args) {
   std::size_t matched = 0;
   std::vector<bench::Case> all = bench::allCases();
   for (auto& c : led::benchCases()) all.push_back(std::move(c));
+  for (auto& c : camera::benchCases()) all.push_back(std::move(c));
   for (const auto& c : all) {
     if (!std::regex_search(c.name, filter)) continue;
     ++matched;
