@@ -130,8 +130,10 @@ nlohmann::json runList(const Args& a) {
 std::string listText(const nlohmann::json& r) {
   std::ostringstream o;
   for (const auto& c : r["cameras"])
-    o << c["name"].get<std::string>() << "  " << c["model"].get<std::string>() << "  "
-      << c["port"].get<std::string>() << "  serial " << c["serial"].get<std::string>() << "\n";
+    o << c["name"].get<std::string>() << "  "
+      << (c["product"].get<std::string>().empty() ? c["model"] : c["product"]).get<std::string>()
+      << "  " << c["port"].get<std::string>() << "  serial " << c["serial"].get<std::string>()
+      << "\n";
   o << r["cameras"].size() << " camera(s)"
     << (r["emulated"].get<bool>() ? " (built-in emulated rig)" : "") << "\n";
   for (const auto& advice : r["advice"]) o << "advice: " << advice.get<std::string>() << "\n";

@@ -16,6 +16,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -209,7 +210,8 @@ void CameraNames::save() const {
 }
 
 nlohmann::json CameraInfo::toJson() const {
-  return {{"model", model}, {"port", port}, {"serial", serial}, {"name", name}};
+  return {
+      {"model", model}, {"product", product}, {"port", port}, {"serial", serial}, {"name", name}};
 }
 
 std::vector<CameraInfo> detectCameras(const std::vector<std::string>& ptpipPorts) {
@@ -226,7 +228,7 @@ std::vector<CameraInfo> detectCameras(const std::vector<std::string>& ptpipPorts
       gp_list_get_name(found, i, &model);
       gp_list_get_value(found, i, &port);
       if (model && port && std::string(port).rfind("usb:", 0) == 0)
-        out.push_back({model, port, {}, {}});
+        out.push_back({model, port, {}, {}, {}});
     }
     gp_list_free(found);
     gp_context_unref(ctx);
@@ -234,7 +236,7 @@ std::vector<CameraInfo> detectCameras(const std::vector<std::string>& ptpipPorts
   for (const auto& port : ptpipPorts) {
     if (port.rfind("ptpip:", 0) != 0)
       fail("camera port '", port, "': expected ptpip:HOST:PORT:PORT");
-    out.push_back({"PTP/IP Camera", port, {}, {}});
+    out.push_back({"PTP/IP Camera", port, {}, {}, {}});
   }
   return out;
 }
@@ -355,6 +357,13 @@ class CameraRig::Worker {
       }
       note(concat("camera ", info_.name, ": reconnect failed: ", e.what()));
     }
+  }
+  std::string readProduct() {
+    CameraWidget* w = nullptr;
+    if (gp_camera_get_single_config(camera_, "cameramodel", &w, context_) < GP_OK) return {};
+    std::string v = widgetText(w);
+    gp_widget_free(w);
+    return v;
   }
   std::string readSerial() {
     requireOpen();
@@ -682,17 +691,18 @@ void CameraRig::open(std::vector<CameraInfo> cameras, const CameraNames& names) 
   workers_.clear();
   info_.clear();
   for (auto& c : cameras) workers_.push_back(std::make_unique<Worker>(c, options_));
-  std::vector<std::future<std::string>> opened;
+  std::vector<std::future<std::pair<std::string, std::string>>> opened;
   for (auto& w : workers_)
     opened.push_back(w->submit([wp = w.get()] {
       wp->openCamera();
-      return wp->readSerial();
+      return std::make_pair(wp->readSerial(), wp->readProduct());
     }));
   std::string errors;
   for (std::size_t i = 0; i < workers_.size(); ++i) {
     try {
       Worker& w = *workers_[i];
-      w.info().serial = w.await(opened[i], options_.callTimeoutS, "open");
+      std::tie(w.info().serial, w.info().product) =
+          w.await(opened[i], options_.callTimeoutS, "open");
       if (w.info().serial.empty()) w.info().serial = w.info().port;
       w.info().name = names.nameOf(w.info().serial);
     } catch (const Error& e) {

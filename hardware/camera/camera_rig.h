@@ -20,10 +20,11 @@
 namespace skin::camera {
 
 struct CameraInfo {
-  std::string model;   // "Canon EOS 800D", "PTP/IP Camera"
-  std::string port;    // "usb:001,005", "ptpip:127.0.0.1:15741:15741"
-  std::string serial;  // DeviceInfo's serial number (known once the camera is open)
-  std::string name;    // the operator's name for it (by serial), else the serial
+  std::string model;    // "Canon EOS 800D", "PTP/IP Camera"
+  std::string port;     // "usb:001,005", "ptpip:127.0.0.1:15741:15741"
+  std::string serial;   // DeviceInfo's serial number (known once the camera is open)
+  std::string product;  // DeviceInfo's model ("Canon EOS 800D"), once open
+  std::string name;     // the operator's name for it (by serial), else the serial
   nlohmann::json toJson() const;
 };
 
