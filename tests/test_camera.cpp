@@ -34,6 +34,7 @@ EmulatorRigSpec smallRig(int count, bool canon) {
   spec.scene.subject.width = 180;
   spec.scene.subject.height = 120;
   spec.scene.renderLutBins = {16, 4, 16, 2};
+  spec.log = [](const std::string& s) { qInfo("emulator: %s", s.c_str()); };
   return spec;
 }
 

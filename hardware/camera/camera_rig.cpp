@@ -1,6 +1,8 @@
 #include "hardware/camera/camera_rig.h"
 
+#include <fcntl.h>
 #include <gphoto2/gphoto2.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -54,6 +56,16 @@ Lists& lists() {
 
 std::string gpError(int code) {
   return gp_result_as_string(code);
+}
+
+// libgphoto2 2.5.30's PTP/IP exit closes descriptor 0, a field it never opened (seen here: one
+// camera's gp_camera_exit per process). Descriptor 0 then goes to the next socket or file the
+// process opens, and a later exit closes that. So 0 is kept on /dev/null, restored right after
+// every init/exit/unref (under the global lock): the stray close only ever hits it.
+void restoreStandardInput() {
+  if (::fcntl(0, F_GETFD) != -1) return;
+  const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  if (fd > 0) ::close(fd);  // another thread took 0 meanwhile: it is theirs
 }
 
 // A failure of the link rather than of the request: the camera is reconnected after it.
@@ -328,8 +340,10 @@ class CameraRig::Worker {
     gp_port_info_list_get_info(l.ports, p, &portInfo);
     gp_camera_set_port_info(camera_, portInfo);  // both before init: else it takes the first
     const int r = gp_camera_init(camera_, context_);
+    restoreStandardInput();
     if (r < GP_OK) {
       gp_camera_unref(camera_);
+      restoreStandardInput();
       camera_ = nullptr;
       fail(label("open"), ": ", gpError(r));
     }
@@ -339,6 +353,7 @@ class CameraRig::Worker {
     std::lock_guard global(gphotoLock());
     gp_camera_exit(camera_, context_);
     gp_camera_unref(camera_);
+    restoreStandardInput();
     camera_ = nullptr;
   }
   void reconnect() {
@@ -681,6 +696,10 @@ CameraRig::~CameraRig() = default;
 void CameraRig::open(std::vector<CameraInfo> cameras, const CameraNames& names) {
   // libgphoto2's PTP/IP writes to a socket the camera may have closed: an error, not a signal.
   std::signal(SIGPIPE, SIG_IGN);
+  {
+    std::lock_guard lock(gphotoLock());
+    restoreStandardInput();
+  }
   {
     // Process-global, read by ptp2 at every Canon trigger: set once, before the workers (§1.4).
     std::lock_guard lock(gphotoLock());

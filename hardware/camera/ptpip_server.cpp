@@ -80,8 +80,25 @@ std::string PtpIpServer::portString() const {
   return concat("ptpip:127.0.0.1:", port_, ":", port_);
 }
 
+bool PtpIpServer::stillListening() const {
+  if (listen_ < 0) return false;
+  int accepting = 0;
+  socklen_t size = sizeof accepting;
+  sockaddr_in address{};
+  socklen_t addressSize = sizeof address;
+  return ::getsockopt(listen_, SOL_SOCKET, SO_ACCEPTCONN, &accepting, &size) == 0 && accepting &&
+         ::getsockname(listen_, reinterpret_cast<sockaddr*>(&address), &addressSize) == 0 &&
+         ntohs(address.sin_port) == port_;
+}
+
 void PtpIpServer::start() {
   if (running()) return;
+  listenOnPort();
+  stop_ = false;
+  thread_ = std::thread([this] { serve(); });
+}
+
+void PtpIpServer::listenOnPort() {
   listen_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (listen_ < 0) fail("camera emulator: socket: ", std::strerror(errno));
   const int one = 1;
@@ -99,8 +116,6 @@ void PtpIpServer::start() {
   socklen_t size = sizeof address;
   ::getsockname(listen_, reinterpret_cast<sockaddr*>(&address), &size);
   port_ = ntohs(address.sin_port);
-  stop_ = false;
-  thread_ = std::thread([this] { serve(); });
 }
 
 void PtpIpServer::stop() {
@@ -177,6 +192,7 @@ void PtpIpServer::serve() {
   auto say = [&](const std::string& s) {
     if (log_) log_(concat(camera_.spec().serial, " :", port_, ": ", s));
   };
+  unsigned polls = 0;
   while (!stop_) {
     if (camera_.hung()) {
       // Stops answering; the connections stay open, as with a camera whose firmware hung.
@@ -185,6 +201,24 @@ void PtpIpServer::serve() {
     }
     pollfd fds[3] = {{listen_, POLLIN, 0}, {command_, POLLIN, 0}, {event_, POLLIN, 0}};
     ::poll(fds, 3, 5);
+    // In-process, the host's libgphoto2 shares this fd table: its error paths can close a
+    // descriptor twice, and the number may be ours. A listening socket lost that way is made
+    // again; a lost connection is dropped (without closing: the number is no longer ours).
+    const bool check = (fds[0].revents & POLLNVAL) || ++polls % 20 == 0;  // ~100 ms
+    if (check && !stillListening()) {
+      say(concat("listening socket lost (fd ", listen_, ": ", std::strerror(errno),
+                 "): listening again"));
+      listen_ = -1;
+      try {
+        listenOnPort();
+      } catch (const Error& e) {
+        say(e.what());
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      continue;
+    }
+    if (fds[1].revents & POLLNVAL) command_ = -1;
+    if (fds[2].revents & POLLNVAL) event_ = -1;
     try {
       if (fds[0].revents & POLLIN) {
         int fd = ::accept4(listen_, nullptr, nullptr, SOCK_CLOEXEC);

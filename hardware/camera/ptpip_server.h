@@ -31,6 +31,8 @@ class PtpIpServer {
 
  private:
   void serve();
+  void listenOnPort();  // binds and listens on port_ (a free one when 0); throws naming it
+  bool stillListening() const;
   bool serveCommand();  // false: the host closed the connection
   void sendPacket(int fd, std::uint32_t type, const std::string& body);
   void sendData(std::uint32_t transaction, const std::string& payload, bool file);
