@@ -64,6 +64,10 @@ struct UsbCamera {
       const std::uint32_t length = h.u32();
       const std::uint16_t type = h.u16(), code = h.u16();
       const std::uint32_t tid = h.u32();
+      if (length < 12) {  // not a container: drop what came
+        rx.clear();
+        return;
+      }
       if (rx.size() < length) return;
       const std::string payload = rx.substr(12, length - 12);
       rx.erase(0, length);

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "app/cli/command.h"
+#include "app/cli/progress.h"
 #include "core/sim/subject.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -220,10 +221,6 @@ std::string configText(const nlohmann::json& r) {
 // Hardware triggering: the LED controller's sequence engine fires the camera outputs.
 std::vector<double> fireThroughController(const std::string& port, const std::string& preset,
                                           int cameras, const RigProfile& rig) {
-  if (port.empty())
-    throw UsageError(
-        "--trigger hardware: no LED controller (give --led-port, or run "
-        "`camera emulate --led`)");
   hardware::ensureQtApplication();
   led::LedController c;
   c.open(port);
@@ -278,13 +275,21 @@ nlohmann::json runCapture(const Args& a) {
   if (trigger == "hardware") {
     const std::string port = s.ledPort;
     const int n = static_cast<int>(s.rig->cameras().size());
+    if (port.empty())
+      throw UsageError(
+          "--trigger hardware: no LED controller (give --led-port, or run "
+          "`camera emulate --led`)");
+    if (n > led::kCameraOutputs)
+      fail("--trigger hardware: ", n, " cameras but the LED controller has ", led::kCameraOutputs,
+           " camera outputs");
     const RigProfile rig = rigProfileOf(a);
     o.fire = [port, preset, n, rig] { return fireThroughController(port, preset, n, rig); };
   }
   std::filesystem::create_directories(dir);
-  CancelToken cancel;
+  TerminalProgress progress;
   JobContext ctx;
-  ctx.cancel = &cancel;
+  ctx.progress = progress.callback();
+  ctx.stage = "downloading";
   const CaptureReport report = s.rig->capture(dir, o, ctx);
   nlohmann::json r = report.toJson();
   r["output"] = dir.string();
@@ -329,7 +334,11 @@ nlohmann::json runLiveView(const Args& a) {
   const int camera = s.rig->indexOf(a.value("camera"));
   std::filesystem::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
-  const auto files = s.rig->liveView(camera, frames, fps, dir);
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  ctx.stage = "live view";
+  const auto files = s.rig->liveView(camera, frames, fps, dir, ctx);
   // The rate between the first frame and the last (the first is taken at once).
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

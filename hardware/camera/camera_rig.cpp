@@ -5,11 +5,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <fstream>
 #include <future>
@@ -74,15 +76,18 @@ class LinkError : public Error {
   using Error::Error;
 };
 
-bool linkFailure(int code) {
-  return code == GP_ERROR || code == GP_ERROR_IO || code == GP_ERROR_TIMEOUT ||
+bool linkFailure(int code, bool unspecifiedIsLink) {
+  return (unspecifiedIsLink && code == GP_ERROR) || code == GP_ERROR_IO ||
+         code == GP_ERROR_TIMEOUT ||
          (code <= GP_ERROR_IO_SUPPORTED_SERIAL && code >= GP_ERROR_IO_USB_CLAIM) ||
          code == GP_ERROR_CAMERA_ERROR;
 }
 
-void check(int code, const std::string& what) {
+// `unspecifiedIsLink`: ptp2 reports a lost PTP/IP link while polling events as GP_ERROR, but
+// also ordinary PTP refusals (a full card at the trigger): only the event polls count it.
+void check(int code, const std::string& what, bool unspecifiedIsLink = false) {
   if (code >= GP_OK) return;
-  if (linkFailure(code)) throw LinkError(concat(what, ": ", gpError(code)));
+  if (linkFailure(code, unspecifiedIsLink)) throw LinkError(concat(what, ": ", gpError(code)));
   fail(what, ": ", gpError(code));
 }
 
@@ -268,16 +273,20 @@ class CameraRig::Worker {
         this);
     thread_ = std::thread([this] { loop(); });
   }
-  ~Worker() {
+  // Drops queued work (reconnects included) and queues the camera's exit; the destructor then
+  // waits for it. A hung call is waited for: libgphoto2's own I/O timeouts end it.
+  void beginShutdown() {
     cancel_ = true;
-    // Exit the camera on its own thread, then stop it. A hung call is waited for: libgphoto2's
-    // own I/O timeouts end it.
-    submit([this] { closeCamera(); });
     {
       std::lock_guard lock(mutex_);
+      jobs_.clear();
+      jobs_.push_back([this] { closeCamera(); });
       stopping_ = true;
     }
     wake_.notify_all();
+  }
+  ~Worker() {
+    beginShutdown();
     thread_.join();
     gp_context_unref(context_);
   }
@@ -311,6 +320,7 @@ class CameraRig::Worker {
           concat("camera ", info_.name, " (", info_.port, "): no answer to ", what, " within ",
                  timeoutS, " s (watchdog); reconnecting");
       markFailed(message, "hung");
+      cancel_ = true;  // the hung call gives up when it can; a download removes its temporary
       submit([this] { reconnect(); });
       fail(message);
     }
@@ -327,26 +337,27 @@ class CameraRig::Worker {
   void openCamera() {
     std::lock_guard global(gphotoLock());
     Lists& l = lists();
-    check(gp_camera_new(&camera_), label("gp_camera_new"));
     CameraAbilities abilities;
     const int m = gp_abilities_list_lookup_model(l.abilities, info_.model.c_str());
     if (m < GP_OK) fail(label("open"), ": libgphoto2 does not know the model '", info_.model, "'");
     gp_abilities_list_get_abilities(l.abilities, m, &abilities);
-    gp_camera_set_abilities(camera_, abilities);
     // For PTP/IP the lookup creates the port entry (the list has only a ^ptpip: pattern).
     const int p = gp_port_info_list_lookup_path(l.ports, info_.port.c_str());
-    if (p < GP_OK) fail(label("open"), ": no such port");
+    if (p < GP_OK) fail(label("open"), ": no such port (a USB camera gets a new one on replug)");
     GPPortInfo portInfo;
     gp_port_info_list_get_info(l.ports, p, &portInfo);
-    gp_camera_set_port_info(camera_, portInfo);  // both before init: else it takes the first
-    const int r = gp_camera_init(camera_, context_);
+    Camera* camera = nullptr;
+    check(gp_camera_new(&camera), label("gp_camera_new"));
+    gp_camera_set_abilities(camera, abilities);
+    gp_camera_set_port_info(camera, portInfo);  // both before init: else it takes the first
+    const int r = gp_camera_init(camera, context_);
     restoreStandardInput();
     if (r < GP_OK) {
-      gp_camera_unref(camera_);
+      gp_camera_unref(camera);
       restoreStandardInput();
-      camera_ = nullptr;
       fail(label("open"), ": ", gpError(r));
     }
+    camera_ = camera;  // only a camera that is open
   }
   void closeCamera() {
     if (!camera_) return;
@@ -358,11 +369,14 @@ class CameraRig::Worker {
   }
   void reconnect() {
     closeCamera();
+    cancel_ = false;  // a watchdog's cancel was for the hung call, not for this
     try {
       openCamera();
-      std::lock_guard lock(mutex_);
-      ++reconnects_;
-      state_ = "reconnected";
+      {
+        std::lock_guard lock(mutex_);
+        ++reconnects_;
+        state_ = "reconnected";
+      }
       note(concat("camera ", info_.name, ": reconnected"));
     } catch (const Error& e) {
       {
@@ -478,7 +492,7 @@ class CameraRig::Worker {
     for (int i = 0; i < 50; ++i) {
       CameraEventType type;
       void* data = nullptr;
-      check(gp_camera_wait_for_event(camera_, 10, &type, &data, context_), label("events"));
+      check(gp_camera_wait_for_event(camera_, 10, &type, &data, context_), label("events"), true);
       std::free(data);
       if (type == GP_EVENT_TIMEOUT) return;
     }
@@ -499,7 +513,7 @@ class CameraRig::Worker {
       if (cancel_) throw Cancelled();
       CameraEventType type;
       void* data = nullptr;
-      check(gp_camera_wait_for_event(camera_, 100, &type, &data, context_), label("events"));
+      check(gp_camera_wait_for_event(camera_, 100, &type, &data, context_), label("events"), true);
       if (type == GP_EVENT_FILE_ADDED && data) files.push_back(*static_cast<CameraFilePath*>(data));
       std::free(data);
     }
@@ -567,18 +581,26 @@ class CameraRig::Worker {
       f.flush();
       if (!f) fail(target.string(), ": write failed");
       f.close();
-      if (std::filesystem::exists(target, ec))
-        fail(target.string(), ": appeared while downloading");
-      std::filesystem::rename(tmp, target);
+      // On the disk before it has its name; the name never replaces an existing file.
+      if (const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC); fd >= 0) {
+        ::fsync(fd);
+        ::close(fd);
+      }
+      if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(), RENAME_NOREPLACE) != 0)
+        fail(target.string(), ": ",
+             errno == EEXIST ? "exists (captures are never overwritten)" : std::strerror(errno));
     } catch (...) {
       std::filesystem::remove(tmp, ec);
       throw;
     }
     out.sha256 = hash.hexDigest();
     out.seconds = secondsSince(t0);
-    if (!keep && folder.rfind("/store_", 0) == 0)
-      check(gp_camera_file_delete(camera_, folder.c_str(), name.c_str(), context_),
-            label(concat("deleting ", out.cameraPath, " from the card")));
+    // The file is safe on disk: a failed delete from the card is only a warning.
+    if (!keep && folder.rfind("/store_", 0) == 0) {
+      const int r = gp_camera_file_delete(camera_, folder.c_str(), name.c_str(), context_);
+      if (r < GP_OK)
+        note(label(concat("could not delete ", out.cameraPath, " from the card: ", gpError(r))));
+    }
     return out;
   }
   std::string preview() {
@@ -691,7 +713,11 @@ CameraRig::CameraRig(RigOptions options) : options_(std::move(options)) {
     fail("capture target '", options_.captureTarget, "': expected card or sdram");
 }
 
-CameraRig::~CameraRig() = default;
+CameraRig::~CameraRig() {
+  // Every camera is told first, so their exits overlap; then each is joined.
+  for (auto& w : workers_) w->beginShutdown();
+  workers_.clear();
+}
 
 void CameraRig::open(std::vector<CameraInfo> cameras, const CameraNames& names) {
   // libgphoto2's PTP/IP writes to a socket the camera may have closed: an error, not a signal.
@@ -734,11 +760,23 @@ void CameraRig::open(std::vector<CameraInfo> cameras, const CameraNames& names) 
   }
   std::set<std::string> serials;
   for (auto& w : workers_) {
-    if (!serials.insert(w->info().serial).second)
-      fail("two cameras report the serial number ", w->info().serial,
-           ": cameras are told apart by serial");
+    if (!serials.insert(w->info().serial).second) {
+      const std::string serial = w->info().serial;
+      workers_.clear();
+      info_.clear();
+      fail("two cameras report the serial number ", serial, ": cameras are told apart by serial");
+    }
     info_.push_back(w->info());
   }
+  // File names start with the camera's name: two cameras must not share one.
+  std::set<std::string> used;
+  for (const auto& c : info_)
+    if (!used.insert(c.name).second) {
+      const std::string name = c.name;
+      workers_.clear();
+      info_.clear();
+      fail("two cameras are named '", name, "': rename one (skinstudio camera name SERIAL NAME)");
+    }
 }
 
 int CameraRig::indexOf(const std::string& nameOrSerial) const {
@@ -753,12 +791,17 @@ int CameraRig::indexOf(const std::string& nameOrSerial) const {
 
 std::vector<SettingCheck> CameraRig::configure(
     const std::vector<std::pair<std::string, std::string>>& settings) {
+  for (auto& w : workers_) w->setCancel(false);  // a cancelled capture's flag is not for this
   std::vector<SettingCheck> out;
   for (const auto& [key, value] : settings) {
     if (key == "capturetarget") {
+      const char* target = value == "Memory card"    ? "card"
+                           : value == "Internal RAM" ? "sdram"
+                                                     : nullptr;
+      if (!target) fail("capturetarget '", value, "': expected 'Memory card' or 'Internal RAM'");
       std::lock_guard lock(gphotoLock());
       gp_setting_set(const_cast<char*>("ptp2"), const_cast<char*>("capturetarget"),
-                     const_cast<char*>(value == "Memory card" ? "card" : "sdram"));
+                     const_cast<char*>(target));
     }
     std::vector<std::future<std::string>> results;
     for (auto& w : workers_)
@@ -846,12 +889,25 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
       if (ready[i])
         shots[i] = workers_[i]->submit(
             [wp = workers_[i].get(), count, timeout] { return wp->waitForFiles(count, timeout); });
-    const std::vector<double> xsync = options.fire();
+    std::vector<double> xsync;
+    try {
+      xsync = options.fire();
+    } catch (const Error& e) {
+      // Nothing fired: the waits are cancelled and every camera reports why.
+      for (auto& w : workers_) w->setCancel(true);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!ready[i]) continue;
+        shots[i].wait_for(std::chrono::duration<double>(options_.callTimeoutS));
+        report.cameras[i].error = concat("hardware trigger: ", e.what());
+        ready[i] = false;
+      }
+      for (auto& w : workers_) w->setCancel(false);
+    }
     for (std::size_t i = 0; i < n && i < xsync.size(); ++i) report.cameras[i].shutterS = xsync[i];
   }
 
   // Download on each camera's worker as soon as its files are there.
-  std::vector<std::future<std::vector<DownloadedFile>>> downloads(n);
+  std::vector<std::future<std::pair<std::vector<DownloadedFile>, std::string>>> downloads(n);
   const double waitTimeout = options_.fileTimeoutS + options_.callTimeoutS;
   for (std::size_t i = 0; i < n; ++i) {
     if (!ready[i]) continue;
@@ -864,9 +920,18 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
       const std::filesystem::path stem = dir / (options.prefix + info_[i].name + "-");
       const bool keep = options.keepOnCard;
       downloads[i] = workers_[i]->submit([wp = workers_[i].get(), files, stem, keep] {
-        std::vector<DownloadedFile> got;
-        for (const auto& f : files)
-          got.push_back(wp->download(f, stem.string() + f.name, keep, {}));
+        // The files already on disk are reported even when a later one fails.
+        std::pair<std::vector<DownloadedFile>, std::string> got;
+        for (const auto& f : files) {
+          try {
+            got.first.push_back(wp->download(f, stem.string() + f.name, keep, {}));
+          } catch (const LinkError&) {
+            throw;
+          } catch (const Error& e) {
+            got.second = e.what();
+            break;
+          }
+        }
         return got;
       });
     } catch (const Cancelled&) {
@@ -883,9 +948,11 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
     if (!ready[i]) continue;
     try {
       // Downloads are long: the watchdog allows the chunk timeout per MiB-ish, generously.
-      report.cameras[i].files =
+      auto [files, error] =
           workers_[i]->await(downloads[i], 10 * options_.callTimeoutS, "download");
-      workers_[i]->markOk();
+      report.cameras[i].files = std::move(files);
+      report.cameras[i].error = error;
+      if (error.empty()) workers_[i]->markOk();
       ctx.report(static_cast<double>(i + 1) / static_cast<double>(n));
     } catch (const Cancelled&) {
       report.cameras[i].error = "cancelled";
@@ -910,6 +977,7 @@ std::vector<std::filesystem::path> CameraRig::liveView(int camera, int frames, d
                                                        const std::filesystem::path& dir,
                                                        const JobContext& ctx) {
   Worker& w = *workers_.at(static_cast<std::size_t>(camera));
+  w.setCancel(false);
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) fail(dir.string(), ": not a folder");
   std::vector<std::filesystem::path> out;
@@ -921,10 +989,10 @@ std::vector<std::filesystem::path> CameraRig::liveView(int camera, int frames, d
     next += std::chrono::duration_cast<Clock::duration>(period);
     auto f = w.submit([&w] { return w.preview(); });
     const std::string jpeg = w.await(f, options_.callTimeoutS, "live view");
-    char name[64];
-    std::snprintf(name, sizeof name, "%s-live-%04d.jpg",
-                  info_[static_cast<std::size_t>(camera)].name.c_str(), i + 1);
-    const auto path = dir / name;
+    char number[16];
+    std::snprintf(number, sizeof number, "%04d", i + 1);
+    const auto path =
+        dir / concat(info_[static_cast<std::size_t>(camera)].name, "-live-", number, ".jpg");
     if (std::filesystem::exists(path, ec)) fail(path.string(), ": exists (never overwritten)");
     writeFileAtomic(path, jpeg);
     out.push_back(path);

@@ -269,7 +269,13 @@ void EmulatedCamera::renderLoop() {
     renderQueue_.pop_front();
     ++rendering_;
     lock.unlock();
-    finishShot(request);
+    try {
+      finishShot(request);
+    } catch (const std::exception& e) {
+      // A shot that cannot be rendered is lost, as on a camera that failed to write it.
+      std::fprintf(stderr, "skinstudio: camera %s: shot %llu lost: %s\n", spec_.serial.c_str(),
+                   static_cast<unsigned long long>(request.sequence), e.what());
+    }
     lock.lock();
     --rendering_;
     renderDone_.notify_all();
@@ -498,7 +504,7 @@ EmulatedCamera::Reply EmulatedCamera::canon(const Operation& op, bool& handled) 
         if (eos_.at(EosEvfMode) != 1) return {EosNotReady, {}, {}};
         request.viewpoint = spec_.viewpoint;
         request.exposure = exposure();
-        request.sequence = ++sequence_;
+        request.sequence = ++liveFrames_;
       }
       request.light = light_ ? light_() : LightWeights{};
       request.liveView = true;
@@ -620,7 +626,7 @@ EmulatedCamera::Reply EmulatedCamera::standard(const Operation& op) {
       request.viewpoint = spec_.viewpoint;
       request.exposure = exposure();
       request.liveView = true;
-      request.sequence = ++sequence_;
+      request.sequence = ++liveFrames_;
       lock.unlock();
       request.light = light_ ? light_() : LightWeights{};
       std::string jpeg = renderer_(request);

@@ -136,7 +136,8 @@ class EmulatedCamera {
   bool sessionOpen_ = false;
   std::map<std::uint32_t, Object> objects_;
   std::uint32_t nextHandle_ = 0x100;
-  std::uint64_t sequence_ = 0;
+  std::uint64_t sequence_ = 0;                    // shots: the file numbers
+  std::uint64_t liveFrames_ = 0;                  // live-view frames
   std::map<std::uint16_t, Property> properties_;  // generic PTP
   std::map<std::uint32_t, std::uint32_t> eos_;    // Canon EOS property values
   std::map<std::uint32_t, std::vector<std::uint32_t>> eosLists_;

@@ -112,11 +112,16 @@ std::string EmulatorScene::encode(const Image& image, bool raw, std::uint64_t se
   const auto dir = std::filesystem::temp_directory_path();
   const auto path =
       temporarySiblingPath(dir / concat("skinstudio-shot-", sequence, raw ? ".tif" : ".jpg"));
+  struct Remove {  // on every way out
+    const std::filesystem::path& path;
+    ~Remove() {
+      std::error_code ignored;
+      std::filesystem::remove(path, ignored);
+    }
+  } remove{path};
   writeImage(path, image, raw ? PixelFormat::UInt16 : PixelFormat::UInt8);
   std::ifstream in(path, std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::error_code ignored;
-  std::filesystem::remove(path, ignored);
   if (bytes.empty()) fail("camera emulator: encoding a shot failed (", path.string(), ")");
   return bytes;
 }

@@ -5,6 +5,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -193,6 +194,7 @@ void PtpIpServer::serve() {
     if (log_) log_(concat(camera_.spec().serial, " :", port_, ": ", s));
   };
   unsigned polls = 0;
+  bool relistenFailed = false;
   while (!stop_) {
     if (camera_.hung()) {
       // Stops answering; the connections stay open, as with a camera whose firmware hung.
@@ -206,15 +208,17 @@ void PtpIpServer::serve() {
     // again; a lost connection is dropped (without closing: the number is no longer ours).
     const bool check = (fds[0].revents & POLLNVAL) || ++polls % 20 == 0;  // ~100 ms
     if (check && !stillListening()) {
-      say(concat("listening socket lost (fd ", listen_, ": ", std::strerror(errno),
-                 "): listening again"));
+      if (listen_ >= 0) say("listening socket lost: listening again");
       listen_ = -1;
       try {
         listenOnPort();
       } catch (const Error& e) {
-        say(e.what());
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (!relistenFailed) say(e.what());  // once, not at every retry
+        relistenFailed = true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        continue;
       }
+      relistenFailed = false;
       continue;
     }
     if (fds[1].revents & POLLNVAL) command_ = -1;
@@ -225,6 +229,9 @@ void PtpIpServer::serve() {
         if (fd >= 0) {
           const int one = 1;
           ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+          // A host that stops reading must not block the camera (or its unplug) forever.
+          const timeval sendTimeout{kReadTimeoutMs / 1000, (kReadTimeoutMs % 1000) * 1000};
+          ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &sendTimeout, sizeof sendTimeout);
           try {
             auto [type, body] = readPacket(fd);
             if (type == InitCommandRequest) {
@@ -255,7 +262,8 @@ void PtpIpServer::serve() {
       if (command_ >= 0 && (fds[1].revents & (POLLIN | POLLHUP | POLLERR))) serveCommand();
       if (event_ >= 0 && (fds[2].revents & (POLLIN | POLLHUP | POLLERR))) {
         char scratch[64];
-        if (::recv(event_, scratch, sizeof scratch, MSG_DONTWAIT) <= 0) closeFd(event_);
+        const ssize_t r = ::recv(event_, scratch, sizeof scratch, MSG_DONTWAIT);
+        if (r == 0 || (r < 0 && errno != EAGAIN && errno != EINTR)) closeFd(event_);
       }
       if (event_ >= 0)
         for (const auto& e : camera_.takeEvents()) {
@@ -267,7 +275,7 @@ void PtpIpServer::serve() {
     } catch (const ConnectionClosed&) {
       say("host disconnected");
       closeConnections();
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {
       say(concat("bad request: ", e.what()));
       closeConnections();
     }
