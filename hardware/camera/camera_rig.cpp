@@ -1,6 +1,9 @@
 #include "hardware/camera/camera_rig.h"
 
+#include <dlfcn.h>
 #include <fcntl.h>
+#include <gphoto2/gphoto2-port-version.h>
+#include <gphoto2/gphoto2-version.h>
 #include <gphoto2/gphoto2.h>
 #include <unistd.h>
 
@@ -38,6 +41,22 @@ std::mutex& gphotoLock() {
   return m;
 }
 
+// The modules the rig uses stay loaded for the life of the process: ltdl otherwise loads and
+// unloads ptp2 and the I/O module at every camera init and exit (more ltdl churn, and leak
+// reports from sanitizers that cannot name an unloaded module).
+void pinModules() {
+  Dl_info self{};
+  if (!::dladdr(reinterpret_cast<void*>(&gp_port_new), &self) || !self.dli_fname) return;
+  const std::filesystem::path libdir = std::filesystem::path(self.dli_fname).parent_path();
+  const char** port = gp_port_library_version(GP_VERSION_SHORT);
+  const char** lib = gp_library_version(GP_VERSION_SHORT);
+  if (!port || !port[0] || !lib || !lib[0]) return;
+  for (const auto& module : {libdir / "libgphoto2_port" / port[0] / "usb1.so",
+                             libdir / "libgphoto2_port" / port[0] / "ptpip.so",
+                             libdir / "libgphoto2" / lib[0] / "ptp2.so"})
+    ::dlopen(module.c_str(), RTLD_NOW | RTLD_NODELETE);
+}
+
 // The abilities and port lists, loaded once (under the lock).
 struct Lists {
   CameraAbilitiesList* abilities = nullptr;
@@ -46,6 +65,7 @@ struct Lists {
 Lists& lists() {
   static Lists l;
   if (!l.abilities) {
+    pinModules();
     GPContext* ctx = gp_context_new();
     gp_abilities_list_new(&l.abilities);
     gp_abilities_list_load(l.abilities, ctx);
