@@ -49,6 +49,20 @@ struct UsbCamera {
   std::size_t toHostOffset = 0;
   std::deque<UMockdevIoctlData*> pendingBulk, pendingInterrupt, done;
   int operations = 0;
+  std::string devnode = kDevice;  // where the camera is now; other nodes were unplugged
+
+  // The device lost power: nothing in flight survives.
+  void reset() {
+    rx.clear();
+    waitingForData.reset();
+    toHost.clear();
+    events.clear();
+    toHostOffset = 0;
+    for (auto* queue : {&pendingBulk, &pendingInterrupt, &done}) {
+      for (UMockdevIoctlData* d : *queue) umockdev_ioctl_data_unref(d);
+      queue->clear();
+    }
+  }
 
   void answer(const EmulatedCamera::Operation& op) {
     ++operations;
@@ -171,6 +185,10 @@ gboolean onIoctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, gpointer self)
   const gulong request = umockdev_ioctl_client_get_request(client);
   UMockdevIoctlData* arg = umockdev_ioctl_client_get_arg(client);
   std::lock_guard lock(dev.mutex);
+  if (dev.devnode != umockdev_ioctl_client_get_devnode(client)) {  // a handle from before a replug
+    umockdev_ioctl_client_complete(client, -1, ENODEV);
+    return TRUE;
+  }
   switch (request) {
     case USBDEVFS_GET_CAPABILITIES: {
       UMockdevIoctlData* d = umockdev_ioctl_data_resolve(arg, 0, sizeof(guint32), nullptr);
@@ -334,6 +352,53 @@ class TestCameraUsb : public QObject {
     QCOMPARE(readImage(f.path).width, 160);
     QCOMPARE(rig.liveView(0, 1, 0, out.path().toStdString()).size(), std::size_t(1));
     QVERIFY(device_.operations > 10);
+  }
+
+  // Unplugged and plugged into another port, the camera comes back at a new bus address
+  // (usb:001,006): the rig finds it again by its serial number.
+  void replugAtNewAddress() {
+    CameraRig rig;
+    rig.open(detectCameras({}));
+    QCOMPARE(rig.cameras()[0].port, std::string("usb:001,005"));
+    umockdev_testbed_uevent(testbed_, kSysfs, "remove");
+    umockdev_testbed_remove_device(testbed_, kSysfs);
+    umockdev_testbed_detach_ioctl(testbed_, kDevice, nullptr);
+    {
+      std::lock_guard lock(device_.mutex);
+      device_.reset();
+      device_.devnode = "/dev/bus/usb/001/006";
+    }
+    camera_->resetSession();
+    // The camera and its interface on port 4 at device number 6.
+    std::string description = deviceDescription();
+    description =
+        description.substr(0, description.find("\n\nP: /devices/pci0000:00/0000:00:14.0/usb1\n"));
+    for (const auto& [from, to] :
+         std::vector<std::pair<std::string, std::string>>{{"usb1/1-3", "usb1/1-4"},
+                                                          {"1-3:1.0", "1-4:1.0"},
+                                                          {"bus/usb/001/005", "bus/usb/001/006"},
+                                                          {"DEVNUM=005", "DEVNUM=006"},
+                                                          {"devnum=5", "devnum=6"},
+                                                          {"devpath=3", "devpath=4"},
+                                                          {"MINOR=4", "MINOR=5"}})
+      for (std::size_t at; (at = description.find(from)) != std::string::npos;)
+        description.replace(at, from.size(), to);
+    GError* error = nullptr;
+    QVERIFY2(umockdev_testbed_attach_ioctl(testbed_, "/dev/bus/usb/001/006", handler_, &error) &&
+                 umockdev_testbed_add_from_string(testbed_, description.c_str(), &error),
+             error ? error->message : "?");
+    umockdev_testbed_uevent(testbed_, "/sys/devices/pci0000:00/0000:00:14.0/usb1/1-4", "add");
+    QTemporaryDir out;
+    CaptureOptions o;
+    o.prefix = "a-";
+    CaptureReport r = rig.capture(out.path().toStdString(), o);
+    if (!r.complete()) {  // the failure queued the reconnect; the next capture finds the camera
+      o.prefix = "b-";
+      r = rig.capture(out.path().toStdString(), o);
+    }
+    QVERIFY2(r.complete(), r.toJson().dump().c_str());
+    QCOMPARE(rig.health()[0].port, std::string("usb:001,006"));
+    QVERIFY(rig.health()[0].reconnects >= 1);
   }
 };
 

@@ -76,6 +76,16 @@ Lists& lists() {
   return l;
 }
 
+// A fresh port list (a replugged USB camera has a new path). The old list is kept: cameras
+// opened from it may still refer to its entries.
+void reloadPorts() {
+  Lists& l = lists();
+  GPPortInfoList* fresh = nullptr;
+  gp_port_info_list_new(&fresh);
+  gp_port_info_list_load(fresh);
+  l.ports = fresh;
+}
+
 std::string gpError(int code) {
   return gp_result_as_string(code);
 }
@@ -193,6 +203,20 @@ std::optional<double> settingNumber(std::string v) {
 
 }  // namespace
 
+// Where the open cameras are, so that a USB camera found again after a replug (at a new bus
+// address) is not confused with another camera's port.
+struct PortRegistry {
+  std::mutex mutex;
+  std::set<std::string> ports;
+  bool move(const std::string& from, const std::string& to) {
+    std::lock_guard lock(mutex);
+    if (ports.count(to)) return false;
+    ports.erase(from);
+    ports.insert(to);
+    return true;
+  }
+};
+
 bool settingsMatch(const std::string& wanted, const std::string& readBack) {
   if (wanted == readBack) return true;
   const auto a = settingNumber(wanted), b = settingNumber(readBack);
@@ -282,7 +306,8 @@ std::vector<CameraInfo> detectCameras(const std::vector<std::string>& ptpipPorts
 
 class CameraRig::Worker {
  public:
-  Worker(CameraInfo info, const RigOptions& options) : info_(std::move(info)), options_(options) {
+  Worker(CameraInfo info, const RigOptions& options, PortRegistry& ports)
+      : info_(std::move(info)), options_(options), ports_(ports) {
     context_ = gp_context_new();
     gp_context_set_cancel_func(
         context_,
@@ -387,11 +412,56 @@ class CameraRig::Worker {
     restoreStandardInput();
     camera_ = nullptr;
   }
+  // A USB camera comes back at a new bus address after a replug: found again by its serial.
+  bool refindUsb() {
+    if (info_.port.rfind("usb:", 0) != 0 || info_.serial.empty()) return false;
+    std::vector<std::string> candidates;
+    {
+      std::lock_guard global(gphotoLock());
+      reloadPorts();
+      CameraList* found = nullptr;
+      gp_list_new(&found);
+      const int n = gp_camera_autodetect(found, context_);
+      for (int i = 0; i < n; ++i) {
+        const char *model = nullptr, *port = nullptr;
+        gp_list_get_name(found, i, &model);
+        gp_list_get_value(found, i, &port);
+        if (model && port && info_.model == model && info_.port != port) candidates.push_back(port);
+      }
+      gp_list_free(found);
+    }
+    const std::string old = info_.port;
+    for (const std::string& port : candidates) {
+      if (!ports_.move(old, port)) continue;  // another camera of the rig is there
+      setPort(port);
+      try {
+        openCamera();
+        if (readSerial() == info_.serial) {
+          note(concat("camera ", info_.name, ": found again at ", port));
+          return true;
+        }
+      } catch (const Error&) {
+      }
+      closeCamera();
+      ports_.move(port, old);
+      setPort(old);
+    }
+    return false;
+  }
+  void setPort(const std::string& port) {
+    std::lock_guard lock(mutex_);
+    info_.port = port;
+  }
+
   void reconnect() {
     closeCamera();
     cancel_ = false;  // a watchdog's cancel was for the hung call, not for this
     try {
-      openCamera();
+      try {
+        openCamera();
+      } catch (const Error&) {
+        if (!refindUsb()) throw;
+      }
       {
         std::lock_guard lock(mutex_);
         ++reconnects_;
@@ -680,8 +750,9 @@ class CameraRig::Worker {
     }
   }
 
-  CameraInfo info_;
+  CameraInfo info_;  // port: written on this worker's thread under mutex_ (refindUsb)
   const RigOptions& options_;
+  PortRegistry& ports_;
   Camera* camera_ = nullptr;
   GPContext* context_ = nullptr;
   std::atomic<bool> cancel_{false};
@@ -755,7 +826,11 @@ void CameraRig::open(std::vector<CameraInfo> cameras, const CameraNames& names) 
   }
   workers_.clear();
   info_.clear();
-  for (auto& c : cameras) workers_.push_back(std::make_unique<Worker>(c, options_));
+  ports_ = std::make_unique<PortRegistry>();
+  for (auto& c : cameras) {
+    ports_->ports.insert(c.port);
+    workers_.push_back(std::make_unique<Worker>(c, options_, *ports_));
+  }
   std::vector<std::future<std::pair<std::string, std::string>>> opened;
   for (auto& w : workers_)
     opened.push_back(w->submit([wp = w.get()] {

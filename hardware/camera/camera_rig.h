@@ -144,6 +144,7 @@ class CameraRig {
   class Worker;
 
  private:
+  std::unique_ptr<struct PortRegistry> ports_;  // declared before the workers, which use it
   RigOptions options_;
   std::vector<CameraInfo> info_;
   std::vector<std::unique_ptr<Worker>> workers_;
