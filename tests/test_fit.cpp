@@ -180,6 +180,21 @@ class FitTest : public QObject {
     const auto a = tree.nearestAll(queries), b = brute.nearestAll(queries);
     QVERIFY(a == b);
     for (std::size_t i = 0; i < 200; ++i) QCOMPARE(tree.nearest(&queries[i * 4]), b[i]);
+    // The batch walks the queries in Z order, reusing the previous hit: repeated colours, a
+    // tight cluster, colours far outside the LUT and a constant coordinate (a zero-width box
+    // side) must still give brute force's answers, in the caller's order.
+    std::vector<double> hard;
+    std::uniform_real_distribution<double> tiny(-1e-9, 1e-9);
+    for (int i = 0; i < 400; ++i) {
+      const std::size_t from = static_cast<std::size_t>(i % 37) * 4;
+      for (int k = 0; k < 4; ++k) hard.push_back(queries[from + static_cast<std::size_t>(k)]);
+      for (int k = 0; k < 4; ++k) hard.push_back(60 + tiny(rng));
+      hard.insert(hard.end(), {L(rng) * 3, -ab(rng) * 4, ab(rng), 1e3});
+    }
+    QVERIFY(tree.nearestAll(hard) == brute.nearestAll(hard));
+    std::vector<double> flat = queries;
+    for (std::size_t i = 0; i < flat.size(); i += 4) flat[i + 3] = 7.5;
+    QVERIFY(tree.nearestAll(flat) == brute.nearestAll(flat));
     QVERIFY(
         !errorOf([] { NearestSearch(std::vector<double>{}, 4, SearchMethod::KdTree); }).isEmpty());
   }

@@ -228,12 +228,17 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
     params = o.network->predict(in, fittedPixels.size(), work);
   } else {
     std::vector<double> points(searched.entries() * static_cast<std::size_t>(dims));
-    for (std::size_t e = 0; e < searched.entries(); ++e) {
-      const auto f = searched.featuresAt(e);
-      for (int k = 0; k < dims; ++k)
-        points[e * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
-            weights[k] * f[static_cast<std::size_t>(k)];
-    }
+    parallelFor(
+        searched.entries(),
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) {
+            const auto f = searched.featuresAt(i);
+            for (int k = 0; k < dims; ++k)
+              points[i * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
+                  weights[k] * f[static_cast<std::size_t>(k)];
+          }
+        },
+        quiet);
     const NearestSearch search(std::move(points), dims, o.search);
     hits = search.nearestAll(queries, work);
     parallelFor(
