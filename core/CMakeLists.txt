@@ -13,6 +13,7 @@ add_library(skin_core STATIC
     color/colorimetry.cpp
     color/camera.cpp
     color/cct.cpp
+    color/colormap.cpp
     skin/diffusion.cpp
     skin/model_config.cpp
     skin/skin_model.cpp

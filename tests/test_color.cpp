@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/color/colormap.h"
 #include "core/color/conversions.h"
 #include "core/util/error.h"
 #include "tests/test_support.h"
@@ -222,6 +223,9 @@ class TestColor : public QObject {
   Q_OBJECT
 
  private slots:
+  // The shipped colormaps: uniform steps, monotonic lightness, inside the gamut, extremes.
+  void colormapsArePerceptuallyUniform();
+  void colormapExtremesAndErrors();
   // O3
   void ciede2000Sharma_data();
   void ciede2000Sharma();
@@ -939,6 +943,71 @@ void TestColor::reviewFindings() {
   QVERIFY_THROWS_EXCEPTION(skin::Error, skin::xyzToXyy(Vec3(1, -1, 0), d65));
   // The white is checked even when it is not needed.
   QVERIFY_THROWS_EXCEPTION(skin::Error, skin::xyzToXyy(Vec3(0.2, 0.3, 0.4), Vec3(NAN, 1, 1)));
+}
+
+void TestColor::colormapsArePerceptuallyUniform() {
+  const Vec3 d65(0.95047, 1.0, 1.08883);
+  QCOMPARE(skin::builtinColormaps().size(), std::size_t(4));
+  for (const skin::Colormap& m : skin::builtinColormaps()) {
+    const QByteArray name = QByteArray::fromStdString(m.name);
+    // Equal ΔE76 steps along the polyline: only a step across a corner (a shorter chord) may
+    // differ from the others, by less than 15 %. Each half of a diverging map on its own.
+    for (std::size_t half = 0; half < (m.diverging ? 2u : 1u); ++half) {
+      const std::size_t from = m.diverging ? half * 128 : 0, to = m.diverging ? from + 128 : 256;
+      std::vector<double> steps;
+      for (std::size_t k = from + 1; k < to; ++k) steps.push_back((m.lab[k] - m.lab[k - 1]).norm());
+      std::vector<double> sorted = steps;
+      std::sort(sorted.begin(), sorted.end());
+      const double median = sorted[sorted.size() / 2];
+      std::size_t off = 0;
+      for (double st : steps) {
+        QVERIFY2(st < median * 1.001 && st > median * 0.85, name + " step " + skin::test::num(st));
+        off += std::abs(st / median - 1) > 1e-3;
+      }
+      QVERIFY2(off < m.controlLab.size(), name + " uneven steps: " + QByteArray::number(int(off)));
+    }
+    for (std::size_t k = 0; k < 256; ++k) {
+      // Inside the sRGB gamut before any clipping.
+      const Vec3 rgb = skin::xyzToLinearSrgb(skin::labToXyz(m.lab[k], d65));
+      QVERIFY2(rgb.minCoeff() > -1e-4 && rgb.maxCoeff() < 1 + 1e-4,
+               name + " entry " + QByteArray::number(int(k)) + " " + skin::test::str(rgb));
+      // Lightness: rising for sequential maps, falling then rising about the centre otherwise.
+      if (k == 0) continue;
+      const double dL = m.lab[k][0] - m.lab[k - 1][0];
+      if (!m.diverging)
+        QVERIFY2(dL > 0, name);
+      else if (k != 128)  // 127 and 128 straddle the centre
+        QVERIFY2(k < 128 ? dL > 0 : dL < 0, name + " at " + QByteArray::number(int(k)));
+    }
+    // The bytes agree with the CIELAB samples (display sRGB of each).
+    const auto mid = skin::fromSrgb8({m.srgb8[128][0], m.srgb8[128][1], m.srgb8[128][2]});
+    const Vec3 back = skin::xyzToLab(skin::linearSrgbToXyz(skin::srgbDecode(mid)), d65);
+    QVERIFY2((back - m.lab[128]).norm() < 1.0, name);
+  }
+  // A diverging map's centre is its light middle point, at t = 0.5.
+  const skin::Colormap& balance = skin::findColormap("balance");
+  QVERIFY(balance.diverging);
+  QVERIFY((balance.lab[127] - Vec3(95, 0, 0)).norm() < 1.0);
+  QVERIFY((balance.lab[128] - Vec3(95, 0, 0)).norm() < 1.0);
+}
+
+void TestColor::colormapExtremesAndErrors() {
+  const skin::Colormap& m = skin::findColormap("lagoon");
+  QCOMPARE(m.at(-5), m.srgb8[0]);
+  QCOMPARE(m.at(0), m.srgb8[0]);
+  QCOMPARE(m.at(1), m.srgb8[255]);
+  QCOMPARE(m.at(7), m.srgb8[255]);
+  QCOMPARE(m.at(skin::test::kNaN), m.srgb8[0]);
+  QCOMPARE(m.at(skin::test::kInf), m.srgb8[255]);
+  QCOMPARE(m.at(0.5), m.srgb8[128]);
+  QVERIFY(skin::test::errorOf([] { skin::findColormap("viridis"); }).contains("lagoon"));
+  QVERIFY(!skin::test::errorOf([] { skin::makeColormap("x", "", {Vec3(50, 0, 0)}); }).isEmpty());
+  QVERIFY(!skin::test::errorOf([] {
+             skin::makeColormap("x", "", {Vec3(50, 0, 0), Vec3(50, 0, 0)});
+           }).isEmpty());
+  QVERIFY(!skin::test::errorOf([] {
+             skin::makeColormap("x", "", {Vec3(20, 0, 0), Vec3(90, 0, 0)}, true);
+           }).isEmpty());
 }
 
 QTEST_APPLESS_MAIN(TestColor)
