@@ -10,6 +10,7 @@ add_library(skin_cli STATIC
     cli/calib_commands.cpp
     cli/nn_commands.cpp
     cli/camera_commands.cpp
+    cli/gui_commands.cpp
     cli/progress.cpp)
 target_include_directories(skin_cli PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(skin_cli PUBLIC skin_core skin_hardware skin_ui PRIVATE skin_project_options)

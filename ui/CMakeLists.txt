@@ -1,5 +1,14 @@
 # skin_ui: Qt Widgets over core and hardware.
 set(CMAKE_AUTOMOC ON)
-add_library(skin_ui STATIC about_dialog.cpp about_dialog.h)
+add_library(skin_ui STATIC
+    about_dialog.cpp
+    job_queue.cpp
+    image_view.cpp
+    map_render.cpp
+    session.cpp
+    fit_workspace.cpp
+    inspect_workspace.cpp
+    compare_workspace.cpp
+    main_window.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(skin_ui PUBLIC skin_core skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)

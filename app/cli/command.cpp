@@ -41,8 +41,8 @@ std::string topLevelHelp(const std::vector<Command>& commands) {
     std::string n = c.name();
     out << "  " << n << std::string(n.size() < 20 ? 20 - n.size() : 1, ' ') << c.summary << "\n";
   }
-  out << "\nWith no command skinstudio will start the desktop application; the GUI is not part of "
-         "this release yet, so it prints this help.\nDocumentation: docs/cli.md\n";
+  out << "\nWith no command skinstudio starts the desktop application (skinstudio gui).\n"
+         "Documentation: docs/cli.md, docs/user-guide.md\n";
   return out.str();
 }
 
@@ -172,8 +172,9 @@ Args Command::parse(const std::vector<std::string>& tokens) const {
 
 std::vector<Command> allCommands() {
   std::vector<Command> all;
-  for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands,
-                      &simCommands, &calibCommands, &nnCommands, &cameraCommands, &benchCommands})
+  for (auto* group :
+       {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands, &simCommands,
+        &calibCommands, &nnCommands, &cameraCommands, &benchCommands, &guiCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }
@@ -211,7 +212,8 @@ int dispatch(int argc, char** argv) {
   const std::vector<Command> commands = allCommands();
   const bool json = std::find(tokens.begin(), tokens.end(), "--json") != tokens.end();
   try {
-    if (tokens.empty() || tokens[0] == "--help" || tokens[0] == "-h" || tokens[0] == "help") {
+    if (tokens.empty()) tokens = {"gui"};  // the desktop application
+    if (tokens[0] == "--help" || tokens[0] == "-h" || tokens[0] == "help") {
       std::cout << topLevelHelp(commands);
       return 0;
     }

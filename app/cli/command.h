@@ -80,6 +80,7 @@ std::vector<Command> simCommands();
 std::vector<Command> calibCommands();
 std::vector<Command> nnCommands();
 std::vector<Command> cameraCommands();
+std::vector<Command> guiCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).

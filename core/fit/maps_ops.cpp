@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "core/color/cat.h"
+#include "core/color/conversions.h"
+#include "core/rig/rig_profile.h"
 #include "core/util/error.h"
 
 namespace skin {
@@ -80,6 +82,33 @@ Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spe
       },
       work);
   out.attributes["skinstudio:light"] = light.name;
+  return out;
+}
+
+Image photographToLinearSrgb(const Image& photo, const PixelOptions& pixels, const RigProfile& rig,
+                             const WavelengthGrid& grid) {
+  const DecodedImage d = decodeImage(photo, pixels, rig.gamma, nullptr, "photograph");
+  const RigColorimetry bc = rigColorimetry(rig, grid);
+  // Camera RGB → XYZ under the broadband light (its white at Y = 1) → adapted to D65 → sRGB.
+  const Vec3 white = bc.white / bc.white.y();
+  Mat3 xyzToSrgb;
+  for (int c = 0; c < 3; ++c) xyzToSrgb.col(c) = xyzToLinearSrgb(Vec3::Unit(c));
+  const Mat3 toSrgb =
+      xyzToSrgb * adaptationMatrix(parseCatMethod(rig.cat), white, linearSrgbToXyz(Vec3::Ones())) *
+      (bc.cameraToXyz / bc.white.y());
+  Image out;
+  out.width = d.width;
+  out.height = d.height;
+  out.channels = 3;
+  out.channelNames = {"R", "G", "B"};
+  out.pixels.resize(d.rgb.size() * 3);
+  parallelFor(d.rgb.size(), [&](std::size_t b, std::size_t e) {
+    for (std::size_t p = b; p < e; ++p) {
+      const Vec3 v = toSrgb * d.rgb[p];
+      for (int c = 0; c < 3; ++c)
+        out.pixels[p * 3 + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
+    }
+  });
   return out;
 }
 

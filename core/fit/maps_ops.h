@@ -27,6 +27,12 @@ MapBundle editMaps(const MapBundle& maps, const EditStrengths& s, const SkinMode
 // CAT): what the skin looks like under that light after white balance. Masked pixels are 0.
 Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spectrum& light,
                         const std::string& cat = "bianco-2010", const JobContext& ctx = {});
+// A photograph from the rig (camera RGB under the broadband light, decoded per `pixels`) as
+// linear sRGB white-balanced to D65 with the rig's CAT: directly comparable with
+// reconstructAlbedo under "d65-metamer". Pixels the decoding masks (black, saturated, not finite)
+// are black; compare over the maps' mask.
+Image photographToLinearSrgb(const Image& photo, const PixelOptions& pixels, const RigProfile& rig,
+                             const WavelengthGrid& grid);
 // Linear sRGB → display sRGB (encoded), same size, for PNG output.
 Image encodeForDisplay(const Image& linearSrgb);
 

@@ -1,0 +1,111 @@
+// skinstudio gui: the desktop application, and its headless use for documentation and tests.
+#include <QApplication>
+#include <QDir>
+#include <QFileInfo>
+#include <QScreen>
+#include <QTimer>
+#include <cstdlib>
+
+#include "app/cli/command.h"
+#include "core/util/error.h"
+#include "ui/compare_workspace.h"
+#include "ui/fit_workspace.h"
+#include "ui/main_window.h"
+
+namespace skin::cli {
+
+namespace {
+
+bool haveDisplay() {
+  return std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY") || std::getenv("QT_QPA_PLATFORM");
+}
+
+// Waits (processing events) until every queued job is done; a failed job is an error.
+void settle(ui::MainWindow& w, int timeoutMs) {
+  if (!w.jobs().waitForIdle(timeoutMs))
+    fail("background work did not finish within ", timeoutMs / 1000, " s");
+  for (const auto& j : w.jobs().jobs())
+    if (j.state == ui::JobQueue::State::Failed)
+      fail(j.title.toStdString(), ": ", j.error.toStdString());
+}
+
+nlohmann::json runGui(const Args& a) {
+  if (!haveDisplay())
+    fail(
+        "no display: set DISPLAY (or QT_QPA_PLATFORM=offscreen for --screenshot); the command "
+        "line tools are listed by 'skinstudio --help'");
+  static int argc = 1;
+  static char name[] = "skinstudio";
+  static char* argv[] = {name, nullptr};
+  QApplication app(argc, argv);
+  QApplication::setOrganizationName("skinstudio");
+  QApplication::setApplicationName("skinstudio");
+  ui::MainWindow w;
+  if (auto size = a.get("size")) {
+    const auto x = size->find('x');
+    if (x == std::string::npos) throw UsageError("--size '" + *size + "': expected WxH");
+    w.resize(std::stoi(size->substr(0, x)), std::stoi(size->substr(x + 1)));
+  }
+  w.show();
+  const int timeout = static_cast<int>(a.number("timeout") * 1000);
+  if (a.has("demo")) {
+    w.openDemo();
+    settle(w, timeout);
+  }
+  if (auto open = a.get("open")) {
+    const QString error = w.openPath(QString::fromStdString(*open));
+    if (!error.isEmpty()) fail(error.toStdString());
+  }
+  if (auto preset = a.get("fit")) {
+    w.fit()->setPreset(QString::fromStdString(*preset));
+    if (!w.fit()->startFit()) fail("--fit: nothing to fit (open a capture or use --demo)");
+    settle(w, timeout);
+  }
+  if (auto view = a.get("view")) {
+    if (!w.showWorkspace(QString::fromStdString(*view)))
+      throw UsageError("--view '" + *view + "': expected fit, inspect or compare");
+    if (*view == "compare") w.compare()->setIlluminant(QString::fromStdString(a.value("light")));
+  }
+  if (auto shot = a.get("screenshot")) {
+    settle(w, timeout);
+    QApplication::processEvents();
+    const QString path = QString::fromStdString(*shot);
+    const QString temporary = path + ".part.png";
+    if (!w.grab().save(temporary, "PNG")) fail(*shot, ": cannot write the screenshot");
+    QFile::remove(path);
+    if (!QFile::rename(temporary, path)) fail(*shot, ": cannot move the screenshot into place");
+    return {{"screenshot", *shot},
+            {"view", w.currentWorkspace().toStdString()},
+            {"maps", w.session().mapsPath().toStdString()}};
+  }
+  return {{"exit_code", QApplication::exec()}};
+}
+
+}  // namespace
+
+std::vector<Command> guiCommands() {
+  return {{{"gui"},
+           "start the desktop application (also: skinstudio with no command)",
+           "",
+           "Opens the main window. For documentation and tests it can also build a view and save "
+           "it: --demo simulates a capture pair and opens it, --fit PRESET fits the opened "
+           "capture, --view picks the workspace and --screenshot FILE.png waits for the "
+           "background work, saves the window and exits.",
+           {{"open", "PATH", "a session folder, a map bundle or a shot", ""},
+            {"view", "NAME", "fit, inspect or compare", ""},
+            {"demo", "", "simulate a demo capture and open it", ""},
+            {"fit", "PRESET", "fit the opened capture: Draft, Standard or Best", ""},
+            {"light", "NAME", "the Compare workspace's light", "d65-metamer"},
+            {"screenshot", "FILE", "save the window as PNG when the work is done, then exit", ""},
+            {"size", "WxH", "window size", ""},
+            {"timeout", "S", "longest wait for background work", "600"}},
+           0,
+           0,
+           runGui,
+           [](const nlohmann::json& r) {
+             return r.contains("screenshot") ? r["screenshot"].get<std::string>() + "\n"
+                                             : std::string();
+           }}};
+}
+
+}  // namespace skin::cli

@@ -1,0 +1,255 @@
+// The desktop application, driven as a user would (offscreen): the demo, a fit, the maps in
+// Inspect with the probe and region statistics, Compare under another light, cancelling, and
+// that no job runs on the UI thread while the event loop keeps turning.
+#include <QDir>
+#include <QImage>
+#include <QSet>
+#include <QStandardPaths>
+#include <QTemporaryDir>
+#include <QThread>
+#include <QTimer>
+#include <QtTest>
+#include <cmath>
+
+#include "core/io/map_bundle.h"
+#include "ui/compare_workspace.h"
+#include "ui/fit_workspace.h"
+#include "ui/image_view.h"
+#include "ui/inspect_workspace.h"
+#include "ui/job_queue.h"
+#include "ui/main_window.h"
+#include "ui/map_render.h"
+
+using namespace skin;
+using namespace skin::ui;
+
+namespace {
+
+// Distinct colours in a grab: a blank or single-colour view has very few.
+int distinctColours(const QImage& img) {
+  QSet<QRgb> seen;
+  for (int y = 0; y < img.height(); y += 2)
+    for (int x = 0; x < img.width(); x += 2) seen.insert(img.pixel(x, y));
+  return static_cast<int>(seen.size());
+}
+
+QStringList mapFiles(const QString& folder) {
+  return QDir(folder).entryList({"maps-*.exr"}, QDir::Files);
+}
+
+}  // namespace
+
+class TestGui : public QObject {
+  Q_OBJECT
+  QTemporaryDir home_;
+
+ private slots:
+  void initTestCase() {
+    // Settings, the demo and the LUT cache stay inside the test's folder.
+    for (const char* v : {"XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"})
+      qputenv(v, home_.filePath(v).toUtf8());
+    QStandardPaths::setTestModeEnabled(true);
+    QCoreApplication::setOrganizationName("skinstudio-test");
+    QCoreApplication::setApplicationName("skinstudio-test");
+  }
+
+  void jobsRunOffTheUiThreadAndTheLoopKeepsTurning() {
+    JobQueue jobs;
+    int ticks = 0;
+    QTimer timer;
+    connect(&timer, &QTimer::timeout, [&] { ++ticks; });
+    timer.start(5);
+    const QThread* ui = QThread::currentThread();
+    const QThread* worker = nullptr;
+    bool continuationOnUi = false;
+    std::vector<double> progress;
+    connect(&jobs, &JobQueue::changed, [&](int id) { progress.push_back(jobs.info(id).fraction); });
+    const int id = jobs.submit("busy", [&](const JobContext& ctx) -> std::function<void()> {
+      worker = QThread::currentThread();
+      for (int k = 1; k <= 30; ++k) {  // 300 ms of work in steps, reporting as it goes
+        QThread::msleep(10);
+        ctx.report(k / 30.0);
+      }
+      return [&] { continuationOnUi = QThread::currentThread() == ui; };
+    });
+    QVERIFY(jobs.waitForIdle(10000));
+    QCOMPARE(jobs.info(id).state, JobQueue::State::Done);
+    QVERIFY(worker && worker != ui);
+    QVERIFY(continuationOnUi);
+    QVERIFY2(ticks > 10, QByteArray::number(ticks));  // the UI thread kept processing events
+    QVERIFY(progress.size() >= 3);
+    QCOMPARE(jobs.info(id).fraction, 1.0);
+    // A failing job reports its message; a cancelled queued job never runs.
+    const int bad = jobs.submit("bad", [](const JobContext&) -> std::function<void()> {
+      throw std::runtime_error("broken.exr: not an image");
+    });
+    bool ran = false;
+    std::atomic<bool> release{false};
+    const int blocker = jobs.submit("blocker", [&](const JobContext& ctx) -> std::function<void()> {
+      while (!release && !ctx.cancelled()) QThread::msleep(2);
+      return {};
+    });
+    const int queued = jobs.submit("queued", [&](const JobContext&) -> std::function<void()> {
+      ran = true;
+      return {};
+    });
+    jobs.cancel(queued);
+    release = true;
+    QVERIFY(jobs.waitForIdle(10000));
+    QCOMPARE(jobs.info(bad).state, JobQueue::State::Failed);
+    QCOMPARE(jobs.info(bad).error, QString("broken.exr: not an image"));
+    QCOMPARE(jobs.info(blocker).state, JobQueue::State::Done);
+    QCOMPARE(jobs.info(queued).state, JobQueue::State::Cancelled);
+    QVERIFY(!ran);
+  }
+
+  void scalarRenderingAtItsExtremes() {
+    const Colormap& map = findColormap("lagoon");
+    const std::vector<float> values = {-5.f, 0.f, 0.5f, 1.f, 7.f, NAN, 0.5f, INFINITY};
+    const std::vector<float> mask = {1, 1, 1, 1, 1, 1, 0, 1};
+    const QImage img = renderScalar(values, &mask, 8, 1, {0, 1}, map);
+    auto rgb = [&](int i) {
+      const auto& c = i < 0 ? map.srgb8[0] : map.srgb8[static_cast<std::size_t>(i)];
+      return qRgb(c[0], c[1], c[2]);
+    };
+    QCOMPARE(img.pixel(0, 0), rgb(0));  // below the range: the first colour
+    QCOMPARE(img.pixel(1, 0), rgb(0));
+    QCOMPARE(img.pixel(3, 0), rgb(255));
+    QCOMPARE(img.pixel(4, 0), rgb(255));          // above: the last
+    QCOMPARE(img.pixel(5, 0), qRgb(48, 48, 48));  // NaN, masked, infinite: grey
+    QCOMPARE(img.pixel(6, 0), qRgb(48, 48, 48));
+    QCOMPARE(img.pixel(7, 0), qRgb(48, 48, 48));
+    // Ranges ignore masked and non-finite values; a constant map still gets a usable range.
+    const ValueRange a = autoRange(values, &mask);
+    QCOMPARE(a.lo, -5.0);
+    QCOMPARE(a.hi, 7.0);
+    const ValueRange flat = autoRange(std::vector<float>(10, 0.25f), nullptr);
+    QVERIFY(flat.hi > flat.lo && flat.lo < 0.25 && flat.hi > 0.25);
+    std::vector<float> ramp(101);
+    for (int i = 0; i <= 100; ++i) ramp[static_cast<std::size_t>(i)] = static_cast<float>(i);
+    const ValueRange p = percentileRange(ramp, nullptr, 5);
+    QCOMPARE(p.lo, 5.0);
+    QCOMPARE(p.hi, 95.0);
+    QCOMPARE(autoRange({}, nullptr).hi, 1.0);  // nothing usable: a default range, no crash
+  }
+
+  void demoFitInspectCompare() {
+    MainWindow w;
+    w.resize(1280, 800);
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    w.openDemo();
+    QVERIFY(w.jobs().waitForIdle(120000));
+    const QString folder = w.session().folder();
+    QVERIFY2(QFileInfo::exists(folder + "/broadband.exr"), qPrintable(folder));
+    QVERIFY(!w.session().photographs().blueMix.isEmpty());
+    QVERIFY(!w.session().photographs().mask.isEmpty());
+    QCOMPARE(w.currentWorkspace(), QString("fit"));
+
+    w.fit()->setPreset("Draft");
+    QVERIFY(w.fit()->startFit() > 0);
+    QVERIFY(w.jobs().waitForIdle(300000));
+    for (const auto& j : w.jobs().jobs())
+      QVERIFY2(j.state == JobQueue::State::Done, qPrintable(j.title + ": " + j.error));
+    QCOMPARE(w.currentWorkspace(), QString("inspect"));
+    QVERIFY(w.session().maps());
+    const QString mapsPath = w.session().mapsPath();
+    QVERIFY(QFileInfo::exists(mapsPath));
+
+    // The probe shows what the bundle holds at that pixel.
+    const MapBundle onDisk = readMapBundle(mapsPath.toStdString());
+    const QPoint centre(onDisk.width / 2, onDisk.height / 2);
+    const std::size_t i =
+        static_cast<std::size_t>(centre.y()) * static_cast<std::size_t>(onDisk.width) +
+        static_cast<std::size_t>(centre.x());
+    QVERIFY(onDisk.channel("mask")[i] > 0.5f);
+    const QString probe = w.inspect()->probeText(centre);
+    for (const char* c : {"Cm", "betam", "Ch", "Che", "residual_dE"})
+      QVERIFY2(probe.contains(QString("<b>%1</b>").arg(onDisk.channel(c)[i], 0, 'g', 5)),
+               qPrintable(QString(c) + " in " + probe));
+    QVERIFY(w.inspect()->probeText(QPoint(-1, 3)).isEmpty());
+    // Region statistics of a rectangle in the face.
+    w.inspect()->selectRegion(QRect(centre - QPoint(10, 10), QSize(20, 20)));
+    QVERIFY2(w.inspect()->regionText().startsWith(channelTitle("Cm")),
+             qPrintable(w.inspect()->regionText()));
+    double sum = 0;
+    for (int y = centre.y() - 10; y < centre.y() + 10; ++y)
+      for (int x = centre.x() - 10; x < centre.x() + 10; ++x)
+        sum += onDisk.channel("Cm")[static_cast<std::size_t>(y * onDisk.width + x)];
+    const QString meanCm = w.inspect()->regionText().split('\n')[0].split('\t')[1];
+    QVERIFY2(std::abs(meanCm.toDouble() - sum / 400) < 1e-3 * sum / 400, qPrintable(meanCm));
+
+    // Every map draws through its legend; a manual range shows in the legend.
+    for (const char* c : {"Cm", "betam", "Ch", "Che", "Che_total", "residual_dE"}) {
+      w.inspect()->setChannel(c);
+      QCOMPARE(w.inspect()->legend()->title(), channelTitle(c));
+      // Draft has 4 Che bins: at least those and the grey of the background.
+      QVERIFY2(distinctColours(w.inspect()->view()->image()) > 4, c);
+    }
+    w.inspect()->setManualRange(0.01, 0.2);
+    QCOMPARE(w.inspect()->legend()->range().lo, 0.01);
+    QCOMPARE(w.inspect()->legend()->range().hi, 0.2);
+    const QImage inspectShot = w.grab().toImage();
+    QVERIFY(distinctColours(inspectShot) > 100);
+
+    // Compare: the reconstruction under the photograph's light has a ΔE00 summary; another light
+    // is computed in the background and cached.
+    QVERIFY(w.showWorkspace("compare"));
+    QVERIFY(w.jobs().waitForIdle(120000));
+    QVERIFY(w.compare()->hasReconstruction("d65-metamer"));
+    QVERIFY2(w.compare()->summary().contains("median"), qPrintable(w.compare()->summary()));
+    QVERIFY(w.compare()->setIlluminant("W27") > 0);
+    QVERIFY(w.jobs().waitForIdle(120000));
+    QVERIFY(w.compare()->hasReconstruction("W27"));
+    QCOMPARE(w.compare()->setIlluminant("d65-metamer"), 0);  // cached: no new job
+    // The two views keep the same zoom and pan.
+    w.compare()->photoView()->zoomBy(2.0);
+    QCOMPARE(w.compare()->reconstructionView()->scale(), w.compare()->photoView()->scale());
+    QCOMPARE(w.compare()->reconstructionView()->center(), w.compare()->photoView()->center());
+    for (auto layout : {CompareWorkspace::Layout::Flip, CompareWorkspace::Layout::Wipe,
+                        CompareWorkspace::Layout::DeltaE}) {
+      w.compare()->setLayout(layout);
+      QVERIFY(distinctColours(w.compare()->reconstructionView()->grab().toImage()) > 20);
+    }
+    QVERIFY(distinctColours(w.grab().toImage()) > 100);
+  }
+
+  void cancellingAFitLeavesNoOutput() {
+    MainWindow w;
+    w.show();
+    w.openDemo();
+    QVERIFY(w.jobs().waitForIdle(120000));
+    const QString folder = w.session().folder();
+    // The Best preset's LUT is not cached here: building it takes long enough to cancel.
+    w.fit()->setPreset("Best");
+    const int id = w.fit()->startFit();
+    QVERIFY(id > 0);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        w.jobs().info(id).state == JobQueue::State::Running && w.jobs().info(id).fraction > 0,
+        60000);
+    w.jobs().cancel(id);
+    QVERIFY(w.jobs().waitForIdle(60000));
+    QCOMPARE(w.jobs().info(id).state, JobQueue::State::Cancelled);
+    QVERIFY2(mapFiles(folder).isEmpty(), qPrintable(mapFiles(folder).join(", ")));
+    QVERIFY(!w.session().maps());
+    // No LUT half-written in the cache either.
+    const QDir cache(qEnvironmentVariable("XDG_CACHE_HOME") + "/skinstudio/lut");
+    for (const QString& f : cache.entryList(QDir::Files))
+      QVERIFY2(!f.contains("256x20x256x8") && !f.contains(".tmp"), qPrintable(f));
+  }
+
+  void openingBadFilesSaysWhy() {
+    MainWindow w;
+    QVERIFY(w.openPath("/nonexistent/shot.exr").contains("/nonexistent/shot.exr"));
+    QTemporaryDir dir;
+    QFile junk(dir.filePath("junk.png"));
+    QVERIFY(junk.open(QIODevice::WriteOnly));
+    junk.write("not a png");
+    junk.close();
+    QVERIFY(w.openPath(junk.fileName()).contains("junk.png"));
+    QVERIFY(!w.session().maps());
+  }
+};
+
+QTEST_MAIN(TestGui)
+#include "test_gui.moc"

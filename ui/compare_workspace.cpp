@@ -1,0 +1,253 @@
+#include "ui/compare_workspace.h"
+
+#include <QButtonGroup>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFileDialog>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QPushButton>
+#include <QShortcut>
+#include <QVBoxLayout>
+
+#include "core/fit/maps_ops.h"
+#include "core/fit/pixels.h"
+#include "ui/image_view.h"
+
+namespace skin::ui {
+
+namespace {
+
+// Only the broadband condition has a photograph to compare with.
+const QString kPhotoLight = "d65-metamer";
+
+}  // namespace
+
+CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
+    : QWidget(parent), session_(session), jobs_(jobs) {
+  photo_ = new ImageView(this);
+  recon_view_ = new ImageView(this);
+  legend_ = new ColorLegend(this);
+  light_ = new QComboBox(this);
+  for (const char* l : {"d65-metamer", "D65", "W57", "W40", "W27", "Red", "Green", "Blue"})
+    light_->addItem(QString(l), QString(l));
+  light_->addItem(tr("Spectrum file…"), QString());
+  light_->setToolTip(
+      tr("the light the reconstruction is rendered under (the six LEDs, the rig's "
+         "D65 metamer, CIE D65, or a spectrum file)"));
+  exposure_ = new QDoubleSpinBox(this);
+  exposure_->setRange(-8, 8);
+  exposure_->setSingleStep(0.25);
+  exposure_->setSuffix(tr(" EV"));
+  layout_ = new QButtonGroup(this);
+  auto* bar = new QHBoxLayout;
+  bar->addWidget(new QLabel(tr("Light"), this));
+  bar->addWidget(light_);
+  bar->addWidget(new QLabel(tr("Exposure"), this));
+  bar->addWidget(exposure_);
+  bar->addStretch();
+  const std::pair<const char*, Layout> modes[] = {{"Side by side", Layout::SideBySide},
+                                                  {"Flip (Space)", Layout::Flip},
+                                                  {"Wipe", Layout::Wipe},
+                                                  {"ΔE00 map", Layout::DeltaE}};
+  for (const auto& [name, m] : modes) {
+    auto* b = new QPushButton(tr(name), this);
+    b->setCheckable(true);
+    b->setChecked(m == Layout::SideBySide);
+    layout_->addButton(b, static_cast<int>(m));
+    bar->addWidget(b);
+  }
+  photoTitle_ = new QLabel(this);
+  reconTitle_ = new QLabel(this);
+  summary_ = new QLabel(this);
+  summary_->setWordWrap(true);
+  auto* left = new QVBoxLayout;
+  left->addWidget(photoTitle_);
+  left->addWidget(photo_, 1);
+  auto* right = new QVBoxLayout;
+  right->addWidget(reconTitle_);
+  auto* rightRow = new QHBoxLayout;
+  rightRow->addWidget(recon_view_, 1);
+  rightRow->addWidget(legend_);
+  right->addLayout(rightRow, 1);
+  auto* views = new QHBoxLayout;
+  views->addLayout(left, 1);
+  views->addLayout(right, 1);
+  auto* v = new QVBoxLayout(this);
+  v->addLayout(bar);
+  v->addLayout(views, 1);
+  v->addWidget(summary_);
+
+  // Zoom and pan stay in step.
+  connect(photo_, &ImageView::viewChanged, recon_view_, &ImageView::setView);
+  connect(recon_view_, &ImageView::viewChanged, photo_, &ImageView::setView);
+  connect(layout_, &QButtonGroup::idClicked, this, [this](int id) { setLayout(Layout(id)); });
+  connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(light_, &QComboBox::activated, this, [this](int index) {
+    QString l = light_->itemData(index).toString();
+    if (l.isEmpty()) {
+      l = QFileDialog::getOpenFileName(this, tr("Illuminant spectrum"), session_.folder(),
+                                       tr("Spectra (*.csv *.json *.txt);;All files (*)"));
+      if (l.isEmpty()) return;
+      light_->insertItem(light_->count() - 1, QFileInfo(l).fileName(), l);
+      light_->setCurrentIndex(light_->count() - 2);
+    }
+    setIlluminant(l);
+  });
+  auto* flip = new QShortcut(QKeySequence(Qt::Key_Space), this);
+  connect(flip, &QShortcut::activated, this, [this] {
+    if (mode_ != Layout::Flip) return setLayout(Layout::Flip);
+    recon_view_->setMode(recon_view_->mode() == ImageView::Mode::A ? ImageView::Mode::B
+                                                                   : ImageView::Mode::A);
+  });
+  connect(&session_, &Session::mapsChanged, this, [this] { mapsChanged(); });
+  connect(&session_, &Session::photographsChanged, this, [this] { mapsChanged(); });
+  connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
+    for (auto it = pending_.begin(); it != pending_.end(); ++it)
+      if (it->second == id) {
+        if (!ok) summary_->setText(error.isEmpty() ? tr("Reconstruction cancelled.") : error);
+        pending_.erase(it);
+        break;
+      }
+  });
+  mapsChanged();
+}
+
+QString CompareWorkspace::illuminant() const {
+  return light_->currentData().toString();
+}
+
+void CompareWorkspace::loadPhotograph() {
+  photoLinear_.reset();
+  photoError_.clear();
+  const Photographs& p = session_.photographs();
+  if (p.broadband.isEmpty()) return;
+  try {
+    PixelOptions o;
+    o.encoding = p.encoding;
+    o.whiteLevel = p.whiteLevel;
+    photoLinear_ = std::make_shared<const Image>(photographToLinearSrgb(
+        readImage(p.broadband.toStdString()), o, *session_.rig(), session_.model().grid()));
+  } catch (const std::exception& e) {
+    photoError_ = QString::fromUtf8(e.what());
+  }
+}
+
+void CompareWorkspace::mapsChanged() {
+  for (auto& [light, id] : pending_) jobs_.cancel(id);
+  pending_.clear();
+  recon_.clear();
+  loadPhotograph();
+  if (session_.maps()) setIlluminant(illuminant());
+  show();
+}
+
+int CompareWorkspace::setIlluminant(const QString& light) {
+  const int index = light_->findData(light);
+  if (index >= 0) light_->setCurrentIndex(index);
+  auto maps = session_.maps();
+  if (!maps || recon_.count(light) || pending_.count(light)) {
+    show();
+    return 0;
+  }
+  const auto rig = session_.rig();
+  const SkinModel* model = &session_.model();
+  const auto photo = light == kPhotoLight ? photoLinear_ : nullptr;
+  const int id = jobs_.submit(
+      tr("Reconstruct under %1").arg(QFileInfo(light).fileName()),
+      [=, this](const JobContext& ctx) -> std::function<void()> {
+        auto r = std::make_shared<Reconstruction>();
+        const Spectrum spectrum = resolveLight(light.toStdString(), *rig, model->grid());
+        JobContext c = ctx;
+        c.stage = "reconstructing";
+        r->linear = reconstructAlbedo(*model, *maps, spectrum, rig->cat, c);
+        if (photo && photo->width == maps->width && photo->height == maps->height) {
+          Image mask;
+          mask.width = maps->width;
+          mask.height = maps->height;
+          mask.channels = 1;
+          mask.channelNames = {"Y"};
+          mask.pixels = maps->channel("mask");
+          r->stats = compareImages(*photo, InputEncoding::Linear, r->linear, InputEncoding::Linear,
+                                   &mask, &r->deltaE);
+        }
+        return [this, r, light, maps] {
+          if (maps != session_.maps()) return;  // the maps changed meanwhile
+          recon_[light] = r;
+          show();
+        };
+      });
+  pending_[light] = id;
+  show();
+  return id;
+}
+
+void CompareWorkspace::setLayout(Layout l) {
+  mode_ = l;
+  if (auto* b = layout_->button(static_cast<int>(l))) b->setChecked(true);
+  show();
+}
+
+QString CompareWorkspace::summary() const {
+  return summary_->text();
+}
+
+void CompareWorkspace::show() {
+  const QString light = illuminant();
+  const auto it = recon_.find(light);
+  const Reconstruction* r = it == recon_.end() ? nullptr : it->second.get();
+  const double ev = exposure_->value();
+  const QImage photo = photoLinear_ ? renderLinearSrgb(*photoLinear_, ev) : QImage();
+  const QImage recon = r ? renderLinearSrgb(r->linear, ev) : QImage();
+  const bool delta = mode_ == Layout::DeltaE && r && !r->deltaE.empty();
+  photoTitle_->setText(
+      photoLinear_ ? tr("<b>Photograph</b> (broadband shot, white-balanced to D65)")
+                   : tr("<b>Photograph</b>: %1")
+                         .arg(photoError_.isEmpty() ? tr("none (fit a capture in this session)")
+                                                    : photoError_));
+  reconTitle_->setText(r ? tr("<b>Reconstruction</b> under %1").arg(QFileInfo(light).fileName())
+                         : tr("<b>Reconstruction</b>: computing…"));
+  photo_->setImage(photo);
+  legend_->setVisible(delta);
+  photo_->setVisible(mode_ == Layout::SideBySide || mode_ == Layout::DeltaE);
+  photoTitle_->setVisible(photo_->isVisible());
+  if (delta) {
+    const auto maps = session_.maps();
+    const ValueRange range{0, std::max(1.0, r->stats.p95 * 1.5)};
+    const Colormap& map = findColormap("ember");
+    recon_view_->setImage(
+        renderScalar(r->deltaE, &maps->channel("mask"), maps->width, maps->height, range, map));
+    recon_view_->setMode(ImageView::Mode::A);
+    legend_->set(map, range, tr("ΔE00"), tr("photo vs reconstruction"));
+    reconTitle_->setText(tr("<b>ΔE00</b>, photograph against the reconstruction"));
+  } else if (mode_ == Layout::Flip || mode_ == Layout::Wipe) {
+    recon_view_->setImage(photo.isNull() ? recon : photo);
+    recon_view_->setImageB(recon);
+    if (mode_ == Layout::Wipe) recon_view_->setMode(ImageView::Mode::Wipe);
+    if (mode_ == Layout::Flip && recon_view_->mode() == ImageView::Mode::Wipe)
+      recon_view_->setMode(ImageView::Mode::B);
+    reconTitle_->setText(
+        mode_ == Layout::Wipe
+            ? tr("<b>Wipe</b>: photograph left, reconstruction right (drag the line)")
+            : tr("<b>Flip</b> (Space): %1")
+                  .arg(recon_view_->mode() == ImageView::Mode::A ? tr("photograph")
+                                                                 : tr("reconstruction")));
+  } else {
+    recon_view_->setImage(recon);
+    recon_view_->setMode(ImageView::Mode::A);
+  }
+  if (r && !r->deltaE.empty())
+    summary_->setText(tr("ΔE00 photograph vs reconstruction over %1 fitted pixels: median %2, "
+                         "p95 %3, max %4.")
+                          .arg(r->stats.pixels)
+                          .arg(r->stats.median, 0, 'f', 2)
+                          .arg(r->stats.p95, 0, 'f', 2)
+                          .arg(r->stats.max, 0, 'f', 2));
+  else if (r)
+    summary_->setText(light == kPhotoLight
+                          ? tr("No photograph of this size to compare with.")
+                          : tr("The photograph was taken under the rig's D65 metamer: ΔE00 is "
+                               "shown for the d65-metamer reconstruction."));
+}
+
+}  // namespace skin::ui

@@ -1,0 +1,316 @@
+#include "ui/fit_workspace.h"
+
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QFormLayout>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QLineEdit>
+#include <QPushButton>
+#include <QSettings>
+#include <QVBoxLayout>
+
+#include "core/bench/fit_support.h"
+#include "core/fit/fit.h"
+#include "core/sim/capture.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+
+namespace skin::ui {
+
+const std::vector<FitPreset>& fitPresets() {
+  static const std::vector<FitPreset> presets = {
+      {"Draft", {64, 10, 64, 4}}, {"Standard", kDefaultLutBins}, {"Best", {256, 20, 256, 8}}};
+  return presets;
+}
+
+namespace {
+
+const FitPreset& presetNamed(const QString& name) {
+  for (const FitPreset& p : fitPresets())
+    if (p.name == name) return p;
+  return fitPresets()[1];
+}
+
+// Where a preset's measured figures are kept: per model configuration and rig, since both
+// change the LUT.
+QString settingsKey(const QString& preset, const Session& s) {
+  return QString("fit-presets/%1/%2-%3")
+      .arg(preset, QString::fromStdString(s.model().config().hash().substr(0, 12)),
+           QString::fromStdString(s.rig()->hash().substr(0, 12)));
+}
+
+QWidget* fileRow(QLineEdit* edit, QWidget* parent, const QString& filter) {
+  auto* row = new QWidget(parent);
+  auto* h = new QHBoxLayout(row);
+  h->setContentsMargins(0, 0, 0, 0);
+  auto* browse = new QPushButton(QObject::tr("Browse…"), row);
+  h->addWidget(edit, 1);
+  h->addWidget(browse);
+  QObject::connect(browse, &QPushButton::clicked, edit, [edit, filter] {
+    const QString f = QFileDialog::getOpenFileName(edit, QObject::tr("Choose a file"),
+                                                   QFileInfo(edit->text()).path(), filter);
+    if (!f.isEmpty()) edit->setText(f);
+  });
+  return row;
+}
+
+}  // namespace
+
+FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
+    : QWidget(parent), session_(session), jobs_(jobs) {
+  const QString images = tr("Images (*.exr *.tif *.tiff *.png *.jpg *.jpeg *.cr2);;All files (*)");
+  broadband_ = new QLineEdit(this);
+  blueMix_ = new QLineEdit(this);
+  mask_ = new QLineEdit(this);
+  rig_ = new QLineEdit(this);
+  mask_->setPlaceholderText(tr("optional: an image whose dark pixels (< 0.5) are not fitted"));
+  broadband_->setPlaceholderText(tr("the shot under the broadband light (D65 metamer)"));
+  blueMix_->setPlaceholderText(tr("the shot under broadband + blue (joint mode)"));
+  rig_->setPlaceholderText(tr("shipped default profile"));
+  encoding_ = new QComboBox(this);
+  encoding_->addItem(tr("linear camera RGB"), "linear");
+  encoding_->addItem(tr("sRGB-encoded"), "srgb");
+  encoding_->addItem(tr("camera RGB with the rig's γ"), "camera");
+  whiteLevel_ = new QDoubleSpinBox(this);
+  whiteLevel_->setRange(0.01, 100);
+  whiteLevel_->setDecimals(3);
+  whiteLevel_->setValue(1.0);
+  whiteLevel_->setToolTip(tr("the value a perfect white reflector has in the shot"));
+  mode_ = new QComboBox(this);
+  mode_->addItem(tr("joint (broadband + isolated blue, paper §4.3)"), "joint");
+  mode_->addItem(tr("broadband only"), "broadband");
+  method_ = new QComboBox(this);
+  method_->addItem(tr("LUT search (exact nearest entry)"), "lut");
+  method_->addItem(tr("LUT + refinement (slow; removes LUT quantisation)"), "lut-refine");
+  preset_ = new QComboBox(this);
+  for (const FitPreset& p : fitPresets())
+    preset_->addItem(QString("%1 (%2×%3×%4×%5)")
+                         .arg(p.name)
+                         .arg(p.bins[0])
+                         .arg(p.bins[1])
+                         .arg(p.bins[2])
+                         .arg(p.bins[3]),
+                     p.name);
+  preset_->setCurrentIndex(1);
+  presetInfo_ = new QLabel(this);
+  presetInfo_->setWordWrap(true);
+  measure_ = new QPushButton(tr("Measure presets"), this);
+  measure_->setToolTip(tr("fit a small synthetic capture with every preset on this machine"));
+  run_ = new QPushButton(tr("Fit"), this);
+  run_->setShortcut(QKeySequence("Ctrl+R"));
+  run_->setToolTip(tr("Queue the fit (Ctrl+R)"));
+  demo_ = new QPushButton(tr("Open demo"), this);
+  demo_->setToolTip(tr("simulate a face captured in the sphere, ready to fit (Ctrl+D)"));
+  status_ = new QLabel(this);
+  status_->setWordWrap(true);
+  status_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+
+  auto* form = new QFormLayout;
+  form->addRow(tr("Broadband shot"), fileRow(broadband_, this, images));
+  form->addRow(tr("Broadband + blue shot"), fileRow(blueMix_, this, images));
+  form->addRow(tr("Mask"), fileRow(mask_, this, images));
+  form->addRow(tr("Encoding"), encoding_);
+  form->addRow(tr("White level"), whiteLevel_);
+  form->addRow(tr("Rig profile"), fileRow(rig_, this, tr("Rig profiles (*.json)")));
+  form->addRow(tr("Mode"), mode_);
+  form->addRow(tr("Method"), method_);
+  form->addRow(tr("Quality"), preset_);
+  form->addRow(QString(), presetInfo_);
+  auto* buttons = new QHBoxLayout;
+  buttons->addWidget(measure_);
+  buttons->addStretch();
+  buttons->addWidget(run_);
+  auto* v = new QVBoxLayout(this);
+  auto* title = new QLabel(tr("<h2>Fit</h2>Estimate the four parameter maps from the rig's two "
+                              "shots (or one photograph in broadband mode)."),
+                           this);
+  title->setWordWrap(true);
+  v->addWidget(title);
+  auto* welcome = new QHBoxLayout;
+  welcome->addWidget(new QLabel(tr("New here? The demo simulates a capture pair of a face; then "
+                                   "press Fit."),
+                                this));
+  welcome->addWidget(demo_);
+  welcome->addStretch();
+  v->addLayout(welcome);
+  v->addLayout(form);
+  v->addLayout(buttons);
+  v->addWidget(status_);
+  v->addStretch();
+
+  connect(preset_, &QComboBox::currentIndexChanged, this, [this] { refreshPresetLabel(); });
+  connect(run_, &QPushButton::clicked, this, [this] { startFit(); });
+  connect(measure_, &QPushButton::clicked, this, [this] { measurePresets(); });
+  connect(demo_, &QPushButton::clicked, this, &FitWorkspace::demoRequested);
+  connect(&session_, &Session::photographsChanged, this, [this] { syncFromSession(); });
+  connect(&session_, &Session::rigChanged, this, [this] { refreshPresetLabel(); });
+  connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
+    refreshPresetLabel();
+    if (id == lastFit_ && !ok)
+      status_->setText(error.isEmpty() ? tr("The fit was cancelled; nothing was written.")
+                                       : tr("The fit failed: %1").arg(error));
+  });
+  refreshPresetLabel();
+}
+
+void FitWorkspace::syncFromSession() {
+  const Photographs& p = session_.photographs();
+  broadband_->setText(p.broadband);
+  blueMix_->setText(p.blueMix);
+  mask_->setText(p.mask);
+  encoding_->setCurrentIndex(
+      encoding_->findData(QString::fromUtf8(inputEncodingName(p.encoding).data())));
+  whiteLevel_->setValue(p.whiteLevel);
+  mode_->setCurrentIndex(p.blueMix.isEmpty() ? 1 : 0);
+}
+
+void FitWorkspace::setBroadband(const QString& path) {
+  broadband_->setText(path);
+}
+void FitWorkspace::setBlueMix(const QString& path) {
+  blueMix_->setText(path);
+}
+void FitWorkspace::setPreset(const QString& name) {
+  preset_->setCurrentIndex(std::max(0, preset_->findData(name)));
+}
+void FitWorkspace::setMethod(const QString& name) {
+  method_->setCurrentIndex(std::max(0, method_->findData(name)));
+}
+
+QString FitWorkspace::presetSummary(const QString& name) const {
+  const QSettings settings;
+  const QString key = settingsKey(name, session_);
+  if (!settings.contains(key + "/cm_mae"))
+    return tr("%1: not measured on this machine yet (Measure presets).").arg(name);
+  return tr("%1, measured here: Cm error %2, βm %3, Ch %4; reconstruction ΔE00 median %5; "
+            "%6 s per megapixel%7.")
+      .arg(name)
+      .arg(settings.value(key + "/cm_mae").toDouble(), 0, 'g', 2)
+      .arg(settings.value(key + "/betam_mae").toDouble(), 0, 'g', 2)
+      .arg(settings.value(key + "/ch_mae").toDouble(), 0, 'g', 2)
+      .arg(settings.value(key + "/delta_e_median").toDouble(), 0, 'g', 2)
+      .arg(settings.value(key + "/seconds_per_megapixel").toDouble(), 0, 'g', 2)
+      .arg(settings.value(key + "/lut_seconds").toDouble() > 1
+               ? tr(" (+ %1 to build the LUT the first time)")
+                     .arg(formatSeconds(settings.value(key + "/lut_seconds").toDouble()))
+               : QString());
+}
+
+void FitWorkspace::refreshPresetLabel() {
+  presetInfo_->setText(presetSummary(preset_->currentData().toString()));
+}
+
+int FitWorkspace::measurePresets() {
+  const std::shared_ptr<const RigProfile> rig = session_.rig();
+  std::vector<int> ids;
+  for (const FitPreset& preset : fitPresets()) {
+    const QString key = settingsKey(preset.name, session_);
+    Session* session = &session_;
+    ids.push_back(jobs_.submit(
+        tr("Measure the %1 preset").arg(preset.name),
+        [session, rig, preset, key](const JobContext& ctx) -> std::function<void()> {
+          const auto t0 = std::chrono::steady_clock::now();
+          const auto lut = session->lut("led-sphere", preset.bins, ctx);
+          const double lutSeconds =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          // A small synthetic capture over the whole parameter box (the bench's subject).
+          const int w = 128;
+          const MapBundle truth = bench::subject(w);
+          const CapturePair pair = renderCapturePair(session->model(), *rig, truth, 0.7);
+          FitOptions o;
+          o.pixels.whiteLevel = 0.7;
+          const FitResult r = fitImages(session->model(), *rig, *lut, pair.broadband, &pair.blueMix,
+                                        nullptr, o, ctx);
+          const nlohmann::json err = bench::parameterErrors(r.maps, truth);
+          const nlohmann::json de = bench::reconstructionError(
+              session->model(), r.maps, truth, rig->ledSpectrum("W27", session->model().grid()));
+          const double perMp = r.stats.seconds / (w * w / 1e6);
+          return [=] {
+            QSettings s;
+            s.setValue(key + "/cm_mae", err["Cm_mae"].get<double>());
+            s.setValue(key + "/betam_mae", err["betam_mae"].get<double>());
+            s.setValue(key + "/ch_mae", err["Ch_mae"].get<double>());
+            s.setValue(key + "/delta_e_median", de["median"].get<double>());
+            s.setValue(key + "/seconds_per_megapixel", perMp);
+            s.setValue(key + "/lut_seconds", lutSeconds);
+          };
+        }));
+  }
+  return ids.back();
+}
+
+int FitWorkspace::startFit() {
+  const QString bb = broadband_->text().trimmed(), mix = blueMix_->text().trimmed(),
+                maskFile = mask_->text().trimmed();
+  const QString mode = mode_->currentData().toString();
+  if (bb.isEmpty()) {
+    status_->setText(tr("Choose the broadband shot first."));
+    return 0;
+  }
+  if (mode == "joint" && mix.isEmpty()) {
+    status_->setText(tr("Joint mode needs the broadband + blue shot (or choose broadband only)."));
+    return 0;
+  }
+  try {
+    if (rig_->text().trimmed() != session_.rigFile()) session_.setRigFile(rig_->text().trimmed());
+  } catch (const std::exception& e) {
+    status_->setText(QString::fromUtf8(e.what()));
+    return 0;
+  }
+  if (session_.folder().isEmpty()) session_.setFolder(QFileInfo(bb).absolutePath());
+  FitOptions o;
+  o.mode = parseFitMode(mode.toStdString());
+  o.method = parseFitMethod(method_->currentData().toString().toStdString());
+  o.pixels.encoding = parseInputEncoding(encoding_->currentData().toString().toStdString());
+  o.pixels.whiteLevel = whiteLevel_->value();
+  const FitPreset preset = presetNamed(preset_->currentData().toString());
+  const QString out = session_.newFileName("maps", "exr");
+  Photographs photos{bb, o.mode == FitMode::Joint ? mix : QString(), maskFile, o.pixels.encoding,
+                     o.pixels.whiteLevel};
+  Session* session = &session_;
+  const std::shared_ptr<const RigProfile> rig = session_.rig();
+  status_->setText(tr("Queued: %1").arg(out));
+  return lastFit_ = jobs_.submit(
+             tr("Fit %1 (%2, %3)").arg(QFileInfo(bb).fileName(), preset.name, mode),
+             [=, this](const JobContext& ctx) -> std::function<void()> {
+               const Image broadband = readImage(bb.toStdString());
+               std::unique_ptr<Image> blue;
+               if (o.mode == FitMode::Joint)
+                 blue = std::make_unique<Image>(readImage(mix.toStdString()));
+               std::unique_ptr<Image> mask;
+               if (!maskFile.isEmpty())
+                 mask = std::make_unique<Image>(readImage(maskFile.toStdString()));
+               const auto lut = session->lut(requiredLutCondition(o), preset.bins, ctx);
+               JobContext fitCtx = ctx;
+               fitCtx.stage = "fitting";
+               FitResult r = fitImages(session->model(), *rig, *lut, broadband, blue.get(),
+                                       mask.get(), o, fitCtx);
+               nlohmann::json inputs = {{bb.toStdString(), sha256File(bb.toStdString())}};
+               if (blue) inputs[mix.toStdString()] = sha256File(mix.toStdString());
+               if (mask) inputs[maskFile.toStdString()] = sha256File(maskFile.toStdString());
+               r.maps.metadata["inputs_sha256"] = inputs;
+               r.maps.metadata["preset"] = preset.name.toStdString();
+               writeMapBundle(out.toStdString(), r.maps);  // a new name: never replaces a file
+               auto maps = std::make_shared<const MapBundle>(std::move(r.maps));
+               const FitStats stats = r.stats;
+               return [=, this] {
+                 session->setPhotographs(photos);
+                 session->setMaps(maps, out);
+                 status_->setText(
+                     tr("Fitted %1 of %2 pixels in %3; residual ΔE00 median %4, p95 %5. "
+                        "Saved %6.")
+                         .arg(stats.counts.fitted)
+                         .arg(maps->pixelCount())
+                         .arg(formatSeconds(stats.seconds))
+                         .arg(stats.residualMedian, 0, 'f', 2)
+                         .arg(stats.residualP95, 0, 'f', 2)
+                         .arg(out));
+                 emit mapsReady(out);
+               };
+             });
+}
+
+}  // namespace skin::ui

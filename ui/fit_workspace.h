@@ -1,0 +1,59 @@
+#pragma once
+// Fit: the two shots (or one), the rig profile, the method and a quality preset whose expected
+// accuracy and time were measured on this machine; the fit runs as a job and its maps open in
+// Inspect.
+#include <QWidget>
+#include <array>
+
+#include "ui/job_queue.h"
+#include "ui/session.h"
+
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QLineEdit;
+class QPushButton;
+
+namespace skin::ui {
+
+struct FitPreset {
+  QString name;
+  std::array<int, 4> bins;
+};
+const std::vector<FitPreset>& fitPresets();  // Draft, Standard, Best
+
+class FitWorkspace : public QWidget {
+  Q_OBJECT
+ public:
+  FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent = nullptr);
+
+  void setBroadband(const QString& path);
+  void setBlueMix(const QString& path);
+  void setPreset(const QString& name);
+  void setMethod(const QString& name);  // "lut" | "lut-refine"
+  // Queues the fit; returns the job id (0 when the form is incomplete: the reason is shown).
+  int startFit();
+  // Queues the measurement of every preset on a small synthetic capture (cached per machine,
+  // model and rig).
+  int measurePresets();
+  QString presetSummary(const QString& name) const;  // what the preset label shows
+
+ signals:
+  void mapsReady(const QString& path);
+  void demoRequested();
+
+ private:
+  void refreshPresetLabel();
+  void syncFromSession();
+
+  Session& session_;
+  JobQueue& jobs_;
+  QLineEdit *broadband_, *blueMix_, *mask_, *rig_;
+  QComboBox *encoding_, *mode_, *method_, *preset_;
+  QDoubleSpinBox* whiteLevel_;
+  QLabel *presetInfo_, *status_;
+  QPushButton *run_, *measure_, *demo_;
+  int lastFit_ = 0;
+};
+
+}  // namespace skin::ui
