@@ -8,6 +8,7 @@
 #include <QTemporaryDir>
 #include <QThread>
 #include <QTimer>
+#include <QUndoStack>
 #include <QtTest>
 #include <cmath>
 
@@ -212,6 +213,40 @@ class TestGui : public QObject {
       QVERIFY(distinctColours(w.compare()->reconstructionView()->grab().toImage()) > 20);
     }
     QVERIFY(distinctColours(w.grab().toImage()) > 100);
+
+    // Edits: a live preview, applied, undone, redone, saved as a new bundle.
+    CompareWorkspace& cmp = *w.compare();
+    const auto original = w.session().maps();
+    const QByteArray originalBytes = [&] {
+      QFile f(mapsPath);
+      return f.open(QIODevice::ReadOnly) ? f.readAll() : QByteArray();
+    }();
+    QVERIFY(!cmp.applyEdits());  // nothing previewed yet
+    cmp.setEditStrengths({1.0, 0, 0});
+    QTRY_VERIFY_WITH_TIMEOUT(cmp.previewReady(), 60000);
+    QVERIFY(cmp.applyEdits());
+    const auto edited = w.session().maps();
+    QVERIFY(edited != original);
+    const float cmBefore = original->channel("Cm")[i], cmAfter = edited->channel("Cm")[i];
+    const double expected = std::pow(1.1 * std::cbrt(double(cmBefore)) + 0.08, 3.0);
+    QVERIFY2(std::abs(cmAfter - expected) < 1e-5, qPrintable(QString::number(cmAfter)));
+    QCOMPARE(cmp.editStrengths().tan, 0.0);  // the sliders start again from no edit
+    cmp.undoStack()->undo();
+    QCOMPARE(w.session().maps(), original);
+    QCOMPARE(w.session().mapsPath(), mapsPath);
+    cmp.undoStack()->redo();
+    QCOMPARE(w.session().maps(), edited);
+    QVERIFY(cmp.saveEditedMaps() > 0);
+    QVERIFY(w.jobs().waitForIdle(60000));
+    const QString saved = w.session().mapsPath();
+    QVERIFY2(saved != mapsPath && QFileInfo(saved).fileName().startsWith("maps-edited-"),
+             qPrintable(saved));
+    const MapBundle back = readMapBundle(saved.toStdString());
+    QCOMPARE(back.channel("Cm")[i], cmAfter);
+    QVERIFY(back.metadata.dump().find("tan") != std::string::npos);
+    QFile again(mapsPath);  // the fitted bundle is untouched
+    QVERIFY(again.open(QIODevice::ReadOnly));
+    QVERIFY(again.readAll() == originalBytes);
   }
 
   void cancellingAFitLeavesNoOutput() {

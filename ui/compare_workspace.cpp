@@ -4,11 +4,18 @@
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
+#include <QGroupBox>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QPushButton>
 #include <QShortcut>
+#include <QSignalBlocker>
+#include <QSlider>
+#include <QTimer>
+#include <QUndoStack>
 #include <QVBoxLayout>
+
+#include <utility>
 
 #include "core/fit/maps_ops.h"
 #include "core/fit/pixels.h"
@@ -20,6 +27,44 @@ namespace {
 
 // Only the broadband condition has a photograph to compare with.
 const QString kPhotoLight = "d65-metamer";
+
+bool sameStrengths(const EditStrengths& a, const EditStrengths& b) {
+  return a.tan == b.tan && a.drain == b.drain && a.flush == b.flush;
+}
+
+QString describe(const EditStrengths& s) {
+  QStringList parts;
+  if (s.tan != 0) parts << QObject::tr("tan %1").arg(s.tan, 0, 'f', 2);
+  if (s.drain != 0) parts << QObject::tr("drain %1").arg(s.drain, 0, 'f', 2);
+  if (s.flush != 0) parts << QObject::tr("flush %1").arg(s.flush, 0, 'f', 2);
+  return parts.isEmpty() ? QObject::tr("no edit") : parts.join(", ");
+}
+
+// One applied edit: the maps before and after, swapped in the session by undo and redo.
+class EditCommand : public QUndoCommand {
+ public:
+  EditCommand(Session& session, std::shared_ptr<const MapBundle> before, QString beforePath,
+              std::shared_ptr<const MapBundle> after, const QString& text, bool& ownChange)
+      : QUndoCommand(text),
+        session_(session),
+        before_(std::move(before)),
+        after_(std::move(after)),
+        beforePath_(std::move(beforePath)),
+        ownChange_(ownChange) {}
+  void redo() override { set(after_, beforePath_ + QObject::tr(" (edited, unsaved)")); }
+  void undo() override { set(before_, beforePath_); }
+
+ private:
+  void set(const std::shared_ptr<const MapBundle>& maps, const QString& path) {
+    ownChange_ = true;
+    session_.setMaps(maps, path);
+    ownChange_ = false;
+  }
+  Session& session_;
+  std::shared_ptr<const MapBundle> before_, after_;
+  QString beforePath_;
+  bool& ownChange_;
+};
 
 }  // namespace
 
@@ -73,10 +118,58 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   auto* views = new QHBoxLayout;
   views->addLayout(left, 1);
   views->addLayout(right, 1);
+  // Edits (paper §7): strength 0 = none, 1 = the paper's edit, up to 2.
+  auto* edits = new QGroupBox(tr("Edits (paper §7): 0 none, 1 the paper's edit"), this);
+  auto* editRow = new QHBoxLayout(edits);
+  auto slider = [&](const QString& name, const QString& tip) {
+    auto* sl = new QSlider(Qt::Horizontal, edits);
+    sl->setRange(0, 200);
+    sl->setToolTip(tip);
+    editRow->addWidget(new QLabel(name, edits));
+    editRow->addWidget(sl, 1);
+    return sl;
+  };
+  tan_ = slider(tr("Tan"), tr("melanin: ∛Cm × 1.1 + 0.08 at strength 1"));
+  drain_ = slider(tr("Drain"), tr("blood: ∛Ch ÷ 1.5 at strength 1"));
+  flush_ = slider(tr("Flush"), tr("blood: Ch × 1.1 at strength 1"));
+  editInfo_ = new QLabel(tr("no edit"), edits);
+  editInfo_->setMinimumWidth(150);
+  applyEdit_ = new QPushButton(tr("Apply"), edits);
+  saveEdit_ = new QPushButton(tr("Save as new bundle"), edits);
+  undo_ = new QUndoStack(this);
+  auto* undoButton = new QPushButton(tr("Undo"), edits);
+  auto* redoButton = new QPushButton(tr("Redo"), edits);
+  undoButton->setShortcut(QKeySequence::Undo);
+  redoButton->setShortcut(QKeySequence::Redo);
+  editRow->addWidget(editInfo_);
+  editRow->addWidget(applyEdit_);
+  editRow->addWidget(undoButton);
+  editRow->addWidget(redoButton);
+  editRow->addWidget(saveEdit_);
+  connect(undoButton, &QPushButton::clicked, undo_, &QUndoStack::undo);
+  connect(redoButton, &QPushButton::clicked, undo_, &QUndoStack::redo);
+  connect(undo_, &QUndoStack::canUndoChanged, undoButton, &QWidget::setEnabled);
+  connect(undo_, &QUndoStack::canRedoChanged, redoButton, &QWidget::setEnabled);
+  undoButton->setEnabled(false);
+  redoButton->setEnabled(false);
+  previewTimer_ = new QTimer(this);
+  previewTimer_->setSingleShot(true);
+  previewTimer_->setInterval(150);  // coalesce slider moves into one preview job
+  connect(previewTimer_, &QTimer::timeout, this, [this] { previewEdits(); });
+  for (QSlider* sl : {tan_, drain_, flush_})
+    connect(sl, &QSlider::valueChanged, this, [this] {
+      editInfo_->setText(describe(editStrengths()));
+      previewTimer_->start();
+      show();
+    });
+  connect(applyEdit_, &QPushButton::clicked, this, [this] { applyEdits(); });
+  connect(saveEdit_, &QPushButton::clicked, this, [this] { saveEditedMaps(); });
+
   auto* v = new QVBoxLayout(this);
   v->addLayout(bar);
   v->addLayout(views, 1);
   v->addWidget(summary_);
+  v->addWidget(edits);
 
   // Zoom and pan stay in step.
   connect(photo_, &ImageView::viewChanged, recon_view_, &ImageView::setView);
@@ -134,9 +227,12 @@ void CompareWorkspace::loadPhotograph() {
 }
 
 void CompareWorkspace::mapsChanged() {
-  for (auto& [light, id] : pending_) jobs_.cancel(id);
-  pending_.clear();
+  // Cancelling a queued job reports it at once, and that handler edits pending_: take it first.
+  const std::map<QString, int> pending = std::exchange(pending_, {});
+  for (const auto& [light, id] : pending) jobs_.cancel(id);
   recon_.clear();
+  preview_.reset();
+  if (!ownChange_) undo_->clear();  // other maps: the edits of the previous ones do not apply
   loadPhotograph();
   if (session_.maps()) setIlluminant(illuminant());
   show();
@@ -198,15 +294,24 @@ void CompareWorkspace::show() {
   const Reconstruction* r = it == recon_.end() ? nullptr : it->second.get();
   const double ev = exposure_->value();
   const QImage photo = photoLinear_ ? renderLinearSrgb(*photoLinear_, ev) : QImage();
-  const QImage recon = r ? renderLinearSrgb(r->linear, ev) : QImage();
+  const bool previewing = previewReady() && preview_->light == light;
+  const QImage recon = previewing ? renderLinearSrgb(preview_->linear, ev)
+                       : r        ? renderLinearSrgb(r->linear, ev)
+                                  : QImage();
+  const bool anyEdit = !sameStrengths(editStrengths(), {});
+  applyEdit_->setEnabled(previewing && anyEdit);
+  saveEdit_->setEnabled(session_.maps() && undo_->canUndo());
   const bool delta = mode_ == Layout::DeltaE && r && !r->deltaE.empty();
   photoTitle_->setText(
       photoLinear_ ? tr("<b>Photograph</b> (broadband shot, white-balanced to D65)")
                    : tr("<b>Photograph</b>: %1")
                          .arg(photoError_.isEmpty() ? tr("none (fit a capture in this session)")
                                                     : photoError_));
-  reconTitle_->setText(r ? tr("<b>Reconstruction</b> under %1").arg(QFileInfo(light).fileName())
-                         : tr("<b>Reconstruction</b>: computing…"));
+  reconTitle_->setText(previewing
+                           ? tr("<b>Reconstruction</b> under %1, previewing %2")
+                                 .arg(QFileInfo(light).fileName(), describe(preview_->strengths))
+                       : r ? tr("<b>Reconstruction</b> under %1").arg(QFileInfo(light).fileName())
+                           : tr("<b>Reconstruction</b>: computing…"));
   photo_->setImage(photo);
   legend_->setVisible(delta);
   photo_->setVisible(mode_ == Layout::SideBySide || mode_ == Layout::DeltaE);
@@ -248,6 +353,80 @@ void CompareWorkspace::show() {
                           ? tr("No photograph of this size to compare with.")
                           : tr("The photograph was taken under the rig's D65 metamer: ΔE00 is "
                                "shown for the d65-metamer reconstruction."));
+}
+
+EditStrengths CompareWorkspace::editStrengths() const {
+  return {tan_->value() / 100.0, drain_->value() / 100.0, flush_->value() / 100.0};
+}
+
+void CompareWorkspace::setEditStrengths(const EditStrengths& s) {
+  tan_->setValue(static_cast<int>(std::lround(s.tan * 100)));
+  drain_->setValue(static_cast<int>(std::lround(s.drain * 100)));
+  flush_->setValue(static_cast<int>(std::lround(s.flush * 100)));
+}
+
+bool CompareWorkspace::previewReady() const {
+  return preview_ && preview_->source == session_.maps() &&
+         sameStrengths(preview_->strengths, editStrengths());
+}
+
+void CompareWorkspace::previewEdits() {
+  const auto maps = session_.maps();
+  const EditStrengths s = editStrengths();
+  if (!maps || sameStrengths(s, {})) {
+    preview_.reset();
+    show();
+    return;
+  }
+  if (previewJob_) jobs_.cancel(previewJob_);  // a newer slider position wins
+  const auto rig = session_.rig();
+  const SkinModel* model = &session_.model();
+  const QString light = illuminant();
+  previewJob_ = jobs_.submit(
+      tr("Preview %1").arg(describe(s)), [=, this](const JobContext& ctx) -> std::function<void()> {
+        auto p = std::make_shared<Preview>();
+        p->strengths = s;
+        p->light = light;
+        p->source = maps;
+        p->edited = std::make_shared<const MapBundle>(editMaps(*maps, s, model->config()));
+        JobContext c = ctx;
+        c.stage = "reconstructing";
+        p->linear =
+            reconstructAlbedo(*model, *p->edited,
+                              resolveLight(light.toStdString(), *rig, model->grid()), rig->cat, c);
+        return [this, p] {
+          preview_ = p;
+          show();
+        };
+      });
+}
+
+bool CompareWorkspace::applyEdits() {
+  if (!previewReady()) return false;
+  undo_->push(new EditCommand(session_, preview_->source, session_.mapsPath(), preview_->edited,
+                              describe(preview_->strengths), ownChange_));
+  const QSignalBlocker a(tan_), b(drain_), c(flush_);
+  setEditStrengths({});
+  editInfo_->setText(describe({}));
+  show();
+  return true;
+}
+
+int CompareWorkspace::saveEditedMaps() {
+  const auto maps = session_.maps();
+  if (!maps) return 0;
+  const QString out = session_.newFileName("maps-edited", "exr");
+  return jobs_.submit(tr("Save %1").arg(QFileInfo(out).fileName()),
+                      [=, this](const JobContext&) -> std::function<void()> {
+                        writeMapBundle(out.toStdString(), *maps);  // a new name, atomic
+                        return [=, this] {
+                          if (session_.maps() != maps) return;
+                          ownChange_ = true;
+                          session_.setMaps(maps, out);
+                          ownChange_ = false;
+                          summary_->setText(tr("Saved the edited maps as %1.").arg(out));
+                        };
+                      });
 }
 
 }  // namespace skin::ui

@@ -16,6 +16,10 @@ class QButtonGroup;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
+class QPushButton;
+class QSlider;
+class QTimer;
+class QUndoStack;
 
 namespace skin::ui {
 
@@ -34,6 +38,14 @@ class CompareWorkspace : public QWidget {
   void setLayout(Layout l);
   bool hasReconstruction(const QString& light) const { return recon_.count(light) > 0; }
   QString summary() const;  // the ΔE00 line under the views
+  // The paper's physiological edits (§7), previewed live, applied with undo and redo, saved as a
+  // new bundle (the opened one is never overwritten).
+  void setEditStrengths(const EditStrengths& s);
+  EditStrengths editStrengths() const;
+  bool previewReady() const;
+  bool applyEdits();     // false until the preview for the current strengths is ready
+  int saveEditedMaps();  // job id; the file name is new
+  QUndoStack* undoStack() const { return undo_; }
   ImageView* photoView() const { return photo_; }
   ImageView* reconstructionView() const { return recon_view_; }
 
@@ -41,6 +53,7 @@ class CompareWorkspace : public QWidget {
   void mapsChanged();
   void loadPhotograph();
   void show();
+  void previewEdits();
 
   Session& session_;
   JobQueue& jobs_;
@@ -60,6 +73,21 @@ class CompareWorkspace : public QWidget {
   std::map<QString, std::shared_ptr<const Reconstruction>> recon_;
   std::map<QString, int> pending_;
   Layout mode_ = Layout::SideBySide;
+
+  QSlider *tan_, *drain_, *flush_;
+  QLabel* editInfo_;
+  QPushButton *applyEdit_, *saveEdit_;
+  QUndoStack* undo_;
+  QTimer* previewTimer_;
+  struct Preview {
+    EditStrengths strengths;
+    QString light;
+    std::shared_ptr<const MapBundle> source, edited;
+    Image linear;
+  };
+  std::shared_ptr<const Preview> preview_;
+  int previewJob_ = 0;
+  bool ownChange_ = false;  // the session's maps changed by an edit here: keep the undo stack
 };
 
 }  // namespace skin::ui

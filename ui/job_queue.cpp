@@ -155,8 +155,12 @@ void JobQueue::cancel(int id) {
 }
 
 void JobQueue::cancelAll() {
+  // By id: a handler of the finished signal may submit new jobs while this runs.
+  std::vector<int> ids;
   for (const auto& j : jobs_)
-    if (j->info.state == State::Queued || j->info.state == State::Running) cancel(j->info.id);
+    if (j->info.state == State::Queued || j->info.state == State::Running)
+      ids.push_back(j->info.id);
+  for (int id : ids) cancel(id);
 }
 
 bool JobQueue::busy() const {
