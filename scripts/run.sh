@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Quick start: installs missing dependencies, builds Release, runs `skinstudio ARGS`.
+# Quick start: installs missing dependencies, builds Release, runs `skinstudio ARGS` (no ARGS:
+# the desktop application, which offers the demo).
 #   scripts/run.sh --version
 #   scripts/run.sh color delta-e 50 2.6772 -79.7751 50 0 -82.7485
 set -euo pipefail

@@ -12,7 +12,10 @@
 #include <QtTest>
 #include <cmath>
 
+#include "core/fit/maps_ops.h"
 #include "core/io/map_bundle.h"
+#include "core/sim/subject.h"
+#include "ui/antera_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/image_view.h"
@@ -271,6 +274,66 @@ class TestGui : public QObject {
     const QDir cache(qEnvironmentVariable("XDG_CACHE_HOME") + "/skinstudio/lut");
     for (const QString& f : cache.entryList(QDir::Files))
       QVERIFY2(!f.contains("256x20x256x8") && !f.contains(".tmp"), qPrintable(f));
+  }
+
+  void anteraImportThroughTheWorkspace() {
+    // A synthetic export: an albedo rendered from a patch with βm and Che at the 2D slice, and
+    // device maps that are linear in the truth (pigmentation = 2·Cm + 0.1, redness = 3·Ch + 0.05).
+    QTemporaryDir dir;
+    const SkinModel model;
+    SubjectSpec spec;
+    spec.kind = "patch";
+    spec.width = spec.height = 48;
+    MapBundle truth = makeSubject(spec);
+    // Ramps wide enough for a Draft LUT's bins: Cm 0.02-0.15 across, Ch 0.01-0.15 down.
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
+      const double x = double(p % 48) / 47, y = double(p / 48) / 47;
+      truth.channel("Cm")[p] = static_cast<float>(0.02 + 0.13 * x);
+      truth.channel("Ch")[p] = static_cast<float>(0.01 + 0.14 * y);
+      truth.channel("betam")[p] = 0.5f;
+      truth.channel("Che")[p] = 0.25f;
+      truth.channel("mask")[p] = 1;
+    }
+    writeImage(
+        dir.filePath("export_albedo.png").toStdString(),
+        encodeForDisplay(reconstructAlbedo(model, truth, loadIlluminant("D65", model.grid()))),
+        PixelFormat::UInt16);
+    Image pig, red;
+    for (Image* img : {&pig, &red}) {
+      img->width = img->height = 48;
+      img->channels = 1;
+      img->pixels.resize(48 * 48);
+    }
+    for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
+      pig.pixels[p] = 2 * truth.channel("Cm")[p] + 0.1f;
+      red.pixels[p] = 3 * truth.channel("Ch")[p] + 0.05f;
+    }
+    writeImage(dir.filePath("export_pigmentation.tif").toStdString(), pig, PixelFormat::Float32);
+    writeImage(dir.filePath("export_redness.tif").toStdString(), red, PixelFormat::Float32);
+
+    MainWindow w;
+    w.show();
+    QVERIFY(w.showWorkspace("antera"));
+    AnteraWorkspace& a = *w.antera();
+    QCOMPARE(a.startImport(), 0);  // nothing assigned yet
+    QVERIFY(!a.findFiles(dir.path() + "/missing").isEmpty());
+    QCOMPARE(a.findFiles(dir.path()), QString());
+    QVERIFY(QString::fromStdString(a.inputs().albedo).endsWith("export_albedo.png"));
+    a.setPreset("Draft");
+    QVERIFY(a.startImport() > 0);
+    QVERIFY(w.jobs().waitForIdle(300000));
+    for (const auto& j : w.jobs().jobs())
+      QVERIFY2(j.state == JobQueue::State::Done, qPrintable(j.title + ": " + j.error));
+    QCOMPARE(w.currentWorkspace(), QString("inspect"));
+    QVERIFY(QFileInfo(w.session().mapsPath()).fileName().startsWith("antera-"));
+    // The remap found the linear relation: Cm = 0.5 × map − 0.05.
+    const QString remap = a.remapText();
+    const QRegularExpression scale("Cm = ([0-9.]+) ×");
+    const auto m = scale.match(remap);
+    QVERIFY2(m.hasMatch(), qPrintable(remap));
+    QVERIFY2(std::abs(m.captured(1).toDouble() - 0.5) < 0.05, qPrintable(remap));
+    const MapBundle back = readMapBundle(w.session().mapsPath().toStdString());
+    QVERIFY(back.metadata.contains("inputs_sha256"));
   }
 
   void openingBadFilesSaysWhy() {

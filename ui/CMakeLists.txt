@@ -9,6 +9,8 @@ add_library(skin_ui STATIC
     fit_workspace.cpp
     inspect_workspace.cpp
     compare_workspace.cpp
-    main_window.cpp)
+    antera_workspace.cpp
+    main_window.cpp
+    gui_bench.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(skin_ui PUBLIC skin_core skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)

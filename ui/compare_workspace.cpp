@@ -210,20 +210,14 @@ QString CompareWorkspace::illuminant() const {
   return light_->currentData().toString();
 }
 
-void CompareWorkspace::loadPhotograph() {
-  photoLinear_.reset();
-  photoError_.clear();
-  const Photographs& p = session_.photographs();
-  if (p.broadband.isEmpty()) return;
-  try {
-    PixelOptions o;
-    o.encoding = p.encoding;
-    o.whiteLevel = p.whiteLevel;
-    photoLinear_ = std::make_shared<const Image>(photographToLinearSrgb(
-        readImage(p.broadband.toStdString()), o, *session_.rig(), session_.model().grid()));
-  } catch (const std::exception& e) {
-    photoError_ = QString::fromUtf8(e.what());
-  }
+std::shared_ptr<const Image> CompareWorkspace::loadPhotograph(const Photographs& p,
+                                                              const RigProfile& rig,
+                                                              const SkinModel& model) {
+  PixelOptions o;
+  o.encoding = p.encoding;
+  o.whiteLevel = p.whiteLevel;
+  return std::make_shared<const Image>(
+      photographToLinearSrgb(readImage(p.broadband.toStdString()), o, rig, model.grid()));
 }
 
 void CompareWorkspace::mapsChanged() {
@@ -233,7 +227,8 @@ void CompareWorkspace::mapsChanged() {
   recon_.clear();
   preview_.reset();
   if (!ownChange_) undo_->clear();  // other maps: the edits of the previous ones do not apply
-  loadPhotograph();
+  photoLinear_.reset();             // loaded again by the next reconstruction job
+  photoError_.clear();
   if (session_.maps()) setIlluminant(illuminant());
   show();
 }
@@ -248,7 +243,8 @@ int CompareWorkspace::setIlluminant(const QString& light) {
   }
   const auto rig = session_.rig();
   const SkinModel* model = &session_.model();
-  const auto photo = light == kPhotoLight ? photoLinear_ : nullptr;
+  const auto loaded = photoLinear_;
+  const Photographs photos = session_.photographs();
   const int id = jobs_.submit(
       tr("Reconstruct under %1").arg(QFileInfo(light).fileName()),
       [=, this](const JobContext& ctx) -> std::function<void()> {
@@ -257,7 +253,16 @@ int CompareWorkspace::setIlluminant(const QString& light) {
         JobContext c = ctx;
         c.stage = "reconstructing";
         r->linear = reconstructAlbedo(*model, *maps, spectrum, rig->cat, c);
-        if (photo && photo->width == maps->width && photo->height == maps->height) {
+        // The photograph is read here too, off the UI thread, the first time it is needed.
+        r->photo = loaded;
+        if (!r->photo && !photos.broadband.isEmpty()) try {
+            r->photo = loadPhotograph(photos, *rig, *model);
+          } catch (const std::exception& e) {
+            r->photoError = QString::fromUtf8(e.what());
+          }
+        const auto& photo = r->photo;
+        if (light == kPhotoLight && photo && photo->width == maps->width &&
+            photo->height == maps->height) {
           Image mask;
           mask.width = maps->width;
           mask.height = maps->height;
@@ -270,6 +275,10 @@ int CompareWorkspace::setIlluminant(const QString& light) {
         return [this, r, light, maps] {
           if (maps != session_.maps()) return;  // the maps changed meanwhile
           recon_[light] = r;
+          if (!photoLinear_) {
+            photoLinear_ = r->photo;
+            photoError_ = r->photoError;
+          }
           show();
         };
       });

@@ -51,7 +51,8 @@ class CompareWorkspace : public QWidget {
 
  private:
   void mapsChanged();
-  void loadPhotograph();
+  static std::shared_ptr<const Image> loadPhotograph(const Photographs& p, const RigProfile& rig,
+                                                     const SkinModel& model);
   void show();
   void previewEdits();
 
@@ -69,6 +70,8 @@ class CompareWorkspace : public QWidget {
     Image linear;
     std::vector<float> deltaE;  // against the photograph (d65-metamer only)
     CompareStats stats;
+    std::shared_ptr<const Image> photo;  // as linear sRGB, read by the job when not yet loaded
+    QString photoError;
   };
   std::map<QString, std::shared_ptr<const Reconstruction>> recon_;
   std::map<QString, int> pending_;

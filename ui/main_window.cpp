@@ -33,6 +33,7 @@
 #include "core/sim/render.h"
 #include "core/util/error.h"
 #include "ui/about_dialog.h"
+#include "ui/antera_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
@@ -43,7 +44,7 @@ namespace skin::ui {
 
 namespace {
 
-const QStringList kWorkspaces = {"fit", "inspect", "compare"};
+const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera"};
 
 std::mutex logMutex;
 QPointer<QPlainTextEdit> logPanel;
@@ -79,17 +80,19 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setObjectName("skinstudio-main");
 
   sidebar_ = new QListWidget(this);
-  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare")});
+  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera")});
   sidebar_->setMaximumWidth(110);
   sidebar_->setMinimumWidth(80);
-  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+3)"));
+  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+4)"));
   stack_ = new QStackedWidget(this);
   fit_ = new FitWorkspace(session_, jobs_, stack_);
   inspect_ = new InspectWorkspace(session_, stack_);
   compare_ = new CompareWorkspace(session_, jobs_, stack_);
+  antera_ = new AnteraWorkspace(session_, jobs_, stack_);
   stack_->addWidget(fit_);
   stack_->addWidget(inspect_);
   stack_->addWidget(compare_);
+  stack_->addWidget(antera_);
   auto* centre = new QSplitter(this);
   centre->addWidget(sidebar_);
   centre->addWidget(stack_);
@@ -165,6 +168,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
 
   connect(fit_, &FitWorkspace::mapsReady, this, [this] { showWorkspace("inspect"); });
   connect(fit_, &FitWorkspace::demoRequested, this, [this] { openDemo(); });
+  connect(antera_, &AnteraWorkspace::mapsReady, this, [this] { showWorkspace("inspect"); });
   buildMenus();
   statusBar()->showMessage(tr("Open a session folder or a map bundle, or try File → Open demo."));
 

@@ -1,6 +1,6 @@
 #pragma once
-// The main window: a side bar of workspaces (Fit, Inspect, Compare), the session's folder, the
-// job queue and the log as docks; recent folders and window state in QSettings; drag-and-drop
+// The main window: a side bar of workspaces (Fit, Inspect, Compare, Antera), the session's folder,
+// the job queue and the log as docks; recent folders and window state in QSettings; drag-and-drop
 // of files and folders; "Open demo" simulates a capture so a new user reaches maps in a few
 // clicks.
 #include <QMainWindow>
@@ -18,6 +18,7 @@ class QTreeWidget;
 
 namespace skin::ui {
 
+class AnteraWorkspace;
 class CompareWorkspace;
 class FitWorkspace;
 class InspectWorkspace;
@@ -28,7 +29,7 @@ class MainWindow : public QMainWindow {
   explicit MainWindow(QWidget* parent = nullptr);
   ~MainWindow() override;
 
-  // "fit" | "inspect" | "compare"; false for an unknown name.
+  // "fit" | "inspect" | "compare" | "antera"; false for an unknown name.
   bool showWorkspace(const QString& name);
   QString currentWorkspace() const;
   // A folder (session), a map bundle (Inspect) or a shot (Fit). Errors go to the status bar and
@@ -42,6 +43,7 @@ class MainWindow : public QMainWindow {
   FitWorkspace* fit() const { return fit_; }
   InspectWorkspace* inspect() const { return inspect_; }
   CompareWorkspace* compare() const { return compare_; }
+  AnteraWorkspace* antera() const { return antera_; }
 
  protected:
   void closeEvent(QCloseEvent*) override;
@@ -63,6 +65,7 @@ class MainWindow : public QMainWindow {
   FitWorkspace* fit_;
   InspectWorkspace* inspect_;
   CompareWorkspace* compare_;
+  AnteraWorkspace* antera_;
   QFileSystemModel* files_;
   QListView* fileList_;
   QTreeWidget* jobList_;

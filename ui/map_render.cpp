@@ -41,6 +41,14 @@ ValueRange percentileRange(const std::vector<float>& values, const std::vector<f
                            double percent) {
   std::vector<float> v = usable(values, mask);
   if (v.empty()) return {0, 1};
+  // A display range: on large maps an evenly strided sample of 2^18 values is as good and keeps
+  // the UI thread responsive (the selection below is linear but not free on 4 M values).
+  constexpr std::size_t kSample = std::size_t(1) << 18;
+  if (v.size() > 2 * kSample) {
+    const std::size_t stride = v.size() / kSample;
+    for (std::size_t i = 0; i < kSample; ++i) v[i] = v[i * stride];
+    v.resize(kSample);
+  }
   percent = std::clamp(percent, 0.0, 50.0);
   auto at = [&](double q) {
     const std::size_t k = static_cast<std::size_t>(std::lround(q * double(v.size() - 1)));

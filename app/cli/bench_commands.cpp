@@ -7,6 +7,7 @@
 #include "core/bench/bench.h"
 #include "hardware/camera/camera_bench.h"
 #include "hardware/led/led_bench.h"
+#include "ui/gui_bench.h"
 
 namespace skin::cli {
 namespace {
@@ -49,6 +50,7 @@ nlohmann::json runBench(const Args& args) {
   std::vector<bench::Case> all = bench::allCases();
   for (auto& c : led::benchCases()) all.push_back(std::move(c));
   for (auto& c : camera::benchCases()) all.push_back(std::move(c));
+  for (auto& c : ui::benchCases()) all.push_back(std::move(c));
   for (const auto& c : all) {
     if (!std::regex_search(c.name, filter)) continue;
     ++matched;

@@ -63,7 +63,7 @@ nlohmann::json runGui(const Args& a) {
   }
   if (auto view = a.get("view")) {
     if (!w.showWorkspace(QString::fromStdString(*view)))
-      throw UsageError("--view '" + *view + "': expected fit, inspect or compare");
+      throw UsageError("--view '" + *view + "': expected fit, inspect, compare or antera");
     if (*view == "compare") w.compare()->setIlluminant(QString::fromStdString(a.value("light")));
   }
   if (auto shot = a.get("screenshot")) {
@@ -92,7 +92,7 @@ std::vector<Command> guiCommands() {
            "capture, --view picks the workspace and --screenshot FILE.png waits for the "
            "background work, saves the window and exits.",
            {{"open", "PATH", "a session folder, a map bundle or a shot", ""},
-            {"view", "NAME", "fit, inspect or compare", ""},
+            {"view", "NAME", "fit, inspect, compare or antera", ""},
             {"demo", "", "simulate a demo capture and open it", ""},
             {"fit", "PRESET", "fit the opened capture: Draft, Standard or Best", ""},
             {"light", "NAME", "the Compare workspace's light", "d65-metamer"},

@@ -1,0 +1,11 @@
+#pragma once
+// Bench cases that need the GUI: how responsive the window stays while a fit runs.
+#include <vector>
+
+#include "core/bench/bench.h"
+
+namespace skin::ui {
+
+std::vector<bench::Case> benchCases();
+
+}  // namespace skin::ui
