@@ -16,6 +16,7 @@
 #include "core/io/map_bundle.h"
 #include "core/sim/subject.h"
 #include "ui/antera_workspace.h"
+#include "ui/calibration_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/image_view.h"
@@ -334,6 +335,31 @@ class TestGui : public QObject {
     QVERIFY2(std::abs(m.captured(1).toDouble() - 0.5) < 0.05, qPrintable(remap));
     const MapBundle back = readMapBundle(w.session().mapsPath().toStdString());
     QVERIFY(back.metadata.contains("inputs_sha256"));
+  }
+
+  void calibrationOnTheDemoChart() {
+    MainWindow w;
+    w.show();
+    w.openDemo();
+    QVERIFY(w.jobs().waitForIdle(120000));
+    CalibrationWorkspace& c = *w.calibration();
+    QVERIFY(c.chart());  // the demo's chart shot was found and sampled
+    QCOMPARE(c.chart()->patches.size(), std::size_t(24));
+    QVERIFY(distinctColours(c.view()->image()) > 24);
+    QVERIFY(c.fitMetamer() > 0);
+    QVERIFY(c.recoverIlluminant() > 0);
+    QVERIFY(w.jobs().waitForIdle(120000));
+    for (const auto& j : w.jobs().jobs())
+      QVERIFY2(j.state == JobQueue::State::Done, qPrintable(j.title + ": " + j.error));
+    QVERIFY(c.metamer() && c.metamer()->deltaE00.size() == 24);
+    QVERIFY(c.metamer()->meanDeltaE00 > 0 && c.metamer()->meanDeltaE00 < 5);
+    QVERIFY(c.illuminant() && !c.illuminant()->spectrum.values.empty());
+    // The demo's chart is lit by the rig's broadband light: the recovered light is close to it.
+    const IlluminantScore score =
+        scoreIlluminant(c.illuminant()->spectrum, w.session().rig()->broadbandSpectrum());
+    QVERIFY2(score.meanDeltaE00 < 2, qPrintable(QString::number(score.meanDeltaE00)));
+    QVERIFY(w.showWorkspace("calibration"));
+    QVERIFY(distinctColours(w.grab().toImage()) > 100);
   }
 
   void openingBadFilesSaysWhy() {

@@ -10,6 +10,7 @@ add_library(skin_ui STATIC
     inspect_workspace.cpp
     compare_workspace.cpp
     antera_workspace.cpp
+    calibration_workspace.cpp
     main_window.cpp
     gui_bench.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")

@@ -34,6 +34,7 @@
 #include "core/util/error.h"
 #include "ui/about_dialog.h"
 #include "ui/antera_workspace.h"
+#include "ui/calibration_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
@@ -44,7 +45,7 @@ namespace skin::ui {
 
 namespace {
 
-const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera"};
+const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera", "calibration"};
 
 std::mutex logMutex;
 QPointer<QPlainTextEdit> logPanel;
@@ -80,19 +81,21 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setObjectName("skinstudio-main");
 
   sidebar_ = new QListWidget(this);
-  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera")});
+  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera"), tr("Calibration")});
   sidebar_->setMaximumWidth(110);
   sidebar_->setMinimumWidth(80);
-  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+4)"));
+  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+5)"));
   stack_ = new QStackedWidget(this);
   fit_ = new FitWorkspace(session_, jobs_, stack_);
   inspect_ = new InspectWorkspace(session_, stack_);
   compare_ = new CompareWorkspace(session_, jobs_, stack_);
   antera_ = new AnteraWorkspace(session_, jobs_, stack_);
+  calibration_ = new CalibrationWorkspace(session_, jobs_, stack_);
   stack_->addWidget(fit_);
   stack_->addWidget(inspect_);
   stack_->addWidget(compare_);
   stack_->addWidget(antera_);
+  stack_->addWidget(calibration_);
   auto* centre = new QSplitter(this);
   centre->addWidget(sidebar_);
   centre->addWidget(stack_);
@@ -242,6 +245,7 @@ QString MainWindow::openPath(const QString& path) {
               const QString name = dir.filePath(QString::fromStdString(e.value("file", "")));
               if (e.value("shot", "") == "broadband") p.broadband = name;
               if (e.value("shot", "") == "blue-mix") p.blueMix = name;
+              if (e.value("shot", "") == "chart") calibration_->setChartPhoto(name);
             }
             if (QFileInfo::exists(dir.filePath("mask.png"))) p.mask = dir.filePath("mask.png");
             p.encoding = parseInputEncoding(m["fit"].value("input_encoding", "linear"));
@@ -290,6 +294,7 @@ int MainWindow::openDemo() {
                         scene.subject.width = 360;
                         scene.subject.height = 300;
                         scene.effects = {Effect::Noise};
+                        scene.chartShot = true;  // for the Calibration workspace
                         const SimResult r = simulate(scene, session_.model(), ctx);
                         writeSimulation(dir.toStdString(), scene, r);
                         // The face's outline, so that the fit leaves the noisy background out.

@@ -1,8 +1,8 @@
 #pragma once
-// The main window: a side bar of workspaces (Fit, Inspect, Compare, Antera), the session's folder,
-// the job queue and the log as docks; recent folders and window state in QSettings; drag-and-drop
-// of files and folders; "Open demo" simulates a capture so a new user reaches maps in a few
-// clicks.
+// The main window: a side bar of workspaces (Fit, Inspect, Compare, Antera, Calibration), the
+// session's folder, the job queue and the log as docks; recent folders and window state in
+// QSettings; drag-and-drop of files and folders; "Open demo" simulates a capture so a new user
+// reaches maps in a few clicks.
 #include <QMainWindow>
 
 #include "ui/job_queue.h"
@@ -19,6 +19,7 @@ class QTreeWidget;
 namespace skin::ui {
 
 class AnteraWorkspace;
+class CalibrationWorkspace;
 class CompareWorkspace;
 class FitWorkspace;
 class InspectWorkspace;
@@ -29,7 +30,7 @@ class MainWindow : public QMainWindow {
   explicit MainWindow(QWidget* parent = nullptr);
   ~MainWindow() override;
 
-  // "fit" | "inspect" | "compare" | "antera"; false for an unknown name.
+  // "fit" | "inspect" | "compare" | "antera" | "calibration"; false for an unknown name.
   bool showWorkspace(const QString& name);
   QString currentWorkspace() const;
   // A folder (session), a map bundle (Inspect) or a shot (Fit). Errors go to the status bar and
@@ -44,6 +45,7 @@ class MainWindow : public QMainWindow {
   InspectWorkspace* inspect() const { return inspect_; }
   CompareWorkspace* compare() const { return compare_; }
   AnteraWorkspace* antera() const { return antera_; }
+  CalibrationWorkspace* calibration() const { return calibration_; }
 
  protected:
   void closeEvent(QCloseEvent*) override;
@@ -66,6 +68,7 @@ class MainWindow : public QMainWindow {
   InspectWorkspace* inspect_;
   CompareWorkspace* compare_;
   AnteraWorkspace* antera_;
+  CalibrationWorkspace* calibration_;
   QFileSystemModel* files_;
   QListView* fileList_;
   QTreeWidget* jobList_;

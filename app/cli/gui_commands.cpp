@@ -8,6 +8,7 @@
 
 #include "app/cli/command.h"
 #include "core/util/error.h"
+#include "ui/calibration_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/main_window.h"
@@ -61,9 +62,16 @@ nlohmann::json runGui(const Args& a) {
     if (!w.fit()->startFit()) fail("--fit: nothing to fit (open a capture or use --demo)");
     settle(w, timeout);
   }
+  if (a.has("calibrate")) {
+    w.jobs().waitForIdle(timeout);  // the chart's detection
+    w.calibration()->fitMetamer();
+    w.calibration()->recoverIlluminant();
+    settle(w, timeout);
+  }
   if (auto view = a.get("view")) {
     if (!w.showWorkspace(QString::fromStdString(*view)))
-      throw UsageError("--view '" + *view + "': expected fit, inspect, compare or antera");
+      throw UsageError("--view '" + *view +
+                       "': expected fit, inspect, compare, antera or calibration");
     if (*view == "compare") w.compare()->setIlluminant(QString::fromStdString(a.value("light")));
   }
   if (auto shot = a.get("screenshot")) {
@@ -89,12 +97,14 @@ std::vector<Command> guiCommands() {
            "",
            "Opens the main window. For documentation and tests it can also build a view and save "
            "it: --demo simulates a capture pair and opens it, --fit PRESET fits the opened "
-           "capture, --view picks the workspace and --screenshot FILE.png waits for the "
+           "capture, --calibrate runs the calibrations on its chart shot, --view picks the "
+           "workspace and --screenshot FILE.png waits for the "
            "background work, saves the window and exits.",
            {{"open", "PATH", "a session folder, a map bundle or a shot", ""},
-            {"view", "NAME", "fit, inspect, compare or antera", ""},
+            {"view", "NAME", "fit, inspect, compare, antera or calibration", ""},
             {"demo", "", "simulate a demo capture and open it", ""},
             {"fit", "PRESET", "fit the opened capture: Draft, Standard or Best", ""},
+            {"calibrate", "", "fit the D65 metamer and recover the chart photo's light", ""},
             {"light", "NAME", "the Compare workspace's light", "d65-metamer"},
             {"screenshot", "FILE", "save the window as PNG when the work is done, then exit", ""},
             {"size", "WxH", "window size", ""},
