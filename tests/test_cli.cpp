@@ -86,6 +86,7 @@ class CliTest : public QObject {
                           "calibrate response",
                           "calibrate metamer",
                           "calibrate illuminant",
+                          "gui",
                           "bench"}) {
       QVERIFY2(top.out.contains(c), c);
       QStringList args = QString(c).split(' ');

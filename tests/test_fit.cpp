@@ -2,6 +2,7 @@
 // search, round trips from rendered maps back to maps, edits, reconstruction, comparison, Antera.
 #include <QTemporaryDir>
 #include <QtTest>
+#include <algorithm>
 #include <fstream>
 #include <random>
 
@@ -380,6 +381,39 @@ class FitTest : public QObject {
     QVERIFY(errorOf([&] {
               compareImages(rec, InputEncoding::Linear, small, InputEncoding::Linear);
             }).contains("8x8"));
+  }
+
+  void photographAsDisplayColour() {
+    // The rig's broadband shot, white-balanced to D65, against the reconstruction under the
+    // broadband light: the same colours up to the camera's departure from the Luther condition.
+    const SkinModel model;
+    const RigProfile rig;
+    const MapBundle truth = smoothMaps(20, 16, 5);
+    const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
+    PixelOptions o;
+    o.whiteLevel = 0.7;
+    const Image photo = photographToLinearSrgb(pair.broadband, o, rig, model.grid());
+    QCOMPARE(photo.width, 20);
+    QCOMPARE(photo.channels, 3);
+    const Image recon =
+        reconstructAlbedo(model, truth, rig.broadbandSpectrum(model.grid()), rig.cat);
+    const CompareStats s =
+        compareImages(photo, InputEncoding::Linear, recon, InputEncoding::Linear);
+    qInfo("photograph vs reconstruction: dE00 median %.3f, max %.3f", s.median, s.max);
+    QVERIFY2(s.median < 1.5 && s.max < 4, qPrintable(QString::number(s.median)));
+    // Black stays black.
+    Image flat = pair.broadband;
+    for (std::size_t p = 0; p < flat.pixelCount(); ++p)
+      for (int c = 0; c < 3; ++c) flat.at(p, c) = 0;
+    const Image black = photographToLinearSrgb(flat, o, rig, model.grid());
+    QVERIFY(std::all_of(black.pixels.begin(), black.pixels.end(), [](float v) { return v == 0; }));
+    // A NaN pixel is an error unless asked to mask it (then it is black).
+    flat.at(3, 1) = NAN;
+    QVERIFY(errorOf([&] {
+              photographToLinearSrgb(flat, o, rig, model.grid());
+            }).contains("photograph"));
+    o.maskNonFinite = true;
+    QCOMPARE(photographToLinearSrgb(flat, o, rig, model.grid()).at(3, 1), 0.0f);
   }
 
   void anteraRemapRecoversALinearRelation() {

@@ -3,7 +3,11 @@
 // that no job runs on the UI thread while the event loop keeps turning.
 #include <QDir>
 #include <QImage>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
 #include <QSet>
+#include <QSettings>
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QThread>
@@ -24,6 +28,7 @@
 #include "ui/job_queue.h"
 #include "ui/main_window.h"
 #include "ui/map_render.h"
+#include "ui/thumbnail_model.h"
 
 using namespace skin;
 using namespace skin::ui;
@@ -36,6 +41,13 @@ int distinctColours(const QImage& img) {
   for (int y = 0; y < img.height(); y += 2)
     for (int x = 0; x < img.width(); x += 2) seen.insert(img.pixel(x, y));
   return static_cast<int>(seen.size());
+}
+
+// Each view's screenshot is kept under the build tree for a look after the run.
+void keepShot(const QImage& img, const QString& name) {
+  const QString dir = QStringLiteral(QT_TESTCASE_BUILDDIR) + "/screenshots";
+  QDir().mkpath(dir);
+  QVERIFY(img.save(dir + "/" + name + ".png"));
 }
 
 QStringList mapFiles(const QString& folder) {
@@ -53,9 +65,11 @@ class TestGui : public QObject {
     // Settings, the demo and the LUT cache stay inside the test's folder.
     for (const char* v : {"XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"})
       qputenv(v, home_.filePath(v).toUtf8());
-    QStandardPaths::setTestModeEnabled(true);
     QCoreApplication::setOrganizationName("skinstudio-test");
     QCoreApplication::setApplicationName("skinstudio-test");
+    QSettings settings;  // under the private XDG_CONFIG_HOME: nothing from an earlier run
+    QVERIFY2(settings.fileName().startsWith(home_.path()), qPrintable(settings.fileName()));
+    settings.clear();
   }
 
   void jobsRunOffTheUiThreadAndTheLoopKeepsTurning() {
@@ -147,13 +161,23 @@ class TestGui : public QObject {
     QVERIFY(w.jobs().waitForIdle(120000));
     const QString folder = w.session().folder();
     QVERIFY2(QFileInfo::exists(folder + "/broadband.exr"), qPrintable(folder));
+    // The session panel shows thumbnails of the shots, made in the background.
+    QTRY_VERIFY_WITH_TIMEOUT(w.thumbnails()->hasThumbnail(folder + "/broadband.exr"), 30000);
+    const QImage thumb = ThumbnailModel::makeThumbnail(folder + "/truth.exr");
+    QVERIFY(thumb.width() == ThumbnailModel::kSize || thumb.height() == ThumbnailModel::kSize);
+    QVERIFY(distinctColours(thumb) > 4);
     QVERIFY(!w.session().photographs().blueMix.isEmpty());
     QVERIFY(!w.session().photographs().mask.isEmpty());
     QCOMPARE(w.currentWorkspace(), QString("fit"));
 
     w.fit()->setPreset("Draft");
+    QVERIFY(!w.fit()->presetMeasured("Draft"));
     QVERIFY(w.fit()->startFit() > 0);
     QVERIFY(w.jobs().waitForIdle(300000));
+    // The first fit with Draft measured it on this machine; the form shows the figures.
+    QVERIFY(w.fit()->presetMeasured("Draft"));
+    QVERIFY2(w.fit()->presetSummary("Draft").contains("per megapixel"),
+             qPrintable(w.fit()->presetSummary("Draft")));
     for (const auto& j : w.jobs().jobs())
       QVERIFY2(j.state == JobQueue::State::Done, qPrintable(j.title + ": " + j.error));
     QCOMPARE(w.currentWorkspace(), QString("inspect"));
@@ -196,6 +220,8 @@ class TestGui : public QObject {
     QCOMPARE(w.inspect()->legend()->range().hi, 0.2);
     const QImage inspectShot = w.grab().toImage();
     QVERIFY(distinctColours(inspectShot) > 100);
+    QVERIFY(w.inspect()->legend()->isVisible());
+    keepShot(inspectShot, "inspect");
 
     // Compare: the reconstruction under the photograph's light has a ΔE00 summary; another light
     // is computed in the background and cached.
@@ -215,7 +241,9 @@ class TestGui : public QObject {
                         CompareWorkspace::Layout::DeltaE}) {
       w.compare()->setLayout(layout);
       QVERIFY(distinctColours(w.compare()->reconstructionView()->grab().toImage()) > 20);
+      keepShot(w.grab().toImage(), QString("compare-%1").arg(int(layout)));
     }
+    QVERIFY(w.compare()->deltaELegendShown());  // the ΔE00 map has its legend
     QVERIFY(distinctColours(w.grab().toImage()) > 100);
 
     // Edits: a live preview, applied, undone, redone, saved as a new bundle.
@@ -248,6 +276,7 @@ class TestGui : public QObject {
     const MapBundle back = readMapBundle(saved.toStdString());
     QCOMPARE(back.channel("Cm")[i], cmAfter);
     QVERIFY(back.metadata.dump().find("tan") != std::string::npos);
+    QVERIFY(back.metadata["edited_from"].contains(mapsPath.toStdString()));
     QFile again(mapsPath);  // the fitted bundle is untouched
     QVERIFY(again.open(QIODevice::ReadOnly));
     QVERIFY(again.readAll() == originalBytes);
@@ -259,16 +288,32 @@ class TestGui : public QObject {
     w.openDemo();
     QVERIFY(w.jobs().waitForIdle(120000));
     const QString folder = w.session().folder();
-    // The Best preset's LUT is not cached here: building it takes long enough to cancel.
+    // The Best preset's LUT is not cached here: its first use queues the measurement of the preset
+    // (which builds that LUT, long enough to cancel) and then the fit.
     w.fit()->setPreset("Best");
+    QVERIFY(!w.fit()->presetMeasured("Best"));
     const int id = w.fit()->startFit();
     QVERIFY(id > 0);
-    QTRY_VERIFY_WITH_TIMEOUT(
-        w.jobs().info(id).state == JobQueue::State::Running && w.jobs().info(id).fraction > 0,
-        60000);
-    w.jobs().cancel(id);
+    const int measure = id - 1;
+    QVERIFY(w.jobs().info(measure).title.contains("Best"));
+    QTRY_VERIFY_WITH_TIMEOUT(w.jobs().info(measure).state == JobQueue::State::Running &&
+                                 w.jobs().info(measure).fraction > 0,
+                             60000);
+    w.jobs().cancelAll();
     QVERIFY(w.jobs().waitForIdle(60000));
+    QCOMPARE(w.jobs().info(measure).state, JobQueue::State::Cancelled);
     QCOMPARE(w.jobs().info(id).state, JobQueue::State::Cancelled);
+    QVERIFY(!w.fit()->presetMeasured("Best"));
+    // A running fit (building the Best LUT itself) cancelled: nothing written either.
+    w.fit()->setMeasureOnFirstUse(false);
+    const int fit = w.fit()->startFit();
+    QVERIFY(fit > 0);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        w.jobs().info(fit).state == JobQueue::State::Running && w.jobs().info(fit).fraction > 0,
+        60000);
+    w.jobs().cancel(fit);
+    QVERIFY(w.jobs().waitForIdle(60000));
+    QCOMPARE(w.jobs().info(fit).state, JobQueue::State::Cancelled);
     QVERIFY2(mapFiles(folder).isEmpty(), qPrintable(mapFiles(folder).join(", ")));
     QVERIFY(!w.session().maps());
     // No LUT half-written in the cache either.
@@ -360,6 +405,35 @@ class TestGui : public QObject {
     QVERIFY2(score.meanDeltaE00 < 2, qPrintable(QString::number(score.meanDeltaE00)));
     QVERIFY(w.showWorkspace("calibration"));
     QVERIFY(distinctColours(w.grab().toImage()) > 100);
+    keepShot(w.grab().toImage(), "calibration");
+  }
+
+  void headlessScreenshotFromTheCommandLine() {
+    QTemporaryDir dir;
+    QProcess p;
+    p.start(SKINSTUDIO_BIN, {"gui", "--demo", "--fit", "Draft", "--view", "inspect", "--size",
+                             "900x640", "--screenshot", dir.filePath("inspect.png"), "--json"});
+    QVERIFY(p.waitForFinished(600000));
+    QVERIFY2(p.exitCode() == 0, p.readAllStandardError().constData());
+    const QJsonObject out = QJsonDocument::fromJson(p.readAllStandardOutput()).object();
+    QCOMPARE(out["view"].toString(), QString("inspect"));
+    QVERIFY(out["maps"].toString().endsWith(".exr"));
+    const QImage shot(dir.filePath("inspect.png"));
+    QVERIFY(!shot.isNull());
+    QVERIFY(distinctColours(shot) > 100);
+    QVERIFY(!QFileInfo::exists(dir.filePath("inspect.png.part.png")));
+    // An unknown view is a usage error; no display at all is a clear error.
+    p.start(SKINSTUDIO_BIN, {"gui", "--view", "nowhere", "--screenshot", dir.filePath("x.png")});
+    QVERIFY(p.waitForFinished(60000));
+    QCOMPARE(p.exitCode(), 2);
+    QVERIFY(p.readAllStandardError().contains("nowhere"));
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    for (const char* v : {"DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM"}) env.remove(v);
+    p.setProcessEnvironment(env);
+    p.start(SKINSTUDIO_BIN, QStringList{});
+    QVERIFY(p.waitForFinished(60000));
+    QCOMPARE(p.exitCode(), 1);
+    QVERIFY(p.readAllStandardError().contains("no display"));
   }
 
   void openingBadFilesSaysWhy() {

@@ -3,6 +3,7 @@ set(CMAKE_AUTOMOC ON)
 add_library(skin_ui STATIC
     about_dialog.cpp
     job_queue.cpp
+    file_field.cpp
     image_view.cpp
     map_render.cpp
     session.cpp
@@ -12,6 +13,7 @@ add_library(skin_ui STATIC
     antera_workspace.cpp
     calibration_workspace.cpp
     main_window.cpp
+    thumbnail_model.cpp
     gui_bench.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(skin_ui PUBLIC skin_core skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)

@@ -13,28 +13,10 @@
 #include <QVBoxLayout>
 
 #include "core/util/sha256.h"
+#include "ui/file_field.h"
 #include "ui/fit_workspace.h"
 
 namespace skin::ui {
-
-namespace {
-
-QWidget* withBrowse(QLineEdit* edit, QWidget* parent) {
-  auto* row = new QWidget(parent);
-  auto* h = new QHBoxLayout(row);
-  h->setContentsMargins(0, 0, 0, 0);
-  auto* b = new QPushButton(QObject::tr("Browse…"), row);
-  h->addWidget(edit, 1);
-  h->addWidget(b);
-  QObject::connect(b, &QPushButton::clicked, edit, [edit] {
-    const QString f = QFileDialog::getOpenFileName(edit, QObject::tr("Choose a file"),
-                                                   QFileInfo(edit->text()).path());
-    if (!f.isEmpty()) edit->setText(f);
-  });
-  return row;
-}
-
-}  // namespace
 
 AnteraWorkspace::ScalarRow AnteraWorkspace::scalarRow(const QString& role) {
   ScalarRow r;
@@ -98,11 +80,11 @@ AnteraWorkspace::AnteraWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   auto* files = new QGroupBox(tr("1. Files and their roles"), this);
   auto* filesForm = new QFormLayout(files);
   filesForm->addRow(find);
-  filesForm->addRow(tr("Albedo"), withBrowse(albedo_, files));
+  filesForm->addRow(tr("Albedo"), fileField(albedo_, files));
   filesForm->addRow(tr("Albedo encoding"), albedoEncoding_);
-  filesForm->addRow(tr("Pigmentation (melanin)"), withBrowse(pigmentation_.file, files));
-  filesForm->addRow(tr("Redness (haemoglobin)"), withBrowse(redness_.file, files));
-  filesForm->addRow(tr("3D (optional)"), withBrowse(height_, files));
+  filesForm->addRow(tr("Pigmentation (melanin)"), fileField(pigmentation_.file, files));
+  filesForm->addRow(tr("Redness (haemoglobin)"), fileField(redness_.file, files));
+  filesForm->addRow(tr("3D (optional)"), fileField(height_, files));
   auto* storage = new QGroupBox(tr("2. How the scalar maps are stored"), this);
   auto* storageForm = new QFormLayout(storage);
   for (auto [name, row] :

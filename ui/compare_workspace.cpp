@@ -19,6 +19,7 @@
 
 #include "core/fit/maps_ops.h"
 #include "core/fit/pixels.h"
+#include "core/util/sha256.h"
 #include "ui/image_view.h"
 
 namespace skin::ui {
@@ -52,6 +53,7 @@ class EditCommand : public QUndoCommand {
         beforePath_(std::move(beforePath)),
         ownChange_(ownChange) {}
   void redo() override { set(after_, beforePath_ + QObject::tr(" (edited, unsaved)")); }
+  const QString& beforePath() const { return beforePath_; }
   void undo() override { set(before_, beforePath_); }
 
  private:
@@ -84,12 +86,19 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   exposure_->setRange(-8, 8);
   exposure_->setSingleStep(0.25);
   exposure_->setSuffix(tr(" EV"));
+  gamma_ = new QDoubleSpinBox(this);
+  gamma_->setRange(0.2, 5);
+  gamma_->setSingleStep(0.1);
+  gamma_->setValue(1);
+  gamma_->setToolTip(tr("display gamma on top of the sRGB curve (1: plain sRGB)"));
   layout_ = new QButtonGroup(this);
   auto* bar = new QHBoxLayout;
   bar->addWidget(new QLabel(tr("Light"), this));
   bar->addWidget(light_);
   bar->addWidget(new QLabel(tr("Exposure"), this));
   bar->addWidget(exposure_);
+  bar->addWidget(new QLabel(tr("Gamma"), this));
+  bar->addWidget(gamma_);
   bar->addStretch();
   const std::pair<const char*, Layout> modes[] = {{"Side by side", Layout::SideBySide},
                                                   {"Flip (Space)", Layout::Flip},
@@ -176,6 +185,7 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   connect(recon_view_, &ImageView::viewChanged, photo_, &ImageView::setView);
   connect(layout_, &QButtonGroup::idClicked, this, [this](int id) { setLayout(Layout(id)); });
   connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(gamma_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
   connect(light_, &QComboBox::activated, this, [this](int index) {
     QString l = light_->itemData(index).toString();
     if (l.isEmpty()) {
@@ -293,6 +303,10 @@ void CompareWorkspace::setLayout(Layout l) {
   show();
 }
 
+bool CompareWorkspace::deltaELegendShown() const {
+  return mode_ == Layout::DeltaE && legend_->isVisible() && !legend_->title().isEmpty();
+}
+
 QString CompareWorkspace::summary() const {
   return summary_->text();
 }
@@ -301,11 +315,11 @@ void CompareWorkspace::show() {
   const QString light = illuminant();
   const auto it = recon_.find(light);
   const Reconstruction* r = it == recon_.end() ? nullptr : it->second.get();
-  const double ev = exposure_->value();
-  const QImage photo = photoLinear_ ? renderLinearSrgb(*photoLinear_, ev) : QImage();
+  const double ev = exposure_->value(), gamma = gamma_->value();
+  const QImage photo = photoLinear_ ? renderLinearSrgb(*photoLinear_, ev, gamma) : QImage();
   const bool previewing = previewReady() && preview_->light == light;
-  const QImage recon = previewing ? renderLinearSrgb(preview_->linear, ev)
-                       : r        ? renderLinearSrgb(r->linear, ev)
+  const QImage recon = previewing ? renderLinearSrgb(preview_->linear, ev, gamma)
+                       : r        ? renderLinearSrgb(r->linear, ev, gamma)
                                   : QImage();
   const bool anyEdit = !sameStrengths(editStrengths(), {});
   applyEdit_->setEnabled(previewing && anyEdit);
@@ -425,17 +439,26 @@ int CompareWorkspace::saveEditedMaps() {
   const auto maps = session_.maps();
   if (!maps) return 0;
   const QString out = session_.newFileName("maps-edited", "exr");
-  return jobs_.submit(tr("Save %1").arg(QFileInfo(out).fileName()),
-                      [=, this](const JobContext&) -> std::function<void()> {
-                        writeMapBundle(out.toStdString(), *maps);  // a new name, atomic
-                        return [=, this] {
-                          if (session_.maps() != maps) return;
-                          ownChange_ = true;
-                          session_.setMaps(maps, out);
-                          ownChange_ = false;
-                          summary_->setText(tr("Saved the edited maps as %1.").arg(out));
-                        };
-                      });
+  // The bundle the first edit was applied to, recorded as the CLI's `edit` does.
+  QString source;
+  if (undo_->count() > 0)
+    if (const auto* first = dynamic_cast<const EditCommand*>(undo_->command(0)))
+      source = first->beforePath();
+  return jobs_.submit(
+      tr("Save %1").arg(QFileInfo(out).fileName()),
+      [=, this](const JobContext&) -> std::function<void()> {
+        MapBundle copy = *maps;
+        if (QFileInfo(source).isFile())
+          copy.metadata["edited_from"] = {{source.toStdString(), sha256File(source.toStdString())}};
+        writeMapBundle(out.toStdString(), copy);  // a new name, atomic
+        return [=, this] {
+          if (session_.maps() != maps) return;
+          ownChange_ = true;
+          session_.setMaps(maps, out);
+          ownChange_ = false;
+          summary_->setText(tr("Saved the edited maps as %1.").arg(out));
+        };
+      });
 }
 
 }  // namespace skin::ui

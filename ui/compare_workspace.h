@@ -38,6 +38,7 @@ class CompareWorkspace : public QWidget {
   void setLayout(Layout l);
   bool hasReconstruction(const QString& light) const { return recon_.count(light) > 0; }
   QString summary() const;  // the ΔE00 line under the views
+  bool deltaELegendShown() const;
   // The paper's physiological edits (§7), previewed live, applied with undo and redo, saved as a
   // new bundle (the opened one is never overwritten).
   void setEditStrengths(const EditStrengths& s);
@@ -61,7 +62,7 @@ class CompareWorkspace : public QWidget {
   ImageView *photo_, *recon_view_;
   ColorLegend* legend_;
   QComboBox* light_;
-  QDoubleSpinBox* exposure_;
+  QDoubleSpinBox *exposure_, *gamma_;
   QButtonGroup* layout_;
   QLabel *summary_, *photoTitle_, *reconTitle_;
   std::shared_ptr<const Image> photoLinear_;

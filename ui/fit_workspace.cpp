@@ -14,9 +14,11 @@
 
 #include "core/bench/fit_support.h"
 #include "core/fit/fit.h"
+#include "core/nn/cascade.h"
 #include "core/sim/capture.h"
 #include "core/util/error.h"
 #include "core/util/sha256.h"
+#include "ui/file_field.h"
 
 namespace skin::ui {
 
@@ -40,21 +42,6 @@ QString settingsKey(const QString& preset, const Session& s) {
   return QString("fit-presets/%1/%2-%3")
       .arg(preset, QString::fromStdString(s.model().config().hash().substr(0, 12)),
            QString::fromStdString(s.rig()->hash().substr(0, 12)));
-}
-
-QWidget* fileRow(QLineEdit* edit, QWidget* parent, const QString& filter) {
-  auto* row = new QWidget(parent);
-  auto* h = new QHBoxLayout(row);
-  h->setContentsMargins(0, 0, 0, 0);
-  auto* browse = new QPushButton(QObject::tr("Browse…"), row);
-  h->addWidget(edit, 1);
-  h->addWidget(browse);
-  QObject::connect(browse, &QPushButton::clicked, edit, [edit, filter] {
-    const QString f = QFileDialog::getOpenFileName(edit, QObject::tr("Choose a file"),
-                                                   QFileInfo(edit->text()).path(), filter);
-    if (!f.isEmpty()) edit->setText(f);
-  });
-  return row;
 }
 
 }  // namespace
@@ -85,6 +72,10 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   method_ = new QComboBox(this);
   method_->addItem(tr("LUT search (exact nearest entry)"), "lut");
   method_->addItem(tr("LUT + refinement (slow; removes LUT quantisation)"), "lut-refine");
+  method_->addItem(tr("neural cascade (fast; a model trained by skinstudio nn train)"), "nn");
+  network_ = new QLineEdit(this);
+  network_->setPlaceholderText(tr("the trained model (.skinnn) for the neural cascade"));
+  network_->setEnabled(false);
   preset_ = new QComboBox(this);
   for (const FitPreset& p : fitPresets())
     preset_->addItem(QString("%1 (%2×%3×%4×%5)")
@@ -109,14 +100,15 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   status_->setTextInteractionFlags(Qt::TextSelectableByMouse);
 
   auto* form = new QFormLayout;
-  form->addRow(tr("Broadband shot"), fileRow(broadband_, this, images));
-  form->addRow(tr("Broadband + blue shot"), fileRow(blueMix_, this, images));
-  form->addRow(tr("Mask"), fileRow(mask_, this, images));
+  form->addRow(tr("Broadband shot"), fileField(broadband_, this, images));
+  form->addRow(tr("Broadband + blue shot"), fileField(blueMix_, this, images));
+  form->addRow(tr("Mask"), fileField(mask_, this, images));
   form->addRow(tr("Encoding"), encoding_);
   form->addRow(tr("White level"), whiteLevel_);
-  form->addRow(tr("Rig profile"), fileRow(rig_, this, tr("Rig profiles (*.json)")));
+  form->addRow(tr("Rig profile"), fileField(rig_, this, tr("Rig profiles (*.json)")));
   form->addRow(tr("Mode"), mode_);
   form->addRow(tr("Method"), method_);
+  form->addRow(tr("Neural model"), fileField(network_, this, tr("Neural cascades (*.skinnn)")));
   form->addRow(tr("Quality"), preset_);
   form->addRow(QString(), presetInfo_);
   auto* buttons = new QHBoxLayout;
@@ -142,6 +134,8 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   v->addStretch();
 
   connect(preset_, &QComboBox::currentIndexChanged, this, [this] { refreshPresetLabel(); });
+  connect(method_, &QComboBox::currentIndexChanged, this,
+          [this] { network_->setEnabled(method_->currentData().toString() == "nn"); });
   connect(run_, &QPushButton::clicked, this, [this] { startFit(); });
   connect(measure_, &QPushButton::clicked, this, [this] { measurePresets(); });
   connect(demo_, &QPushButton::clicked, this, &FitWorkspace::demoRequested);
@@ -176,6 +170,9 @@ void FitWorkspace::setBlueMix(const QString& path) {
 void FitWorkspace::setPreset(const QString& name) {
   preset_->setCurrentIndex(std::max(0, preset_->findData(name)));
 }
+void FitWorkspace::setNetworkFile(const QString& path) {
+  network_->setText(path);
+}
 void FitWorkspace::setMethod(const QString& name) {
   method_->setCurrentIndex(std::max(0, method_->findData(name)));
 }
@@ -204,42 +201,49 @@ void FitWorkspace::refreshPresetLabel() {
 }
 
 int FitWorkspace::measurePresets() {
+  int last = 0;
+  for (const FitPreset& preset : fitPresets()) last = measurePreset(preset.name);
+  return last;
+}
+
+bool FitWorkspace::presetMeasured(const QString& name) const {
+  return QSettings().contains(settingsKey(name, session_) + "/cm_mae");
+}
+
+int FitWorkspace::measurePreset(const QString& name) {
   const std::shared_ptr<const RigProfile> rig = session_.rig();
-  std::vector<int> ids;
-  for (const FitPreset& preset : fitPresets()) {
-    const QString key = settingsKey(preset.name, session_);
-    Session* session = &session_;
-    ids.push_back(jobs_.submit(
-        tr("Measure the %1 preset").arg(preset.name),
-        [session, rig, preset, key](const JobContext& ctx) -> std::function<void()> {
-          const auto t0 = std::chrono::steady_clock::now();
-          const auto lut = session->lut("led-sphere", preset.bins, ctx);
-          const double lutSeconds =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          // A small synthetic capture over the whole parameter box (the bench's subject).
-          const int w = 128;
-          const MapBundle truth = bench::subject(w);
-          const CapturePair pair = renderCapturePair(session->model(), *rig, truth, 0.7);
-          FitOptions o;
-          o.pixels.whiteLevel = 0.7;
-          const FitResult r = fitImages(session->model(), *rig, *lut, pair.broadband, &pair.blueMix,
-                                        nullptr, o, ctx);
-          const nlohmann::json err = bench::parameterErrors(r.maps, truth);
-          const nlohmann::json de = bench::reconstructionError(
-              session->model(), r.maps, truth, rig->ledSpectrum("W27", session->model().grid()));
-          const double perMp = r.stats.seconds / (w * w / 1e6);
-          return [=] {
-            QSettings s;
-            s.setValue(key + "/cm_mae", err["Cm_mae"].get<double>());
-            s.setValue(key + "/betam_mae", err["betam_mae"].get<double>());
-            s.setValue(key + "/ch_mae", err["Ch_mae"].get<double>());
-            s.setValue(key + "/delta_e_median", de["median"].get<double>());
-            s.setValue(key + "/seconds_per_megapixel", perMp);
-            s.setValue(key + "/lut_seconds", lutSeconds);
-          };
-        }));
-  }
-  return ids.back();
+  const FitPreset preset = presetNamed(name);
+  const QString key = settingsKey(preset.name, session_);
+  Session* session = &session_;
+  return jobs_.submit(
+      tr("Measure the %1 preset").arg(preset.name),
+      [session, rig, preset, key](const JobContext& ctx) -> std::function<void()> {
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto lut = session->lut("led-sphere", preset.bins, ctx);
+        const double lutSeconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        // A small synthetic capture over the whole parameter box (the bench's subject).
+        const int w = 128;
+        const MapBundle truth = bench::subject(w);
+        const CapturePair pair = renderCapturePair(session->model(), *rig, truth, 0.7);
+        FitOptions o;
+        o.pixels.whiteLevel = 0.7;
+        const FitResult r =
+            fitImages(session->model(), *rig, *lut, pair.broadband, &pair.blueMix, nullptr, o, ctx);
+        const nlohmann::json err = bench::parameterErrors(r.maps, truth);
+        const nlohmann::json de = bench::reconstructionError(
+            session->model(), r.maps, truth, rig->ledSpectrum("W27", session->model().grid()));
+        const double perMp = r.stats.seconds / (w * w / 1e6);
+        return [=] {
+          QSettings s;
+          s.setValue(key + "/cm_mae", err["Cm_mae"].get<double>());
+          s.setValue(key + "/betam_mae", err["betam_mae"].get<double>());
+          s.setValue(key + "/ch_mae", err["Ch_mae"].get<double>());
+          s.setValue(key + "/delta_e_median", de["median"].get<double>());
+          s.setValue(key + "/seconds_per_megapixel", perMp);
+          s.setValue(key + "/lut_seconds", lutSeconds);
+        };
+      });
 }
 
 int FitWorkspace::startFit() {
@@ -252,6 +256,11 @@ int FitWorkspace::startFit() {
   }
   if (mode == "joint" && mix.isEmpty()) {
     status_->setText(tr("Joint mode needs the broadband + blue shot (or choose broadband only)."));
+    return 0;
+  }
+  const QString networkFile = network_->text().trimmed();
+  if (method_->currentData().toString() == "nn" && networkFile.isEmpty()) {
+    status_->setText(tr("The neural cascade needs its model file (skinstudio nn train)."));
     return 0;
   }
   try {
@@ -267,6 +276,9 @@ int FitWorkspace::startFit() {
   o.pixels.encoding = parseInputEncoding(encoding_->currentData().toString().toStdString());
   o.pixels.whiteLevel = whiteLevel_->value();
   const FitPreset preset = presetNamed(preset_->currentData().toString());
+  // The first fit with a preset also measures what it costs here (shown in the form afterwards);
+  // the measurement builds the LUT, which the fit then finds in memory.
+  if (measureOnFirstUse_ && !presetMeasured(preset.name)) measurePreset(preset.name);
   const QString out = session_.newFileName("maps", "exr");
   Photographs photos{bb, o.mode == FitMode::Joint ? mix : QString(), maskFile, o.pixels.encoding,
                      o.pixels.whiteLevel};
@@ -276,6 +288,12 @@ int FitWorkspace::startFit() {
   return lastFit_ = jobs_.submit(
              tr("Fit %1 (%2, %3)").arg(QFileInfo(bb).fileName(), preset.name, mode),
              [=, this](const JobContext& ctx) -> std::function<void()> {
+               FitOptions fo = o;
+               if (fo.method == FitMethod::Nn) {
+                 fo.network =
+                     std::make_shared<const NnCascade>(NnCascade::load(networkFile.toStdString()));
+                 requireNetworkFor(fo, session->model(), *rig);
+               }
                const Image broadband = readImage(bb.toStdString());
                std::unique_ptr<Image> blue;
                if (o.mode == FitMode::Joint)
@@ -287,8 +305,10 @@ int FitWorkspace::startFit() {
                JobContext fitCtx = ctx;
                fitCtx.stage = "fitting";
                FitResult r = fitImages(session->model(), *rig, *lut, broadband, blue.get(),
-                                       mask.get(), o, fitCtx);
+                                       mask.get(), fo, fitCtx);
                nlohmann::json inputs = {{bb.toStdString(), sha256File(bb.toStdString())}};
+               if (fo.network)
+                 inputs[networkFile.toStdString()] = sha256File(networkFile.toStdString());
                if (blue) inputs[mix.toStdString()] = sha256File(mix.toStdString());
                if (mask) inputs[maskFile.toStdString()] = sha256File(maskFile.toStdString());
                r.maps.metadata["inputs_sha256"] = inputs;

@@ -30,12 +30,17 @@ class FitWorkspace : public QWidget {
   void setBroadband(const QString& path);
   void setBlueMix(const QString& path);
   void setPreset(const QString& name);
-  void setMethod(const QString& name);  // "lut" | "lut-refine"
+  void setMethod(const QString& name);  // "lut" | "lut-refine" | "nn"
+  void setNetworkFile(const QString& path);
   // Queues the fit; returns the job id (0 when the form is incomplete: the reason is shown).
   int startFit();
   // Queues the measurement of every preset on a small synthetic capture (cached per machine,
   // model and rig).
   int measurePresets();
+  int measurePreset(const QString& name);
+  bool presetMeasured(const QString& name) const;
+  // On by default: the first fit with a preset is preceded by its measurement.
+  void setMeasureOnFirstUse(bool on) { measureOnFirstUse_ = on; }
   QString presetSummary(const QString& name) const;  // what the preset label shows
 
  signals:
@@ -48,12 +53,13 @@ class FitWorkspace : public QWidget {
 
   Session& session_;
   JobQueue& jobs_;
-  QLineEdit *broadband_, *blueMix_, *mask_, *rig_;
+  QLineEdit *broadband_, *blueMix_, *mask_, *rig_, *network_;
   QComboBox *encoding_, *mode_, *method_, *preset_;
   QDoubleSpinBox* whiteLevel_;
   QLabel *presetInfo_, *status_;
   QPushButton *run_, *measure_, *demo_;
   int lastFit_ = 0;
+  bool measureOnFirstUse_ = true;
 };
 
 }  // namespace skin::ui

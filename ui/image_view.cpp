@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/jobs/job.h"
+
 namespace skin::ui {
 
 ImageView::ImageView(QWidget* parent) : QWidget(parent) {
@@ -89,6 +91,43 @@ void ImageView::zoomBy(double factor) {
   changed();
 }
 
+const QImage& ImageView::shrunk(const QImage& source, Shrunk& cache) const {
+  if (scale_ >= 1) return source;
+  if (cache.key != source.cacheKey() || cache.scale != scale_) {
+    cache.key = source.cacheKey();
+    cache.scale = scale_;
+    // A box filter by the whole factor first, on all cores, then a smooth scale of the small copy.
+    const int factor = static_cast<int>(std::floor(1.0 / scale_));
+    QImage step = source;
+    if (factor >= 2 && source.format() == QImage::Format_RGB32) {
+      step = QImage(source.width() / factor, source.height() / factor, QImage::Format_RGB32);
+      parallelFor(static_cast<std::size_t>(step.height()), [&](std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+          auto* out = reinterpret_cast<QRgb*>(step.scanLine(y));
+          for (int x = 0; x < step.width(); ++x) {
+            int r = 0, g = 0, b = 0;
+            for (int dy = 0; dy < factor; ++dy) {
+              const auto* in = reinterpret_cast<const QRgb*>(source.constScanLine(y * factor + dy));
+              for (int dx = 0; dx < factor; ++dx) {
+                const QRgb c = in[x * factor + dx];
+                r += qRed(c);
+                g += qGreen(c);
+                b += qBlue(c);
+              }
+            }
+            const int n = factor * factor;
+            out[x] = qRgb(r / n, g / n, b / n);
+          }
+        }
+      });
+    }
+    cache.image = step.scaled(std::max(1, static_cast<int>(std::lround(source.width() * scale_))),
+                              std::max(1, static_cast<int>(std::lround(source.height() * scale_))),
+                              Qt::IgnoreAspectRatio, Qt::SmoothTransformation);
+  }
+  return cache.image;
+}
+
 void ImageView::paintEvent(QPaintEvent*) {
   QPainter p(this);
   p.fillRect(rect(), QColor(40, 40, 40));
@@ -97,24 +136,26 @@ void ImageView::paintEvent(QPaintEvent*) {
     p.drawText(rect(), Qt::AlignCenter, tr("Nothing to show"));
     return;
   }
-  // Pixels stay sharp when magnified: they are what users inspect.
-  p.setRenderHint(QPainter::SmoothPixmapTransform, scale_ < 1);
+  // Pixels stay sharp when magnified (they are what users inspect); minified views are smooth.
   const QRectF target(toWidget(QPointF(0, 0)), toWidget(QPointF(a_.width(), a_.height())));
   const bool haveB = !b_.isNull() && b_.size() == a_.size();
+  const QImage& a = shrunk(a_, shrunkA_);
+  const double k = double(a.width()) / a_.width();  // source pixels per image pixel
   if (mode_ == Mode::B && haveB) {
-    p.drawImage(target, b_);
+    p.drawImage(target, shrunk(b_, shrunkB_));
   } else if (mode_ == Mode::Wipe && haveB) {
+    const QImage& b = shrunk(b_, shrunkB_);
     const double split = a_.width() * wipe_;
-    p.drawImage(QRectF(target.topLeft(), QSizeF(split * scale_, target.height())), a_,
-                QRectF(0, 0, split, a_.height()));
+    p.drawImage(QRectF(target.topLeft(), QSizeF(split * scale_, target.height())), a,
+                QRectF(0, 0, split * k, a.height()));
     p.drawImage(QRectF(QPointF(target.left() + split * scale_, target.top()),
                        QSizeF((a_.width() - split) * scale_, target.height())),
-                b_, QRectF(split, 0, a_.width() - split, a_.height()));
+                b, QRectF(split * k, 0, (a_.width() - split) * k, b.height()));
     const double x = target.left() + split * scale_;
     p.setPen(QPen(QColor(255, 255, 255, 200), 2));
     p.drawLine(QPointF(x, target.top()), QPointF(x, target.bottom()));
   } else {
-    p.drawImage(target, a_);
+    p.drawImage(target, a);
   }
   if (!region_.isEmpty()) {
     p.setPen(QPen(QColor(255, 220, 0), 1.5, Qt::DashLine));

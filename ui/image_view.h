@@ -53,6 +53,14 @@ class ImageView : public QWidget {
  private:
   QPointF toWidget(const QPointF& imagePos) const;
   void changed();
+  // Minified views draw a copy shrunk once per zoom level: smooth-scaling a 4 M-pixel image on
+  // every paint would cost the UI thread tens of milliseconds.
+  struct Shrunk {
+    qint64 key = 0;
+    double scale = 0;
+    QImage image;
+  };
+  const QImage& shrunk(const QImage& source, Shrunk& cache) const;
 
   QImage a_, b_;
   Mode mode_ = Mode::A;
@@ -65,6 +73,7 @@ class ImageView : public QWidget {
   bool panning_ = false, selecting_ = false, wiping_ = false;
   QPoint selectFrom_;
   QRect region_;
+  mutable Shrunk shrunkA_, shrunkB_;
 };
 
 }  // namespace skin::ui

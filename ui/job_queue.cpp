@@ -122,9 +122,26 @@ void JobQueue::start(Job& job) {
                                << formatSeconds(keep->info.seconds) << keep->info.error;
       emit changed(id);
       emit finished(id, keep->info.state == State::Done, keep->info.error);
+      prune();
       if (!busy()) emit idle();
     });
   }));
+}
+
+void JobQueue::prune() {
+  // Long sessions make many small jobs (edit previews): keep the last kKeptFinished finished ones.
+  std::size_t finished = 0;
+  for (const auto& j : jobs_)
+    finished += j->info.state != State::Queued && j->info.state != State::Running;
+  for (auto it = jobs_.begin(); finished > kKeptFinished && it != jobs_.end();) {
+    const State st = (*it)->info.state;
+    if (st != State::Queued && st != State::Running) {
+      it = jobs_.erase(it);
+      --finished;
+    } else {
+      ++it;
+    }
+  }
 }
 
 void JobQueue::report(int id, double fraction, const QString& stage, double seconds) {
@@ -170,8 +187,11 @@ bool JobQueue::busy() const {
 }
 
 JobQueue::Info JobQueue::info(int id) const {
-  const Job* j = find(id);
-  return j ? j->info : Info{};
+  if (const Job* j = find(id)) return j->info;
+  Info gone;
+  gone.id = id;
+  gone.state = State::Cancelled;
+  return gone;
 }
 
 std::vector<JobQueue::Info> JobQueue::jobs() const {

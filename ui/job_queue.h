@@ -38,7 +38,7 @@ class JobQueue : public QObject {
   void cancel(int id);
   void cancelAll();
   bool busy() const;
-  Info info(int id) const;
+  Info info(int id) const;         // a pruned or unknown id: state Cancelled, empty title
   std::vector<Info> jobs() const;  // in submission order
   // Processes events until no job is queued or running, or the timeout passes.
   bool waitForIdle(int timeoutMs);
@@ -55,6 +55,8 @@ class JobQueue : public QObject {
   Job* find(int id) const;
   void start(Job& job);
   void report(int id, double fraction, const QString& stage, double seconds);
+  void prune();
+  static constexpr std::size_t kKeptFinished = 200;
 
   QThreadPool pool_;
   std::vector<std::shared_ptr<Job>> jobs_;

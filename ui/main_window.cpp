@@ -38,6 +38,7 @@
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
+#include "ui/thumbnail_model.h"
 
 Q_LOGGING_CATEGORY(lcWindow, "skinstudio.window")
 
@@ -110,17 +111,20 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   files_->setNameFilters(
       {"*.exr", "*.tif", "*.tiff", "*.png", "*.jpg", "*.jpeg", "*.cr2", "*.json"});
   files_->setNameFilterDisables(false);
+  thumbnails_ = new ThumbnailModel(files_, this);
   fileList_ = new QListView(this);
-  fileList_->setModel(files_);
+  fileList_->setModel(thumbnails_);
+  fileList_->setIconSize(QSize(ThumbnailModel::kSize, ThumbnailModel::kSize));
   fileList_->setUniformItemSizes(true);  // virtualised: large folders stay fast
   auto* filesDock = new QDockWidget(tr("Session"), this);
   filesDock->setObjectName("session-dock");
   filesDock->setWidget(fileList_);
   addDockWidget(Qt::LeftDockWidgetArea, filesDock);
-  connect(fileList_, &QListView::activated, this,
-          [this](const QModelIndex& i) { openPath(files_->filePath(i)); });
+  connect(fileList_, &QListView::activated, this, [this](const QModelIndex& i) {
+    openPath(files_->filePath(thumbnails_->mapToSource(i)));
+  });
   connect(&session_, &Session::folderChanged, this, [this](const QString& folder) {
-    fileList_->setRootIndex(files_->setRootPath(folder));
+    fileList_->setRootIndex(thumbnails_->mapFromSource(files_->setRootPath(folder)));
     addRecent(folder);
     setWindowTitle(tr("skinstudio — %1").arg(folder));
   });
@@ -283,7 +287,8 @@ QString MainWindow::openPath(const QString& path) {
 }
 
 int MainWindow::openDemo() {
-  const QString root = QStandardPaths::writableLocation(QStandardPaths::AppLocalDataLocation);
+  const QString root =
+      QStandardPaths::writableLocation(QStandardPaths::GenericDataLocation) + "/skinstudio/demo";
   const QString dir =
       QDir(root).filePath("demo-" + QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss-zzz"));
   QDir().mkpath(root);
@@ -311,6 +316,7 @@ int MainWindow::openDemo() {
 
 void MainWindow::refreshJobs() {
   const auto all = jobs_.jobs();
+  if (jobList_->topLevelItemCount() > static_cast<int>(all.size())) jobList_->clear();  // pruned
   while (jobList_->topLevelItemCount() < static_cast<int>(all.size())) {
     auto* item = new QTreeWidgetItem(jobList_);
     jobList_->setItemWidget(item, 2, new QProgressBar(jobList_));

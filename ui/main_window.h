@@ -23,6 +23,7 @@ class CalibrationWorkspace;
 class CompareWorkspace;
 class FitWorkspace;
 class InspectWorkspace;
+class ThumbnailModel;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -46,6 +47,7 @@ class MainWindow : public QMainWindow {
   CompareWorkspace* compare() const { return compare_; }
   AnteraWorkspace* antera() const { return antera_; }
   CalibrationWorkspace* calibration() const { return calibration_; }
+  ThumbnailModel* thumbnails() const { return thumbnails_; }
 
  protected:
   void closeEvent(QCloseEvent*) override;
@@ -70,6 +72,7 @@ class MainWindow : public QMainWindow {
   AnteraWorkspace* antera_;
   CalibrationWorkspace* calibration_;
   QFileSystemModel* files_;
+  ThumbnailModel* thumbnails_;
   QListView* fileList_;
   QTreeWidget* jobList_;
   QPlainTextEdit* log_;

@@ -11,10 +11,12 @@ namespace skin::ui {
 
 namespace {
 
-std::vector<float> usable(const std::vector<float>& values, const std::vector<float>* mask) {
+// The finite, masked-in values, every `stride`-th pixel.
+std::vector<float> usable(const std::vector<float>& values, const std::vector<float>* mask,
+                          std::size_t stride = 1) {
   std::vector<float> v;
-  v.reserve(values.size());
-  for (std::size_t i = 0; i < values.size(); ++i)
+  v.reserve(values.size() / stride + 1);
+  for (std::size_t i = 0; i < values.size(); i += stride)
     if (std::isfinite(values[i]) && (!mask || (*mask)[i] > 0.5f)) v.push_back(values[i]);
   return v;
 }
@@ -39,16 +41,12 @@ ValueRange autoRange(const std::vector<float>& values, const std::vector<float>*
 
 ValueRange percentileRange(const std::vector<float>& values, const std::vector<float>* mask,
                            double percent) {
-  std::vector<float> v = usable(values, mask);
-  if (v.empty()) return {0, 1};
-  // A display range: on large maps an evenly strided sample of 2^18 values is as good and keeps
-  // the UI thread responsive (the selection below is linear but not free on 4 M values).
+  // A display range: on large maps an evenly strided sample of about 2^18 pixels is as good and
+  // keeps the UI thread responsive (copying and selecting among 4 M values is not free).
   constexpr std::size_t kSample = std::size_t(1) << 18;
-  if (v.size() > 2 * kSample) {
-    const std::size_t stride = v.size() / kSample;
-    for (std::size_t i = 0; i < kSample; ++i) v[i] = v[i * stride];
-    v.resize(kSample);
-  }
+  std::vector<float> v =
+      usable(values, mask, values.size() > 2 * kSample ? values.size() / kSample : 1);
+  if (v.empty()) return {0, 1};
   percent = std::clamp(percent, 0.0, 50.0);
   auto at = [&](double q) {
     const std::size_t k = static_cast<std::size_t>(std::lround(q * double(v.size() - 1)));

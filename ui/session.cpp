@@ -30,11 +30,12 @@ void Session::setPhotographs(const Photographs& p) {
 }
 
 void Session::setRigFile(const QString& path) {
-  rig_ = path.isEmpty() ? std::make_shared<RigProfile>()
-                        : std::make_shared<RigProfile>(RigProfile::load(path.toStdString()));
+  auto rig = path.isEmpty() ? std::make_shared<RigProfile>()
+                            : std::make_shared<RigProfile>(RigProfile::load(path.toStdString()));
   rigFile_ = path;
   {
     std::lock_guard lock(lutMutex_);
+    rig_ = std::move(rig);
     luts_.clear();  // conditions depend on the rig
   }
   emit rigChanged();
@@ -42,14 +43,17 @@ void Session::setRigFile(const QString& path) {
 
 std::shared_ptr<const Lut> Session::lut(const std::string& condition,
                                         const std::array<int, 4>& bins, const JobContext& ctx) {
+  std::shared_ptr<const RigProfile> rig;
+  {
+    std::lock_guard lock(lutMutex_);  // setRigFile swaps rig_ on the UI thread
+    rig = rig_;
+  }
   const std::string key = condition + "/" + std::to_string(bins[0]) + "x" +
                           std::to_string(bins[1]) + "x" + std::to_string(bins[2]) + "x" +
-                          std::to_string(bins[3]) + "/" + rig_->hash();
-  std::shared_ptr<const RigProfile> rig;
+                          std::to_string(bins[3]) + "/" + rig->hash();
   {
     std::lock_guard lock(lutMutex_);
     if (auto it = luts_.find(key); it != luts_.end()) return it->second;
-    rig = rig_;
   }
   LutBuildOptions options;
   options.bins = bins;

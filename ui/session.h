@@ -41,7 +41,10 @@ class Session : public QObject {
   // The rig profile file ("" = the shipped default); throws skin::Error naming a bad file.
   void setRigFile(const QString& path);
   QString rigFile() const { return rigFile_; }
-  std::shared_ptr<const RigProfile> rig() const { return rig_; }
+  std::shared_ptr<const RigProfile> rig() const {
+    std::lock_guard lock(lutMutex_);
+    return rig_;
+  }
   const SkinModel& model() const { return model_; }
 
   // The LUT for a condition and size: from memory, the user's LUT cache, or built (slow; call
@@ -66,7 +69,7 @@ class Session : public QObject {
   QString rigFile_;
   std::shared_ptr<const RigProfile> rig_;
   SkinModel model_;
-  std::mutex lutMutex_;
+  mutable std::mutex lutMutex_;  // guards rig_ and luts_
   std::map<std::string, std::shared_ptr<const Lut>> luts_;
 };
 

@@ -96,17 +96,11 @@ Image photographToLinearSrgb(const Image& photo, const PixelOptions& pixels, con
   const Mat3 toSrgb =
       xyzToSrgb * adaptationMatrix(parseCatMethod(rig.cat), white, linearSrgbToXyz(Vec3::Ones())) *
       (bc.cameraToXyz / bc.white.y());
-  Image out;
-  out.width = d.width;
-  out.height = d.height;
-  out.channels = 3;
-  out.channelNames = {"R", "G", "B"};
-  out.pixels.resize(d.rgb.size() * 3);
-  parallelFor(d.rgb.size(), [&](std::size_t b, std::size_t e) {
+  Image out = toLinearImage(d);  // black where the decoding masked
+  parallelFor(out.pixelCount(), [&](std::size_t b, std::size_t e) {
     for (std::size_t p = b; p < e; ++p) {
-      const Vec3 v = toSrgb * d.rgb[p];
-      for (int c = 0; c < 3; ++c)
-        out.pixels[p * 3 + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
+      const Vec3 v = toSrgb * Vec3(out.at(p, 0), out.at(p, 1), out.at(p, 2));
+      for (int c = 0; c < 3; ++c) out.at(p, c) = static_cast<float>(v[c]);
     }
   });
   return out;
