@@ -273,12 +273,7 @@ int CompareWorkspace::setIlluminant(const QString& light) {
         const auto& photo = r->photo;
         if (light == kPhotoLight && photo && photo->width == maps->width &&
             photo->height == maps->height) {
-          Image mask;
-          mask.width = maps->width;
-          mask.height = maps->height;
-          mask.channels = 1;
-          mask.channelNames = {"Y"};
-          mask.pixels = maps->channel("mask");
+          const Image mask = channelImage(*maps, "mask");
           r->stats = compareImages(*photo, InputEncoding::Linear, r->linear, InputEncoding::Linear,
                                    &mask, &r->deltaE);
         }

@@ -303,13 +303,8 @@ int MainWindow::openDemo() {
                         const SimResult r = simulate(scene, session_.model(), ctx);
                         writeSimulation(dir.toStdString(), scene, r);
                         // The face's outline, so that the fit leaves the noisy background out.
-                        Image mask;
-                        mask.width = r.truth.width;
-                        mask.height = r.truth.height;
-                        mask.channels = 1;
-                        mask.channelNames = {"Y"};
-                        mask.pixels = r.truth.channel("mask");
-                        writeImage((dir + "/mask.png").toStdString(), mask, PixelFormat::UInt8);
+                        writeImage((dir + "/mask.png").toStdString(), channelImage(r.truth, "mask"),
+                                   PixelFormat::UInt8);
                         return [this, dir] { openPath(dir); };
                       });
 }

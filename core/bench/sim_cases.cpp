@@ -152,12 +152,7 @@ std::vector<Result> endToEnd(const Options& opt) {
         }
         acc[std::string(ch) + "_mae"] = count ? sum / count : 0.0;
       }
-      Image skin;  // compare skin pixels only, not the background
-      skin.width = w;
-      skin.height = w;
-      skin.channels = 1;
-      skin.channelNames = {"Y"};
-      skin.pixels = r.truth.channel("mask");
+      const Image skin = channelImage(r.truth, "mask");  // skin pixels only, not the background
       const CompareStats cs =
           compareImages(reconstructAlbedo(model, fit.maps, w27), InputEncoding::Linear,
                         reconstructAlbedo(model, r.truth, w27), InputEncoding::Linear, &skin);

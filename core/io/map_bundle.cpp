@@ -28,6 +28,16 @@ const std::vector<float>& MapBundle::channel(const std::string& name) const {
   return it->second;
 }
 
+Image channelImage(const MapBundle& bundle, const std::string& channel) {
+  Image img;
+  img.width = bundle.width;
+  img.height = bundle.height;
+  img.channels = 1;
+  img.channelNames = {"Y"};
+  img.pixels = bundle.channel(channel);
+  return img;
+}
+
 void writeMapBundle(const std::filesystem::path& path, const MapBundle& b) {
   Image img;
   img.width = b.width;

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "core/io/image_io.h"
+
 namespace skin {
 
 struct MapBundle {
@@ -31,6 +33,10 @@ inline const std::vector<std::string>& standardMapChannels() {
                                                  "Che_total", "mask",  "residual_dE"};
   return names;
 }
+
+// One channel as a single-channel image (e.g. "mask", for compareImages or a mask file).
+// Throws naming the channel when the bundle has none of that name.
+Image channelImage(const MapBundle& bundle, const std::string& channel);
 
 // Float32 EXR, lossless; reads back bit-exactly. Atomic write.
 void writeMapBundle(const std::filesystem::path& path, const MapBundle& bundle);
