@@ -10,6 +10,8 @@ add_library(skin_cli STATIC
     cli/calib_commands.cpp
     cli/nn_commands.cpp
     cli/camera_commands.cpp
+    cli/capture_commands.cpp
+    cli/rig_args.h
     cli/gui_commands.cpp
     cli/progress.cpp)
 target_include_directories(skin_cli PUBLIC "${PROJECT_SOURCE_DIR}")

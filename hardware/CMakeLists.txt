@@ -22,7 +22,11 @@ add_library(skin_hardware STATIC
     camera/emulator_scene.cpp camera/emulator_scene.h
     camera/emulator_rig.cpp camera/emulator_rig.h
     camera/camera_rig.cpp camera/camera_rig.h
-    camera/camera_bench.cpp camera/camera_bench.h)
+    camera/camera_bench.cpp camera/camera_bench.h
+    capture/rig_connection.cpp capture/rig_connection.h
+    capture/sphere_lights.cpp capture/sphere_lights.h
+    capture/capture_preset.cpp capture/capture_preset.h
+    capture/capture_session.cpp capture/capture_session.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
 find_package(PkgConfig REQUIRED)

@@ -44,5 +44,7 @@ skin_add_test(test_calib SOURCES test_calib.cpp LIBS skin_core)
 skin_add_test(test_nn SOURCES test_nn.cpp LIBS skin_core)
 skin_add_test(test_camera SOURCES test_camera.cpp LIBS skin_hardware)
 add_dependencies(test_camera skinstudio)
+skin_add_test(test_capture SOURCES test_capture.cpp LIBS skin_hardware)
+add_dependencies(test_capture skinstudio)
 skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})

@@ -9,22 +9,23 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <thread>
 
 #include "app/cli/command.h"
 #include "app/cli/progress.h"
+#include "app/cli/rig_args.h"
 #include "core/sim/subject.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/parse.h"
 #include "hardware/camera/camera_rig.h"
 #include "hardware/camera/emulator_rig.h"
-#include "hardware/led/led_controller.h"
+#include "hardware/capture/rig_connection.h"
+#include "hardware/capture/sphere_lights.h"
+#include "hardware/led/protocol.h"
 #include "hardware/led/sphere_presets.h"
-#include "hardware/runtime_info.h"
 
 namespace skin::cli {
 namespace {
@@ -36,86 +37,48 @@ void onStopSignal(int) {
   gStop = true;
 }
 
-const Option kPorts{"port", "LIST",
-                    "PTP/IP cameras (ptpip:HOST:PORT:PORT, comma separated) besides USB ones; "
-                    "default: $SKINSTUDIO_CAMERA_PORTS, else running `camera emulate`",
-                    ""};
-const Option kTarget{"capture-target", "card|sdram",
-                     "where shots are stored before the download (process-wide)", "card"};
+}  // namespace
+
+const Option kCameraPorts{
+    "port", "LIST",
+    "PTP/IP cameras (ptpip:HOST:PORT:PORT, comma separated) besides USB ones; "
+    "default: $SKINSTUDIO_CAMERA_PORTS, else running `camera emulate`",
+    ""};
+const Option kCaptureTarget{"capture-target", "card|sdram",
+                            "where shots are stored before the download (process-wide)", "card"};
 const Option kCallTimeout{"call-timeout", "S", "watchdog: a camera call longer than this is hung",
                           "20"};
 
-// Where a running `camera emulate` announces its ports.
-std::filesystem::path announcementPath() {
-  if (const char* runtime = std::getenv("XDG_RUNTIME_DIR"); runtime && *runtime)
-    return std::filesystem::path(runtime) / "skinstudio" / "camera-emulators.json";
-  return std::filesystem::temp_directory_path() / concat("skinstudio-", ::getuid()) /
-         "camera-emulators.json";
-}
-
-struct Announcement {
-  std::vector<std::string> ports;
-  std::string led;
-};
-
-std::optional<Announcement> runningEmulators() {
-  std::ifstream in(announcementPath());
-  if (!in) return std::nullopt;
-  try {
-    nlohmann::json j;
-    in >> j;
-    const auto pid = j.at("pid").get<int>();
-    if (::kill(pid, 0) != 0) return std::nullopt;  // stale: its process is gone
-    return Announcement{j.at("ports").get<std::vector<std::string>>(), j.value("led", "")};
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-}
+const Option kLedPort{"led-port", "PATH",
+                      "the LED controller (default: the announced or built-in one)", ""};
 
 // The rig a command drives: the configured or found cameras, else the built-in emulated rig.
-struct RigSession {
-  std::unique_ptr<EmulatorRig> builtIn;
-  std::unique_ptr<CameraRig> rig;
-  std::string ledPort;  // the LED controller for hardware triggering, when known
-  bool emulated = false;
-};
-
-RigSession openRig(const Args& a) {
-  RigSession s;
-  std::vector<std::string> ports;
-  if (auto p = a.get("port"); p && !p->empty())
-    ports = splitList(*p);
-  else if (const char* env = std::getenv("SKINSTUDIO_CAMERA_PORTS"); env && *env)
-    ports = splitList(env);
-  else if (auto running = runningEmulators()) {
-    ports = running->ports;
-    s.ledPort = running->led;
-  }
-  if (auto led = a.get("led-port"); led && !led->empty()) s.ledPort = *led;
-  std::vector<CameraInfo> cameras = detectCameras(ports);
-  if (cameras.empty()) {
-    // No hardware configured: the embedded default rig, through the real libgphoto2 path.
-    EmulatorRigSpec spec;
-    spec.scene = defaultEmulatorScene();
-    spec.led = true;
-    s.builtIn = std::make_unique<EmulatorRig>(spec);
-    s.ledPort = s.builtIn->ledDevice();
-    s.emulated = true;
-    std::cerr << "skinstudio: no camera found or configured: using the built-in emulated rig ("
-              << spec.count << " Canon EOS 800D emulators and the LED controller emulator)\n";
-    cameras = detectCameras(s.builtIn->ports());
-  }
-  RigOptions o;
-  o.captureTarget = a.value("capture-target");
-  if (o.captureTarget != "card" && o.captureTarget != "sdram")
+capture::RigConnection openRig(const Args& a) {
+  capture::RigConnectionOptions o;
+  if (auto p = a.get("port"); p && !p->empty()) o.ptpipPorts = splitList(*p);
+  if (auto led = a.get("led-port"); led && !led->empty()) o.ledPort = *led;
+  o.rig.captureTarget = a.value("capture-target");
+  if (o.rig.captureTarget != "card" && o.rig.captureTarget != "sdram")
     throw UsageError("--capture-target: expected card or sdram");
-  o.callTimeoutS = a.number("call-timeout");
-  if (!(o.callTimeoutS >= 1 && o.callTimeoutS <= 600)) throw UsageError("--call-timeout: 1..600 s");
-  o.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
-  s.rig = std::make_unique<CameraRig>(o);
-  s.rig->open(cameras, CameraNames::load());
-  return s;
+  o.rig.callTimeoutS = a.number("call-timeout");
+  if (!(o.rig.callTimeoutS >= 1 && o.rig.callTimeoutS <= 600))
+    throw UsageError("--call-timeout: 1..600 s");
+  o.rig.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  o.names = camera::CameraNames::load();
+  // The built-in emulated rig's size, where the command offers it (capture session).
+  if (auto count = a.get("emulate-count"))
+    o.builtInCount = static_cast<int>(a.wholeNumber("emulate-count", 1, 9));
+  if (auto size = a.get("emulate-size")) {
+    const std::vector<double> wh = parseNumberList(*size, 'x', 2, "--emulate-size");
+    Scene scene = camera::defaultEmulatorScene();
+    scene.subject.width = static_cast<int>(requireWholeNumber(wh[0], 16, 8192, "--emulate-size"));
+    scene.subject.height = static_cast<int>(requireWholeNumber(wh[1], 16, 8192, "--emulate-size"));
+    o.builtInScene = scene;
+  }
+  return capture::connectRig(std::move(o));
 }
+
+namespace {
 
 nlohmann::json camerasJson(const CameraRig& rig) {
   nlohmann::json list = nlohmann::json::array();
@@ -124,7 +87,7 @@ nlohmann::json camerasJson(const CameraRig& rig) {
 }
 
 nlohmann::json runList(const Args& a) {
-  RigSession s = openRig(a);
+  capture::RigConnection s = openRig(a);
   return {{"cameras", camerasJson(*s.rig)}, {"emulated", s.emulated}, {"advice", s.rig->advice()}};
 }
 
@@ -162,7 +125,7 @@ std::vector<std::pair<std::string, std::string>> settingsOf(const std::string& t
 }
 
 nlohmann::json runConfig(const Args& a) {
-  RigSession s = openRig(a);
+  capture::RigConnection s = openRig(a);
   nlohmann::json out = {{"cameras", camerasJson(*s.rig)}};
   if (auto set = a.get("set"); set && !set->empty()) {
     nlohmann::json checks = nlohmann::json::array();
@@ -218,45 +181,6 @@ std::string configText(const nlohmann::json& r) {
   return o.str();
 }
 
-// Hardware triggering: the LED controller's sequence engine fires the camera outputs.
-std::vector<double> fireThroughController(const std::string& port, const std::string& preset,
-                                          int cameras, const RigProfile& rig) {
-  hardware::ensureQtApplication();
-  led::LedController c;
-  c.open(port);
-  const led::SpherePresets p = led::spherePresets(rig);
-  c.definePreset(led::kPresetD65Metamer, p.d65m);
-  c.definePreset(led::kPresetD65MetamerBlue, p.d65mBlue);
-  const unsigned mask = (1u << cameras) - 1u;
-  char step[96];
-  std::snprintf(step, sizeof step, "%d:settle=50:fire=%X:hold=300", led::presetNumber(preset),
-                mask);
-  c.defineSequence({step});
-  c.takeEvents();
-  c.run();
-  const auto done = c.waitForEvent(std::vector<std::string>{"DONE", "ABORTED"}, 10000);
-  if (!done || done->name != "DONE") {
-    try {
-      c.request("ABORT");
-    } catch (const Error&) {
-    }
-    fail("LED controller on ", port, ": the firing sequence did not finish");
-  }
-  std::vector<double> xsync(static_cast<std::size_t>(cameras), -1.0);
-  double shot = 0;
-  const auto events = c.takeEvents();
-  for (const auto& e : events)
-    if (e.name == "SHOT") shot = std::stod(e.fields.at("t")) * 1e-6;
-  for (const auto& e : events)
-    if (e.name == "XSYNC") {
-      const int k = std::stoi(e.fields.at("cam"));
-      if (k >= 0 && k < cameras)
-        xsync[static_cast<std::size_t>(k)] = std::stod(e.fields.at("t")) * 1e-6 - shot;
-    }
-  c.off();
-  return xsync;
-}
-
 nlohmann::json runCapture(const Args& a) {
   if (!a.has("all")) throw UsageError("camera capture: --all is required (every camera fires)");
   const std::filesystem::path dir = a.value("output");
@@ -269,7 +193,7 @@ nlohmann::json runCapture(const Args& a) {
   CaptureOptions o;
   o.filesPerCamera = static_cast<int>(a.wholeNumber("files", 1, 2));
   o.keepOnCard = a.has("keep-on-card");
-  RigSession s = openRig(a);
+  capture::RigConnection s = openRig(a);
   const std::string preset = a.value("preset");
   led::presetNumber(preset);  // validates the name
   if (trigger == "hardware") {
@@ -283,7 +207,12 @@ nlohmann::json runCapture(const Args& a) {
       fail("--trigger hardware: ", n, " cameras but the LED controller has ", led::kCameraOutputs,
            " camera outputs");
     const RigProfile rig = rigProfileOf(a);
-    o.fire = [port, preset, n, rig] { return fireThroughController(port, preset, n, rig); };
+    o.fire = [port, preset, n, rig] {
+      capture::SphereLights lights(port, rig);
+      capture::LightSetting light;
+      light.preset = preset;
+      return lights.fire(light, n);
+    };
   }
   std::filesystem::create_directories(dir);
   TerminalProgress progress;
@@ -330,7 +259,7 @@ nlohmann::json runLiveView(const Args& a) {
   const int frames = static_cast<int>(a.wholeNumber("frames", 1, 100000));
   const double fps = a.number("fps");
   if (!(fps > 0 && fps <= 120)) throw UsageError("--fps: 0..120");
-  RigSession s = openRig(a);
+  capture::RigConnection s = openRig(a);
   const int camera = s.rig->indexOf(a.value("camera"));
   std::filesystem::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
@@ -382,7 +311,7 @@ nlohmann::json runEmulate(const Args& a) {
   action.sa_handler = onStopSignal;
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
-  const auto announcement = announcementPath();
+  const auto announcement = capture::emulatorAnnouncementPath();
   std::filesystem::create_directories(announcement.parent_path());
   nlohmann::json j = {{"format", "skinstudio-camera-emulators"},
                       {"version", 1},
@@ -406,7 +335,6 @@ nlohmann::json runEmulate(const Args& a) {
 }  // namespace
 
 std::vector<Command> cameraCommands() {
-  const Option ledPort{"led-port", "PATH", "the LED controller (hardware triggering)", ""};
   std::vector<Command> out;
   out.push_back(
       {{"camera", "emulate"},
@@ -434,7 +362,7 @@ std::vector<Command> cameraCommands() {
                  "the cameras found (USB and PTP/IP), with serial numbers and names",
                  "",
                  "",
-                 {kPorts, kTarget, kCallTimeout},
+                 {kCameraPorts, kCaptureTarget, kCallTimeout},
                  0,
                  0,
                  runList,
@@ -461,8 +389,8 @@ std::vector<Command> cameraCommands() {
                  {{"set", "KEY=VALUE,...", "settings to apply to every camera", ""},
                   {"get", "KEY,...", "settings to print per camera", ""},
                   {"list", "", "the first camera's setting names", ""},
-                  kPorts,
-                  kTarget,
+                  kCameraPorts,
+                  kCaptureTarget,
                   kCallTimeout},
                  0,
                  0,
@@ -483,10 +411,10 @@ std::vector<Command> cameraCommands() {
         {"files", "1|2", "files per shot (2 for RAW+JPEG)", "1"},
         {"keep-on-card", "", "do not delete downloaded files from the cards", ""},
         {"output", "DIR", "a new folder for the files", "", 'o'},
-        ledPort,
+        kLedPort,
         kRig,
-        kPorts,
-        kTarget,
+        kCameraPorts,
+        kCaptureTarget,
         kCallTimeout},
        0,
        0,
@@ -500,8 +428,8 @@ std::vector<Command> cameraCommands() {
                   {"frames", "N", "frames to save", "10"},
                   {"fps", "F", "at most this many frames per second", "10"},
                   {"output", "DIR", "a new or empty folder", "", 'o'},
-                  kPorts,
-                  kTarget,
+                  kCameraPorts,
+                  kCaptureTarget,
                   kCallTimeout},
                  0,
                  0,

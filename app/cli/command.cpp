@@ -172,9 +172,9 @@ Args Command::parse(const std::vector<std::string>& tokens) const {
 
 std::vector<Command> allCommands() {
   std::vector<Command> all;
-  for (auto* group :
-       {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands, &simCommands,
-        &calibCommands, &nnCommands, &cameraCommands, &benchCommands, &guiCommands})
+  for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands,
+                      &simCommands, &calibCommands, &nnCommands, &cameraCommands, &captureCommands,
+                      &benchCommands, &guiCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }
@@ -255,11 +255,19 @@ int dispatch(int argc, char** argv) {
       std::cout << match->helpText();
       return 0;
     }
-    const nlohmann::json result = match->run(args);
-    if (args.json())
-      std::cout << result.dump() << "\n";
-    else
-      std::cout << (match->text ? match->text(result) : result.dump(2) + "\n");
+    const auto print = [&](const nlohmann::json& result) {
+      if (args.json())
+        std::cout << result.dump() << "\n";
+      else
+        std::cout << (match->text ? match->text(result) : result.dump(2) + "\n");
+    };
+    try {
+      print(match->run(args));
+    } catch (const FailedWithReport& e) {
+      print(e.report());
+      std::cout.flush();
+      throw;
+    }
     return 0;
   } catch (const UsageError& e) {
     std::cerr << "skinstudio: " << e.what() << "\n";

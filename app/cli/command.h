@@ -13,6 +13,7 @@
 #include "core/lut/lut.h"
 #include "core/rig/rig_profile.h"
 #include "core/sim/scene.h"
+#include "core/util/error.h"
 
 namespace skin::cli {
 
@@ -49,6 +50,19 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A run that failed but has a report to show (a verification with problems, an interrupted
+// capture): the dispatcher prints the report as a success would (JSON with --json), then the
+// message as the error line, and exits 1.
+class FailedWithReport : public Error {
+ public:
+  FailedWithReport(const std::string& message, nlohmann::json report)
+      : Error(message), report_(std::move(report)) {}
+  const nlohmann::json& report() const { return report_; }
+
+ private:
+  nlohmann::json report_;
+};
+
 struct Command {
   std::vector<std::string> path;  // {"color", "convert"}
   std::string summary;
@@ -81,6 +95,7 @@ std::vector<Command> calibCommands();
 std::vector<Command> nnCommands();
 std::vector<Command> cameraCommands();
 std::vector<Command> guiCommands();
+std::vector<Command> captureCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).

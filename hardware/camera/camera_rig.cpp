@@ -1014,12 +1014,18 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
       }
       const std::filesystem::path stem = dir / (options.prefix + info_[i].name + "-");
       const bool keep = options.keepOnCard;
-      downloads[i] = workers_[i]->submit([wp = workers_[i].get(), files, stem, keep] {
+      const int camera = static_cast<int>(i);
+      downloads[i] = workers_[i]->submit([wp = workers_[i].get(), files, stem, keep, dir, camera,
+                                          fileName = options.fileName, onFile = options.onFile] {
         // The files already on disk are reported even when a later one fails.
         std::pair<std::vector<DownloadedFile>, std::string> got;
         for (const auto& f : files) {
           try {
-            got.first.push_back(wp->download(f, stem.string() + f.name, keep, {}));
+            const std::filesystem::path target =
+                fileName ? dir / fileName(camera, f.name)
+                         : std::filesystem::path(stem.string() + f.name);
+            got.first.push_back(wp->download(f, target, keep, {}));
+            if (onFile) onFile(camera, got.first.back());
           } catch (const LinkError&) {
             throw;
           } catch (const Error& e) {

@@ -95,6 +95,12 @@ struct CaptureOptions {
   int filesPerCamera = 1;  // 2 for RAW+JPEG
   bool keepOnCard = false;
   std::string prefix;  // file names: <prefix><camera>-<camera's file name>
+  // Overrides the names: a camera's file relative to the capture folder (its sub-folders must
+  // exist), from the camera's index and the file's name on the camera.
+  std::function<std::string(int camera, const std::string& cameraFileName)> fileName;
+  // Called on the camera's worker as each file is safe on disk (synced and renamed); a crash
+  // after it loses nothing the callback recorded.
+  std::function<void(int camera, const DownloadedFile&)> onFile;
   // Hardware triggering: called once every camera is armed; fires them (the LED controller's
   // sequence) and returns each camera's X-sync time in seconds (negative: not reported), in the
   // rig's camera order. Empty: software triggering (Canon remote release or InitiateCapture).

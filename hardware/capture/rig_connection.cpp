@@ -1,0 +1,84 @@
+#include "hardware/capture/rig_connection.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/util/error.h"
+
+namespace skin::capture {
+
+std::filesystem::path emulatorAnnouncementPath() {
+  if (const char* runtime = std::getenv("XDG_RUNTIME_DIR"); runtime && *runtime)
+    return std::filesystem::path(runtime) / "skinstudio" / "camera-emulators.json";
+  return std::filesystem::temp_directory_path() / concat("skinstudio-", ::getuid()) /
+         "camera-emulators.json";
+}
+
+std::optional<EmulatorAnnouncement> runningEmulators() {
+  std::ifstream in(emulatorAnnouncementPath());
+  if (!in) return std::nullopt;
+  try {
+    nlohmann::json j;
+    in >> j;
+    const auto pid = j.at("pid").get<int>();
+    if (::kill(pid, 0) != 0) return std::nullopt;  // stale: its process is gone
+    return EmulatorAnnouncement{j.at("ports").get<std::vector<std::string>>(), j.value("led", "")};
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+namespace {
+
+std::vector<std::string> splitPorts(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+RigConnection connectRig(RigConnectionOptions options) {
+  RigConnection c;
+  std::vector<std::string> ports = options.ptpipPorts;
+  if (ports.empty()) {
+    if (const char* env = std::getenv("SKINSTUDIO_CAMERA_PORTS"); env && *env)
+      ports = splitPorts(env);
+    else if (auto running = runningEmulators()) {
+      ports = running->ports;
+      c.ledPort = running->led;
+    }
+  }
+  if (!options.ledPort.empty()) c.ledPort = options.ledPort;
+  std::vector<camera::CameraInfo> cameras = camera::detectCameras(ports);
+  if (cameras.empty()) {
+    if (!options.builtIn)
+      fail("no camera found (USB) or configured (PTP/IP ports, $SKINSTUDIO_CAMERA_PORTS)");
+    // No hardware configured: the embedded default rig, through the real libgphoto2 path.
+    camera::EmulatorRigSpec spec;
+    spec.count = options.builtInCount;
+    spec.scene = options.builtInScene ? *options.builtInScene : camera::defaultEmulatorScene();
+    spec.led = true;
+    spec.log = options.rig.log;
+    c.builtIn = std::make_unique<camera::EmulatorRig>(spec);
+    c.ledPort = c.builtIn->ledDevice();
+    c.emulated = true;
+    if (options.rig.log)
+      options.rig.log(concat("no camera found or configured: using the built-in emulated rig (",
+                             spec.count,
+                             " Canon EOS 800D emulators and the LED controller emulator)"));
+    cameras = camera::detectCameras(c.builtIn->ports());
+  }
+  c.rig = std::make_unique<camera::CameraRig>(options.rig);
+  c.rig->open(cameras, options.names);
+  return c;
+}
+
+}  // namespace skin::capture
