@@ -12,6 +12,7 @@ add_library(skin_ui STATIC
     compare_workspace.cpp
     antera_workspace.cpp
     calibration_workspace.cpp
+    capture_workspace.cpp
     main_window.cpp
     thumbnail_model.cpp
     gui_bench.cpp)

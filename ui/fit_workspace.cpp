@@ -246,7 +246,14 @@ int FitWorkspace::measurePreset(const QString& name) {
       });
 }
 
-int FitWorkspace::startFit() {
+void FitWorkspace::setEncoding(const QString& name) {
+  encoding_->setCurrentIndex(std::max(0, encoding_->findData(name)));
+}
+void FitWorkspace::setWhiteLevel(double level) {
+  whiteLevel_->setValue(level);
+}
+
+int FitWorkspace::startFit(const QString& outputBase) {
   const QString bb = broadband_->text().trimmed(), mix = blueMix_->text().trimmed(),
                 maskFile = mask_->text().trimmed();
   const QString mode = mode_->currentData().toString();
@@ -279,7 +286,7 @@ int FitWorkspace::startFit() {
   // The first fit with a preset also measures what it costs here (shown in the form afterwards);
   // the measurement builds the LUT, which the fit then finds in memory.
   if (measureOnFirstUse_ && !presetMeasured(preset.name)) measurePreset(preset.name);
-  const QString out = session_.newFileName("maps", "exr");
+  const QString out = session_.newFileName(outputBase, "exr");
   Photographs photos{bb, o.mode == FitMode::Joint ? mix : QString(), maskFile, o.pixels.encoding,
                      o.pixels.whiteLevel};
   Session* session = &session_;

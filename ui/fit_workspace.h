@@ -32,8 +32,11 @@ class FitWorkspace : public QWidget {
   void setPreset(const QString& name);
   void setMethod(const QString& name);  // "lut" | "lut-refine" | "nn"
   void setNetworkFile(const QString& path);
-  // Queues the fit; returns the job id (0 when the form is incomplete: the reason is shown).
-  int startFit();
+  void setEncoding(const QString& name);  // "linear" | "srgb" | "camera"
+  void setWhiteLevel(double level);
+  // Queues the fit into a new <outputBase>-<time>.exr in the session folder; returns the job id
+  // (0 when the form is incomplete: the reason is shown).
+  int startFit(const QString& outputBase = "maps");
   // Queues the measurement of every preset on a small synthetic capture (cached per machine,
   // model and rig).
   int measurePresets();

@@ -35,6 +35,7 @@
 #include "ui/about_dialog.h"
 #include "ui/antera_workspace.h"
 #include "ui/calibration_workspace.h"
+#include "ui/capture_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
@@ -46,7 +47,7 @@ namespace skin::ui {
 
 namespace {
 
-const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera", "calibration"};
+const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera", "calibration", "capture"};
 
 std::mutex logMutex;
 QPointer<QPlainTextEdit> logPanel;
@@ -82,21 +83,24 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setObjectName("skinstudio-main");
 
   sidebar_ = new QListWidget(this);
-  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera"), tr("Calibration")});
+  sidebar_->addItems(
+      {tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera"), tr("Calibration"), tr("Capture")});
   sidebar_->setMaximumWidth(110);
   sidebar_->setMinimumWidth(80);
-  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+5)"));
+  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+6)"));
   stack_ = new QStackedWidget(this);
   fit_ = new FitWorkspace(session_, jobs_, stack_);
   inspect_ = new InspectWorkspace(session_, stack_);
   compare_ = new CompareWorkspace(session_, jobs_, stack_);
   antera_ = new AnteraWorkspace(session_, jobs_, stack_);
   calibration_ = new CalibrationWorkspace(session_, jobs_, stack_);
+  capture_ = new CaptureWorkspace(session_, jobs_, fit_, stack_);
   stack_->addWidget(fit_);
   stack_->addWidget(inspect_);
   stack_->addWidget(compare_);
   stack_->addWidget(antera_);
   stack_->addWidget(calibration_);
+  stack_->addWidget(capture_);
   auto* centre = new QSplitter(this);
   centre->addWidget(sidebar_);
   centre->addWidget(stack_);

@@ -1,6 +1,6 @@
 #pragma once
-// The main window: a side bar of workspaces (Fit, Inspect, Compare, Antera, Calibration), the
-// session's folder, the job queue and the log as docks; recent folders and window state in
+// The main window: a side bar of workspaces (Fit, Inspect, Compare, Antera, Calibration, Capture),
+// the session's folder, the job queue and the log as docks; recent folders and window state in
 // QSettings; drag-and-drop of files and folders; "Open demo" simulates a capture so a new user
 // reaches maps in a few clicks.
 #include <QMainWindow>
@@ -20,6 +20,7 @@ namespace skin::ui {
 
 class AnteraWorkspace;
 class CalibrationWorkspace;
+class CaptureWorkspace;
 class CompareWorkspace;
 class FitWorkspace;
 class InspectWorkspace;
@@ -31,7 +32,8 @@ class MainWindow : public QMainWindow {
   explicit MainWindow(QWidget* parent = nullptr);
   ~MainWindow() override;
 
-  // "fit" | "inspect" | "compare" | "antera" | "calibration"; false for an unknown name.
+  // "fit" | "inspect" | "compare" | "antera" | "calibration" | "capture"; false for an unknown
+  // name.
   bool showWorkspace(const QString& name);
   QString currentWorkspace() const;
   // A folder (session), a map bundle (Inspect) or a shot (Fit). Errors go to the status bar and
@@ -47,6 +49,7 @@ class MainWindow : public QMainWindow {
   CompareWorkspace* compare() const { return compare_; }
   AnteraWorkspace* antera() const { return antera_; }
   CalibrationWorkspace* calibration() const { return calibration_; }
+  CaptureWorkspace* capture() const { return capture_; }
   ThumbnailModel* thumbnails() const { return thumbnails_; }
 
  protected:
@@ -71,6 +74,7 @@ class MainWindow : public QMainWindow {
   CompareWorkspace* compare_;
   AnteraWorkspace* antera_;
   CalibrationWorkspace* calibration_;
+  CaptureWorkspace* capture_;
   QFileSystemModel* files_;
   ThumbnailModel* thumbnails_;
   QListView* fileList_;

@@ -60,7 +60,7 @@ capture::SessionResult withRig(const Args& a, const RigProfile& rig, Work work) 
   JobContext ctx;
   ctx.progress = progress.callback();
   ctx.cancel = &gCancel;
-  return work(*connection.rig, lights, ctx);
+  return work(connection, lights, ctx);
 }
 
 nlohmann::json finish(const capture::SessionResult& r) {
@@ -88,11 +88,13 @@ nlohmann::json runSession(const Args& a) {
   std::error_code ec;
   if (std::filesystem::exists(dir, ec))
     fail(dir.string(), ": exists (a session never writes into an existing folder)");
-  return finish(withRig(
-      a, rig,
-      [&](camera::CameraRig& cameras, capture::SphereLights& lights, const JobContext& ctx) {
-        return CaptureSession::run(dir, preset, info, rig, cameras, lights, ctx, logLine);
-      }));
+  return finish(withRig(a, rig,
+                        [&](capture::RigConnection& connection, capture::SphereLights& lights,
+                            const JobContext& ctx) {
+                          info.fitHint = connection.fitHint;
+                          return CaptureSession::run(dir, preset, info, rig, *connection.rig,
+                                                     lights, ctx, logLine);
+                        }));
 }
 
 nlohmann::json runResume(const Args& a) {
@@ -101,11 +103,11 @@ nlohmann::json runResume(const Args& a) {
   const nlohmann::json info = CaptureSession::readInfo(dir);
   const RigProfile rig = RigProfile::fromJson(info.at("rig_profile").at("profile"),
                                               (dir / "session.json").string() + " rig profile");
-  return finish(withRig(
-      a, rig,
-      [&](camera::CameraRig& cameras, capture::SphereLights& lights, const JobContext& ctx) {
-        return CaptureSession::resume(dir, cameras, lights, ctx, logLine);
-      }));
+  return finish(withRig(a, rig,
+                        [&](capture::RigConnection& connection, capture::SphereLights& lights,
+                            const JobContext& ctx) {
+                          return CaptureSession::resume(dir, *connection.rig, lights, ctx, logLine);
+                        }));
 }
 
 std::string sessionText(const nlohmann::json& r) {

@@ -9,6 +9,7 @@
 #include "app/cli/command.h"
 #include "core/util/error.h"
 #include "ui/calibration_workspace.h"
+#include "ui/capture_workspace.h"
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/main_window.h"
@@ -57,6 +58,31 @@ nlohmann::json runGui(const Args& a) {
     const QString error = w.openPath(QString::fromStdString(*open));
     if (!error.isEmpty()) fail(error.toStdString());
   }
+  if (auto dir = a.get("sessions")) w.capture()->setSessionsFolder(QString::fromStdString(*dir));
+  const bool captureView = a.get("view") && *a.get("view") == "capture";
+  if (a.has("capture") || captureView) {
+    w.capture()->connectRig();
+    settle(w, timeout);
+    if (!w.capture()->connected()) fail("--capture: no rig");
+  }
+  if (a.has("capture")) {
+    if (auto subject = a.get("subject")) w.capture()->setSubject(QString::fromStdString(*subject));
+    w.capture()->setLiveLight("d65m-blue");
+    w.capture()->grabFrames();  // the tiles show the last light's preview
+    w.capture()->captureSession();
+    settle(w, timeout);
+    if (w.capture()->lastState() != "complete")
+      fail("--capture: ", w.capture()->statusText().toStdString());
+    if (auto preset = a.get("fit-views")) {
+      w.fit()->setPreset(QString::fromStdString(*preset));
+      w.fit()->setMeasureOnFirstUse(false);
+      if (!w.capture()->fitAllViews())
+        fail("--fit-views: ", w.capture()->statusText().toStdString());
+      settle(w, timeout);
+    }
+  } else if (captureView) {
+    w.capture()->grabFrames();
+  }
   if (auto preset = a.get("fit")) {
     w.fit()->setPreset(QString::fromStdString(*preset));
     if (!w.fit()->startFit()) fail("--fit: nothing to fit (open a capture or use --demo)");
@@ -71,7 +97,7 @@ nlohmann::json runGui(const Args& a) {
   if (auto view = a.get("view")) {
     if (!w.showWorkspace(QString::fromStdString(*view)))
       throw UsageError("--view '" + *view +
-                       "': expected fit, inspect, compare, antera or calibration");
+                       "': expected fit, inspect, compare, antera, calibration or capture");
     if (*view == "compare") w.compare()->setIlluminant(QString::fromStdString(a.value("light")));
   }
   if (auto shot = a.get("screenshot")) {
@@ -84,7 +110,8 @@ nlohmann::json runGui(const Args& a) {
     if (!QFile::rename(temporary, path)) fail(*shot, ": cannot move the screenshot into place");
     return {{"screenshot", *shot},
             {"view", w.currentWorkspace().toStdString()},
-            {"maps", w.session().mapsPath().toStdString()}};
+            {"maps", w.session().mapsPath().toStdString()},
+            {"session", w.capture()->lastSession().toStdString()}};
   }
   return {{"exit_code", QApplication::exec()}};
 }
@@ -97,11 +124,20 @@ std::vector<Command> guiCommands() {
            "",
            "Opens the main window. For documentation and tests it can also build a view and save "
            "it: --demo simulates a capture pair and opens it, --fit PRESET fits the opened "
-           "capture, --calibrate runs the calibrations on its chart shot, --view picks the "
+           "capture, --calibrate runs the calibrations on its chart shot, --capture captures a "
+           "session on the rig and --fit-views fits its views, --view picks the "
            "workspace and --screenshot FILE.png waits for the "
            "background work, saves the window and exits.",
            {{"open", "PATH", "a session folder, a map bundle or a shot", ""},
-            {"view", "NAME", "fit, inspect, compare, antera or calibration", ""},
+            {"view", "NAME", "fit, inspect, compare, antera, calibration or capture", ""},
+            {"sessions", "DIR", "the Capture workspace's sessions folder", ""},
+            {"capture", "",
+             "connect the rig (the built-in emulated one without cameras) and "
+             "capture a session",
+             ""},
+            {"subject", "ID", "--capture: the subject's id", ""},
+            {"fit-views", "PRESET",
+             "--capture: then fit every camera's pair (Draft, Standard, Best)", ""},
             {"demo", "", "simulate a demo capture and open it", ""},
             {"fit", "PRESET", "fit the opened capture: Draft, Standard or Best", ""},
             {"calibrate", "", "fit the D65 metamer and recover the chart photo's light", ""},

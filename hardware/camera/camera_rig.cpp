@@ -1102,6 +1102,25 @@ std::vector<std::filesystem::path> CameraRig::liveView(int camera, int frames, d
   return out;
 }
 
+std::vector<std::string> CameraRig::previewAll(std::vector<std::string>* errors) {
+  const std::size_t n = workers_.size();
+  std::vector<std::future<std::string>> frames;
+  for (auto& w : workers_) {
+    w->setCancel(false);
+    frames.push_back(w->submit([wp = w.get()] { return wp->preview(); }));
+  }
+  std::vector<std::string> out(n);
+  if (errors) errors->assign(n, std::string());
+  for (std::size_t i = 0; i < n; ++i) {
+    try {
+      out[i] = workers_[i]->await(frames[i], options_.callTimeoutS, "live view");
+    } catch (const Error& e) {
+      if (errors) (*errors)[i] = e.what();
+    }
+  }
+  return out;
+}
+
 std::vector<CameraHealth> CameraRig::health() const {
   std::vector<CameraHealth> out;
   for (const auto& w : workers_) out.push_back(w->health());

@@ -143,6 +143,10 @@ class CameraRig {
                                               const std::filesystem::path& dir,
                                               const JobContext& ctx = {});
 
+  // One live-view frame (JPEG bytes) from every camera at once; a camera that fails gives an
+  // empty frame and its message in `errors` (same order as cameras()).
+  std::vector<std::string> previewAll(std::vector<std::string>* errors = nullptr);
+
   std::vector<CameraHealth> health() const;
   // Advice for the operator: gvfs holding cameras, USB buses shared by many cameras.
   std::vector<std::string> advice() const;

@@ -613,6 +613,7 @@ SessionResult CaptureSession::run(const fs::path& dir, const CapturePreset& pres
             {"preset", preset.toJson()},
             {"software_version", SKIN_VERSION},
             {"created", utcNow()}};
+  if (!info.fitHint.is_null()) s.info["fit_hint"] = info.fitHint;
   if (!dir.parent_path().empty()) fs::create_directories(dir.parent_path());
   createFolderAtomic(dir, "capture session", [&](const fs::path& tmp) {
     for (const auto& c : s.cameras) fs::create_directory(tmp / c.name);

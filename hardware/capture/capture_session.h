@@ -23,6 +23,7 @@ struct SessionInfo {
   std::string subject;       // the subject's id (a file-name token is not required)
   std::string operatorName;  // default: the login name
   std::string rigSource;     // where the rig profile came from ("built-in default" or a path)
+  nlohmann::json fitHint;    // how the shots decode for a fit (RigConnection::fitHint), or null
 };
 
 struct ExposureCheck {

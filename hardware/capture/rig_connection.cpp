@@ -70,6 +70,7 @@ RigConnection connectRig(RigConnectionOptions options) {
     c.builtIn = std::make_unique<camera::EmulatorRig>(spec);
     c.ledPort = c.builtIn->ledDevice();
     c.emulated = true;
+    c.fitHint = {{"input_encoding", "linear"}, {"white_level", spec.scene.camera.whiteLevel}};
     if (options.rig.log)
       options.rig.log(concat("no camera found or configured: using the built-in emulated rig (",
                              spec.count,

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,6 +44,9 @@ struct RigConnection {
   std::unique_ptr<camera::CameraRig> rig;
   std::string ledPort;  // "" when there is no LED controller
   bool emulated = false;
+  // How the built-in rig's shots decode for a fit (their encoding and white level), recorded in
+  // the session so that its views fit without guessing; null for real cameras.
+  nlohmann::json fitHint;
 };
 
 // Throws skin::Error naming the camera (or the missing rig when builtIn is off) on failure.
