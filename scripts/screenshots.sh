@@ -10,7 +10,7 @@ home="$(mktemp -d)"
 trap 'rm -rf "$home"' EXIT
 mkdir -p "$out"
 export QT_QPA_PLATFORM=offscreen XDG_CONFIG_HOME="$home/config" XDG_DATA_HOME="$home/data" \
-  XDG_CACHE_HOME="$home/cache" XDG_RUNTIME_DIR="$home/run"
+  XDG_CACHE_HOME="$home/cache" XDG_RUNTIME_DIR="$home/run" HOME="$home"
 mkdir -p -m 700 "$XDG_RUNTIME_DIR"
 shot() {
   local name="$1"
@@ -25,3 +25,6 @@ shot compare --demo --fit Draft --view compare
 shot compare-w27 --demo --fit Draft --view compare --light W27
 shot calibration --demo --calibrate --view calibration
 shot antera --view antera
+shot capture --sessions "$home/sessions" --capture --subject S001 --view capture
+shot capture-session --sessions "$home/sessions" --capture --subject S002 --fit-views Draft \
+  --view inspect

@@ -82,7 +82,8 @@ double channelMean(const Image& image, int c) {
 
 // The controller's own report: every channel at level 0.
 bool lightsDark(SphereLights& lights) {
-  for (const auto& [channel, level] : lights.status()["levels"].items())
+  const nlohmann::json status = lights.status();
+  for (const auto& [channel, level] : status["levels"].items())
     if (level.get<unsigned>() != 0) return false;
   return true;
 }
@@ -294,6 +295,39 @@ class TestCapture : public QObject {
     const auto pairs = CaptureSession::viewPairs(dir);
     QCOMPARE(pairs[1].broadband.filename().string(), std::string("EMU800D0002_d65m_0001.jpg"));
     QVERIFY(pairs[1].blueMix.filename().string() != "EMU800D0002_d65m-blue_0002.jpg");
+  }
+
+  // Cancel between the two lights (the GUI's Cancel, the CLI's Ctrl-C): the lights go dark, the
+  // second light never fires, the session is interrupted and a resume completes it.
+  void cancelMidSession() {
+    EmulatorRig emulators(smallRig(2));
+    CameraRig rig(quickOptions());
+    rig.open(detectCameras(emulators.ports()));
+    const RigProfile profile;
+    SphereLights lights(emulators.ledDevice(), profile);
+    QTemporaryDir out;
+    const fs::path dir = fs::path(out.path().toStdString()) / "cancelled";
+    CapturePreset preset = CapturePreset::builtIn("two-light");
+    preset.steps[1].prompt = "keep still";
+    CancelToken token;
+    JobContext ctx;
+    ctx.cancel = &token;
+    QCOMPARE(errorOf([&] {
+               CaptureSession::run(dir, preset, {}, profile, rig, lights, ctx,
+                                   [&](const std::string& line) {
+                                     if (line.find("keep still") != std::string::npos)
+                                       token.cancel();
+                                   });
+             }),
+             QString("cancelled"));
+    QVERIFY(lightsDark(lights));
+    const auto events = journal(dir);
+    QCOMPARE(countEvents(events, "file"), 2);  // the first light's, on both cameras
+    QCOMPARE(events.back()["event"].get<std::string>(), std::string("session-interrupted"));
+    QCOMPARE(CaptureSession::readInfo(dir)["state"].get<std::string>(), std::string("interrupted"));
+    const SessionResult r = CaptureSession::resume(dir, rig, lights);
+    QCOMPARE(r.state, std::string("complete"));
+    QVERIFY(CaptureSession::verify(dir).ok());
   }
 
   // The CLI killed right after a file is renamed into place and before its journal record: the

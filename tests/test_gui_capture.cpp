@@ -106,13 +106,16 @@ class TestGuiCapture : public QObject {
     const QString dir = c->lastSession();
     QVERIFY(dir.startsWith(sessions + "/S100-"));
     QCOMPARE(c->filmStrip().size(), 18);
+    QCOMPARE(c->filmStrip().front(), QString("EMU800D0001_d65m_0001.jpg"));  // camera, then shot
+    QCOMPARE(c->sessions(), QStringList{dir});
+    QCOMPARE(w.session().folder(), dir);
     QVERIFY(c->filmStrip().contains("EMU800D0007_d65m-blue_0002.jpg"));
     QCOMPARE(capture::CaptureSession::readInfo(dir.toStdString())["subject"].get<std::string>(),
              std::string("S100"));
     for (int i = 0; i < 9; ++i) QVERIFY(c->tile(i)->warning().isEmpty());
     // The lights are off after the session.
-    for (const auto& [channel, level] : c->ledStatus()["levels"].items())
-      QCOMPARE(level.get<unsigned>(), 0u);
+    const nlohmann::json led = c->ledStatus();
+    for (const auto& [channel, level] : led["levels"].items()) QCOMPARE(level.get<unsigned>(), 0u);
     QVERIFY(w.jobs().waitForIdle(60000));  // the film strip's thumbnails
     keepShot(w.grab().toImage(), "capture-session");
 
@@ -155,6 +158,9 @@ class TestGuiCapture : public QObject {
     CaptureWorkspace* c = w.capture();
     c->setSessionsFolder(sessions);
     QCOMPARE(c->interruptedSessions(), QStringList{QDir(sessions).filePath("S200")});
+    c->openSession(c->interruptedSessions().front());
+    QCOMPARE(c->lastState(), QString("interrupted"));
+    QVERIFY(c->filmStrip().size() >= 10);  // what was journaled before the kill
     c->connectRig();
     QVERIFY(w.jobs().waitForIdle(120000));
     const int resumeJob = c->resumeSession(c->interruptedSessions().front());

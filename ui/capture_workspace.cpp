@@ -297,6 +297,9 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   status_ = new QLabel(this);
   status_->setWordWrap(true);
   status_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  sessions_ = new QComboBox(this);
+  sessions_->setToolTip(tr("the sessions in the sessions folder, newest first"));
+  sessions_->setMinimumContentsLength(24);
   strip_ = new QListWidget(this);
   strip_->setViewMode(QListView::IconMode);
   strip_->setFlow(QListView::LeftToRight);
@@ -345,7 +348,11 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   v->addWidget(title);
   v->addLayout(top);
   v->addLayout(middle, 1);
-  v->addWidget(new QLabel(tr("Session captures"), this));
+  auto* stripBar = new QHBoxLayout;
+  stripBar->addWidget(new QLabel(tr("Session captures"), this));
+  stripBar->addWidget(sessions_);
+  stripBar->addStretch();
+  v->addLayout(stripBar);
   v->addWidget(strip_);
 
   flash_ = new QTimer(this);
@@ -377,6 +384,8 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
     if (!interrupted_.isEmpty()) closeSession(interrupted_.front());
   });
   connect(folder_, &QLineEdit::editingFinished, this, [this] { refreshInterrupted(); });
+  connect(sessions_, &QComboBox::activated, this,
+          [this](int i) { openSession(sessions_->itemData(i).toString()); });
   connect(strip_, &QListWidget::itemActivated, this, [this](QListWidgetItem* item) {
     session_.setFolder(lastSession_);
     fit_->setBroadband(item->data(Qt::UserRole).toString());
@@ -426,6 +435,32 @@ void CaptureWorkspace::refreshInterrupted() {
   resume_->setVisible(any);
   close_->setVisible(any);
   resume_->setEnabled(any && connected());
+  const QSignalBlocker block(sessions_);
+  sessions_->clear();
+  for (const QString& s : sessions())
+    sessions_->addItem(
+        QFileInfo(s).fileName() + (interrupted_.contains(s) ? tr(" (interrupted)") : QString()), s);
+  sessions_->setCurrentIndex(std::max(0, sessions_->findData(lastSession_)));
+}
+
+QStringList CaptureWorkspace::sessions() const {
+  QStringList out;
+  const QDir root(sessionsFolder());
+  for (const QFileInfo& f : root.entryInfoList(QDir::Dirs | QDir::NoDotAndDotDot, QDir::Time))
+    if (QFileInfo::exists(QDir(f.filePath()).filePath("session.json"))) out << f.filePath();
+  return out;
+}
+
+void CaptureWorkspace::openSession(const QString& dir) {
+  if (dir.isEmpty()) return;
+  try {
+    lastState_ = QString::fromStdString(capture::CaptureSession::stateOf(dir.toStdString()));
+  } catch (const std::exception& e) {
+    status_->setText(QString::fromUtf8(e.what()));
+    return;
+  }
+  status_->setText(tr("%1: %2").arg(dir, lastState_));
+  showSession(dir);
 }
 
 int CaptureWorkspace::connectRig() {
@@ -784,12 +819,20 @@ void CaptureWorkspace::pollJournal() {
 // The film strip of a session: every journaled file, thumbnails made in a job.
 void CaptureWorkspace::showSession(const QString& dir) {
   lastSession_ = dir;
+  session_.setFolder(dir);  // the Session panel lists its cameras' folders and, later, the maps
   verify_->setEnabled(true);
   strip_->clear();
   QStringList paths;
   for (const auto& e : readJournal(dir))
     if (e.value("event", "") == "file")
       paths << QDir(dir).filePath(QString::fromStdString(e.value("path", "")));
+  // By camera, then shot (the journal has them in download order): <camera>_<light>_<shot>.ext.
+  auto key = [](const QString& p) {
+    const QString stem = QFileInfo(p).completeBaseName();
+    return QFileInfo(p).dir().dirName() + "/" + stem.section('_', -1) + stem;
+  };
+  std::sort(paths.begin(), paths.end(),
+            [&](const QString& a, const QString& b) { return key(a) < key(b); });
   for (const QString& p : paths) {
     auto* item = new QListWidgetItem(QFileInfo(p).fileName(), strip_);
     item->setData(Qt::UserRole, p);

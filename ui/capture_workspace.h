@@ -85,6 +85,8 @@ class CaptureWorkspace : public QWidget {
   QString statusText() const;
   QStringList filmStrip() const;  // the files of the session on show, as listed
   QStringList interruptedSessions() const { return interrupted_; }
+  QStringList sessions() const;          // the sessions in the sessions folder, newest first
+  void openSession(const QString& dir);  // shows its film strip; Verify and Fit act on it
   // Queues a fit of every camera's broadband and blue-mix pair (the Fit form's quality and
   // method); the maps go to the session folder as maps-<camera>-….exr. Returns the last job id.
   int fitAllViews();
@@ -110,7 +112,7 @@ class CaptureWorkspace : public QWidget {
   std::vector<CameraTile*> tiles_;
   QLabel *rigStatus_, *status_, *ledText_, *interruptedText_;
   QProgressBar* blueBudget_;
-  QComboBox *light_, *preset_;
+  QComboBox *light_, *preset_, *sessions_;
   QCheckBox *live_, *normalise_;
   QLineEdit *folder_, *subject_;
   QPushButton *connect_, *capture_, *verify_, *resume_, *close_, *fitAll_;

@@ -317,6 +317,17 @@ void completeJournal(const fs::path& dir, JournalState& s, Journal& journal, Ses
   }
 }
 
+// What the download callbacks share with the step: a camera's download can outlive the step that
+// started it (the watchdog gives up on a hung call), and a late file must not be journaled after
+// the step is over — it stays on disk unjournaled, which verify reports and resume recovers.
+struct FileSink {
+  std::mutex mutex;
+  Journal* journal = nullptr;          // null once the step is over
+  std::vector<SessionCamera> cameras;  // the session's cameras by rig index
+  fs::path dir;
+  int killAfter = 0, filesSeen = 0;
+};
+
 // Runs steps [from, end) of the preset; the journal is open and locked.
 SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, int from,
                        camera::CameraRig& cameras, SphereLights& lights, const JobContext& ctx,
@@ -341,8 +352,11 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
   }
   const int steps = static_cast<int>(s.preset.steps.size());
   const int n = static_cast<int>(byRigIndex.size());
-  const int killAfter = killAfterFiles();
-  std::atomic<int> filesSeen{0};
+  auto sink = std::make_shared<FileSink>();
+  sink->cameras = byRigIndex;
+  sink->dir = dir;
+  sink->killAfter = killAfterFiles();
+  std::vector<std::vector<fs::path>> stepFiles;  // for the exposure checks after the last step
   try {
     for (int k = from; k < steps; ++k) {
       if (ctx.cancelled()) throw Cancelled();
@@ -356,23 +370,29 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
       }
       camera::CaptureOptions o;
       o.filesPerCamera = s.preset.filesPerCamera;
-      o.fileName = [&byRigIndex, light = step.light, shot](int camera, const std::string& onCard) {
-        return shotFileName(byRigIndex[static_cast<std::size_t>(camera)].name, light, shot,
+      o.fileName = [sink, light = step.light, shot](int camera, const std::string& onCard) {
+        return shotFileName(sink->cameras[static_cast<std::size_t>(camera)].name, light, shot,
                             lowerExtension(onCard));
       };
-      o.onFile = [&, k, shot, light = step.light](int camera, const camera::DownloadedFile& f) {
-        if (killAfter > 0 && ++filesSeen == killAfter) ::raise(SIGKILL);
-        const auto& c = byRigIndex[static_cast<std::size_t>(camera)];
-        journal.append({{"event", "file"},
-                        {"step", k},
-                        {"light", light},
-                        {"shot", shot},
-                        {"camera", c.name},
-                        {"serial", c.serial},
-                        {"path", fs::relative(f.path, dir).string()},
-                        {"camera_path", f.cameraPath},
-                        {"bytes", f.bytes},
-                        {"sha256", f.sha256}});
+      {
+        std::lock_guard lock(sink->mutex);
+        sink->journal = &journal;
+      }
+      o.onFile = [sink, k, shot, light = step.light](int camera, const camera::DownloadedFile& f) {
+        std::lock_guard lock(sink->mutex);
+        if (!sink->journal) return;  // the step is over: left for resume to recover
+        if (sink->killAfter > 0 && ++sink->filesSeen == sink->killAfter) ::raise(SIGKILL);
+        const auto& c = sink->cameras[static_cast<std::size_t>(camera)];
+        sink->journal->append({{"event", "file"},
+                               {"step", k},
+                               {"light", light},
+                               {"shot", shot},
+                               {"camera", c.name},
+                               {"serial", c.serial},
+                               {"path", fs::relative(f.path, sink->dir).string()},
+                               {"camera_path", f.cameraPath},
+                               {"bytes", f.bytes},
+                               {"sha256", f.sha256}});
       };
       if (s.preset.trigger == "hardware") {
         o.fire = [&lights, setting = step.setting, n, settle = s.preset.settleMs] {
@@ -383,6 +403,7 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
         journal.append({{"event", "lights"}, {"step", k}, {"light", step.setting.describe()}});
         std::this_thread::sleep_for(std::chrono::milliseconds(s.preset.settleMs));
       }
+      if (ctx.cancelled()) throw Cancelled();  // before the shutters: nothing half-fired
       JobContext sub = ctx;
       const double base = static_cast<double>(k - from) / (steps - from);
       const double span = 1.0 / (steps - from);
@@ -391,7 +412,16 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
         sub.progress = [&ctx, base, span](double f, const std::string& stage) {
           ctx.progress(base + span * 0.9 * f, stage);
         };
-      const camera::CaptureReport report = cameras.capture(dir, o, sub);
+      const camera::CaptureReport report = [&] {
+        struct EndOfStep {  // also when capture throws
+          FileSink& sink;
+          ~EndOfStep() {
+            std::lock_guard lock(sink.mutex);
+            sink.journal = nullptr;
+          }
+        } end{*sink};
+        return cameras.capture(dir, o, sub);
+      }();
       StepResult sr;
       sr.step = k;
       sr.light = step.light;
@@ -413,26 +443,7 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
                           {"error", why}});
         }
       }
-      // Exposure sanity per camera and light, on all cores.
-      sr.exposure.resize(files.size());
-      JobContext checks;
-      checks.cancel = ctx.cancel;
-      checks.threads = ctx.threads;
-      parallelFor(
-          files.size(),
-          [&](std::size_t b, std::size_t e) {
-            for (std::size_t i = b; i < e; ++i) {
-              sr.exposure[i] = checkExposure(files[i], s.preset.exposure);
-              sr.exposure[i].path = fs::relative(files[i], dir).string();
-            }
-          },
-          checks, 1);
-      for (const auto& x : sr.exposure) {
-        nlohmann::json e = x.toJson();
-        e["event"] = "exposure";
-        journal.append(e);
-        if (!x.problem.empty() && log) log(x.path + ": " + x.problem);
-      }
+      stepFiles.push_back(files);
       sr.complete = sr.failures.empty();
       journal.append({{"event", "step-end"},
                       {"step", k},
@@ -452,6 +463,30 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, Journal& journal, i
     }
     lights.off();
     journal.append({{"event", "lights-off"}});
+    // Exposure sanity per camera and light, on all cores — after the last light, so that the
+    // two shots of the protocol follow each other as closely as the cameras allow.
+    for (std::size_t k = 0; k < r.steps.size() && k < stepFiles.size(); ++k) {
+      StepResult& sr = r.steps[k];
+      const std::vector<fs::path>& files = stepFiles[k];
+      sr.exposure.resize(files.size());
+      JobContext checks;
+      checks.threads = ctx.threads;
+      parallelFor(
+          files.size(),
+          [&](std::size_t b, std::size_t e) {
+            for (std::size_t i = b; i < e; ++i) {
+              sr.exposure[i] = checkExposure(files[i], s.preset.exposure);
+              sr.exposure[i].path = fs::relative(files[i], dir).string();
+            }
+          },
+          checks, 1);
+      for (const auto& x : sr.exposure) {
+        nlohmann::json e = x.toJson();
+        e["event"] = "exposure";
+        journal.append(e);
+        if (!x.problem.empty() && log) log(x.path + ": " + x.problem);
+      }
+    }
   } catch (const std::exception& e) {
     // The rig goes dark and the journal says why, whatever happened.
     try {
@@ -763,6 +798,12 @@ std::vector<fs::path> CaptureSession::interrupted(const fs::path& parent) {
   }
   std::sort(out.begin(), out.end());
   return out;
+}
+
+std::string CaptureSession::stateOf(const fs::path& dir) {
+  const JournalState s = readState(dir);
+  if (s.closed) return s.closedState;
+  return journalLocked(dir / kJournalFile) ? "in-use" : "interrupted";
 }
 
 nlohmann::json CaptureSession::readInfo(const fs::path& dir) {

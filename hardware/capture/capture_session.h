@@ -100,6 +100,9 @@ class CaptureSession {
   // The sessions directly in `parent` that are interrupted (no close record, nobody writing).
   static std::vector<std::filesystem::path> interrupted(const std::filesystem::path& parent);
   static nlohmann::json readInfo(const std::filesystem::path& dir);  // session.json
+  // The state by the journal (session.json's may be stale after a crash): complete | closed |
+  // in-use (another process writes it) | interrupted.
+  static std::string stateOf(const std::filesystem::path& dir);
   static std::vector<ViewPair> viewPairs(const std::filesystem::path& dir);
   // The room a session needs on the disk of `dir`, and the check made before capturing.
   static std::uintmax_t bytesNeeded(const CapturePreset& preset, int cameras, int steps);
