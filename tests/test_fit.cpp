@@ -196,6 +196,22 @@ class FitTest : public QObject {
     std::vector<double> flat = queries;
     for (std::size_t i = 0; i < flat.size(); i += 4) flat[i + 3] = 7.5;
     QVERIFY(tree.nearestAll(flat) == brute.nearestAll(flat));
+    // Ties: every point three times over, and queries on the integer lattice between integer
+    // points (many exactly equidistant candidates): brute force takes the lowest index, and so
+    // must the kd-tree whatever order it meets them in.
+    std::vector<double> tied, lattice;
+    std::uniform_int_distribution<int> cell(0, 6);
+    for (int copy = 0; copy < 3; ++copy)
+      for (int i = 0; i < 600; ++i)
+        for (int k = 0; k < 4; ++k)
+          tied.push_back(2.0 * ((i >> (2 * k)) % 4));  // a 4×4×4×4 grid with spacing 2, repeated
+    for (int i = 0; i < 2000; ++i)
+      for (int k = 0; k < 4; ++k) lattice.push_back(cell(rng));
+    const NearestSearch tiedTree(tied, 4, SearchMethod::KdTree),
+        tiedBrute(tied, 4, SearchMethod::Brute);
+    QVERIFY(tiedTree.nearestAll(lattice) == tiedBrute.nearestAll(lattice));
+    for (std::size_t i = 0; i < 100; ++i)
+      QCOMPARE(tiedTree.nearest(&lattice[i * 4]), tiedBrute.nearest(&lattice[i * 4]));
     QVERIFY(
         !errorOf([] { NearestSearch(std::vector<double>{}, 4, SearchMethod::KdTree); }).isEmpty());
   }

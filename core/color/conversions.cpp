@@ -192,10 +192,25 @@ double deltaE94(const Vec3& lab1, const Vec3& lab2, bool textiles) {
 
 namespace {
 
-// C⁷ / (C⁷ + 25⁷) written so that it cannot overflow for huge chroma.
+// C⁷ / (C⁷ + 25⁷) written so that it cannot overflow for huge chroma; (25/C)⁷ by four
+// multiplications rather than std::pow (a few ulps apart, at a fraction of the cost).
 double chromaRatio7(double c) {
-  return c > 0 ? 1.0 / (1.0 + std::pow(25.0 / c, 7.0)) : 0.0;
+  if (!(c > 0)) return 0.0;
+  const double x = 25.0 / c, x2 = x * x;
+  return 1.0 / (1.0 + x2 * x2 * x2 * x);
 }
+
+// √(a² + b²) directly where the squares can neither overflow nor underflow, std::hypot (slower,
+// but safe at the extremes) otherwise.
+double chroma(double a, double b) {
+  const double s = a * a + b * b;
+  return s > 1e-300 && s < 1e300 ? std::sqrt(s) : std::hypot(a, b);
+}
+
+// cos and sin of 30°, 6° and 63°, the phase offsets of T in CIEDE2000.
+constexpr double kCos30 = 0.8660254037844387, kCos6 = 0.9945218953682733,
+                 kSin6 = 0.10452846326765347, kCos63 = 0.4539904997395468,
+                 kSin63 = 0.8910065241883678;
 
 }  // namespace
 
@@ -207,11 +222,11 @@ double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, doub
       fail("CIEDE2000 weights kL, kC, kH must be positive, got ", k);
   const double L1 = lab1[0], a1 = lab1[1], b1 = lab1[2];
   const double L2 = lab2[0], a2 = lab2[1], b2 = lab2[2];
-  const double C1 = std::hypot(a1, b1), C2 = std::hypot(a2, b2);
+  const double C1 = chroma(a1, b1), C2 = chroma(a2, b2);
   const double Cbar = 0.5 * (C1 + C2);
   const double G = 0.5 * (1.0 - std::sqrt(chromaRatio7(Cbar)));
   const double a1p = (1.0 + G) * a1, a2p = (1.0 + G) * a2;
-  const double C1p = std::hypot(a1p, b1), C2p = std::hypot(a2p, b2);
+  const double C1p = chroma(a1p, b1), C2p = chroma(a2p, b2);
   auto hue = [](double b, double ap) {
     if (b == 0.0 && ap == 0.0) return 0.0;
     double h = degrees(std::atan2(b, ap));
@@ -238,9 +253,14 @@ double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, doub
     else
       hbarp = 0.5 * (h1p + h2p - 360.0);
   }
-  const double T =
-      1.0 - 0.17 * std::cos(radians(hbarp - 30.0)) + 0.24 * std::cos(radians(2.0 * hbarp)) +
-      0.32 * std::cos(radians(3.0 * hbarp + 6.0)) - 0.20 * std::cos(radians(4.0 * hbarp - 63.0));
+  // T = 1 − 0.17 cos(h̄′ − 30°) + 0.24 cos 2h̄′ + 0.32 cos(3h̄′ + 6°) − 0.20 cos(4h̄′ − 63°), from
+  // one cosine and sine of h̄′ by the multiple-angle identities rather than four cosines.
+  const double hr = radians(hbarp), c1 = std::cos(hr), s1 = std::sin(hr);
+  const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
+  const double c3 = c2 * c1 - s2 * s1, s3 = s2 * c1 + c2 * s1;
+  const double c4 = c2 * c2 - s2 * s2, s4 = 2.0 * s2 * c2;
+  const double T = 1.0 - 0.17 * (c1 * kCos30 + s1 * 0.5) + 0.24 * c2 +
+                   0.32 * (c3 * kCos6 - s3 * kSin6) - 0.20 * (c4 * kCos63 + s4 * kSin63);
   const double dTheta = 30.0 * std::exp(-std::pow((hbarp - 275.0) / 25.0, 2.0));
   const double RC = 2.0 * std::sqrt(chromaRatio7(Cbarp));
   const double Lm = (Lbarp - 50.0) * (Lbarp - 50.0);

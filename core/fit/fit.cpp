@@ -138,87 +138,128 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
   requireNetworkFor(o, model, rig);
   const WavelengthGrid& grid = model.grid();
-
-  DecodedImage bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
-  FitStats stats;
-  std::vector<double> blueAlbedo;
-  std::optional<RigColorimetry> bc;
-  if (!o.illuminant) bc = rigColorimetry(rig, grid);
-  if (o.mode == FitMode::Joint) {
-    const DecodedImage mix =
-        decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot");
-    if (mix.width != bb.width || mix.height != bb.height)
-      fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
-           mix.width, "x", mix.height);
-    // Isolation on the decoded linear values (Eq. 1).
-    const Image la = toLinearImage(bb), lb = toLinearImage(mix);
-    const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
-    stats.negativeBlueClamped = iso.negativeClamped;
-    blueAlbedo.resize(bb.rgb.size());
-    for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
-      blueAlbedo[p] = iso.blue.at(p, 2) / bc->blueWhite;
-      if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
-        bb.mask[p] = 0;
-        --bb.counts.fitted;
-        ++bb.counts.otherShot;
-      }
-    }
-  }
-
-  if (bb.counts.fitted == 0)
-    fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
-         " saturated, ", bb.counts.nonFinite, " not finite, ", bb.counts.userMasked, " masked, ",
-         bb.counts.otherShot, " unusable in the other shot");
-  // Per-pixel CIELAB.
-  Vec3 white;
-  Mat3 toXyz;
-  if (o.illuminant) {
-    const Spectrum light = loadIlluminant(*o.illuminant, grid);
-    white = Colorimeter(loadObserver("2", grid), light).white();
-    toXyz = displaySrgbToXyzUnder(white, rig.cat);
-  } else {
-    white = bc->white;
-    toXyz = bc->cameraToXyz;
-  }
   const int dims = o.mode == FitMode::Joint ? 4 : 3;
-  std::vector<std::size_t> fittedPixels;
-  fittedPixels.reserve(bb.counts.fitted);
-  for (std::size_t p = 0; p < bb.rgb.size(); ++p)
-    if (bb.mask[p]) fittedPixels.push_back(p);
+  const std::size_t stride = static_cast<std::size_t>(dims);
   JobContext quiet;  // the short per-pixel passes: cancellable, without progress of their own
   quiet.cancel = ctx.cancel;
   quiet.threads = ctx.threads;
-  const std::size_t stride = static_cast<std::size_t>(dims);
-  std::vector<double> queries(fittedPixels.size() * stride);
-  std::vector<Vec3> pixelLab(fittedPixels.size());
-  parallelFor(
-      fittedPixels.size(),
-      [&](std::size_t b, std::size_t e) {
-        for (std::size_t k = b; k < e; ++k) {
-          const std::size_t p = fittedPixels[k];
-          pixelLab[k] = xyzToLab(toXyz * bb.rgb[p], white);
-          for (std::size_t c = 0; c < 3; ++c)
-            queries[k * stride + c] = pixelLab[k][static_cast<int>(c)];
-          if (dims == 4) queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
-        }
-      },
-      quiet);
 
-  // The searched LUT entries and their (weighted) features.
-  // 2d: the slice at the bins nearest to the requested βm and Che.
+  // The searched LUT entries. 2d: the slice at the bins nearest to the requested βm and Che.
   const auto sizes = lut.axes.sizes();
   const std::size_t probe = lut.nearestEntry({0.01, o.twoDBetam, 0.01, o.twoDChe});
   std::optional<Lut> slice;  // only 2d searches a copy; the others search the LUT itself
   if (o.mode == FitMode::TwoD)
     slice.emplace(lut.slice2d((probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3]));
   const Lut& searched = slice ? *slice : lut;
+  const bool lutSearch = o.method != FitMethod::Nn && !(dims == 4 && searched.featureCount() < 4);
+  const double weights[4] = {1, 1, 1, o.blueWeight};
+
+  // The search structure over the (weighted) LUT features depends on the LUT and the options
+  // only, so it is built while the shots are decoded and the pixels' features computed: the
+  // kd-tree builds on one core and the decoding is mostly serial, so the two fill both cores.
+  std::optional<NearestSearch> search;
+  auto prepareSearch = [&] {
+    if (!lutSearch) return;
+    std::vector<double> points(searched.entries() * stride);
+    parallelFor(
+        searched.entries(),
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) {
+            const auto f = searched.featuresAt(i);
+            for (int k = 0; k < dims; ++k)
+              points[i * stride + static_cast<std::size_t>(k)] =
+                  weights[k] * f[static_cast<std::size_t>(k)];
+          }
+        },
+        quiet);
+    search.emplace(std::move(points), dims, o.search);
+  };
+
+  DecodedImage bb;
+  FitStats stats;
+  std::vector<std::size_t> fittedPixels;
+  std::vector<double> queries;  // per fitted pixel: CIELAB, then the weighted blue in joint mode
+  std::vector<std::uint32_t> order;  // the kd-tree's visiting order of the queries
+  auto preparePixels = [&] {
+    bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
+    std::vector<double> blueAlbedo;
+    std::optional<RigColorimetry> bc;
+    if (!o.illuminant) bc = rigColorimetry(rig, grid);
+    if (o.mode == FitMode::Joint) {
+      const DecodedImage mix =
+          decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot");
+      if (mix.width != bb.width || mix.height != bb.height)
+        fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
+             mix.width, "x", mix.height);
+      // Isolation on the decoded linear values (Eq. 1).
+      const Image la = toLinearImage(bb), lb = toLinearImage(mix);
+      const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
+      stats.negativeBlueClamped = iso.negativeClamped;
+      blueAlbedo.resize(bb.rgb.size());
+      for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
+        blueAlbedo[p] = iso.blue.at(p, 2) / bc->blueWhite;
+        if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
+          bb.mask[p] = 0;
+          --bb.counts.fitted;
+          ++bb.counts.otherShot;
+        }
+      }
+    }
+
+    if (bb.counts.fitted == 0)
+      fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
+           " saturated, ", bb.counts.nonFinite, " not finite, ", bb.counts.userMasked, " masked, ",
+           bb.counts.otherShot, " unusable in the other shot");
+    // Per-pixel CIELAB.
+    Vec3 white;
+    Mat3 toXyz;
+    if (o.illuminant) {
+      const Spectrum light = loadIlluminant(*o.illuminant, grid);
+      white = Colorimeter(loadObserver("2", grid), light).white();
+      toXyz = displaySrgbToXyzUnder(white, rig.cat);
+    } else {
+      white = bc->white;
+      toXyz = bc->cameraToXyz;
+    }
+    fittedPixels.reserve(bb.counts.fitted);
+    for (std::size_t p = 0; p < bb.rgb.size(); ++p)
+      if (bb.mask[p]) fittedPixels.push_back(p);
+    queries.resize(fittedPixels.size() * stride);
+    parallelFor(
+        fittedPixels.size(),
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t k = b; k < e; ++k) {
+            const std::size_t p = fittedPixels[k];
+            const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
+            for (std::size_t c = 0; c < 3; ++c) queries[k * stride + c] = lab[static_cast<int>(c)];
+            if (dims == 4) queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
+          }
+        },
+        quiet);
+    if (lutSearch && o.search == SearchMethod::KdTree)
+      order = NearestSearch::searchOrder(queries, dims);
+  };
+
+  // Side by side; one after the other (the pixels first, whose errors come first) on one thread.
+  parallelFor(
+      2,
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t t = b; t < e; ++t) {
+          if (t == 0)
+            preparePixels();
+          else
+            prepareSearch();
+        }
+      },
+      quiet, 1);
+
   if (dims == 4 && searched.featureCount() < 4)
     fail("joint mode needs a LUT with the blue feature");
-  const double weights[4] = {1, 1, 1, o.blueWeight};
   JobContext work = ctx;
   if (work.stage.empty()) work.stage = "fitting";
   std::vector<std::size_t> hits;
-  std::vector<SkinParameters> params(fittedPixels.size());
+  // The estimates of nn and of the refinement; the LUT method's are its hits, read in the map pass.
+  std::vector<SkinParameters> params;
   MapBundle maps = MapBundle::create(bb.width, bb.height);
   if (o.method == FitMethod::Nn) {
     // The cascade takes the unweighted features (paper §6).
@@ -227,26 +268,16 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       for (std::size_t k = 0; k < fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
     params = o.network->predict(in, fittedPixels.size(), work);
   } else {
-    std::vector<double> points(searched.entries() * static_cast<std::size_t>(dims));
-    parallelFor(
-        searched.entries(),
-        [&](std::size_t b, std::size_t e) {
-          for (std::size_t i = b; i < e; ++i) {
-            const auto f = searched.featuresAt(i);
-            for (int k = 0; k < dims; ++k)
-              points[i * static_cast<std::size_t>(dims) + static_cast<std::size_t>(k)] =
-                  weights[k] * f[static_cast<std::size_t>(k)];
-          }
-        },
-        quiet);
-    const NearestSearch search(std::move(points), dims, o.search);
-    hits = search.nearestAll(queries, work);
-    parallelFor(
-        params.size(),
-        [&](std::size_t b, std::size_t e) {
-          for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
-        },
-        quiet);
+    hits = search->nearestAll(queries, work, order.empty() ? nullptr : &order);
+    if (o.method == FitMethod::LutRefine) {  // the starting points
+      params.resize(hits.size());
+      parallelFor(
+          params.size(),
+          [&](std::size_t b, std::size_t e) {
+            for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
+          },
+          quiet);
+    }
   }
   std::vector<double> residual(fittedPixels.size());
   std::optional<TabulatedSkinModel> fast;
@@ -281,25 +312,27 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
         std::vector<double> r(grid.size());
         std::vector<float> f(searched.featureCount());
         for (std::size_t k = b; k < e; ++k) {
+          const SkinParameters est = params.empty() ? searched.parametersAt(hits[k]) : params[k];
           Vec3 modelLab;
           if (fast) {
-            fast->reflectance(params[k], r);
+            fast->reflectance(est, r);
             cond->evaluate(r, f);
             modelLab = Vec3(f[0], f[1], f[2]);
           } else if (hits.empty()) {  // nn: the LUT interpolated at the estimate
-            const std::vector<double> fi = searched.interpolate(params[k]);
+            const std::vector<double> fi = searched.interpolate(est);
             modelLab = Vec3(fi[0], fi[1], fi[2]);
           } else {
             const auto entry = searched.featuresAt(hits[k]);
             modelLab = Vec3(entry[0], entry[1], entry[2]);
           }
-          residual[k] = deltaE2000(pixelLab[k], modelLab);
+          const double* q = &queries[k * stride];
+          residual[k] = deltaE2000(Vec3(q[0], q[1], q[2]), modelLab);
           const std::size_t p = fittedPixels[k];
-          cmMap[p] = static_cast<float>(params[k].cm);
-          betamMap[p] = static_cast<float>(params[k].betam);
-          chMap[p] = static_cast<float>(params[k].ch);
-          cheMap[p] = static_cast<float>(params[k].che);
-          totalMap[p] = static_cast<float>(params[k].cheAbsolute());
+          cmMap[p] = static_cast<float>(est.cm);
+          betamMap[p] = static_cast<float>(est.betam);
+          chMap[p] = static_cast<float>(est.ch);
+          cheMap[p] = static_cast<float>(est.che);
+          totalMap[p] = static_cast<float>(est.cheAbsolute());
           maskMap[p] = 1.0f;
           residualMap[p] = static_cast<float>(residual[k]);
         }
@@ -307,16 +340,19 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       quiet);
   stats.counts = bb.counts;
   if (!residual.empty()) {
-    // Order statistics by selection, not a full sort of millions of values.
-    auto quantile = [&](std::size_t rank) {
-      std::nth_element(residual.begin(), residual.begin() + static_cast<std::ptrdiff_t>(rank),
-                       residual.end());
-      return residual[rank];
+    // Order statistics by selection, not a full sort of millions of values. A selection leaves
+    // only values at least as large behind its rank: the 95th percentile is selected among those
+    // behind the median, and the maximum is behind the 95th percentile.
+    const auto at = [&](std::size_t rank) {
+      return residual.begin() + static_cast<std::ptrdiff_t>(rank);
     };
-    stats.residualMedian = quantile(residual.size() / 2);
-    stats.residualP95 =
-        quantile(static_cast<std::size_t>(0.95 * static_cast<double>(residual.size() - 1)));
-    stats.residualMax = *std::max_element(residual.begin(), residual.end());
+    const std::size_t median = residual.size() / 2;
+    const auto p95 = static_cast<std::size_t>(0.95 * static_cast<double>(residual.size() - 1));
+    std::nth_element(residual.begin(), at(median), residual.end());
+    stats.residualMedian = residual[median];
+    std::nth_element(p95 > median ? at(median + 1) : residual.begin(), at(p95), residual.end());
+    stats.residualP95 = residual[p95];
+    stats.residualMax = *std::max_element(at(p95), residual.end());
   }
   maps.metadata["method"] = std::string(fitMethodName(o.method));
   maps.metadata["mode"] = std::string(fitModeName(o.mode));

@@ -53,10 +53,10 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
       fail("the two shots are misregistered by (", r.shiftX, ", ", r.shiftY, ") pixels (more than ",
            maxShift, "): did the subject move between the shots?");
   }
-  r.blue = a;
+  r.blue.width = a.width;  // the size of `a`, not a copy of its pixels or attributes
+  r.blue.height = a.height;
   r.blue.channels = 3;
   r.blue.channelNames = {"R", "G", "B"};
-  r.blue.attributes.clear();
   r.blue.pixels.assign(a.pixelCount() * 3, 0.0f);
   std::atomic<std::size_t> clamped{0};
   parallelFor(a.pixelCount(), [&](std::size_t begin, std::size_t end) {

@@ -32,9 +32,36 @@ struct PointCloud {
 // let nanoflann keep its per-query distance vector on the stack and unroll the metric; the
 // dynamic form allocates on every query.
 struct NearestSearch::Tree {
+  // nanoflann's result set for one neighbour, choosing as brute force does: the least squared
+  // distance and, among equal ones, the lowest index. nanoflann offers a point only if its
+  // distance is below worstDist() and skips a subtree whose lower bound (summed incrementally,
+  // so a few ulps off) is above it; the bound handed out is the best distance loosened by 2⁻⁴⁰
+  // relative and the least subnormal, so that neither a tie nor such a rounding can skip a
+  // candidate, and addPoint() keeps only a strictly nearer point or an equal one of lower index.
+  class Best {
+   public:
+    Best(std::size_t i, double d) { set(i, d); }
+    double worstDist() const { return bound_; }
+    bool full() const { return true; }
+    bool addPoint(double d, std::size_t i) {
+      if (d < bestD_ || (d == bestD_ && i < best_)) set(i, d);
+      return true;
+    }
+    std::size_t index() const { return best_; }
+    double squaredDistance() const { return bestD_; }
+
+   private:
+    void set(std::size_t i, double d) {
+      best_ = i;
+      bestD_ = d;
+      bound_ = d + d * 0x1p-40 + std::numeric_limits<double>::denorm_min();
+    }
+    std::size_t best_ = 0;
+    double bestD_ = 0, bound_ = 0;
+  };
+
   virtual ~Tree() = default;
-  virtual void find(nanoflann::KNNResultSet<double, std::size_t>& result,
-                    const double* q) const = 0;
+  virtual void find(Best& result, const double* q) const = 0;
 };
 
 namespace {
@@ -47,7 +74,7 @@ struct TreeImpl final : NearestSearch::Tree {
       index;
   TreeImpl(const std::vector<double>* p, int dims)
       : cloud{p, dims}, index(dims, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
-  void find(nanoflann::KNNResultSet<double, std::size_t>& result, const double* q) const override {
+  void find(Best& result, const double* q) const override {
     index.findNeighbors(result, q, nanoflann::SearchParams(32, 0.0f));
   }
 };
@@ -80,9 +107,10 @@ std::size_t NearestSearch::nearest(const double* q, double* squaredDistance) con
   std::size_t best = 0;
   double bestD = std::numeric_limits<double>::infinity();
   if (tree_) {
-    nanoflann::KNNResultSet<double, std::size_t> result(1);
-    result.init(&best, &bestD);
+    Tree::Best result(best, bestD);
     tree_->find(result, q);
+    best = result.index();
+    bestD = result.squaredDistance();
   } else {
     const std::size_t n = size(), d = static_cast<std::size_t>(dims_);
     for (std::size_t i = 0; i < n; ++i) {
@@ -111,16 +139,13 @@ std::size_t NearestSearch::nearestWithHint(const double* q, std::size_t hint,
     const double diff = q[k] - points_[hint * d + k];
     bound += diff * diff;
   }
-  std::size_t best = hint;
-  double bestD = bound;
-  nanoflann::KNNResultSet<double, std::size_t> result(1);
-  result.init(&best, &bestD);
-  // init() resets the worst distance to +inf; restore the hint as the bound to beat.
-  best = hint;
-  bestD = bound;
+  // A hint at an infinite or undefined distance bounds nothing; brute force's answer is then
+  // the first point, where nearest() starts.
+  if (!(bound < std::numeric_limits<double>::infinity())) return nearest(q, squaredDistance);
+  Tree::Best result(hint, bound);
   tree_->find(result, q);
-  if (squaredDistance) *squaredDistance = bestD;
-  return best;
+  if (squaredDistance) *squaredDistance = result.squaredDistance();
+  return result.index();
 }
 
 namespace {
@@ -176,8 +201,19 @@ std::vector<std::uint32_t> zOrder(const std::vector<double>& queries, std::size_
 
 }  // namespace
 
-std::vector<std::size_t> NearestSearch::nearestAll(const std::vector<double>& queries,
-                                                   const JobContext& ctx) const {
+std::vector<std::uint32_t> NearestSearch::searchOrder(const std::vector<double>& queries,
+                                                      int dims) {
+  if (dims < 1 || queries.size() % static_cast<std::size_t>(dims) != 0)
+    fail("nearest search: query buffer is not a whole number of vectors");
+  const std::size_t d = static_cast<std::size_t>(dims);
+  if (queries.size() / d > std::numeric_limits<std::uint32_t>::max())
+    fail("nearest search: ", queries.size() / d, " queries in one batch is too many");
+  return zOrder(queries, d);
+}
+
+std::vector<std::size_t> NearestSearch::nearestAll(
+    const std::vector<double>& queries, const JobContext& ctx,
+    const std::vector<std::uint32_t>* visitOrder) const {
   const std::size_t d = static_cast<std::size_t>(dims_);
   if (queries.size() % d != 0)
     fail("nearest search: query buffer is not a whole number of vectors");
@@ -193,18 +229,35 @@ std::vector<std::size_t> NearestSearch::nearestAll(const std::vector<double>& qu
         ctx);
     return out;
   }
-  const std::vector<std::uint32_t> order = zOrder(queries, d);
+  const std::vector<std::uint32_t> computed =
+      visitOrder ? std::vector<std::uint32_t>() : zOrder(queries, d);
+  const std::vector<std::uint32_t>& order = visitOrder ? *visitOrder : computed;
+  if (order.size() != out.size())
+    fail("nearest search: the visiting order has ", order.size(), " entries for ", out.size(),
+         " queries");
   parallelFor(
       out.size(),
       [&](std::size_t b, std::size_t e) {
+        // The queries are copied in visiting order a block at a time, then searched: read in Z
+        // order from the caller's buffer, each query would be a cache and TLB miss stalling its
+        // own search, whereas the copy loop has many such misses in flight at once.
+        constexpr std::size_t kBlock = 1024;
+        std::vector<double> block(kBlock * d);
+        double previous[16] = {};  // dims_ ≤ 16 (constructor)
+        bool first = true;
         std::size_t hint = size();  // none yet
-        const double* previous = nullptr;
-        for (std::size_t i = b; i < e; ++i) {
-          const double* q = &queries[order[i] * d];
-          // A repeated colour (flat regions, quantised input) has the answer already.
-          if (!previous || !std::equal(q, q + d, previous)) hint = nearestWithHint(q, hint);
-          out[order[i]] = hint;
-          previous = q;
+        for (std::size_t i0 = b; i0 < e; i0 += kBlock) {
+          const std::size_t n = std::min(kBlock, e - i0);
+          for (std::size_t j = 0; j < n; ++j)
+            std::copy_n(&queries[order[i0 + j] * d], d, &block[j * d]);
+          for (std::size_t j = 0; j < n; ++j) {
+            const double* q = &block[j * d];
+            // A repeated colour (flat regions, quantised input) has the answer already.
+            if (first || !std::equal(q, q + d, previous)) hint = nearestWithHint(q, hint);
+            out[order[i0 + j]] = hint;
+            std::copy_n(q, d, previous);
+            first = false;
+          }
         }
       },
       ctx);

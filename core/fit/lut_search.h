@@ -2,6 +2,7 @@
 // Exact nearest-neighbour search of per-pixel feature vectors among LUT entries (paper §4.3):
 // a kd-tree (nanoflann) or brute force, both in double with the same squared-L2 distance so that
 // they return identical entries.
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -24,12 +25,19 @@ class NearestSearch {
   std::size_t nearest(const double* query, double* squaredDistance = nullptr) const;
   // The same answer, searched with the distance to point `hint` as the initial bound: neighbouring
   // pixels have similar colours, so the previous pixel's hit prunes most of the tree. Exact: a
-  // point is only replaced by a strictly nearer one.
+  // point is only replaced by a strictly nearer one, or an equally near one of lower index (brute
+  // force's choice among ties).
   std::size_t nearestWithHint(const double* query, std::size_t hint,
                               double* squaredDistance = nullptr) const;
-  // Batch over `count` queries (count × dims), on all cores; results per query.
+  // Batch over `count` queries (count × dims), on all cores; results per query. The kd-tree
+  // visits the queries in searchOrder(queries, dims), which a caller that has the queries before
+  // the tree (its build takes one core) may compute meanwhile and pass as `visitOrder`.
   std::vector<std::size_t> nearestAll(const std::vector<double>& queries,
-                                      const JobContext& ctx = {}) const;
+                                      const JobContext& ctx = {},
+                                      const std::vector<std::uint32_t>* visitOrder = nullptr) const;
+  // Z order of the queries over their bounding box: consecutive queries are near each other in
+  // feature space. Deterministic.
+  static std::vector<std::uint32_t> searchOrder(const std::vector<double>& queries, int dims);
 
   int dims() const { return dims_; }
   std::size_t size() const { return points_.size() / static_cast<std::size_t>(dims_); }

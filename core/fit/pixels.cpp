@@ -1,8 +1,11 @@
 #include "core/fit/pixels.h"
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
 
 #include "core/color/cat.h"
+#include "core/jobs/job.h"
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
 
@@ -23,51 +26,65 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
   d.rgb.assign(image.pixelCount(), Vec3::Zero());  // masked pixels stay black, never garbage
   d.mask.assign(image.pixelCount(), 1);
   const int alpha = image.channels >= 4 ? image.channelIndex("A") : -1;
+  // In parallel: a pixel writes only its own values; the counts are summed per chunk (in any
+  // order: sums and the minimum do not depend on it).
   std::size_t firstNonFinite = image.pixelCount();
-  for (std::size_t p = 0; p < image.pixelCount(); ++p) {
-    const Vec3 raw(image.at(p, 0), image.at(p, 1), image.at(p, 2));
-    bool user = alpha >= 0 && image.at(p, alpha) < 0.5f;
-    if (userMask) user = user || userMask->at(p, 0) < 0.5f;
-    if (user) {
-      d.mask[p] = 0;
-      ++d.counts.userMasked;
-      continue;
-    }
-    if (!std::isfinite(raw[0]) || !std::isfinite(raw[1]) || !std::isfinite(raw[2])) {
-      d.mask[p] = 0;
-      ++d.counts.nonFinite;
-      firstNonFinite = std::min(firstNonFinite, p);
-      continue;
-    }
-    if (raw.maxCoeff() >= o.saturation) {
-      d.mask[p] = 0;
-      ++d.counts.saturated;
-      continue;
-    }
-    Vec3 lin = Vec3::Zero();
-    for (int c = 0; c < 3; ++c) {
-      const double v = std::max(0.0, raw[c]);
-      switch (o.encoding) {
-        case InputEncoding::Linear:
-          lin[c] = v;
-          break;
-        case InputEncoding::Srgb:
-          lin[c] = srgbDecode(v);
-          break;
-        case InputEncoding::Camera:
-          lin[c] = std::pow(v, 1.0 / gamma[c]);
-          break;
+  std::mutex merge;
+  parallelFor(image.pixelCount(), [&](std::size_t begin, std::size_t end) {
+    MaskCounts counts;
+    std::size_t chunkFirstNonFinite = image.pixelCount();
+    for (std::size_t p = begin; p < end; ++p) {
+      const Vec3 raw(image.at(p, 0), image.at(p, 1), image.at(p, 2));
+      bool user = alpha >= 0 && image.at(p, alpha) < 0.5f;
+      if (userMask) user = user || userMask->at(p, 0) < 0.5f;
+      if (user) {
+        d.mask[p] = 0;
+        ++counts.userMasked;
+        continue;
       }
+      if (!std::isfinite(raw[0]) || !std::isfinite(raw[1]) || !std::isfinite(raw[2])) {
+        d.mask[p] = 0;
+        ++counts.nonFinite;
+        chunkFirstNonFinite = std::min(chunkFirstNonFinite, p);
+        continue;
+      }
+      if (raw.maxCoeff() >= o.saturation) {
+        d.mask[p] = 0;
+        ++counts.saturated;
+        continue;
+      }
+      Vec3 lin = Vec3::Zero();
+      for (int c = 0; c < 3; ++c) {
+        const double v = std::max(0.0, raw[c]);
+        switch (o.encoding) {
+          case InputEncoding::Linear:
+            lin[c] = v;
+            break;
+          case InputEncoding::Srgb:
+            lin[c] = srgbDecode(v);
+            break;
+          case InputEncoding::Camera:
+            lin[c] = std::pow(v, 1.0 / gamma[c]);
+            break;
+        }
+      }
+      lin /= o.whiteLevel;
+      if (lin.maxCoeff() <= o.black) {
+        d.mask[p] = 0;
+        ++counts.black;
+        continue;
+      }
+      d.rgb[p] = lin;
+      ++counts.fitted;
     }
-    lin /= o.whiteLevel;
-    if (lin.maxCoeff() <= o.black) {
-      d.mask[p] = 0;
-      ++d.counts.black;
-      continue;
-    }
-    d.rgb[p] = lin;
-    ++d.counts.fitted;
-  }
+    std::lock_guard lock(merge);
+    d.counts.fitted += counts.fitted;
+    d.counts.userMasked += counts.userMasked;
+    d.counts.saturated += counts.saturated;
+    d.counts.black += counts.black;
+    d.counts.nonFinite += counts.nonFinite;
+    firstNonFinite = std::min(firstNonFinite, chunkFirstNonFinite);
+  });
   if (d.counts.nonFinite > 0 && !o.maskNonFinite)
     fail(name, ": ", d.counts.nonFinite, " pixels are NaN or infinite (the first at x ",
          firstNonFinite % static_cast<std::size_t>(image.width), ", y ",
@@ -83,10 +100,13 @@ Image toLinearImage(const DecodedImage& d, double scale, const Image* maskedFrom
   out.channels = 3;
   out.channelNames = {"R", "G", "B"};
   out.pixels.resize(d.rgb.size() * 3);
-  for (std::size_t i = 0; i < d.rgb.size(); ++i)
-    for (int c = 0; c < 3; ++c)
-      out.pixels[i * 3 + static_cast<std::size_t>(c)] =
-          !d.mask[i] && maskedFrom ? maskedFrom->at(i, c) : static_cast<float>(d.rgb[i][c] * scale);
+  parallelFor(d.rgb.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
+      for (int c = 0; c < 3; ++c)
+        out.pixels[i * 3 + static_cast<std::size_t>(c)] =
+            !d.mask[i] && maskedFrom ? maskedFrom->at(i, c)
+                                     : static_cast<float>(d.rgb[i][c] * scale);
+  });
   return out;
 }
 
