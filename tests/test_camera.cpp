@@ -17,6 +17,7 @@
 #include "hardware/camera/camera_rig.h"
 #include "hardware/camera/emulator_rig.h"
 #include "hardware/camera/ptp.h"
+#include "tests/camera_fixtures.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -25,25 +26,12 @@ using skin::test::errorOf;
 
 namespace {
 
-// A small scene keeps nine renders cheap; the rig code does not care about the size.
 EmulatorRigSpec smallRig(int count, bool canon) {
-  EmulatorRigSpec spec;
-  spec.count = count;
-  spec.canon = canon;
-  spec.scene = defaultEmulatorScene();
-  spec.scene.subject.width = 180;
-  spec.scene.subject.height = 120;
-  spec.scene.renderLutBins = {16, 4, 16, 2};
-  spec.log = [](const std::string& s) { qInfo("emulator: %s", s.c_str()); };
-  return spec;
+  return skin::test::smallEmulatorRig(count, canon);
 }
 
 RigOptions quickOptions() {
-  RigOptions o;
-  o.log = [](const std::string& s) { qInfo("rig: %s", s.c_str()); };
-  o.callTimeoutS = 8;
-  o.fileTimeoutS = 6;
-  return o;
+  return skin::test::quickRigOptions();
 }
 
 double channelMean(const Image& image, int c) {

@@ -21,6 +21,7 @@
 #include "hardware/camera/camera_rig.h"
 #include "hardware/camera/emulator_rig.h"
 #include "hardware/capture/capture_session.h"
+#include "tests/camera_fixtures.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -32,23 +33,11 @@ namespace fs = std::filesystem;
 namespace {
 
 EmulatorRigSpec smallRig(int count) {
-  EmulatorRigSpec spec;
-  spec.count = count;
-  spec.scene = defaultEmulatorScene();
-  spec.scene.subject.width = 180;
-  spec.scene.subject.height = 120;
-  spec.scene.renderLutBins = {16, 4, 16, 2};
-  spec.led = true;
-  spec.log = [](const std::string& s) { qInfo("emulator: %s", s.c_str()); };
-  return spec;
+  return skin::test::smallEmulatorRig(count, true, /*led=*/true);
 }
 
 RigOptions quickOptions() {
-  RigOptions o;
-  o.log = [](const std::string& s) { qInfo("rig: %s", s.c_str()); };
-  o.callTimeoutS = 8;
-  o.fileTimeoutS = 6;
-  return o;
+  return skin::test::quickRigOptions();
 }
 
 std::vector<nlohmann::json> journal(const fs::path& dir) {
