@@ -465,7 +465,6 @@ void CaptureWorkspace::openSession(const QString& dir) {
 
 int CaptureWorkspace::connectRig() {
   std::shared_ptr<RigHolder> holder = rig_;
-  const QString rigFile = session_.rigFile();
   const std::shared_ptr<const RigProfile> profile = session_.rig();
   setLiveView(false);
   return jobs_.submit(tr("Connect the rig"), [holder, profile, this](const JobContext&) {
