@@ -255,6 +255,16 @@ class TestSkinModel : public QObject {
   Q_OBJECT
 
  private slots:
+  void besselJ0MatchesTheLibrary() {
+    // Across both branches of the approximation and far into the oscillating tail.
+    double worst = 0;
+    for (double x = 0; x < 2000; x += 0.0137)
+      worst = std::max(worst, std::abs(skin::besselJ0(x) - std::cyl_bessel_j(0.0, x)));
+    QVERIFY2(worst < 1e-7, qPrintable(QString::number(worst)));
+    skin::test::near(skin::besselJ0(0.0), 1.0, 1e-8, "J0(0)");
+    skin::test::near(skin::besselJ0(-3.0), std::cyl_bessel_j(0.0, 3.0), 1e-8, "even function");
+  }
+
   void coefficientsTable_data();
   void coefficientsTable();
   void fresnelAndBoundary();

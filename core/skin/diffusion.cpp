@@ -188,4 +188,27 @@ SlabTotals multipoleHankel(const Medium& m, double d, double aEntry, double aExi
   return {m.albedo() * s.R, m.albedo() * s.T};
 }
 
+double besselJ0(double x) {
+  const double ax = std::abs(x);
+  if (ax < 8.0) {
+    const double y = x * x;
+    const double num =
+        57568490574.0 +
+        y * (-13362590354.0 +
+             y * (651619640.7 + y * (-11214424.18 + y * (77392.33017 + y * (-184.9052456)))));
+    const double den =
+        57568490411.0 +
+        y * (1029532985.0 + y * (9494680.718 + y * (59272.64853 + y * (267.8532712 + y))));
+    return num / den;
+  }
+  // Large arguments: the asymptotic amplitude and phase, each a short series in (8/x)².
+  const double z = 8.0 / ax, y = z * z, phase = ax - 0.785398163397448;
+  const double p = 1.0 + y * (-0.1098628627e-2 +
+                              y * (0.2734510407e-4 + y * (-0.2073370639e-5 + y * 0.2093887211e-6)));
+  const double q =
+      -0.1562499995e-1 +
+      y * (0.1430488765e-3 + y * (-0.6911147651e-5 + y * (0.7621095161e-6 - y * 0.934935152e-7)));
+  return std::sqrt(0.636619772367581 / ax) * (std::cos(phase) * p - z * std::sin(phase) * q);
+}
+
 }  // namespace skin

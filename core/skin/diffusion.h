@@ -69,6 +69,11 @@ double dipoleProfile(const Medium& m, double a, double r);
 SlabTotals multipoleProfile(const Medium& m, double thickness, double aEntry, double aExit,
                             double r, const PoleOptions& poles = {});
 
+// The Bessel function J0 by rational approximations (Hart et al., Computer Approximations, 1968,
+// in the form of Numerical Recipes' bessj0): |error| < 1e-7 for every x, an order of magnitude
+// faster than std::cyl_bessel_j, which dominated the profile transforms (docs/model.md).
+double besselJ0(double x);
+
 // Hankel transforms f̂(q) = 2π ∫ f(r) J0(qr) r dr of the profiles (f̂(0) is the total): the
 // totals with σtr replaced by √(σtr² + q²).
 double dipoleHankel(const Medium& m, double a, double q);

@@ -212,7 +212,7 @@ std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters
   for (std::size_t ri = 0; ri < rMm.size(); ++ri) {
     const double r = rMm[ri];
     for (int k = 1; k <= n; ++k)
-      bessel[static_cast<std::size_t>(k)] = std::cyl_bessel_j(0.0, k * dq * r) * (k * dq);
+      bessel[static_cast<std::size_t>(k)] = besselJ0(k * dq * r) * (k * dq);
     for (std::size_t c = 0; c < rows; ++c) {
       double sum = 0;  // trapezoid; the q = 0 node has weight q = 0
       for (int k = 1; k <= n; ++k)
