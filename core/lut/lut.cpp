@@ -138,34 +138,31 @@ LutCondition makeLutCondition(const std::string& name, const RigProfile& rig,
   return cond;
 }
 
-std::size_t Lut::index(std::size_t cm, std::size_t betam, std::size_t ch, std::size_t che) const {
-  const auto s = axes.sizes();
-  return ((cm * s[1] + betam) * s[2] + ch) * s[3] + che;
+std::size_t LutAxes::index(std::size_t cmBin, std::size_t betamBin, std::size_t chBin,
+                           std::size_t cheBin) const {
+  const auto s = sizes();
+  return ((cmBin * s[1] + betamBin) * s[2] + chBin) * s[3] + cheBin;
 }
 
-SkinParameters Lut::parametersAt(std::size_t entry) const {
-  const auto s = axes.sizes();
-  const std::size_t che = entry % s[3];
+SkinParameters LutAxes::parametersAt(std::size_t entry) const {
+  const auto s = sizes();
+  const std::size_t cheBin = entry % s[3];
   entry /= s[3];
-  const std::size_t ch = entry % s[2];
+  const std::size_t chBin = entry % s[2];
   entry /= s[2];
-  const std::size_t betam = entry % s[1];
-  const std::size_t cm = entry / s[1];
-  const double u = axes.cubeRootCm[cm], v = axes.cubeRootCh[ch];
-  return {u * u * u, axes.betam[betam], v * v * v, axes.che[che]};
+  const std::size_t betamBin = entry % s[1];
+  const std::size_t cmBin = entry / s[1];
+  const double u = cubeRootCm[cmBin], v = cubeRootCh[chBin];
+  return {u * u * u, betam[betamBin], v * v * v, che[cheBin]};
 }
 
-std::span<const float> Lut::featuresAt(std::size_t entry) const {
-  return std::span<const float>(features).subspan(entry * featureCount(), featureCount());
-}
-
-std::vector<double> Lut::interpolateRows(const SkinParameters& p, const std::vector<float>& data,
-                                         std::size_t stride) const {
+void LutAxes::interpolate(const SkinParameters& p, std::span<const float> rows, std::size_t stride,
+                          std::span<double> out) const {
   const std::pair<std::size_t, double> loc[4] = {
-      locate(axes.cubeRootCm, std::cbrt(p.cm)), locate(axes.betam, p.betam),
-      locate(axes.cubeRootCh, std::cbrt(p.ch)), locate(axes.che, p.che)};
-  const auto s = axes.sizes();
-  std::vector<double> out(stride, 0.0);
+      locate(cubeRootCm, std::cbrt(p.cm)), locate(betam, p.betam),
+      locate(cubeRootCh, std::cbrt(p.ch)), locate(che, p.che)};
+  const auto s = sizes();
+  std::fill(out.begin(), out.end(), 0.0);
   for (int corner = 0; corner < 16; ++corner) {
     double w = 1;
     std::size_t idx[4];
@@ -182,8 +179,26 @@ std::vector<double> Lut::interpolateRows(const SkinParameters& p, const std::vec
     }
     if (skip || w == 0.0) continue;
     const std::size_t e = index(idx[0], idx[1], idx[2], idx[3]);
-    for (std::size_t f = 0; f < stride; ++f) out[f] += w * data[e * stride + f];
+    for (std::size_t f = 0; f < stride; ++f) out[f] += w * rows[e * stride + f];
   }
+}
+
+std::size_t Lut::index(std::size_t cm, std::size_t betam, std::size_t ch, std::size_t che) const {
+  return axes.index(cm, betam, ch, che);
+}
+
+SkinParameters Lut::parametersAt(std::size_t entry) const {
+  return axes.parametersAt(entry);
+}
+
+std::span<const float> Lut::featuresAt(std::size_t entry) const {
+  return std::span<const float>(features).subspan(entry * featureCount(), featureCount());
+}
+
+std::vector<double> Lut::interpolateRows(const SkinParameters& p, const std::vector<float>& data,
+                                         std::size_t stride) const {
+  std::vector<double> out(stride, 0.0);
+  axes.interpolate(p, data, stride, out);
   return out;
 }
 

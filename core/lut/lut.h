@@ -27,6 +27,13 @@ struct LutAxes {
   std::size_t entries() const;
   static LutAxes uniform(const SkinModelConfig& config, std::array<int, 4> bins);
   static std::array<int, 4> parseBins(std::string_view text);  // "256,10,256,4"
+  std::size_t index(std::size_t cmBin, std::size_t betamBin, std::size_t chBin,
+                    std::size_t cheBin) const;
+  SkinParameters parametersAt(std::size_t entry) const;
+  // Multilinear interpolation of per-entry rows (entries × stride values) in (∛Cm, βm, ∛Ch,
+  // Che), clamped to the axes; out has stride values.
+  void interpolate(const SkinParameters& p, std::span<const float> rows, std::size_t stride,
+                   std::span<double> out) const;
 };
 
 inline constexpr std::array<int, 4> kDefaultLutBins = {256, 10, 256, 4};
