@@ -45,13 +45,30 @@ MapBundle editMaps(const MapBundle& maps, const EditStrengths& s, const SkinMode
   return out;
 }
 
-Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spectrum& light,
-                        const std::string& cat, const JobContext& ctx) {
-  const Colorimeter colorimeter(loadObserver("2", model.grid()), light, 1.0);
+Eigen::Matrix<double, 3, Eigen::Dynamic> xyzWeights(const SkinModel& model, const Spectrum& light) {
+  return Colorimeter(loadObserver("2", model.grid()), light, 1.0).weights();
+}
+
+Mat3 whiteBalanceToSrgb(const SkinModel& model, const Spectrum& white, const std::string& cat) {
+  const Vec3 w = Colorimeter(loadObserver("2", model.grid()), white, 1.0).white();
   Mat3 toSrgb;
   for (int c = 0; c < 3; ++c) toSrgb.col(c) = xyzToLinearSrgb(Vec3::Unit(c));
-  const Mat3 m = toSrgb * adaptationMatrix(parseCatMethod(cat), colorimeter.white(),
-                                           linearSrgbToXyz(Vec3::Ones()));
+  return toSrgb * adaptationMatrix(parseCatMethod(cat), w, linearSrgbToXyz(Vec3::Ones()));
+}
+
+Eigen::Matrix<double, 3, Eigen::Dynamic> albedoWeights(const SkinModel& model,
+                                                       const Spectrum& light,
+                                                       const std::string& cat,
+                                                       const Spectrum* whiteBalance) {
+  return whiteBalanceToSrgb(model, whiteBalance ? *whiteBalance : light, cat) *
+         xyzWeights(model, light);
+}
+
+Image albedoImage(const SkinModel& model, const MapBundle& maps,
+                  const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights, const JobContext& ctx) {
+  if (weights.cols() != static_cast<Eigen::Index>(model.grid().size()))
+    fail("albedo weights have ", weights.cols(), " wavelengths, the model grid ",
+         model.grid().size());
   const TabulatedSkinModel fast(model);
   const auto& cm = maps.channel("Cm");
   const auto& betam = maps.channel("betam");
@@ -75,12 +92,19 @@ Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spe
           const SkinParameters q =
               model.checkParameters({cm[p], betam[p], ch[p], che[p]}, RangePolicy::Clamp);
           fast.reflectance(q, r);
-          const Vec3 rgb = m * colorimeter.xyz(r);
+          const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
+          const Vec3 rgb = weights * rv;
           for (int c = 0; c < 3; ++c)
             out.pixels[p * 3 + static_cast<std::size_t>(c)] = static_cast<float>(rgb[c]);
         }
       },
       work);
+  return out;
+}
+
+Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spectrum& light,
+                        const std::string& cat, const JobContext& ctx) {
+  Image out = albedoImage(model, maps, albedoWeights(model, light, cat), ctx);
   out.attributes["skinstudio:light"] = light.name;
   return out;
 }

@@ -27,6 +27,21 @@ MapBundle editMaps(const MapBundle& maps, const EditStrengths& s, const SkinMode
 // CAT): what the skin looks like under that light after white balance. Masked pixels are 0.
 Image reconstructAlbedo(const SkinModel& model, const MapBundle& maps, const Spectrum& light,
                         const std::string& cat = "bianco-2010", const JobContext& ctx = {});
+// The linear-sRGB weights (3 × grid) of that reconstruction: rgb = W · reflectance. The white
+// balance adapts from `whiteBalance`'s white (the light's own when null) to D65; the light's own
+// white has Y = 1, so lights of one render keep their relative brightness.
+Eigen::Matrix<double, 3, Eigen::Dynamic> albedoWeights(const SkinModel& model,
+                                                       const Spectrum& light,
+                                                       const std::string& cat,
+                                                       const Spectrum* whiteBalance = nullptr);
+// Its two factors: the light's CIE XYZ weights (3 × grid, 2° observer, the light's white at
+// Y = 1; never negative) and the white balance from `white`'s white to D65 in linear sRGB.
+Eigen::Matrix<double, 3, Eigen::Dynamic> xyzWeights(const SkinModel& model, const Spectrum& light);
+Mat3 whiteBalanceToSrgb(const SkinModel& model, const Spectrum& white, const std::string& cat);
+// The albedo of every masked-in pixel with the given weights (masked pixels are 0).
+Image albedoImage(const SkinModel& model, const MapBundle& maps,
+                  const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                  const JobContext& ctx = {});
 // A photograph from the rig (camera RGB under the broadband light, decoded per `pixels`) as
 // linear sRGB white-balanced to D65 with the rig's CAT: directly comparable with
 // reconstructAlbedo under "d65-metamer". Pixels the decoding masks (black, saturated, not finite)

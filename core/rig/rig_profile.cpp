@@ -106,6 +106,55 @@ std::vector<double> nonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eige
   return best;
 }
 
+std::vector<double> nonNegativeLeastSquaresActiveSet(const Eigen::MatrixXd& a,
+                                                     const Eigen::VectorXd& b) {
+  const Eigen::Index n = a.cols();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  std::vector<bool> passive(static_cast<std::size_t>(n), false);
+  const double tol = 1e-12 * std::max(1.0, a.cwiseAbs().maxCoeff()) * std::max(1.0, b.norm());
+  for (int outer = 0; outer < 3 * static_cast<int>(n) + 10; ++outer) {
+    // The most promising variable held at zero joins the passive set.
+    const Eigen::VectorXd w = a.transpose() * (b - a * x);
+    Eigen::Index best = -1;
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (!passive[static_cast<std::size_t>(j)] && w[j] > tol && (best < 0 || w[j] > w[best]))
+        best = j;
+    if (best < 0) break;
+    passive[static_cast<std::size_t>(best)] = true;
+    for (int inner = 0; inner < 3 * static_cast<int>(n) + 10; ++inner) {
+      std::vector<Eigen::Index> idx;
+      for (Eigen::Index j = 0; j < n; ++j)
+        if (passive[static_cast<std::size_t>(j)]) idx.push_back(j);
+      Eigen::MatrixXd ap(a.rows(), static_cast<Eigen::Index>(idx.size()));
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        ap.col(static_cast<Eigen::Index>(k)) = a.col(idx[k]);
+      const Eigen::VectorXd zp = ap.colPivHouseholderQr().solve(b);
+      bool feasible = true;
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        feasible = feasible && zp[static_cast<Eigen::Index>(k)] > 0;
+      if (feasible) {
+        x.setZero();
+        for (std::size_t k = 0; k < idx.size(); ++k) x[idx[k]] = zp[static_cast<Eigen::Index>(k)];
+        break;
+      }
+      // Step towards the unconstrained solution until a variable reaches zero; it leaves.
+      double alpha = 1;
+      for (std::size_t k = 0; k < idx.size(); ++k) {
+        const double z = zp[static_cast<Eigen::Index>(k)], xi = x[idx[k]];
+        if (z <= 0) alpha = std::min(alpha, xi / (xi - z));
+      }
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        x[idx[k]] += alpha * (zp[static_cast<Eigen::Index>(k)] - x[idx[k]]);
+      for (Eigen::Index j : idx)
+        if (x[j] <= tol) {
+          x[j] = 0;
+          passive[static_cast<std::size_t>(j)] = false;
+        }
+    }
+  }
+  return std::vector<double>(x.data(), x.data() + n);
+}
+
 Spectrum RigProfile::ledSpectrum(const std::string& led, const WavelengthGrid& grid) const {
   const auto it = leds.find(led);
   if (it == leds.end()) fail("rig profile '", name, "': no LED named '", led, "'");

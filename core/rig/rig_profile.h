@@ -83,5 +83,9 @@ Spectrum ohnoLed(double peakNm, double fwhmNm, const WavelengthGrid& grid = {});
 
 // Non-negative least squares by enumerating every subset of columns (exact for few columns).
 std::vector<double> nonNegativeLeastSquares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
+// The same optimum by Lawson & Hanson's active-set method (1974): polynomial in the columns, for
+// fits with many of them (the renderer's sums of Gaussians); tested against the subset form.
+std::vector<double> nonNegativeLeastSquaresActiveSet(const Eigen::MatrixXd& A,
+                                                     const Eigen::VectorXd& b);
 
 }  // namespace skin
