@@ -40,13 +40,17 @@ add_library(skin_core STATIC
     sim/subject.cpp
     sim/scene.cpp
     sim/render.cpp
+    render/mesh.cpp
+    render/profile_table.cpp
+    render/render.cpp
     bench/bench.cpp
     bench/color_cases.cpp
     bench/model_cases.cpp
     bench/fit_cases.cpp
     bench/sim_cases.cpp
     bench/calib_cases.cpp
-    bench/nn_cases.cpp)
+    bench/nn_cases.cpp
+    bench/render_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skin_core

@@ -43,6 +43,8 @@ find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
 skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)
+skin_add_test(test_render SOURCES test_render.cpp LIBS skin_core)
+skin_add_test(test_render_mesh SOURCES test_render_mesh.cpp LIBS skin_core)
 skin_add_test(test_calib SOURCES test_calib.cpp LIBS skin_core)
 skin_add_test(test_nn SOURCES test_nn.cpp LIBS skin_core)
 skin_add_test(test_camera SOURCES test_camera.cpp LIBS skin_hardware)

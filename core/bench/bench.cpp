@@ -13,6 +13,7 @@ std::vector<Case> allCases() {
   for (auto& c : simCases()) all.push_back(std::move(c));
   for (auto& c : calibCases()) all.push_back(std::move(c));
   for (auto& c : nnCases()) all.push_back(std::move(c));
+  for (auto& c : renderCases()) all.push_back(std::move(c));
   return all;
 }
 

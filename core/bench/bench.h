@@ -41,5 +41,6 @@ std::vector<Case> fitCases();
 std::vector<Case> simCases();
 std::vector<Case> calibCases();
 std::vector<Case> nnCases();
+std::vector<Case> renderCases();
 
 }  // namespace skin::bench

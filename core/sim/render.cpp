@@ -12,6 +12,7 @@
 #include "core/color/camera.h"
 #include "core/color/colorimetry.h"
 #include "core/lut/lut.h"
+#include "core/render/render.h"
 #include "core/spectral/registry.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -382,20 +383,12 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
       case Effect::AmbientOcclusion: {
         // Occlusion by the neighbourhood rising above a point (5 mm radius, 2 mm for full shadow).
         const auto& h = requireChannel("height", effect);
-        cv::Mat hm(subject.height, subject.width, CV_32F, const_cast<float*>(h.data())), mean;
-        const int k = std::clamp(static_cast<int>(std::lround(5.0 / pitch)) * 2 + 1, 3, 4001);
-        cv::blur(hm, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+        const std::vector<float> factor =
+            heightFieldOcclusion(h, subject.width, subject.height, pitch, scene.camera.aoStrength);
         out.counters.effectBufferBytes += n * sizeof(float);
         for (auto& shot : out.shots)
-          for (int y = 0; y < subject.height; ++y)
-            for (int x = 0; x < subject.width; ++x) {
-              const std::size_t p =
-                  static_cast<std::size_t>(y) * static_cast<std::size_t>(subject.width) +
-                  static_cast<std::size_t>(x);
-              const double depth = std::clamp((mean.at<float>(y, x) - h[p]) / 2.0, 0.0, 1.0);
-              for (int c = 0; c < 3; ++c)
-                shot.image.at(p, c) *= static_cast<float>(1 - scene.camera.aoStrength * depth);
-            }
+          for (std::size_t p = 0; p < n; ++p)
+            for (int c = 0; c < 3; ++c) shot.image.at(p, c) *= factor[p];
         break;
       }
       case Effect::ColorChecker: {

@@ -1,0 +1,84 @@
+#pragma once
+// Radial scattering profiles for rendering (paper §7.1): for each parameter vector of a 4D grid,
+// the two-layer profile R(r) weighted to linear RGB under one light, stored as the fraction of
+// its energy in each of a set of concentric shells (its shape; the renderer scales it to the
+// texel's albedo), and as a fitted sum of Gaussians (a fixed set of widths, non-negative
+// weights) for fast separable convolution. Interpolated multilinearly in (∛Cm, βm, ∛Ch, Che).
+#include <Eigen/Core>
+#include <array>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/jobs/job.h"
+#include "core/lut/lut.h"
+#include "core/skin/skin_model.h"
+
+namespace skin {
+
+struct ProfileTableOptions {
+  std::array<int, 4> bins = {8, 2, 8, 2};  // grid nodes along ∛Cm, βm, ∛Ch, Che
+  int shells = 40;                         // geometric shells from innerMm to reachMm
+  double innerMm = 0.005, reachMm = 8.0;
+  int qSamples = 4096;  // Hankel quadrature (docs/model.md "Profile quadrature")
+  // The Gaussian widths (mm) of the fitted form, shared by every node so that a render blurs
+  // each width once: from sub-texel to the red light's diffusion reach.
+  std::vector<double> gaussianSigmasMm = {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2};
+};
+
+class ProfileTable {
+ public:
+  // `weights` (3 × grid wavelengths): channel c of a reflectance R is Σ_λ w(c, λ) R_λ (the
+  // renderer uses CIE XYZ under the light: never negative, so every shape is a positive kernel;
+  // negative weights would give shapes with negative lobes, which the fit cannot follow).
+  static ProfileTable build(const SkinModel& model,
+                            const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                            const ProfileTableOptions& options = {}, const JobContext& ctx = {});
+
+  const ProfileTableOptions& options() const { return options_; }
+  std::size_t nodes() const { return axes_.entries(); }
+  int shells() const { return options_.shells; }
+  // Shell k spans [edges()[k], edges()[k + 1]) mm; shell 0 starts at 0.
+  const std::vector<double>& edges() const { return edges_; }
+  int gaussians() const { return static_cast<int>(options_.gaussianSigmasMm.size()); }
+
+  // Interpolated shell fractions for channel-major output: out[c · shells + k], each channel
+  // summing to 1.
+  void shape(const SkinParameters& p, std::span<float> out) const;
+  // Interpolated Gaussian weights: out[c · gaussians + j], each channel summing to 1.
+  void gaussianWeights(const SkinParameters& p, std::span<float> out) const;
+  // Fraction of a channel's energy within radius r for interpolated fractions `channelShape`
+  // (linear in r² within a shell: a constant density).
+  double energyWithin(std::span<const float> channelShape, double rMm) const;
+  // Mean density (per mm²) of shell k for a channel with fractions `channelShape`.
+  double shellDensity(std::span<const float> channelShape, int k) const;
+  int shellOf(double rMm) const;  // -1 beyond the reach
+
+  // Diagnostics per node and channel: the profile's integrated energy within the reach, the
+  // closed-form albedo, and the Gaussian fit's misplaced energy (½ Σ |shape − fit|, 0..1).
+  struct NodeStats {
+    std::array<double, 3> integrated{}, albedo{}, fitError{};
+  };
+  const std::vector<NodeStats>& stats() const { return stats_; }
+  SkinParameters parametersAt(std::size_t node) const;
+  double maxFitError() const;
+  double meanFitError() const;
+  double buildSeconds() const { return buildSeconds_; }
+
+ private:
+  void interpolate(const SkinParameters& p, const std::vector<float>& data, std::size_t stride,
+                   std::span<float> out) const;
+  ProfileTableOptions options_;
+  LutAxes axes_;
+  std::vector<double> edges_;
+  std::vector<float> shapes_;     // nodes × 3 × shells
+  std::vector<float> gaussians_;  // nodes × 3 × gaussians
+  std::vector<NodeStats> stats_;
+  double buildSeconds_ = 0;
+};
+
+// The fraction of a 2D Gaussian's energy (standard deviation sigma per axis) in the annulus
+// [a, b).
+double gaussianShellEnergy(double sigmaMm, double aMm, double bMm);
+
+}  // namespace skin

@@ -1,0 +1,351 @@
+// The relighting renderer: profile tables whose totals are the albedo, energy conservation on a
+// flat patch for every scattering method, a sharp edge softening more under warm light than
+// under blue (paper §7.1), effects that are not listed cost nothing, the specular layer, height
+// map shadows, meshes through a camera, and clear errors for bad geometry.
+#include <QTemporaryDir>
+#include <QTest>
+#include <cmath>
+#include <random>
+
+#include "core/color/conversions.h"
+#include "core/fit/maps_ops.h"
+#include "core/fit/pixels.h"
+#include "core/render/render.h"
+#include "core/rig/rig_profile.h"
+#include "tests/test_support.h"
+
+using namespace skin;
+using skin::test::errorOf;
+using skin::test::near;
+
+namespace {
+
+const SkinModel& model() {
+  static const SkinModel m;
+  return m;
+}
+
+MapBundle uniformMaps(int w, int h, SkinParameters p = {}, double pitchMm = 0.1) {
+  MapBundle m = MapBundle::create(w, h);
+  for (std::size_t i = 0; i < m.pixelCount(); ++i) {
+    m.channel("Cm")[i] = static_cast<float>(p.cm);
+    m.channel("betam")[i] = static_cast<float>(p.betam);
+    m.channel("Ch")[i] = static_cast<float>(p.ch);
+    m.channel("Che")[i] = static_cast<float>(p.che);
+    m.channel("Che_total")[i] = static_cast<float>(p.cheAbsolute());
+    m.channel("mask")[i] = 1;
+  }
+  m.metadata["pixel_mm"] = pitchMm;
+  return m;
+}
+
+// A small table keeps the tests fast; the bench measures the default.
+RenderOptions quickOptions() {
+  RenderOptions o;
+  o.profiles.bins = {3, 1, 3, 1};
+  o.profiles.shells = 28;
+  o.profiles.qSamples = 2048;
+  o.effects = {RenderEffect::Subsurface};
+  return o;
+}
+
+double luminance(const Image& img, std::size_t p) {
+  return linearSrgbToXyz(Vec3(img.at(p, 0), img.at(p, 1), img.at(p, 2))).y();
+}
+
+// Distance (mm) over which the luminance along row y rises from 10 % to 90 % of its step.
+double edgeWidthMm(const Image& img, int y, double pitchMm) {
+  std::vector<double> row;
+  for (int x = 0; x < img.width; ++x)
+    row.push_back(luminance(img, static_cast<std::size_t>(y * img.width + x)));
+  const double lo = row.front(), hi = row.back();
+  auto crossing = [&](double level) -> double {
+    const double v = lo + level * (hi - lo);
+    for (std::size_t x = 1; x < row.size(); ++x)
+      if ((row[x - 1] - v) * (row[x] - v) <= 0 && row[x] != row[x - 1])
+        return static_cast<double>(x - 1) + (v - row[x - 1]) / (row[x] - row[x - 1]);
+    return NAN;
+  };
+  return std::abs(crossing(0.9) - crossing(0.1)) * pitchMm;
+}
+
+}  // namespace
+
+class TestRender : public QObject {
+  Q_OBJECT
+
+ private slots:
+  void activeSetNnlsMatchesTheSubsetSearch() {
+    // Random small problems, some with a negative unconstrained optimum: the same minimum.
+    std::mt19937 rng(7);
+    std::normal_distribution<double> g;
+    for (int trial = 0; trial < 40; ++trial) {
+      Eigen::MatrixXd a(12, 6);
+      Eigen::VectorXd b(12);
+      for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = g(rng);
+      for (Eigen::Index i = 0; i < b.size(); ++i) b[i] = g(rng);
+      const auto x = nonNegativeLeastSquaresActiveSet(a, b);
+      const auto ref = nonNegativeLeastSquares(a, b);
+      for (std::size_t j = 0; j < x.size(); ++j) {
+        QVERIFY(x[j] >= 0);
+        near(x[j], ref[j], 1e-9, "active set against subsets");
+      }
+    }
+  }
+
+  void gaussianShellEnergiesSumToOne() {
+    near(gaussianShellEnergy(0.3, 0, INFINITY), 1.0, 1e-15, "whole plane");
+    near(gaussianShellEnergy(0.3, 0, 0.3), 1 - std::exp(-0.5), 1e-15, "within one sigma");
+    // Extreme widths stay finite: a vanishing Gaussian is all in the first shell.
+    near(gaussianShellEnergy(1e-9, 0, 1e-3), 1.0, 1e-15, "tiny sigma");
+    near(gaussianShellEnergy(1e6, 0, 1.0), 5e-13, 1e-14, "huge sigma");
+  }
+
+  void profileTotalsAreTheAlbedo() {
+    // Each node's profile integrated over the plane (to the 8 mm reach) is the closed-form
+    // albedo (CIE XYZ under D65), at the corners of the parameter box too.
+    const Spectrum d65 = resolveLight("D65", RigProfile{}, model().grid());
+    ProfileTableOptions o;
+    o.bins = {2, 2, 2, 2};
+    o.shells = 32;
+    const ProfileTable t = ProfileTable::build(model(), xyzWeights(model(), d65), o);
+    QCOMPARE(t.nodes(), std::size_t{16});
+    for (std::size_t node = 0; node < t.nodes(); ++node) {
+      const auto& s = t.stats()[node];
+      for (int c = 0; c < 3; ++c) {
+        const double rel = std::abs(s.integrated[c] - s.albedo[c]) / s.albedo[c];
+        QVERIFY2(rel < 0.02, qPrintable(QString("node %1 channel %2: profile %3, albedo %4")
+                                            .arg(node)
+                                            .arg(c)
+                                            .arg(s.integrated[c])
+                                            .arg(s.albedo[c])));
+        QVERIFY2(s.fitError[c] < 0.1, qPrintable(QString::number(s.fitError[c])));
+      }
+      std::vector<float> shape(3 * 32);
+      t.shape(t.parametersAt(node), shape);
+      for (int c = 0; c < 3; ++c) {
+        double sum = 0;
+        for (int k = 0; k < 32; ++k) sum += shape[static_cast<std::size_t>(c * 32 + k)];
+        near(sum, 1.0, 1e-5, "shape sums to 1");
+      }
+    }
+    // X (mostly long wavelengths) spreads further than Z (short): the diffusion length grows
+    // with wavelength.
+    std::vector<float> shape(3 * 32);
+    t.shape({0.02, 0.5, 0.05, 0.25}, shape);
+    QVERIFY(t.energyWithin(std::span<const float>(shape).subspan(0, 32), 0.5) <
+            t.energyWithin(std::span<const float>(shape).subspan(64, 32), 0.5));
+  }
+
+  void flatPatchKeepsItsAlbedo() {
+    const MapBundle maps = uniformMaps(40, 32, {0.05, 0.7, 0.1, 0.3});
+    const Spectrum w57 = resolveLight("W57", RigProfile{}, model().grid());
+    const Image albedo = reconstructAlbedo(model(), maps, w57);
+    for (ScatteringMethod m :
+         {ScatteringMethod::Exact, ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
+      RenderOptions o = quickOptions();
+      o.illuminant = "W57";
+      o.whiteBalance = "illuminant";  // as the reconstruction
+      o.scattering = m;
+      const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
+      QCOMPARE(r.image.width, 40);
+      for (std::size_t p = 0; p < maps.pixelCount(); ++p)
+        for (int c = 0; c < 3; ++c)
+          QVERIFY2(std::abs(r.image.at(p, c) - albedo.at(p, c)) <= 2e-6 * albedo.at(p, c) + 1e-7,
+                   qPrintable(QString("%1 pixel %2 channel %3: %4 vs %5")
+                                  .arg(QString::fromStdString(std::string(scatteringMethodName(m))))
+                                  .arg(p)
+                                  .arg(c)
+                                  .arg(r.image.at(p, c))
+                                  .arg(albedo.at(p, c))));
+    }
+  }
+
+  void warmLightSoftensAnEdgeMoreThanBlue() {
+    // A sharp melanin edge: the paper's observation that skin texture softens under warm light.
+    MapBundle maps = uniformMaps(120, 9, {0.02, 0.5, 0.06, 0.25}, 0.05);
+    for (int y = 0; y < maps.height; ++y)
+      for (int x = 60; x < maps.width; ++x)
+        maps.channel("Cm")[static_cast<std::size_t>(y * maps.width + x)] = 0.25f;
+    double width[2];
+    const char* lights[2] = {"W27", "Blue"};
+    for (int i = 0; i < 2; ++i) {
+      RenderOptions o = quickOptions();
+      o.illuminant = lights[i];
+      o.scattering = ScatteringMethod::Exact;
+      const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
+      width[i] = edgeWidthMm(r.image, 4, 0.05);
+      QVERIFY2(std::isfinite(width[i]), lights[i]);
+    }
+    QVERIFY2(
+        width[0] > 1.3 * width[1],
+        qPrintable(QString("edge 10-90 %: W27 %1 mm, Blue %2 mm").arg(width[0]).arg(width[1])));
+    // Without scattering the edge is one texel wide under both.
+    RenderOptions none = quickOptions();
+    none.effects.clear();
+    none.illuminant = "W27";
+    QVERIFY(edgeWidthMm(renderMaps(model(), maps, RigProfile{}, none).image, 4, 0.05) <= 0.05);
+  }
+
+  void gaussiansApproximateTheExactGather() {
+    MapBundle maps = uniformMaps(48, 48, {0.03, 0.5, 0.05, 0.25}, 0.1);
+    for (int y = 0; y < 48; ++y)
+      for (int x = 0; x < 48; ++x) {
+        const std::size_t p = static_cast<std::size_t>(y * 48 + x);
+        maps.channel("Ch")[p] = ((x / 8 + y / 8) % 2) ? 0.2f : 0.02f;      // a blood checkerboard
+        maps.channel("Cm")[p] = (x * 7 + y * 3) % 11 == 0 ? 0.2f : 0.03f;  // freckles
+      }
+    RenderOptions o = quickOptions();
+    o.scattering = ScatteringMethod::Exact;
+    const Image exact = renderMaps(model(), maps, RigProfile{}, o).image;
+    o.scattering = ScatteringMethod::Gaussians;
+    const Image gauss = renderMaps(model(), maps, RigProfile{}, o).image;
+    const CompareStats s =
+        compareImages(exact, InputEncoding::Linear, gauss, InputEncoding::Linear);
+    QVERIFY2(s.median < 0.5 && s.max < 3,
+             qPrintable(QString("dE00 median %1 max %2").arg(s.median).arg(s.max)));
+    // Deterministic: the same render twice is bit-identical.
+    const Image again = renderMaps(model(), maps, RigProfile{}, o).image;
+    QVERIFY(again.pixels == gauss.pixels);
+  }
+
+  void effectsNotListedCostNothing() {
+    MapBundle maps = uniformMaps(24, 24);
+    maps.channels["height"].assign(maps.pixelCount(), 0.0f);
+    RenderOptions o = quickOptions();
+    o.effects.clear();
+    o.lights = {parseRenderLight("point:0,0,200")};
+    const RenderResult none = renderMaps(model(), maps, RigProfile{}, o);
+    QVERIFY(none.counters.effectsRun.empty());
+    QCOMPARE(none.counters.effectBufferBytes, std::size_t{0});
+    QCOMPARE(none.counters.profileNodes, std::size_t{0});
+    QCOMPARE(none.counters.gatherTaps, std::size_t{0});
+    QCOMPARE(none.counters.blurs, std::size_t{0});
+    QCOMPARE(none.counters.shadowRays, std::size_t{0});
+    const Image albedo =
+        reconstructAlbedo(model(), maps, resolveLight("d65-metamer", RigProfile{}, model().grid()));
+    for (std::size_t i = 0; i < albedo.pixels.size(); ++i)  // no effect: the reconstruction
+      near(none.image.pixels[i], albedo.pixels[i], 1e-6 * std::abs(albedo.pixels[i]) + 1e-9,
+           "albedo");
+    o.effects = {RenderEffect::Specular};
+    const RenderResult spec = renderMaps(model(), maps, RigProfile{}, o);
+    QCOMPARE(spec.counters.effectsRun.size(), std::size_t{1});
+    QCOMPARE(spec.counters.blurs + spec.counters.gatherTaps + spec.counters.shadowRays,
+             std::size_t{0});
+  }
+
+  void specularIsItsOwnLayer() {
+    const MapBundle maps = uniformMaps(33, 33, {}, 1.0);
+    RenderOptions o = quickOptions();
+    o.effects = {RenderEffect::Specular};
+    o.layers = true;
+    o.lights = {parseRenderLight("point:0,0,100")};
+    const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
+    QCOMPARE(r.image.channels, 9);
+    const std::size_t centre = 16 * 33 + 16, corner = 0;
+    const double sCentre = r.image.at(centre, 7), sCorner = r.image.at(corner, 7);
+    QVERIFY2(sCentre > 3 * sCorner, qPrintable(QString("%1 %2").arg(sCentre).arg(sCorner)));
+    for (int c = 0; c < 3; ++c)
+      near(r.image.at(centre, c), r.image.at(centre, 3 + c) + r.image.at(centre, 6 + c), 1e-6,
+           "sum of layers");
+    // Under a uniform sphere a flat surface reflects the lobe's directional albedo: a few % of
+    // the light (F0 = 0.028 rising at grazing angles), whatever the roughness.
+    o.lights = {RenderLight{}};
+    // Single-scattering GGX loses energy as it roughens (no multiple bounces between facets).
+    double previous = 1;
+    for (double rough : {0.05, 0.35, 1.0}) {
+      o.specular.roughness = rough;
+      const double s = renderMaps(model(), maps, RigProfile{}, o).image.at(centre, 7);
+      QVERIFY2(s > 0.005 && s < 0.06 && s < previous,
+               qPrintable(QString("roughness %1: %2").arg(rough).arg(s)));
+      previous = s;
+    }
+  }
+
+  void heightMapCastsShadows() {
+    // A 3 mm wall across the middle, lit from low on the left: the right side is shadowed.
+    MapBundle maps = uniformMaps(40, 8, {}, 0.2);
+    std::vector<float> h(maps.pixelCount(), 0.0f);
+    for (int y = 0; y < 8; ++y)
+      for (int x = 18; x < 20; ++x) h[static_cast<std::size_t>(y * 40 + x)] = 3.0f;
+    RenderOptions o = quickOptions();
+    o.effects = {RenderEffect::Shadows};
+    o.heightMm = h;
+    o.lights = {parseRenderLight("point:-100,0,150")};
+    const Image img = renderMaps(model(), maps, RigProfile{}, o).image;
+    QVERIFY(img.at(4 * 40 + 22, 1) == 0.0f);  // just behind the wall
+    QVERIFY(img.at(4 * 40 + 10, 1) > 0.1f);   // in front of it
+    QVERIFY(img.at(4 * 40 + 39, 1) > 0.1f);   // beyond the shadow's length
+  }
+
+  void meshRendersLikeTheFlatMaps() {
+    // A flat grid mesh under the maps seen head-on: the centre of the view is the centre texel.
+    const MapBundle maps = uniformMaps(32, 32, {0.04, 0.6, 0.08, 0.2}, 0.5);
+    auto mesh = std::make_shared<Mesh>(
+        meshFromHeightMap(std::vector<float>(maps.pixelCount(), 0.0f), 32, 32, 0.5));
+    RenderOptions o = quickOptions();
+    const Image flat = renderMaps(model(), maps, RigProfile{}, o).image;
+    o.mesh = mesh;
+    o.camera = frameMesh(*mesh, 0, 0, 64, 64);
+    const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
+    QCOMPARE(r.image.width, 64);
+    QCOMPARE(r.texture.width, 32);
+    const std::size_t centre = 32 * 64 + 32;
+    for (int c = 0; c < 3; ++c)
+      near(r.image.at(centre, c), flat.at(16 * 32 + 16, c), 1e-3 * flat.at(16 * 32 + 16, c),
+           "centre");
+  }
+
+  void badGeometryIsAClearError() {
+    const MapBundle maps = uniformMaps(16, 16);
+    RenderOptions o = quickOptions();
+    o.heightMm = std::vector<float>(15 * 16, 0.0f);
+    QVERIFY(errorOf([&] {
+              renderMaps(model(), maps, RigProfile{}, o);
+            }).contains("height map has 240 pixels"));
+    o.heightMm.reset();
+    o.effects = {RenderEffect::Shadows};
+    QVERIFY(errorOf([&] {
+              renderMaps(model(), maps, RigProfile{}, o);
+            }).contains("shadows need a point light"));
+    o.lights = {parseRenderLight("point:0,0,-5")};
+    QVERIFY(
+        errorOf([&] { renderMaps(model(), maps, RigProfile{}, o); }).contains("above the skin"));
+    QVERIFY(errorOf([] { parseRenderLight("point:1,2"); }).contains("point:1,2"));
+    QVERIFY(errorOf([] { parseRenderLight("spot:1,2,3"); }).contains("spot:1,2,3"));
+    QVERIFY(errorOf([] { parseRenderEffects("sss,glow"); }).contains("glow"));
+    QVERIFY(errorOf([] { parseScatteringMethod("fft"); }).contains("fft"));
+    // A mesh whose UVs miss the maps altogether.
+    QTemporaryDir dir;
+    const std::string obj = dir.filePath("off.obj").toStdString();
+    {
+      Mesh m = meshFromHeightMap(std::vector<float>(4, 0.0f), 2, 2, 1.0);
+      for (auto& uv : m.uvs) uv += Eigen::Vector2d(5, 5);
+      writeObj(obj, m);
+    }
+    RenderOptions om = quickOptions();
+    om.mesh = std::make_shared<Mesh>(loadObj(obj));
+    QVERIFY(
+        errorOf([&] { renderMaps(model(), maps, RigProfile{}, om); }).contains("cover no texel"));
+  }
+
+  void cancelStopsTheRender() {
+    const MapBundle maps = uniformMaps(64, 64);
+    CancelToken token;
+    token.cancel();
+    JobContext ctx;
+    ctx.cancel = &token;
+    RenderOptions o = quickOptions();
+    o.profiles.bins = {4, 1, 4, 1};  // not the cached table: the build notices the token
+    bool cancelled = false;
+    try {
+      renderMaps(model(), maps, RigProfile{}, o, ctx);
+    } catch (const Cancelled&) {
+      cancelled = true;
+    }
+    QVERIFY(cancelled);
+  }
+};
+
+QTEST_GUILESS_MAIN(TestRender)
+#include "test_render.moc"
