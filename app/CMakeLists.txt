@@ -11,6 +11,7 @@ add_library(skin_cli STATIC
     cli/nn_commands.cpp
     cli/camera_commands.cpp
     cli/capture_commands.cpp
+    cli/render_commands.cpp
     cli/rig_args.h
     cli/gui_commands.cpp
     cli/progress.cpp)

@@ -174,7 +174,7 @@ std::vector<Command> allCommands() {
   std::vector<Command> all;
   for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands,
                       &simCommands, &calibCommands, &nnCommands, &cameraCommands, &captureCommands,
-                      &benchCommands, &guiCommands})
+                      &renderCommands, &benchCommands, &guiCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }

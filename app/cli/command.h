@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "core/io/image_io.h"
+#include "core/io/map_bundle.h"
 #include "core/lut/lut.h"
 #include "core/rig/rig_profile.h"
 #include "core/sim/scene.h"
@@ -107,6 +109,16 @@ extern const Option kConfig;
 SkinModel modelOf(const Args& a);
 Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
            const std::string& condition, nlohmann::json& provenance);
+
+// The model configuration a bundle was computed with (the defaults when it records none).
+SkinModelConfig bundleModelConfig(const MapBundle& maps, const std::string& path);
+// Writes a linear-sRGB image by the extension: EXR as is (float, every channel), PNG/JPEG
+// display sRGB 8-bit, TIFF display sRGB 16-bit (R, G, B only), with `metadata` (JSON, its
+// "encoding" filled in) in the header. Returns the encoding ("linear-srgb" or "srgb"); other
+// extensions throw naming the file.
+std::string writeLinearOrDisplay(const std::filesystem::path& out, Image img,
+                                 nlohmann::json metadata);
+std::vector<Command> renderCommands();
 
 // Formatting helpers shared by the command files.
 nlohmann::json vec3Json(double a, double b, double c);

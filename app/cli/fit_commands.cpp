@@ -232,10 +232,7 @@ nlohmann::json runEdit(const Args& a) {
   const std::string in = a.positional()[0];
   refuseSame(in, a.value("output"));
   const MapBundle maps = readMapBundle(in);
-  SkinModelConfig config =
-      maps.metadata.contains("model_config")
-          ? SkinModelConfig::fromJson(maps.metadata["model_config"], in + " (model_config)")
-          : SkinModelConfig{};
+  const SkinModelConfig config = bundleModelConfig(maps, in);
   const EditStrengths s{a.number("tan"), a.number("drain"), a.number("flush")};
   MapBundle out = editMaps(maps, s, config);
   out.metadata["edited_from"] = {{in, sha256File(in)}};
@@ -243,31 +240,31 @@ nlohmann::json runEdit(const Args& a) {
   return {{"output", a.value("output")}, {"tan", s.tan}, {"drain", s.drain}, {"flush", s.flush}};
 }
 
-nlohmann::json runReconstruct(const Args& a) {
-  const std::string in = a.positional()[0];
-  const MapBundle maps = readMapBundle(in);
-  const SkinModelConfig config =
-      maps.metadata.contains("model_config")
-          ? SkinModelConfig::fromJson(maps.metadata["model_config"], in + " (model_config)")
-          : SkinModelConfig{};
-  const SkinModel model(config);
-  const RigProfile rig = rigProfileOf(a);
-  const Spectrum light = resolveLight(a.value("illuminant"), rig, model.grid());
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  Image img = reconstructAlbedo(model, maps, light, rig.cat, ctx);
-  const std::filesystem::path out = a.value("output");
+}  // namespace
+
+SkinModelConfig bundleModelConfig(const MapBundle& maps, const std::string& path) {
+  return maps.metadata.contains("model_config")
+             ? SkinModelConfig::fromJson(maps.metadata["model_config"], path + " (model_config)")
+             : SkinModelConfig{};
+}
+
+std::string writeLinearOrDisplay(const std::filesystem::path& out, Image img,
+                                 nlohmann::json metadata) {
   std::string ext = out.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  img.attributes["skinstudio:metadata"] = nlohmann::json{
-      {"format", "skinstudio-reconstruction"},
-      {"version", 1},
-      {"light", light.name},
-      {"maps_sha256", sha256File(in)},
-      {"encoding", ext == ".exr" ? "linear-srgb"
-                                 : "srgb"}}.dump();
-  if (ext == ".exr")
+  const bool linear = ext == ".exr";
+  metadata["encoding"] = linear ? "linear-srgb" : "srgb";
+  if (!linear && img.channels > 3) {
+    Image rgb = img;
+    rgb.channels = 3;
+    rgb.channelNames = {"R", "G", "B"};
+    rgb.pixels.resize(img.pixelCount() * 3);
+    for (std::size_t p = 0; p < img.pixelCount(); ++p)
+      for (int c = 0; c < 3; ++c) rgb.at(p, c) = img.at(p, c);
+    img = std::move(rgb);
+  }
+  img.attributes["skinstudio:metadata"] = metadata.dump();
+  if (linear)
     writeImage(out, img, PixelFormat::Float32);
   else if (ext == ".png" || ext == ".jpg" || ext == ".jpeg")
     writeImage(out, encodeForDisplay(img), PixelFormat::UInt8);
@@ -275,9 +272,28 @@ nlohmann::json runReconstruct(const Args& a) {
     writeImage(out, encodeForDisplay(img), PixelFormat::UInt16);
   else
     fail(out.string(), ": unsupported output type (use .exr, .png, .jpg or .tif)");
-  return {{"output", out.string()},
-          {"light", light.name},
-          {"encoding", ext == ".exr" ? "linear-srgb" : "srgb"}};
+  return metadata["encoding"];
+}
+
+namespace {
+
+nlohmann::json runReconstruct(const Args& a) {
+  const std::string in = a.positional()[0];
+  const MapBundle maps = readMapBundle(in);
+  const SkinModel model(bundleModelConfig(maps, in));
+  const RigProfile rig = rigProfileOf(a);
+  const Spectrum light = resolveLight(a.value("illuminant"), rig, model.grid());
+  TerminalProgress progress;
+  JobContext ctx;
+  ctx.progress = progress.callback();
+  Image img = reconstructAlbedo(model, maps, light, rig.cat, ctx);
+  const std::filesystem::path out = a.value("output");
+  const std::string encoding = writeLinearOrDisplay(out, img,
+                                                    {{"format", "skinstudio-reconstruction"},
+                                                     {"version", 1},
+                                                     {"light", light.name},
+                                                     {"maps_sha256", sha256File(in)}});
+  return {{"output", out.string()}, {"light", light.name}, {"encoding", encoding}};
 }
 
 InputEncoding encodingFor(const Args& a, const char* option, const std::string& path) {
