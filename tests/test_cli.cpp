@@ -10,6 +10,7 @@
 
 #include "core/fit/maps_ops.h"
 #include "core/io/map_bundle.h"
+#include "core/render/mesh.h"
 #include "core/sim/capture.h"
 
 namespace {
@@ -54,6 +55,64 @@ double num(const QJsonValue& v) {
 class CliTest : public QObject {
   Q_OBJECT
  private slots:
+  void renderCommand() {
+    QTemporaryDir dir;
+    const QString sim = dir.filePath("sim");
+    QCOMPARE(run({"simulate", "capture-pair", "--subject", "patch", "--size", "48x48", "-o", sim})
+                 .exitCode,
+             0);
+    const QString maps = sim + "/truth.exr", out = dir.filePath("row.exr");
+    const QJsonObject r = runJson({"render", maps, "--illuminant", "W27,Blue", "--effects",
+                                   "sss,specular,shading", "--light", "point:0,0,100+uniform::0.3",
+                                   "--profile-bins", "3,1,3,1", "--layers", "-o", out});
+    QCOMPARE(r["width"].toInt(), 2 * 48 + 4);  // two renders side by side
+    QCOMPARE(r["renders"].toArray().size(), 2);
+    const QJsonObject first = r["renders"].toArray()[0].toObject();
+    QCOMPARE(first["counters"].toObject()["profile_nodes"].toInt(), 9);
+    QCOMPARE(first["counters"].toObject()["shadow_rays"].toInt(), 0);  // not asked for
+    const skin::Image img = skin::readImage(out.toStdString());
+    QCOMPARE(img.channels, 9);
+    const auto meta = nlohmann::json::parse(img.attributes.at("skinstudio:metadata"));
+    QCOMPARE(QString::fromStdString(meta["format"]), QString("skinstudio-render"));
+    QVERIFY(meta["inputs_sha256"].contains(maps.toStdString()));
+    // A mesh over the same maps, through its camera.
+    const QString obj = dir.filePath("patch.obj");
+    skin::writeObj(obj.toStdString(),
+                   skin::meshFromHeightMap(std::vector<float>(48 * 48, 0.0f), 48, 48, 1.0));
+    const QJsonObject m = runJson({"render", maps, "--mesh", obj, "--size", "64x48",
+                                   "--profile-bins", "2,1,2,1", "-o", dir.filePath("mesh.png")});
+    QCOMPARE(m["width"].toInt(), 64);
+    QCOMPARE(m["encoding"].toString(), QString("srgb"));
+    // Bad geometry and values: the file or value named, nothing written.
+    skin::Image small;
+    small.width = small.height = 10;
+    small.channels = 1;
+    small.channelNames = {"Y"};
+    small.pixels.assign(100, 0.0f);
+    const QString height = dir.filePath("height.exr");
+    skin::writeImage(height.toStdString(), small);
+    const QString none = dir.filePath("never.png");
+    Run bad = run({"render", maps, "--height", height, "-o", none});
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY2(bad.err.contains("height.exr") && bad.err.contains("size"), bad.err.constData());
+    QFile noUv(dir.filePath("nouv.obj"));
+    QVERIFY(noUv.open(QIODevice::WriteOnly));
+    noUv.write("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    noUv.close();
+    bad = run({"render", maps, "--mesh", noUv.fileName(), "-o", none});
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY2(bad.err.contains("missing UVs") && bad.err.contains("nouv.obj"), bad.err.constData());
+    bad = run({"render", maps, "--effects", "sss,glow", "-o", none});
+    QCOMPARE(bad.exitCode, 2);
+    QVERIFY(bad.err.contains("glow"));
+    bad = run({"render", maps, "--effects", "shadows", "-o", none});
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY(bad.err.contains("point light"));
+    bad = run({"render", maps, "-o", maps});
+    QCOMPARE(bad.exitCode, 2);
+    QVERIFY(!QFileInfo::exists(none));
+  }
+
   void version() {
     const Run r = run({"--version"});
     QCOMPARE(r.exitCode, 0);

@@ -145,7 +145,8 @@ class TestRender : public QObject {
          {ScatteringMethod::Exact, ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
       RenderOptions o = quickOptions();
       o.illuminant = "W57";
-      o.whiteBalance = "illuminant";  // as the reconstruction
+      o.whiteBalance = "illuminant";  // as the reconstruction, which has no exposure
+      o.exposeForWhite = false;
       o.scattering = m;
       const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
       QCOMPARE(r.image.width, 40);
@@ -214,6 +215,7 @@ class TestRender : public QObject {
     maps.channels["height"].assign(maps.pixelCount(), 0.0f);
     RenderOptions o = quickOptions();
     o.effects.clear();
+    o.exposeForWhite = false;  // as the reconstruction
     o.lights = {parseRenderLight("point:0,0,200")};
     const RenderResult none = renderMaps(model(), maps, RigProfile{}, o);
     QVERIFY(none.counters.effectsRun.empty());

@@ -78,6 +78,7 @@ nlohmann::json runRender(const Args& a) {
   o.specular.intensity = a.number("specular-intensity");
   o.aoStrength = a.number("ao-strength");
   o.layers = a.has("layers");
+  o.exposeForWhite = !a.has("fixed-exposure");
   nlohmann::json inputs = {{in, sha256File(in)}};
   if (a.has("height")) {
     if (a.has("mesh")) throw UsageError("--height and --mesh are two geometries: give one");
@@ -196,6 +197,8 @@ std::vector<Command> renderCommands() {
         {"specular-intensity", "S", "x the Fresnel reflectance (a 'specular' channel scales)", "1"},
         {"ao-strength", "S", "ambient occlusion strength 0..1", "0.5"},
         {"layers", "", "also write the diffuse and specular layers (EXR channels)", ""},
+        {"fixed-exposure", "",
+         "keep each light's luminance (default: exposed so a white peaks at 1)", ""},
         kRig,
         {"output", "FILE", "file to write (.exr, .png, .jpg, .tif)", "", 'o'}},
        1,

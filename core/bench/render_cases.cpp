@@ -66,7 +66,7 @@ std::vector<Result> scatteringMethods(const Options& opt) {
         return none;
       }());
       const auto weights = renderWeights(model, rig, o);
-      const double tTable = wallSeconds([&] { profileTableFor(model, weights, o.profiles); });
+      const double tTable = profileTableFor(model, weights, o.profiles)->buildSeconds();
       // The exact reference: whole at 512², on a centred stripe of 128 rows at 2048².
       const int rows = size > 512 ? 128 : size;
       const int y0 = (size - rows) / 2;
@@ -114,9 +114,9 @@ std::vector<Result> profileResolution(const Options& opt) {
   o.illuminant = "W27";
   o.effects = {RenderEffect::Subsurface};
   o.scattering = ScatteringMethod::Exact;
-  o.profiles.bins = opt.quick ? std::array<int, 4>{8, 2, 8, 2} : std::array<int, 4>{16, 4, 16, 4};
+  o.profiles.bins = opt.quick ? std::array<int, 4>{8, 2, 8, 2} : std::array<int, 4>{12, 4, 12, 4};
   const auto weights = renderWeights(model, rig, o);
-  const double tRef = wallSeconds([&] { profileTableFor(model, weights, o.profiles); });
+  const double tRef = profileTableFor(model, weights, o.profiles)->buildSeconds();
   const Image reference = renderMaps(model, maps, rig, o).image;
   std::vector<Result> out;
   out.push_back({"render.profile-table",
@@ -125,12 +125,13 @@ std::vector<Result> profileResolution(const Options& opt) {
                  tRef,
                  {}});
   std::vector<std::array<int, 4>> grids = {{3, 1, 3, 1}, {4, 2, 4, 2}, {8, 2, 8, 2}};
-  if (!opt.quick) grids.push_back({12, 3, 12, 3});
+  if (!opt.quick) grids.push_back({8, 3, 8, 3});
   for (const auto& bins : grids) {
     RenderOptions t = o;
     t.profiles.bins = bins;
-    std::shared_ptr<const ProfileTable> table;
-    const double tBuild = wallSeconds([&] { table = profileTableFor(model, weights, t.profiles); });
+    // The table's own build time (a table the scattering case built is taken from the cache).
+    const auto table = profileTableFor(model, weights, t.profiles);
+    const double tBuild = table->buildSeconds();
     const Image img = renderMaps(model, maps, rig, t).image;
     nlohmann::json acc = deltaE(reference, img, maps);
     acc["gaussian_fit_error_max"] = table->maxFitError();
@@ -142,10 +143,12 @@ std::vector<Result> profileResolution(const Options& opt) {
                    {{"nodes", table->nodes()}}});
     if (opt.log) opt.log("render.profile-table: " + std::to_string(table->nodes()) + " nodes");
   }
+  // Shells at 8 × 2 × 8 × 2 nodes: compare with that row's 40 shells.
   for (int shells : {16, 24, 64}) {
     RenderOptions t = o;
+    t.profiles.bins = {8, 2, 8, 2};
     t.profiles.shells = shells;
-    const double tBuild = wallSeconds([&] { profileTableFor(model, weights, t.profiles); });
+    const double tBuild = profileTableFor(model, weights, t.profiles)->buildSeconds();
     const Image img = renderMaps(model, maps, rig, t).image;
     out.push_back({"render.profile-table",
                    {{"bins", t.profiles.bins}, {"shells", shells}},

@@ -377,11 +377,25 @@ class Renderer {
     if (ctx_.progress) ctx_.progress(fraction, what);
     if (ctx_.cancelled()) throw Cancelled();
   }
+  // A stage's context: its progress fills [spanLo_, spanHi_] of the whole render, so the bar
+  // and its ETA move forward across the stages.
   JobContext sub(const std::string& what) const {
     JobContext c = ctx_;
     c.stage = what;
+    if (ctx_.progress) {
+      const double lo = spanLo_, hi = spanHi_;
+      const auto outer = ctx_.progress;
+      c.progress = [outer, lo, hi](double f, const std::string& stage) {
+        outer(lo + (hi - lo) * f, stage);
+      };
+    }
     return c;
   }
+  void span(double lo, double hi) {
+    spanLo_ = lo;
+    spanHi_ = hi;
+  }
+  double spanLo_ = 0, spanHi_ = 1;
 
   const SkinModel& model_;
   const MapBundle& maps_;
@@ -729,7 +743,7 @@ Image Renderer::scatterGaussians(const ProfileTable& table, const Image& albedo,
         }
       },
       sub("scattering (blurs)"), 1);
-  result_.counters.blurs += 2 * ladder.size();
+  for (double sigmaPx : ladder) result_.counters.blurs += sigmaPx < 0.33 ? 0 : 2;
   result_.counters.effectBufferBytes += (3 * ladder.size() + 4) * n * sizeof(float);
   Image out = albedo;
   parallelFor(
@@ -849,6 +863,7 @@ RenderResult Renderer::run() {
       std::any_of(o_.lights.begin(), o_.lights.end(), [](const RenderLight& l) { return l.point; });
   if (has(RenderEffect::Shadows) && !pointLights)
     fail("shadows need a point light (--light point:x,y,z)");
+  span(0, 0);  // the bake is quick: its progress stays at the start
   setUpGeometry();
   const WavelengthGrid& grid = model_.grid();
   const Spectrum primary = resolveLight(o_.illuminant, rig_, grid);
@@ -879,23 +894,34 @@ RenderResult Renderer::run() {
       model_,
       resolveLight(o_.whiteBalance == "illuminant" ? o_.illuminant : o_.whiteBalance, rig_, grid),
       rig_.cat);
+  double exposure = 1;
+  if (o_.exposeForWhite) {
+    const auto w = xyzWeights(model_, primary);
+    const Vec3 white = toSrgb * Vec3(w.row(0).sum(), w.row(1).sum(), w.row(2).sum());
+    if (white.maxCoeff() > 0) exposure = 1 / white.maxCoeff();
+  }
   std::vector<Vec3d> specularColour;
   std::vector<std::vector<std::vector<float>>> visibility(groups.size());
   nlohmann::json profileInfo = nlohmann::json::array();
   for (std::size_t gi = 0; gi < groups.size(); ++gi) {
     const LightGroup& g = groups[gi];
-    stage("lighting " + g.spectrumName,
-          static_cast<double>(gi) / static_cast<double>(groups.size()));
+    // Of each light's share of 90 %: albedo 10 %, irradiance 10 %, profiles 50 %, scattering 30 %.
+    const double g0 = 0.9 * static_cast<double>(gi) / static_cast<double>(groups.size());
+    const double gw = 0.9 / static_cast<double>(groups.size());
+    stage("lighting " + g.spectrumName, g0);
+    span(g0, g0 + 0.1 * gw);
     const auto weights = renderWeights(model_, rig_, o_, g.spectrumName);
     Vec3d white = Vec3d::Zero();
     for (Eigen::Index i = 0; i < weights.cols(); ++i) white += weights.col(i);
-    specularColour.push_back(toSrgb * white);  // a perfect white under this light, balanced
+    specularColour.push_back(exposure * toSrgb * white);  // a perfect white, balanced, exposed
     const Image albedo = albedoImage(model_, maps_, weights, sub("albedo"));
+    span(g0 + 0.1 * gw, g0 + 0.2 * gw);
     const std::vector<float> e =
         irradiance(g, has(RenderEffect::Specular) ? &visibility[gi] : nullptr);
     Image lit;
     if (has(RenderEffect::Subsurface)) {
       bool built = false;
+      span(g0 + 0.2 * gw, g0 + 0.7 * gw);
       const auto table =
           profileTableFor(model_, weights, o_.profiles, sub("scattering profiles"), &built);
       if (built) result_.counters.profileNodes += table->nodes();
@@ -904,6 +930,7 @@ RenderResult Renderer::run() {
                              {"gaussian_fit_error_max", table->maxFitError()},
                              {"gaussian_fit_error_mean", table->meanFitError()},
                              {"build_seconds", built ? table->buildSeconds() : 0.0}});
+      span(g0 + 0.7 * gw, g0 + gw);
       lit = scatter(*table, albedo, e);
     } else {
       lit = albedo;
@@ -913,10 +940,11 @@ RenderResult Renderer::run() {
     for (std::size_t i = 0; i < lit.pixels.size(); ++i) diffuse.pixels[i] += lit.pixels[i];
   }
   for (std::size_t p = 0; p < n; ++p) {
-    const Vec3 rgb = toSrgb * Vec3(diffuse.at(p, 0), diffuse.at(p, 1), diffuse.at(p, 2));
+    const Vec3 rgb = exposure * toSrgb * Vec3(diffuse.at(p, 0), diffuse.at(p, 1), diffuse.at(p, 2));
     for (int c = 0; c < 3; ++c) diffuse.at(p, c) = static_cast<float>(rgb[c]);
   }
-  stage("composing", 0.95);
+  stage("composing", 0.9);
+  span(0.9, 1.0);
   // The view: texture space for maps (orthographic from +z), the camera for a mesh.
   ViewRaster raster;
   const bool viewIsTexture = !o_.mesh;

@@ -72,6 +72,10 @@ struct RenderOptions {
   // balanced for the sphere's broadband light, so skin under the red LED looks red, as in the
   // paper's Fig. 1); "illuminant": from the illuminant's own white, as reconstructions.
   std::string whiteBalance = "d65-metamer";
+  // Exposure: scale the render so that a perfect white facing the illuminant at intensity 1
+  // peaks at 1 in its brightest channel (a camera exposed for each LED, as the paper's Fig. 1;
+  // 1 for a white-balanced broadband light). Off: the light's luminance sets the scale.
+  bool exposeForWhite = true;
   std::vector<RenderLight> lights = {RenderLight{}};
   std::set<RenderEffect> effects;
   ScatteringMethod scattering = ScatteringMethod::Gaussians;
