@@ -19,6 +19,7 @@
 #include "core/fit/maps_ops.h"
 #include "core/io/map_bundle.h"
 #include "core/sim/subject.h"
+#include "tests/gui_support.h"
 #include "ui/antera_workspace.h"
 #include "ui/calibration_workspace.h"
 #include "ui/compare_workspace.h"
@@ -32,16 +33,9 @@
 
 using namespace skin;
 using namespace skin::ui;
+using skin::test::distinctColours;
 
 namespace {
-
-// Distinct colours in a grab: a blank or single-colour view has very few.
-int distinctColours(const QImage& img) {
-  QSet<QRgb> seen;
-  for (int y = 0; y < img.height(); y += 2)
-    for (int x = 0; x < img.width(); x += 2) seen.insert(img.pixel(x, y));
-  return static_cast<int>(seen.size());
-}
 
 // Each view's screenshot is kept under the build tree for a look after the run.
 void keepShot(const QImage& img, const QString& name) {

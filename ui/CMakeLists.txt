@@ -13,6 +13,7 @@ add_library(skin_ui STATIC
     antera_workspace.cpp
     calibration_workspace.cpp
     capture_workspace.cpp
+    render_workspace.cpp
     main_window.cpp
     thumbnail_model.cpp
     gui_bench.cpp)

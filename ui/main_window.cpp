@@ -39,6 +39,7 @@
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
+#include "ui/render_workspace.h"
 #include "ui/thumbnail_model.h"
 
 Q_LOGGING_CATEGORY(lcWindow, "skinstudio.window")
@@ -47,7 +48,8 @@ namespace skin::ui {
 
 namespace {
 
-const QStringList kWorkspaces = {"fit", "inspect", "compare", "antera", "calibration", "capture"};
+const QStringList kWorkspaces = {"fit",         "inspect", "compare", "antera",
+                                 "calibration", "capture", "render"};
 
 std::mutex logMutex;
 QPointer<QPlainTextEdit> logPanel;
@@ -83,11 +85,11 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setObjectName("skinstudio-main");
 
   sidebar_ = new QListWidget(this);
-  sidebar_->addItems(
-      {tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera"), tr("Calibration"), tr("Capture")});
+  sidebar_->addItems({tr("Fit"), tr("Inspect"), tr("Compare"), tr("Antera"), tr("Calibration"),
+                      tr("Capture"), tr("Render")});
   sidebar_->setMaximumWidth(110);
   sidebar_->setMinimumWidth(80);
-  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+6)"));
+  sidebar_->setToolTip(tr("Workspaces (Ctrl+1 … Ctrl+7)"));
   stack_ = new QStackedWidget(this);
   fit_ = new FitWorkspace(session_, jobs_, stack_);
   inspect_ = new InspectWorkspace(session_, stack_);
@@ -95,12 +97,14 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   antera_ = new AnteraWorkspace(session_, jobs_, stack_);
   calibration_ = new CalibrationWorkspace(session_, jobs_, stack_);
   capture_ = new CaptureWorkspace(session_, jobs_, fit_, stack_);
+  render_ = new RenderWorkspace(session_, jobs_, stack_);
   stack_->addWidget(fit_);
   stack_->addWidget(inspect_);
   stack_->addWidget(compare_);
   stack_->addWidget(antera_);
   stack_->addWidget(calibration_);
   stack_->addWidget(capture_);
+  stack_->addWidget(render_);
   auto* centre = new QSplitter(this);
   centre->addWidget(sidebar_);
   centre->addWidget(stack_);

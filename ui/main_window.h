@@ -21,6 +21,7 @@ namespace skin::ui {
 class AnteraWorkspace;
 class CalibrationWorkspace;
 class CaptureWorkspace;
+class RenderWorkspace;
 class CompareWorkspace;
 class FitWorkspace;
 class InspectWorkspace;
@@ -50,6 +51,7 @@ class MainWindow : public QMainWindow {
   AnteraWorkspace* antera() const { return antera_; }
   CalibrationWorkspace* calibration() const { return calibration_; }
   CaptureWorkspace* capture() const { return capture_; }
+  RenderWorkspace* render() const { return render_; }
   ThumbnailModel* thumbnails() const { return thumbnails_; }
 
  protected:
@@ -75,6 +77,7 @@ class MainWindow : public QMainWindow {
   AnteraWorkspace* antera_;
   CalibrationWorkspace* calibration_;
   CaptureWorkspace* capture_;
+  RenderWorkspace* render_;
   QFileSystemModel* files_;
   ThumbnailModel* thumbnails_;
   QListView* fileList_;

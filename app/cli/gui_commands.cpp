@@ -13,6 +13,7 @@
 #include "ui/compare_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/main_window.h"
+#include "ui/render_workspace.h"
 
 namespace skin::cli {
 
@@ -99,6 +100,16 @@ nlohmann::json runGui(const Args& a) {
       throw UsageError("--view '" + *view +
                        "': expected fit, inspect, compare, antera, calibration or capture");
     if (*view == "compare") w.compare()->setIlluminant(QString::fromStdString(a.value("light")));
+    if (*view == "render") {
+      w.render()->setIlluminant(QString::fromStdString(a.value("light")));
+      if (auto q = a.get("quality")) w.render()->setQuality(QString::fromStdString(*q));
+    }
+  }
+  if (a.has("render") || a.has("led-row")) {
+    w.jobs().waitForIdle(timeout);  // the maps and photograph being opened
+    if (a.has("led-row")) w.render()->renderLedRow();
+    if (a.has("render")) w.render()->render();
+    settle(w, timeout);
   }
   if (auto shot = a.get("screenshot")) {
     settle(w, timeout);
@@ -125,11 +136,12 @@ std::vector<Command> guiCommands() {
            "Opens the main window. For documentation and tests it can also build a view and save "
            "it: --demo simulates a capture pair and opens it, --fit PRESET fits the opened "
            "capture, --calibrate runs the calibrations on its chart shot, --capture captures a "
-           "session on the rig and --fit-views fits its views, --view picks the "
+           "session on the rig and --fit-views fits its views, --render and --led-row render the "
+           "opened maps, --view picks the "
            "workspace and --screenshot FILE.png waits for the "
            "background work, saves the window and exits.",
            {{"open", "PATH", "a session folder, a map bundle or a shot", ""},
-            {"view", "NAME", "fit, inspect, compare, antera, calibration or capture", ""},
+            {"view", "NAME", "fit, inspect, compare, antera, calibration, capture or render", ""},
             {"sessions", "DIR", "the Capture workspace's sessions folder", ""},
             {"capture", "",
              "connect the rig (the built-in emulated one without cameras) and "
@@ -141,7 +153,10 @@ std::vector<Command> guiCommands() {
             {"demo", "", "simulate a demo capture and open it", ""},
             {"fit", "PRESET", "fit the opened capture: Draft, Standard or Best", ""},
             {"calibrate", "", "fit the D65 metamer and recover the chart photo's light", ""},
-            {"light", "NAME", "the Compare workspace's light", "d65-metamer"},
+            {"light", "NAME", "the Compare and Render workspaces' light", "d65-metamer"},
+            {"render", "", "render the opened maps in the Render workspace", ""},
+            {"led-row", "", "render them under the six LEDs (paper Fig. 1)", ""},
+            {"quality", "draft|standard|fine", "the Render workspace's profile quality", ""},
             {"screenshot", "FILE", "save the window as PNG when the work is done, then exit", ""},
             {"size", "WxH", "window size", ""},
             {"timeout", "S", "longest wait for background work", "600"}},

@@ -1,0 +1,380 @@
+#include "ui/render_workspace.h"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFileInfo>
+#include <QGridLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QPixmap>
+#include <QPushButton>
+#include <QShortcut>
+#include <QVBoxLayout>
+#include <utility>
+
+#include "core/fit/maps_ops.h"
+#include "ui/image_view.h"
+#include "ui/map_render.h"
+
+namespace skin::ui {
+
+namespace {
+
+const QStringList kSixLeds = {"W27", "W40", "W57", "Red", "Green", "Blue"};
+
+std::vector<RenderLight> lightsFor(const QString& lighting) {
+  // A lamp up and to the left of the subject, 300 mm away: the sphere's LEDs one at a time.
+  const RenderLight lamp = parseRenderLight("point:-150,150,220");
+  if (lighting == "point") return {lamp};
+  if (lighting == "point+uniform") return {lamp, parseRenderLight("uniform::0.4")};
+  return {RenderLight{}};
+}
+
+}  // namespace
+
+RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
+    : QWidget(parent), session_(session), jobs_(jobs) {
+  photo_ = new ImageView(this);
+  view_ = new ImageView(this);
+  light_ = new QComboBox(this);
+  for (const char* l : {"d65-metamer", "D65", "W57", "W40", "W27", "Red", "Green", "Blue"})
+    light_->addItem(QString(l), QString(l));
+  light_->setToolTip(
+      tr("the light's spectrum (the six LEDs, the rig's D65 metamer, CIE D65); "
+         "the camera stays balanced for the D65 metamer"));
+  lighting_ = new QComboBox(this);
+  lighting_->addItem(tr("Uniform sphere"), "uniform");
+  lighting_->addItem(tr("Point light"), "point");
+  lighting_->addItem(tr("Point + uniform"), "point+uniform");
+  method_ = new QComboBox(this);
+  method_->addItem(tr("Gaussians (fast)"), "gaussians");
+  method_->addItem(tr("Exact gather (slow)"), "exact");
+  method_->addItem(tr("Homogeneous"), "homogeneous");
+  method_->setToolTip(
+      tr("how scattering convolves: each texel's profile as fitted Gaussians, each texel's own "
+         "tabulated profile (the reference), or one profile for the whole map"));
+  quality_ = new QComboBox(this);
+  quality_->addItem(tr("Draft profiles"), "draft");
+  quality_->addItem(tr("Standard profiles"), "standard");
+  quality_->addItem(tr("Fine profiles"), "fine");
+  quality_->setCurrentIndex(1);
+  quality_->setToolTip(
+      tr("how many parameter vectors get their own scattering profile (16, 256 "
+         "or 2304; the rest interpolate): time against accuracy, see "
+         "docs/rendering.md"));
+  roughness_ = new QDoubleSpinBox(this);
+  roughness_->setRange(0.05, 1);
+  roughness_->setSingleStep(0.05);
+  roughness_->setValue(0.35);
+  roughness_->setToolTip(tr("specular roughness"));
+  exposure_ = new QDoubleSpinBox(this);
+  exposure_->setRange(-8, 8);
+  exposure_->setSingleStep(0.25);
+  exposure_->setSuffix(tr(" EV"));
+  auto* effectsBox = new QGroupBox(tr("Effects (only these are computed)"), this);
+  auto* effectsRow = new QHBoxLayout(effectsBox);
+  const std::pair<RenderEffect, const char*> names[] = {
+      {RenderEffect::Subsurface, "Subsurface scattering"},
+      {RenderEffect::Shading, "Shading"},
+      {RenderEffect::Shadows, "Shadows"},
+      {RenderEffect::Specular, "Specular"},
+      {RenderEffect::AmbientOcclusion, "Ambient occlusion"}};
+  for (const auto& [effect, name] : names) {
+    auto* box = new QCheckBox(tr(name), effectsBox);
+    box->setChecked(effect == RenderEffect::Subsurface || effect == RenderEffect::Specular);
+    effectBoxes_[effect] = box;
+    effectsRow->addWidget(box);
+    connect(box, &QCheckBox::toggled, this, [this] { show(); });
+  }
+  renderButton_ = new QPushButton(tr("Render (Ctrl+R)"), this);
+  renderButton_->setShortcut(QKeySequence("Ctrl+R"));
+  rowButton_ = new QPushButton(tr("Six LEDs"), this);
+  rowButton_->setToolTip(tr("the maps under each of the sphere's LEDs (paper Fig. 1)"));
+  auto* bar = new QHBoxLayout;
+  bar->addWidget(new QLabel(tr("Light"), this));
+  bar->addWidget(light_);
+  bar->addWidget(new QLabel(tr("Lighting"), this));
+  bar->addWidget(lighting_);
+  bar->addWidget(new QLabel(tr("Scattering"), this));
+  bar->addWidget(method_);
+  bar->addWidget(quality_);
+  bar->addWidget(new QLabel(tr("Roughness"), this));
+  bar->addWidget(roughness_);
+  bar->addWidget(new QLabel(tr("Exposure"), this));
+  bar->addWidget(exposure_);
+  bar->addStretch();
+  bar->addWidget(renderButton_);
+  bar->addWidget(rowButton_);
+  photoTitle_ = new QLabel(this);
+  renderTitle_ = new QLabel(this);
+  auto* left = new QVBoxLayout;
+  left->addWidget(photoTitle_);
+  left->addWidget(photo_, 1);
+  auto* right = new QVBoxLayout;
+  right->addWidget(renderTitle_);
+  right->addWidget(view_, 1);
+  auto* views = new QHBoxLayout;
+  views->addLayout(left, 1);
+  views->addLayout(right, 1);
+  auto* rowBox = new QGroupBox(tr("Under the six LEDs"), this);
+  auto* rowGrid = new QGridLayout(rowBox);
+  for (int i = 0; i < kSixLeds.size(); ++i) {
+    auto* image = new QLabel(rowBox);
+    image->setMinimumSize(120, 90);
+    image->setAlignment(Qt::AlignCenter);
+    row_.push_back(image);
+    rowGrid->addWidget(image, 0, i);
+    rowGrid->addWidget(new QLabel(kSixLeds[i], rowBox), 1, i, Qt::AlignHCenter);
+  }
+  summary_ = new QLabel(this);
+  summary_->setWordWrap(true);
+  auto* v = new QVBoxLayout(this);
+  v->addLayout(bar);
+  v->addWidget(effectsBox);
+  v->addLayout(views, 1);
+  v->addWidget(rowBox);
+  v->addWidget(summary_);
+
+  connect(photo_, &ImageView::viewChanged, view_, &ImageView::setView);
+  connect(view_, &ImageView::viewChanged, photo_, &ImageView::setView);
+  connect(renderButton_, &QPushButton::clicked, this, [this] { render(); });
+  connect(rowButton_, &QPushButton::clicked, this, [this] { renderLedRow(); });
+  for (QComboBox* c : {light_, lighting_, method_, quality_})
+    connect(c, &QComboBox::currentIndexChanged, this, [this] { show(); });
+  connect(roughness_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(&session_, &Session::mapsChanged, this, [this] { mapsChanged(); });
+  connect(&session_, &Session::photographsChanged, this, [this] { mapsChanged(); });
+  connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
+    for (auto it = pending_.begin(); it != pending_.end();)
+      if (it->second == id) {
+        if (!ok) summary_->setText(error.isEmpty() ? tr("Render cancelled.") : error);
+        it = pending_.erase(it);
+      } else {
+        ++it;
+      }
+    show();
+  });
+  mapsChanged();
+}
+
+void RenderWorkspace::setIlluminant(const QString& light) {
+  const int i = light_->findData(light);
+  if (i >= 0) light_->setCurrentIndex(i);
+}
+
+QString RenderWorkspace::illuminant() const {
+  return light_->currentData().toString();
+}
+
+void RenderWorkspace::setLighting(const QString& lighting) {
+  const int i = lighting_->findData(lighting);
+  if (i >= 0) lighting_->setCurrentIndex(i);
+}
+
+void RenderWorkspace::setEffects(const std::set<RenderEffect>& effects) {
+  for (auto& [effect, box] : effectBoxes_) box->setChecked(effects.count(effect) > 0);
+}
+
+std::set<RenderEffect> RenderWorkspace::effects() const {
+  std::set<RenderEffect> out;
+  for (const auto& [effect, box] : effectBoxes_)
+    if (box->isChecked()) out.insert(effect);
+  return out;
+}
+
+void RenderWorkspace::setScattering(ScatteringMethod m) {
+  const int i = method_->findData(QString::fromStdString(std::string(scatteringMethodName(m))));
+  if (i >= 0) method_->setCurrentIndex(i);
+}
+
+void RenderWorkspace::setQuality(const QString& quality) {
+  const int i = quality_->findData(quality);
+  if (i >= 0) quality_->setCurrentIndex(i);
+}
+
+RenderOptions RenderWorkspace::options(const QString& light) const {
+  RenderOptions o;
+  o.illuminant = light.toStdString();
+  o.lights = lightsFor(lighting_->currentData().toString());
+  o.effects = effects();
+  // Shadows need a point light: with the uniform sphere alone there is nothing to cast them.
+  if (lighting_->currentData().toString() == "uniform") o.effects.erase(RenderEffect::Shadows);
+  o.scattering = parseScatteringMethod(method_->currentData().toString().toStdString());
+  o.specular.roughness = roughness_->value();
+  const QString quality = quality_->currentData().toString();
+  o.profiles.bins = quality == "draft"  ? std::array<int, 4>{4, 1, 4, 1}
+                    : quality == "fine" ? std::array<int, 4>{12, 4, 12, 4}
+                                        : std::array<int, 4>{8, 2, 8, 2};
+  return o;
+}
+
+QString RenderWorkspace::key(const QString& light) const {
+  QStringList parts = {light, lighting_->currentData().toString(),
+                       method_->currentData().toString(), quality_->currentData().toString(),
+                       QString::number(roughness_->value())};
+  for (RenderEffect e : effects())
+    parts << QString::fromStdString(std::string(renderEffectName(e)));
+  return parts.join('|');
+}
+
+void RenderWorkspace::mapsChanged() {
+  const std::map<QString, int> pending = std::exchange(pending_, {});
+  for (const auto& [k, id] : pending) jobs_.cancel(id);
+  done_.clear();
+  photo_linear_.reset();
+  const Photographs photos = session_.photographs();
+  const auto maps = session_.maps();
+  if (maps && !photos.broadband.isEmpty()) {
+    // The photograph, white-balanced to D65 like the renders, read off the UI thread.
+    const auto rig = session_.rig();
+    const SkinModel* model = &session_.model();
+    jobs_.submit(tr("Read the photograph"), [=, this](const JobContext&) -> std::function<void()> {
+      PixelOptions o;
+      o.encoding = photos.encoding;
+      o.whiteLevel = photos.whiteLevel;
+      auto photo = std::make_shared<const Image>(photographToLinearSrgb(
+          readImage(photos.broadband.toStdString()), o, *rig, model->grid()));
+      return [this, photo, maps] {
+        if (maps != session_.maps()) return;
+        photo_linear_ = photo;
+        show();
+      };
+    });
+  }
+  show();
+}
+
+int RenderWorkspace::render() {
+  const auto maps = session_.maps();
+  const QString light = illuminant(), k = key(light);
+  if (!maps || done_.count(k) || pending_.count(k)) {
+    show();
+    return 0;
+  }
+  const auto rig = session_.rig();
+  const SkinModel* model = &session_.model();
+  const RenderOptions o = options(light);
+  const int id = jobs_.submit(
+      tr("Render under %1").arg(light), [=, this](const JobContext& ctx) -> std::function<void()> {
+        RenderResult r = renderMaps(*model, *maps, *rig, o, ctx);
+        auto done = std::make_shared<Rendered>(Rendered{std::move(r.image), r.info});
+        return [this, done, maps, k] {
+          if (maps != session_.maps()) return;
+          done_[k] = done;
+          show();
+        };
+      });
+  pending_[k] = id;
+  show();
+  return id;
+}
+
+int RenderWorkspace::renderLedRow() {
+  const auto maps = session_.maps();
+  if (!maps) return 0;
+  std::vector<std::pair<QString, RenderOptions>> todo;
+  for (const QString& led : kSixLeds)
+    if (!done_.count(key(led)) && !pending_.count(key(led)))
+      todo.emplace_back(key(led), options(led));
+  if (todo.empty()) {
+    show();
+    return 0;
+  }
+  const auto rig = session_.rig();
+  const SkinModel* model = &session_.model();
+  const int id = jobs_.submit(
+      tr("Render under the six LEDs"), [=, this](const JobContext& ctx) -> std::function<void()> {
+        std::vector<std::pair<QString, std::shared_ptr<const Rendered>>> out;
+        for (std::size_t i = 0; i < todo.size(); ++i) {
+          JobContext c = ctx;
+          const double lo = static_cast<double>(i) / static_cast<double>(todo.size());
+          const double span = 1.0 / static_cast<double>(todo.size());
+          const std::string led = todo[i].second.illuminant;
+          if (ctx.progress)
+            c.progress = [&, lo, span, led](double f, const std::string& stage) {
+              ctx.progress(lo + span * f, led + ": " + stage);
+            };
+          RenderResult r = renderMaps(*model, *maps, *rig, todo[i].second, c);
+          out.emplace_back(todo[i].first,
+                           std::make_shared<Rendered>(Rendered{std::move(r.image), r.info}));
+        }
+        return [this, out, maps] {
+          if (maps != session_.maps()) return;
+          for (const auto& [k, r] : out) done_[k] = r;
+          show();
+        };
+      });
+  for (const auto& [k, o] : todo) pending_[k] = id;
+  show();
+  return id;
+}
+
+bool RenderWorkspace::hasRender() const {
+  return done_.count(key(illuminant())) > 0;
+}
+
+int RenderWorkspace::ledRowRenders() const {
+  int n = 0;
+  for (const QString& led : kSixLeds) n += done_.count(key(led)) ? 1 : 0;
+  return n;
+}
+
+QString RenderWorkspace::summary() const {
+  return summary_->text();
+}
+
+void RenderWorkspace::show() {
+  const auto maps = session_.maps();
+  const double ev = exposure_->value();
+  renderButton_->setEnabled(maps != nullptr);
+  rowButton_->setEnabled(maps != nullptr);
+  photo_->setImage(photo_linear_ ? renderLinearSrgb(*photo_linear_, ev, 1) : QImage());
+  photoTitle_->setText(photo_linear_
+                           ? tr("<b>Photograph</b> (broadband shot, white-balanced to D65)")
+                           : tr("<b>Photograph</b>: none (fit a capture in this session)"));
+  const QString light = illuminant(), k = key(light);
+  const auto it = done_.find(k);
+  view_->setImage(it == done_.end() ? QImage() : renderLinearSrgb(it->second->linear, ev, 1));
+  QStringList effectNames;
+  for (RenderEffect e : effects())
+    effectNames << QString::fromStdString(std::string(renderEffectName(e)));
+  renderTitle_->setText(
+      tr("<b>Render</b> under %1, %2 — %3")
+          .arg(light, lighting_->currentText(),
+               effectNames.isEmpty() ? tr("no effects (the albedo)") : effectNames.join(", ")));
+  for (int i = 0; i < kSixLeds.size(); ++i) {
+    const auto r = done_.find(key(kSixLeds[i]));
+    row_[static_cast<std::size_t>(i)]->setPixmap(
+        r == done_.end() ? QPixmap()
+                         : QPixmap::fromImage(renderLinearSrgb(r->second->linear, ev, 1)
+                                                  .scaled(160, 120, Qt::KeepAspectRatio,
+                                                          Qt::SmoothTransformation)));
+  }
+  if (!maps) {
+    summary_->setText(tr("Open or fit parameter maps to render them."));
+    return;
+  }
+  if (pending_.count(k)) {
+    summary_->setText(tr("Rendering under %1… (progress in the job list)").arg(light));
+    return;
+  }
+  if (it == done_.end()) {
+    summary_->setText(
+        tr("Press Render for these settings, or Six LEDs for the paper's Fig. 1 row."));
+    return;
+  }
+  const nlohmann::json& info = it->second->info;
+  QString text = tr("%1 scattering, %2 s")
+                     .arg(QString::fromStdString(info.value("scattering", "")))
+                     .arg(info.value("seconds", 0.0), 0, 'f', 2);
+  for (const auto& p : info["profiles"])
+    text += tr("; profiles: %1 nodes, Gaussian fit misplaces at most %2 % of the energy")
+                .arg(p.value("nodes", 0))
+                .arg(100 * p.value("gaussian_fit_error_max", 0.0), 0, 'f', 1);
+  summary_->setText(text);
+}
+
+}  // namespace skin::ui
