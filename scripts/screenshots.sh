@@ -28,3 +28,4 @@ shot antera --view antera
 shot capture --sessions "$home/sessions" --capture --subject S001 --view capture
 shot capture-session --sessions "$home/sessions" --capture --subject S002 --fit-views Draft \
   --view inspect
+shot render --demo --fit Draft --view render --light W27 --render --led-row
