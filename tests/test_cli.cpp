@@ -55,6 +55,40 @@ double num(const QJsonValue& v) {
 class CliTest : public QObject {
   Q_OBJECT
  private slots:
+  void manPageFollowsTheCommandTable() {
+    // The man page is generated from the same table as --help: every command and option is in
+    // it, so the two cannot drift apart.
+    const Run man = run({"--man"});
+    QCOMPARE(man.exitCode, 0);
+    QVERIFY(man.out.startsWith(".TH SKINSTUDIO 1"));
+    const Run top = run({"--help"});
+    int commands = 0;
+    for (const QByteArray& line : top.out.split('\n')) {
+      if (!line.startsWith("  ") || line.startsWith("   ")) continue;
+      const QList<QByteArray> words = line.trimmed().split(' ');
+      QByteArray name = words[0];
+      if (words.size() > 1 && !words[1].isEmpty() && words[1][0] >= 'a' && words[1][0] <= 'z' &&
+          top.out.contains("  " + words[0] + " " + words[1] + " "))
+        name += " " + words[1];
+      const Run help = run((QString::fromUtf8(name).split(' ') << "--help"));
+      if (help.exitCode != 0) continue;  // a group line, not a command
+      ++commands;
+      QByteArray roffName = name;
+      QVERIFY2(man.out.contains(".SS \"skinstudio " + roffName.replace("-", "\\-")),
+               name.constData());
+      for (const QByteArray& h : help.out.split('\n')) {
+        const qsizetype at = h.indexOf("--");
+        if (!h.startsWith("  ") || at < 0) continue;
+        QByteArray option = h.mid(at + 2);
+        option = option.left(option.indexOf(' ') < 0 ? option.size() : option.indexOf(' '));
+        if (option == "json" || option == "help") continue;
+        QVERIFY2(man.out.contains("\\-\\-" + option.replace("-", "\\-")),
+                 (name + " --" + option).constData());
+      }
+    }
+    QVERIFY2(commands > 40, QByteArray::number(commands).constData());
+  }
+
   void renderCommand() {
     QTemporaryDir dir;
     const QString sim = dir.filePath("sim");

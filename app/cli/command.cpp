@@ -46,7 +46,67 @@ std::string topLevelHelp(const std::vector<Command>& commands) {
   return out.str();
 }
 
+// roff text: backslashes escaped, hyphens as minus signs where they are options, and a line
+// that starts with a control character protected.
+std::string roff(const std::string& text) {
+  std::string out;
+  bool lineStart = true;
+  for (char c : text) {
+    if (lineStart && (c == '.' || c == '\'')) out += "\\&";
+    lineStart = c == '\n';
+    if (c == '\\')
+      out += "\\e";
+    else if (c == '-')
+      out += "\\-";
+    else
+      out += c;
+  }
+  return out;
+}
+
 }  // namespace
+
+std::string manPage(const std::vector<Command>& commands) {
+  std::ostringstream out;
+  out << ".TH SKINSTUDIO 1 \"\" \"skinstudio " << SKIN_VERSION << "\" \"User Commands\"\n"
+      << ".SH NAME\nskinstudio \\- practical spectral skin measurement and reconstruction\n"
+      << ".SH SYNOPSIS\n.B skinstudio\n[\\fIcommand\\fR] [\\fIoptions\\fR]\n.br\n"
+      << ".B skinstudio \\-\\-version\n[\\fB\\-\\-json\\fR]\n.br\n"
+      << ".B skinstudio\n\\fIcommand\\fR \\fB\\-\\-help\\fR\n"
+      << ".SH DESCRIPTION\n"
+         "skinstudio captures faces in a multispectral LED sphere with nine cameras (or imports an "
+         "Antera 3D patch), estimates per-pixel skin chromophore maps (melanin, melanin blend, "
+         "haemoglobin, epidermal haemoglobin) and reconstructs and relights them, after Gitlina et "
+         "al., \"Practical Measurement and Reconstruction of Spectral Skin Reflectance\" "
+         "(EGSR 2020). With no command it starts the desktop application.\n"
+         ".PP\nEvery command takes \\fB\\-\\-help\\fR and \\fB\\-\\-json\\fR (one JSON object on "
+         "standard output). Errors are one line on standard error; the exit status is 0 on "
+         "success, 1 when the work failed and 2 for a wrong command line.\n"
+      << ".SH COMMANDS\n";
+  for (const auto& c : commands) {
+    out << ".SS \"" << roff("skinstudio " + c.name() + (c.usage.empty() ? "" : " " + c.usage))
+        << "\"\n"
+        << roff(c.summary) << "\n";
+    if (!c.description.empty()) out << ".PP\n" << roff(c.description) << "\n";
+    for (const auto& o : c.options) {
+      out << ".TP\n.B "
+          << roff((o.shortName ? std::string("-") + o.shortName + ", " : std::string()) + "--" +
+                  o.name)
+          << (o.valueName.empty() ? "" : " \\fI" + roff(o.valueName) + "\\fR") << "\n"
+          << roff(o.help);
+      if (!o.defaultValue.empty()) out << " (default: " << roff(o.defaultValue) << ")";
+      out << "\n";
+    }
+  }
+  out << ".SH FILES\n"
+         ".TP\n.I ~/.cache/skinstudio\nLook-up tables built on first use.\n"
+         ".TP\n.I /usr/share/doc/skinstudio\nREADME, NOTICE (data attributions), licence, and "
+         "examples (the udev rule that keeps the desktop from claiming the rig's cameras).\n"
+         ".SH SEE ALSO\n"
+         "The documentation in the source tree: docs/cli.md, docs/user-guide.md, "
+         "docs/formats.md, docs/rendering.md.\n";
+  return out.str();
+}
 
 std::optional<std::string> Args::get(const std::string& name) const {
   if (auto it = values_.find(name); it != values_.end()) return it->second;
@@ -215,6 +275,10 @@ int dispatch(int argc, char** argv) {
     if (tokens.empty()) tokens = {"gui"};  // the desktop application
     if (tokens[0] == "--help" || tokens[0] == "-h" || tokens[0] == "help") {
       std::cout << topLevelHelp(commands);
+      return 0;
+    }
+    if (tokens[0] == "--man") {  // the manual page, generated from this table (roff)
+      std::cout << manPage(commands);
       return 0;
     }
     if (tokens[0] == "--version") {

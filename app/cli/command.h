@@ -84,6 +84,8 @@ struct Command {
 
 std::vector<Command> allCommands();
 int dispatch(int argc, char** argv);
+// The manual page (roff) of the commands: `skinstudio --man`, installed as skinstudio(1).
+std::string manPage(const std::vector<Command>& commands);
 
 // Per-area registrations.
 std::vector<Command> colorCommands();
