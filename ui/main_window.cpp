@@ -243,7 +243,12 @@ QString MainWindow::openPath(const QString& path) {
   QString error;
   try {
     if (!info.exists()) fail(path.toStdString(), ": no such file or folder");
-    if (info.isDir()) {
+    if (info.fileName() == "session.json") {
+      // A capture session (the desktop opens one by its session.json): its film strip.
+      capture_->openSession(info.absolutePath());
+      session_.setFolder(info.absolutePath());
+      showWorkspace("capture");
+    } else if (info.isDir()) {
       session_.setFolder(info.absoluteFilePath());
       // A simulated capture says how to read its shots (manifest.json "fit").
       const QDir dir(info.absoluteFilePath());

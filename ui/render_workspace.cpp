@@ -92,6 +92,7 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   renderButton_->setShortcut(QKeySequence("Ctrl+R"));
   rowButton_ = new QPushButton(tr("Six LEDs"), this);
   rowButton_->setToolTip(tr("the maps under each of the sphere's LEDs (paper Fig. 1)"));
+  // Two rows, so that the window keeps the width of the other workspaces.
   auto* bar = new QHBoxLayout;
   bar->addWidget(new QLabel(tr("Light"), this));
   bar->addWidget(light_);
@@ -100,13 +101,15 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   bar->addWidget(new QLabel(tr("Scattering"), this));
   bar->addWidget(method_);
   bar->addWidget(quality_);
-  bar->addWidget(new QLabel(tr("Roughness"), this));
-  bar->addWidget(roughness_);
-  bar->addWidget(new QLabel(tr("Exposure"), this));
-  bar->addWidget(exposure_);
   bar->addStretch();
-  bar->addWidget(renderButton_);
-  bar->addWidget(rowButton_);
+  auto* bar2 = new QHBoxLayout;
+  bar2->addWidget(new QLabel(tr("Roughness"), this));
+  bar2->addWidget(roughness_);
+  bar2->addWidget(new QLabel(tr("Exposure"), this));
+  bar2->addWidget(exposure_);
+  bar2->addStretch();
+  bar2->addWidget(renderButton_);
+  bar2->addWidget(rowButton_);
   photoTitle_ = new QLabel(this);
   renderTitle_ = new QLabel(this);
   auto* left = new QVBoxLayout;
@@ -122,7 +125,7 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   auto* rowGrid = new QGridLayout(rowBox);
   for (int i = 0; i < kSixLeds.size(); ++i) {
     auto* image = new QLabel(rowBox);
-    image->setMinimumSize(120, 90);
+    image->setMinimumSize(80, 60);
     image->setAlignment(Qt::AlignCenter);
     row_.push_back(image);
     rowGrid->addWidget(image, 0, i);
@@ -132,6 +135,7 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   summary_->setWordWrap(true);
   auto* v = new QVBoxLayout(this);
   v->addLayout(bar);
+  v->addLayout(bar2);
   v->addWidget(effectsBox);
   v->addLayout(views, 1);
   v->addWidget(rowBox);

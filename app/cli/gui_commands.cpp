@@ -55,7 +55,13 @@ nlohmann::json runGui(const Args& a) {
     w.openDemo();
     settle(w, timeout);
   }
-  if (auto open = a.get("open")) {
+  // A file or folder given as the argument (how the desktop entry opens files) or with --open.
+  std::optional<std::string> open = a.get("open");
+  if (!a.positional().empty()) {
+    if (open) throw UsageError("give the path to open once: as the argument or with --open");
+    open = a.positional()[0];
+  }
+  if (open) {
     const QString error = w.openPath(QString::fromStdString(*open));
     if (!error.isEmpty()) fail(error.toStdString());
   }
@@ -132,7 +138,7 @@ nlohmann::json runGui(const Args& a) {
 std::vector<Command> guiCommands() {
   return {{{"gui"},
            "start the desktop application (also: skinstudio with no command)",
-           "",
+           "[PATH]",
            "Opens the main window. For documentation and tests it can also build a view and save "
            "it: --demo simulates a capture pair and opens it, --fit PRESET fits the opened "
            "capture, --calibrate runs the calibrations on its chart shot, --capture captures a "
@@ -161,7 +167,7 @@ std::vector<Command> guiCommands() {
             {"size", "WxH", "window size", ""},
             {"timeout", "S", "longest wait for background work", "600"}},
            0,
-           0,
+           1,
            runGui,
            [](const nlohmann::json& r) {
              return r.contains("screenshot") ? r["screenshot"].get<std::string>() + "\n"
