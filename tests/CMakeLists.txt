@@ -22,6 +22,9 @@ skin_add_test(test_colorimetry SOURCES test_colorimetry.cpp LIBS skin_core)
 skin_add_test(test_jobs SOURCES test_jobs.cpp LIBS skin_core)
 skin_add_test(test_cli SOURCES test_cli.cpp LIBS Qt6::Core skin_core)
 add_dependencies(test_cli skinstudio)
+# Every command's --help, the man page and the renders run the real binary: over 300 s under
+# the sanitizers.
+set_tests_properties(test_cli PROPERTIES TIMEOUT 900)
 skin_add_test(test_ui SOURCES test_ui.cpp LIBS skin_ui)
 skin_add_test(test_gui SOURCES test_gui.cpp LIBS skin_ui)
 # Three simulated demos, fits and LUT builds: several minutes under the sanitizers.
