@@ -20,4 +20,4 @@ target_link_libraries(skin_cli PUBLIC skin_core skin_hardware skin_ui PRIVATE sk
 
 add_executable(skinstudio main.cpp)
 target_link_libraries(skinstudio PRIVATE skin_cli skin_project_options)
-install(TARGETS skinstudio RUNTIME DESTINATION bin)
+install(TARGETS skinstudio RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")

@@ -14,6 +14,8 @@ PACKAGES=(
   openimageio-tools python3-imath
   # hardware and ui: Qt 6 (Core, Widgets, Test)
   qt6-base-dev
+  # packaging: the icon's PNG sizes are rendered from its SVG at build time
+  qt6-svg-dev
   # hardware: the LED controller's USB CDC serial and vendor-class (libusb) transports
   qt6-serialport-dev libusb-1.0-0-dev
   # hardware: the camera rig (libgphoto2 2.5.30; the PTP/IP emulator is the project's own)
@@ -22,6 +24,11 @@ PACKAGES=(
   umockdev libumockdev-dev
   # tests: the protocol parser's fuzz target (libFuzzer)
   clang libclang-rt-14-dev
+  # packaging and its test: dpkg-shlibdeps for the .deb's dependencies, and the desktop's own
+  # validators for the desktop entry, the AppStream metadata and the MIME types
+  dpkg-dev desktop-file-utils appstream shared-mime-info
+  # tests: GIO's `gio info`, to check the MIME types as GNOME's file manager sees them
+  libglib2.0-bin
   # tests: colord's CGATS copies of the CIE tables are read back against the shipped ones
   colord-data
 )
