@@ -2,6 +2,7 @@
 #include <QApplication>
 #include <QDir>
 #include <QFileInfo>
+#include <QIcon>
 #include <QScreen>
 #include <QTimer>
 #include <cstdlib>
@@ -43,6 +44,10 @@ nlohmann::json runGui(const Args& a) {
   QApplication app(argc, argv);
   QApplication::setOrganizationName("skinstudio");
   QApplication::setApplicationName("skinstudio");
+  // The installed desktop entry's name (packaging/): Wayland compositors and docks match the
+  // window to the entry, and its icon, by this id.
+  QApplication::setDesktopFileName("org.skinstudio.skinstudio");
+  QApplication::setWindowIcon(QIcon::fromTheme("org.skinstudio.skinstudio"));
   ui::MainWindow w;
   if (auto size = a.get("size")) {
     const auto x = size->find('x');
