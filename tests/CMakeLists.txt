@@ -59,3 +59,19 @@ skin_add_test(test_capture SOURCES test_capture.cpp LIBS skin_hardware)
 add_dependencies(test_capture skinstudio)
 skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
+
+# The Debian package: built with CPack from this tree, unpacked and run. Release builds only: a
+# package of a sanitizer build is not one anybody installs, and its binary needs the sanitizer
+# runtime's options.
+if(SKIN_PACKAGING AND NOT SKIN_SANITIZE)
+  find_program(DESKTOP_FILE_VALIDATE desktop-file-validate REQUIRED)
+  find_program(APPSTREAMCLI appstreamcli REQUIRED)
+  find_program(UPDATE_MIME_DATABASE update-mime-database REQUIRED)
+  find_program(GIO gio REQUIRED)
+  skin_add_test(test_package SOURCES test_package.cpp LIBS skin_hardware Qt6::Gui)
+  target_compile_definitions(test_package PRIVATE
+      SKIN_BINARY_DIR="${PROJECT_BINARY_DIR}" SKIN_CPACK="${CMAKE_CPACK_COMMAND}"
+      SKIN_CMAKE="${CMAKE_COMMAND}")
+  add_dependencies(test_package skinstudio skin_desktop_files)
+  set_tests_properties(test_package PROPERTIES TIMEOUT 600)
+endif()
