@@ -9,9 +9,35 @@ set(SKIN_SCREENSHOT_BASE_URL "" CACHE STRING
     "Where docs/images is published, for the AppStream screenshots; empty: none are listed")
 set(SKIN_PACKAGE_MAINTAINER "The skinstudio developers" CACHE STRING
     "The Debian package's Maintainer field (Name <email>)")
-# The date of the release named by PROJECT_VERSION (AppStream needs one; fixed, so that builds
-# are reproducible).
-set(SKIN_RELEASE_DATE "2026-12-17")
+# The release's date comes from the newest entry of the Debian changelog (debian/changelog.in,
+# its trailer filled in with SKIN_PACKAGE_MAINTAINER), which must name PROJECT_VERSION: one place
+# to update for a release (AppStream needs the date too).
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/debian/changelog.in" changelog_lines)
+list(GET changelog_lines 0 changelog_head)
+if(NOT changelog_head MATCHES "^skinstudio \\(${PROJECT_VERSION}\\) ")
+  message(FATAL_ERROR "packaging/debian/changelog.in: the newest entry is '${changelog_head}', "
+                      "not version ${PROJECT_VERSION}")
+endif()
+set(months Jan Feb Mar Apr May Jun Jul Aug Sep Oct Nov Dec)
+foreach(line IN LISTS changelog_lines)
+  if(line MATCHES "^ -- .+  [A-Z][a-z][a-z], ([0-9]+) ([A-Z][a-z][a-z]) ([0-9][0-9][0-9][0-9]) ")
+    list(FIND months "${CMAKE_MATCH_2}" month)
+    math(EXPR month "${month} + 1")
+    string(LENGTH "${CMAKE_MATCH_1}" day_digits)
+    set(day "${CMAKE_MATCH_1}")
+    if(day_digits EQUAL 1)
+      set(day "0${day}")
+    endif()
+    if(month LESS 10)
+      set(month "0${month}")
+    endif()
+    set(SKIN_RELEASE_DATE "${CMAKE_MATCH_3}-${month}-${day}")
+    break()
+  endif()
+endforeach()
+if(NOT SKIN_RELEASE_DATE)
+  message(FATAL_ERROR "packaging/debian/changelog.in: no ' -- NAME  DATE' line in the newest entry")
+endif()
 
 # The build tools below run while building; the sanitizer preset's leak checker would fail the
 # build on Qt's process-lifetime allocations, which the test preset suppresses the same way.
@@ -64,12 +90,29 @@ add_custom_command(
 set(copyright "${CMAKE_CURRENT_BINARY_DIR}/copyright")
 file(READ "${PROJECT_SOURCE_DIR}/LICENSE" license_text)
 file(READ "${PROJECT_SOURCE_DIR}/NOTICE" notice_text)
-file(CONFIGURE OUTPUT "${copyright}" CONTENT
-     "skinstudio ${PROJECT_VERSION}\n\n${license_text}\n\n${notice_text}" @ONLY)
+# Written verbatim (no @VAR@ substitution in the texts), and copied only when it changed. Debian
+# ships the Apache licence's text in common-licenses (LICENSES/ in the doc folder has it too).
+file(WRITE "${copyright}.new"
+     "skinstudio ${PROJECT_VERSION}\n\n${license_text}\n\n${notice_text}\n"
+     "On Debian systems the complete text of the Apache License 2.0 is in\n"
+     "/usr/share/common-licenses/Apache-2.0.\n")
+configure_file("${copyright}.new" "${copyright}" COPYONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              "${PROJECT_SOURCE_DIR}/LICENSE" "${PROJECT_SOURCE_DIR}/NOTICE")
 
-add_custom_target(skin_desktop_files ALL DEPENDS ${icon_pngs} "${man_page}" "${metainfo}")
+# --- Debian's changelog.gz (a native package has one) ----------------------------------------
+configure_file(debian/changelog.in changelog @ONLY)
+set(changelog "${CMAKE_CURRENT_BINARY_DIR}/changelog.gz")
+add_custom_command(
+  OUTPUT "${changelog}"
+  COMMAND sh -c "\"$1\" -9 -n -c \"$2\" > \"$3\"" gzip "${GZIP_PROGRAM}"
+          "${CMAKE_CURRENT_BINARY_DIR}/changelog" "${changelog}"
+  DEPENDS "${CMAKE_CURRENT_BINARY_DIR}/changelog"
+  COMMENT "Compressing the Debian changelog"
+  VERBATIM)
+
+add_custom_target(skin_desktop_files ALL DEPENDS ${icon_pngs} "${man_page}" "${metainfo}"
+                                                 "${changelog}")
 
 # --- install layout -------------------------------------------------------------------------
 install(FILES "${SKIN_APP_ID}.desktop" DESTINATION "${CMAKE_INSTALL_DATADIR}/applications")
@@ -86,7 +129,7 @@ install(FILES "${man_page}" DESTINATION "${CMAKE_INSTALL_MANDIR}/man1")
 # udev reads rules from /usr/lib/udev/rules.d (and /etc/udev/rules.d), not from a libdir with a
 # multiarch triplet, hence the literal path under the prefix.
 install(FILES udev/70-skinstudio-led.rules DESTINATION lib/udev/rules.d)
-install(FILES "${copyright}" "${PROJECT_SOURCE_DIR}/NOTICE" "${PROJECT_SOURCE_DIR}/LICENSE"
+install(FILES "${copyright}" "${changelog}" "${PROJECT_SOURCE_DIR}/NOTICE" "${PROJECT_SOURCE_DIR}/LICENSE"
               "${PROJECT_SOURCE_DIR}/README.md"
         DESTINATION "${CMAKE_INSTALL_DOCDIR}")
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/LICENSES/" DESTINATION "${CMAKE_INSTALL_DOCDIR}/LICENSES")

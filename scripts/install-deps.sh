@@ -24,9 +24,9 @@ PACKAGES=(
   umockdev libumockdev-dev
   # tests: the protocol parser's fuzz target (libFuzzer)
   clang libclang-rt-14-dev
-  # packaging and its test: dpkg-shlibdeps for the .deb's dependencies, and the desktop's own
-  # validators for the desktop entry, the AppStream metadata and the MIME types
-  dpkg-dev desktop-file-utils appstream shared-mime-info
+  # packaging and its test: dpkg-shlibdeps for the .deb's dependencies, Debian's package checker,
+  # and the desktop's own validators for the desktop entry, the AppStream metadata and MIME types
+  dpkg-dev desktop-file-utils appstream shared-mime-info lintian
   # tests: GIO's `gio info`, to check the MIME types as GNOME's file manager sees them
   libglib2.0-bin
   # tests: colord's CGATS copies of the CIE tables are read back against the shipped ones

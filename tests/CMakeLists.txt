@@ -68,6 +68,7 @@ if(SKIN_PACKAGING AND NOT SKIN_SANITIZE)
   find_program(APPSTREAMCLI appstreamcli REQUIRED)
   find_program(UPDATE_MIME_DATABASE update-mime-database REQUIRED)
   find_program(GIO gio REQUIRED)
+  find_program(LINTIAN lintian REQUIRED)
   skin_add_test(test_package SOURCES test_package.cpp LIBS skin_hardware Qt6::Gui)
   target_compile_definitions(test_package PRIVATE
       SKIN_BINARY_DIR="${PROJECT_BINARY_DIR}" SKIN_CPACK="${CMAKE_CPACK_COMMAND}"

@@ -131,6 +131,15 @@ class PackageTest : public QObject {
                        .exitCode == 0,
                qPrintable(dep + ": installed " + have.out));
     }
+    // Debian's own package checker finds no error or warning. A package built without an e-mail
+    // for its maintainer (the default: the project has no contact address) draws exactly the
+    // two findings about that, in the control file and the changelog's trailer.
+    QStringList lintian = {"--fail-on", "error,warning", "--tag-display-limit", "0"};
+    if (!field("Maintainer").contains('<'))
+      lintian << "--suppress-tags"
+              << "malformed-contact,syntax-error-in-debian-changelog";
+    const Run check = runProgram("lintian", lintian << deb_);
+    QVERIFY2(check.exitCode == 0, (check.out + check.err).constData());
     // Maintainer scripts: valid sh, and harmless where udev does not run (a chroot, this test).
     const QString control = workPath("control");
     QCOMPARE(runProgram("dpkg-deb", {"-e", deb_, control}).exitCode, 0);
