@@ -336,6 +336,12 @@ class PackageTest : public QObject {
         skinstudio({"gui", maps, "--screenshot", screenshot, "--size", "1280x960", "--json"}));
     QCOMPARE(QImage(screenshot).size(), QSize(1280, 960));
     QVERIFY(gui["maps"].toString().endsWith("maps.exr"));
+    // A capture session, opened by its session.json, shows in the Capture workspace.
+    const QJsonObject sessionGui =
+        jsonOf(skinstudio({"gui", session + "/session.json", "--screenshot",
+                           workPath("session.png"), "--size", "1280x960", "--json"}));
+    QCOMPARE(sessionGui["view"].toString(), QString("capture"));
+    QVERIFY(QFile::exists(workPath("session.png")));
 
     // The package's MIME types recognise these files by content, as the desktop does once dpkg's
     // trigger has merged them into the system's database: the same database is built here from
