@@ -4,6 +4,7 @@ add_library(skin_core STATIC
     util/sha256.cpp
     util/atomic_file.cpp
     util/parse.cpp
+    util/memory.cpp
     jobs/job.cpp
     spectral/spectrum.cpp
     spectral/table_io.cpp

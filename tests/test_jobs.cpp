@@ -1,10 +1,39 @@
-// The one parallel-loop mechanism: deterministic, cancellable, propagates errors, reports progress.
+// The one parallel-loop mechanism: deterministic, cancellable, propagates errors, reports progress;
+// and the large buffers the parallel passes fill (core/util/memory.h).
+#include <QFile>
 #include <QtTest>
+#include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <numeric>
 #include <vector>
 
 #include "core/jobs/job.h"
+#include "core/util/memory.h"
+
+namespace {
+
+// The VmFlags of the mapping holding `address`, from /proc/self/smaps ("" if not found).
+QByteArray mappingFlags(const void* address) {
+  QFile smaps("/proc/self/smaps");
+  if (!smaps.open(QIODevice::ReadOnly)) return {};
+  const auto at = reinterpret_cast<quintptr>(address);
+  bool inside = false;
+  for (const QByteArray& line : smaps.readAll().split('\n')) {
+    const qsizetype dash = line.indexOf('-'), space = line.indexOf(' ');
+    if (dash > 0 && space > dash && !line.startsWith("VmFlags")) {
+      bool ok1 = false, ok2 = false;
+      const quintptr lo = line.left(dash).toULongLong(&ok1, 16);
+      const quintptr hi = line.mid(dash + 1, space - dash - 1).toULongLong(&ok2, 16);
+      if (ok1 && ok2) inside = lo <= at && at < hi;
+    } else if (inside && line.startsWith("VmFlags:")) {
+      return line.mid(8).trimmed();
+    }
+  }
+  return {};
+}
+
+}  // namespace
 
 class JobsTest : public QObject {
   Q_OBJECT
@@ -86,6 +115,45 @@ class JobsTest : public QObject {
     QVERIFY(!seen.empty());
     for (std::size_t i = 1; i < seen.size(); ++i) QVERIFY(seen[i] >= seen[i - 1]);
     QCOMPARE(seen.back(), 1.0);
+  }
+
+  void largeBuffersKeepTheirContents() {
+    // Below the threshold the helpers are plain resize/assign/reserve.
+    std::vector<int> small = {1, 2, 3};
+    skin::resizeLarge(small, 5);
+    QCOMPARE(small, (std::vector<int>{1, 2, 3, 0, 0}));
+    skin::assignLarge(small, 2, 7);
+    QCOMPARE(small, (std::vector<int>{7, 7}));
+    // Above it, a new buffer: the old contents move over, new elements are value-initialised.
+    const std::size_t n = skin::kHugePageBufferBytes / sizeof(double) * 2;
+    std::vector<double> big = {4.5, -1.0};
+    skin::resizeLarge(big, n);
+    QCOMPARE(big.size(), n);
+    QCOMPARE(big[0], 4.5);
+    QCOMPARE(big[1], -1.0);
+    QVERIFY(std::all_of(big.begin() + 2, big.end(), [](double v) { return v == 0.0; }));
+    std::vector<float> filled;
+    skin::assignLarge(filled, n, 0.25f);
+    QVERIFY(filled.size() == n && filled.front() == 0.25f && filled.back() == 0.25f);
+    std::vector<std::uint32_t> reserved = {9};
+    skin::reserveLarge(reserved, n);
+    QVERIFY(reserved.capacity() >= n);
+    QCOMPARE(reserved, (std::vector<std::uint32_t>{9}));
+    QCOMPARE(skin::largeVector<std::uint8_t>(n).size(), n);
+  }
+
+  void largeBuffersAskForHugePages() {
+    if (!QFile::exists("/sys/kernel/mm/transparent_hugepage/enabled"))
+      QSKIP("this kernel has no transparent huge pages");
+    // The advice shows as the "hg" flag of the buffer's mapping (proc(5)), whatever the system's
+    // policy; a 64 MiB buffer is mmapped by malloc, so it has a mapping of its own.
+    std::vector<double> big = skin::largeVector<double>((std::size_t{64} << 20) / sizeof(double));
+    const QByteArray flags = mappingFlags(big.data() + big.size() / 2);
+    QVERIFY2(!flags.isEmpty(), "the buffer's mapping is not in /proc/self/smaps");
+    QVERIFY2(flags.split(' ').contains("hg"), flags.constData());
+    // A small buffer is left alone.
+    std::vector<double> heap = skin::largeVector<double>(1000);
+    QVERIFY(!mappingFlags(heap.data()).split(' ').contains("hg"));
   }
 };
 

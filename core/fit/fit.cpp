@@ -10,6 +10,7 @@
 #include "core/color/cat.h"
 #include "core/fit/isolation.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -160,7 +161,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   std::optional<NearestSearch> search;
   auto prepareSearch = [&] {
     if (!lutSearch) return;
-    std::vector<double> points(searched.entries() * stride);
+    std::vector<double> points = largeVector<double>(searched.entries() * stride);
     parallelFor(
         searched.entries(),
         [&](std::size_t b, std::size_t e) {
@@ -195,7 +196,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       const Image la = toLinearImage(bb), lb = toLinearImage(mix);
       const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
       stats.negativeBlueClamped = iso.negativeClamped;
-      blueAlbedo.resize(bb.rgb.size());
+      resizeLarge(blueAlbedo, bb.rgb.size());
       for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
         blueAlbedo[p] = iso.blue.at(p, 2) / bc->blueWhite;
         if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
@@ -221,10 +222,10 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       white = bc->white;
       toXyz = bc->cameraToXyz;
     }
-    fittedPixels.reserve(bb.counts.fitted);
+    reserveLarge(fittedPixels, bb.counts.fitted);
     for (std::size_t p = 0; p < bb.rgb.size(); ++p)
       if (bb.mask[p]) fittedPixels.push_back(p);
-    queries.resize(fittedPixels.size() * stride);
+    resizeLarge(queries, fittedPixels.size() * stride);
     parallelFor(
         fittedPixels.size(),
         [&](std::size_t b, std::size_t e) {
@@ -279,7 +280,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
           quiet);
     }
   }
-  std::vector<double> residual(fittedPixels.size());
+  std::vector<double> residual = largeVector<double>(fittedPixels.size());
   std::optional<TabulatedSkinModel> fast;
   std::optional<LutCondition> cond;
   if (o.method == FitMethod::LutRefine) {

@@ -7,6 +7,7 @@
 
 #include "core/jobs/job.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -57,7 +58,7 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
   r.blue.height = a.height;
   r.blue.channels = 3;
   r.blue.channelNames = {"R", "G", "B"};
-  r.blue.pixels.assign(a.pixelCount() * 3, 0.0f);
+  assignLarge(r.blue.pixels, a.pixelCount() * 3, 0.0f);
   std::atomic<std::size_t> clamped{0};
   parallelFor(a.pixelCount(), [&](std::size_t begin, std::size_t end) {
     std::size_t chunkClamped = 0;

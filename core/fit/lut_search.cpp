@@ -6,6 +6,7 @@
 #include <nanoflann.hpp>
 
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -176,7 +177,7 @@ std::vector<std::uint32_t> zOrder(const std::vector<double>& queries, std::size_
   }
   std::uint32_t table[256];
   for (std::uint32_t v = 0; v < 256; ++v) table[v] = spreadBy4(v);
-  std::vector<std::uint32_t> keys(n);
+  std::vector<std::uint32_t> keys = largeVector<std::uint32_t>(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::uint32_t key = 0;
     for (std::size_t k = 0; k < used; ++k) {
@@ -185,7 +186,8 @@ std::vector<std::uint32_t> zOrder(const std::vector<double>& queries, std::size_
     }
     keys[i] = key;
   }
-  std::vector<std::uint32_t> order(n), pass(n);
+  std::vector<std::uint32_t> order = largeVector<std::uint32_t>(n),
+                             pass = largeVector<std::uint32_t>(n);
   for (std::size_t i = 0; i < n; ++i) pass[i] = static_cast<std::uint32_t>(i);
   std::vector<std::size_t> count(65537);
   for (int shift : {0, 16}) {
@@ -217,7 +219,7 @@ std::vector<std::size_t> NearestSearch::nearestAll(
   const std::size_t d = static_cast<std::size_t>(dims_);
   if (queries.size() % d != 0)
     fail("nearest search: query buffer is not a whole number of vectors");
-  std::vector<std::size_t> out(queries.size() / d);
+  std::vector<std::size_t> out = largeVector<std::size_t>(queries.size() / d);
   if (out.size() > std::numeric_limits<std::uint32_t>::max())
     fail("nearest search: ", out.size(), " queries in one batch is too many");
   if (!tree_) {  // brute force: the reference path, in image order

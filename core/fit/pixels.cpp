@@ -8,6 +8,7 @@
 #include "core/jobs/job.h"
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -23,8 +24,8 @@ DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& 
   DecodedImage d;
   d.width = image.width;
   d.height = image.height;
-  d.rgb.assign(image.pixelCount(), Vec3::Zero());  // masked pixels stay black, never garbage
-  d.mask.assign(image.pixelCount(), 1);
+  assignLarge(d.rgb, image.pixelCount(), Vec3(Vec3::Zero()));  // masked pixels stay black
+  assignLarge(d.mask, image.pixelCount(), std::uint8_t{1});
   const int alpha = image.channels >= 4 ? image.channelIndex("A") : -1;
   // In parallel: a pixel writes only its own values; the counts are summed per chunk (in any
   // order: sums and the minimum do not depend on it).
@@ -99,7 +100,7 @@ Image toLinearImage(const DecodedImage& d, double scale, const Image* maskedFrom
   out.height = d.height;
   out.channels = 3;
   out.channelNames = {"R", "G", "B"};
-  out.pixels.resize(d.rgb.size() * 3);
+  resizeLarge(out.pixels, d.rgb.size() * 3);
   parallelFor(d.rgb.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i)
       for (int c = 0; c < 3; ++c)

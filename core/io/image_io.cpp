@@ -6,6 +6,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -42,7 +43,7 @@ Image readImage(const std::filesystem::path& path) {
   for (int c = 0; c < spec.nchannels; ++c) img.channelNames.push_back(spec.channel_name(c));
   for (const auto& p : spec.extra_attribs)
     if (p.type() == OIIO::TypeString) img.attributes[p.name().string()] = p.get_string();
-  img.pixels.resize(img.pixelCount() * static_cast<std::size_t>(img.channels));
+  resizeLarge(img.pixels, img.pixelCount() * static_cast<std::size_t>(img.channels));
   if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeFloat, img.pixels.data()))
     fail(file, ": cannot read the pixels (", in->geterror(), ")");
   in->close();

@@ -2,6 +2,7 @@
 
 #include "core/io/image_io.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -10,7 +11,7 @@ MapBundle MapBundle::create(int width, int height) {
   MapBundle b;
   b.width = width;
   b.height = height;
-  for (const auto& n : standardMapChannels()) b.channels[n].assign(b.pixelCount(), 0.0f);
+  for (const auto& n : standardMapChannels()) assignLarge(b.channels[n], b.pixelCount(), 0.0f);
   b.metadata = {
       {"format", "skinstudio-maps"}, {"version", kVersion}, {"software_version", SKIN_VERSION}};
   return b;
@@ -48,7 +49,7 @@ void writeMapBundle(const std::filesystem::path& path, const MapBundle& b) {
     if (std::find(order.begin(), order.end(), name) == order.end()) order.push_back(name);
   img.channels = static_cast<int>(order.size());
   img.channelNames = order;
-  img.pixels.resize(b.pixelCount() * order.size());
+  resizeLarge(img.pixels, b.pixelCount() * order.size());
   for (std::size_t c = 0; c < order.size(); ++c) {
     const auto& v = b.channel(order[c]);
     if (v.size() != b.pixelCount())
