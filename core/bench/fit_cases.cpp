@@ -1,4 +1,5 @@
 // Bench: what fitting accuracy costs in time (issue "fitting pipeline" §11).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -74,9 +75,16 @@ std::vector<Result> methods(const Options& opt) {
     FitOptions m = o;
     m.mode = mode;
     if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
+    // Three fits: the median is what a session that fits again sees, the first what a one-off
+    // `skinstudio fit` sees (a process's first large buffers cost more to map).
     FitResult r;
-    const double t = wallSeconds(
-        [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
+    std::vector<double> times;
+    for (int run = 0; run < 3; ++run)
+      times.push_back(wallSeconds(
+          [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); }));
+    const double first = times.front();
+    std::sort(times.begin(), times.end());
+    const double t = times[1];
     nlohmann::json acc = parameterErrors(r.maps, truth);
     acc["reconstruction_w27_delta_e00"] = reconstructionError(model, r.maps, truth, w27);
     acc["residual_delta_e00_median"] = r.stats.residualMedian;
@@ -89,7 +97,9 @@ std::vector<Result> methods(const Options& opt) {
                    acc,
                    t,
                    {{"target_seconds",
-                     mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)}}});
+                     mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)},
+                    {"first_run_seconds", first},
+                    {"runs", 3}}});
   }
   // Brute force and refinement on strided subsamples (every k-th pixel) of two sizes: the time
   // is extrapolated to the whole image from the per-pixel slope (fixed costs such as building
