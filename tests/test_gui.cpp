@@ -57,10 +57,7 @@ class TestGui : public QObject {
  private slots:
   void initTestCase() {
     // Settings, the demo and the LUT cache stay inside the test's folder.
-    for (const char* v : {"XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"})
-      qputenv(v, home_.filePath(v).toUtf8());
-    QCoreApplication::setOrganizationName("skinstudio-test");
-    QCoreApplication::setApplicationName("skinstudio-test");
+    skin::test::usePrivateFolders(home_);
     QSettings settings;  // under the private XDG_CONFIG_HOME: nothing from an earlier run
     QVERIFY2(settings.fileName().startsWith(home_.path()), qPrintable(settings.fileName()));
     settings.clear();

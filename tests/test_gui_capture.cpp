@@ -13,6 +13,7 @@
 #include <fstream>
 
 #include "hardware/capture/capture_session.h"
+#include "tests/gui_support.h"
 #include "ui/capture_workspace.h"
 #include "ui/fit_workspace.h"
 #include "ui/inspect_workspace.h"
@@ -49,12 +50,10 @@ class TestGuiCapture : public QObject {
     // libgphoto2's settings ($HOME/.gphoto), the camera names, the emulators' announcement and
     // the LUT cache stay inside the test's folder.
     qputenv("HOME", home_.path().toUtf8());
-    for (const char* v : {"XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME", "XDG_RUNTIME_DIR"})
-      qputenv(v, home_.filePath(v).toUtf8());
+    skin::test::usePrivateFolders(home_);
+    qputenv("XDG_RUNTIME_DIR", home_.filePath("XDG_RUNTIME_DIR").toUtf8());
     QDir().mkpath(home_.filePath("XDG_RUNTIME_DIR"));
     qunsetenv("SKINSTUDIO_CAMERA_PORTS");
-    QCoreApplication::setOrganizationName("skinstudio-test");
-    QCoreApplication::setApplicationName("skinstudio-test");
     QSettings().clear();
   }
 

@@ -29,10 +29,7 @@ class TestGuiRender : public QObject {
 
  private slots:
   void initTestCase() {
-    for (const char* v : {"XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"})
-      qputenv(v, home_.filePath(v).toUtf8());
-    QCoreApplication::setOrganizationName("skinstudio-test");
-    QCoreApplication::setApplicationName("skinstudio-test");
+    skin::test::usePrivateFolders(home_);
     SubjectSpec face;
     face.width = face.height = 96;
     maps_ = home_.filePath("face.exr");
