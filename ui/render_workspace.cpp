@@ -279,11 +279,11 @@ int RenderWorkspace::render() {
 int RenderWorkspace::renderLedRow() {
   const auto maps = session_.maps();
   if (!maps) return 0;
-  std::vector<std::pair<QString, RenderOptions>> todo;
+  std::vector<std::pair<QString, RenderOptions>> toRender;
   for (const QString& led : kSixLeds)
     if (!done_.count(key(led)) && !pending_.count(key(led)))
-      todo.emplace_back(key(led), options(led));
-  if (todo.empty()) {
+      toRender.emplace_back(key(led), options(led));
+  if (toRender.empty()) {
     show();
     return 0;
   }
@@ -292,17 +292,17 @@ int RenderWorkspace::renderLedRow() {
   const int id = jobs_.submit(
       tr("Render under the six LEDs"), [=, this](const JobContext& ctx) -> std::function<void()> {
         std::vector<std::pair<QString, std::shared_ptr<const Rendered>>> out;
-        for (std::size_t i = 0; i < todo.size(); ++i) {
+        for (std::size_t i = 0; i < toRender.size(); ++i) {
           JobContext c = ctx;
-          const double lo = static_cast<double>(i) / static_cast<double>(todo.size());
-          const double span = 1.0 / static_cast<double>(todo.size());
-          const std::string led = todo[i].second.illuminant;
+          const double lo = static_cast<double>(i) / static_cast<double>(toRender.size());
+          const double span = 1.0 / static_cast<double>(toRender.size());
+          const std::string led = toRender[i].second.illuminant;
           if (ctx.progress)
             c.progress = [&, lo, span, led](double f, const std::string& stage) {
               ctx.progress(lo + span * f, led + ": " + stage);
             };
-          RenderResult r = renderMaps(*model, *maps, *rig, todo[i].second, c);
-          out.emplace_back(todo[i].first,
+          RenderResult r = renderMaps(*model, *maps, *rig, toRender[i].second, c);
+          out.emplace_back(toRender[i].first,
                            std::make_shared<Rendered>(Rendered{std::move(r.image), r.info}));
         }
         return [this, out, maps] {
@@ -311,7 +311,7 @@ int RenderWorkspace::renderLedRow() {
           show();
         };
       });
-  for (const auto& [k, o] : todo) pending_[k] = id;
+  for (const auto& [k, o] : toRender) pending_[k] = id;
   show();
   return id;
 }
