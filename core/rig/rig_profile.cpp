@@ -45,15 +45,15 @@ Spectrum cctBlend(std::string_view spec, const WavelengthGrid& grid) {
   const Spectrum a = loadIlluminant(spec.substr(c1 + 1, comma - c1 - 1), grid);
   const Spectrum b = loadIlluminant(spec.substr(comma + 1, c2 - comma - 1), grid);
   const double target = number(spec.substr(c2 + 1), "LED source CCT");
-  const Observer obs = loadObserver("2", grid);
+  const PlanckianLocus locus(loadObserver("2", grid));
   const Spectrum na = normalisedPeak(a), nb = normalisedPeak(b);
-  const double ta = cctOfEmitter(na, obs).cctKelvin, tb = cctOfEmitter(nb, obs).cctKelvin;
+  const double ta = locus.cctOfEmitter(na).cctKelvin, tb = locus.cctOfEmitter(nb).cctKelvin;
   if ((target - ta) * (target - tb) > 0)
     fail("LED source '", spec, "': ", target, " K is not between ", ta, " K and ", tb, " K");
   double lo = 0, hi = 1;  // share of a
   for (int it = 0; it < 60; ++it) {
     const double mid = 0.5 * (lo + hi);
-    const double t = cctOfEmitter(mix(na, nb, mid), obs).cctKelvin;
+    const double t = locus.cctOfEmitter(mix(na, nb, mid)).cctKelvin;
     if ((t > target) == (ta < tb))
       lo = mid;
     else
