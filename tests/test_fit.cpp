@@ -164,6 +164,41 @@ class FitTest : public QObject {
     QVERIFY(!errorOf([&] { isolateBlue(pair.broadband, pair.blueMix, 0); }).isEmpty());
   }
 
+  void registrationCheckOnLargeShots() {
+    // 1500 × 1200 is checked downsampled by 2, in the central 512² window of the downsampled
+    // frame: a shift of 3 full-resolution pixels must still be measured and refused.
+    const int w = 1500, h = 1200, shift = 3;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> noise(0.0f, 0.2f);
+    std::vector<float> texture(static_cast<std::size_t>((w + shift) * h));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w + shift; ++x)
+        texture[static_cast<std::size_t>(y * (w + shift) + x)] =
+            0.3f + 0.1f * static_cast<float>(std::sin(0.05 * x) * std::cos(0.03 * y)) + noise(rng);
+    auto shot = [&](int dx, float gain) {
+      Image img;
+      img.width = w;
+      img.height = h;
+      img.channels = 3;
+      img.channelNames = {"R", "G", "B"};
+      img.pixels.resize(static_cast<std::size_t>(w * h * 3));
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          for (int c = 0; c < 3; ++c)
+            img.pixels[static_cast<std::size_t>((y * w + x) * 3 + c)] =
+                gain * texture[static_cast<std::size_t>(y * (w + shift) + x + dx)];
+      return img;
+    };
+    const Image a = shot(0, 1.0f), aligned = shot(0, 1.2f), moved = shot(shift, 1.2f);
+    const IsolationResult ok = isolateBlue(a, aligned, 0.8);
+    QVERIFY(std::hypot(ok.shiftX, ok.shiftY) < 0.25);
+    const IsolationResult measured = isolateBlue(a, moved, 0.8, 10.0);
+    QVERIFY2(std::abs(std::abs(measured.shiftX) - shift) < 0.3 && std::abs(measured.shiftY) < 0.3,
+             qPrintable(QString("%1, %2").arg(measured.shiftX).arg(measured.shiftY)));
+    const QString error = errorOf([&] { isolateBlue(a, moved, 0.8); });
+    QVERIFY2(error.contains("misregistered"), qPrintable(error));
+  }
+
   void exactSearchEqualsBruteForce() {
     const Lut& lut = ledLut();
     std::vector<double> points;

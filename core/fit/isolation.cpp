@@ -22,20 +22,23 @@ IsolationResult isolateBlue(const Image& a, const Image& b, double delta, double
   // Global registration check on the green channels (the shots are taken in quick succession).
   // Phase correlation needs some extent to be meaningful; small crops are not checked.
   if (a.width >= 64 && a.height >= 64) {
-    // On a box-downsampled copy no larger than 1024 pixels a side: a shift of more than maxShift
-    // pixels still shows (phase correlation is sub-pixel), at a fraction of the cost.
+    // On a box-downsampled copy no larger than 1024 pixels a side, so that a shift of more than
+    // maxShift pixels still shows (phase correlation is sub-pixel), and of its central window of
+    // at most 512 × 512: a global shift shows in any part of the frame, and a 512² transform
+    // costs a sixteenth of a 1024² one (which no longer fits the caches).
     const int factor = std::max(1, (std::max(a.width, a.height) + 1023) / 1024);
-    const int w = a.width / factor, h = a.height / factor;
+    const int w = std::min(512, a.width / factor), h = std::min(512, a.height / factor);
+    const int x0 = (a.width / factor - w) / 2 * factor, y0 = (a.height / factor - h) / 2 * factor;
     cv::Mat ga(h, w, CV_32F), gb(h, w, CV_32F);
-    parallelFor(static_cast<std::size_t>(h), [&](std::size_t y0, std::size_t y1) {
-      for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+    parallelFor(static_cast<std::size_t>(h), [&](std::size_t yb, std::size_t ye) {
+      for (int y = static_cast<int>(yb); y < static_cast<int>(ye); ++y)
         for (int x = 0; x < w; ++x) {
           double sa = 0, sb = 0;
           for (int dy = 0; dy < factor; ++dy)
             for (int dx = 0; dx < factor; ++dx) {
-              const std::size_t p =
-                  static_cast<std::size_t>(y * factor + dy) * static_cast<std::size_t>(a.width) +
-                  static_cast<std::size_t>(x * factor + dx);
+              const std::size_t p = static_cast<std::size_t>(y0 + y * factor + dy) *
+                                        static_cast<std::size_t>(a.width) +
+                                    static_cast<std::size_t>(x0 + x * factor + dx);
               const double va = a.at(p, 1), vb = b.at(p, 1);
               if (std::isfinite(va) && std::isfinite(vb)) {
                 sa += va;
