@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <nanoflann.hpp>
 
 #include "core/util/error.h"
@@ -165,27 +166,41 @@ std::uint32_t spreadBy4(std::uint32_t v) {
 // deterministic.
 std::vector<std::uint32_t> zOrder(const std::vector<double>& queries, std::size_t d) {
   const std::size_t n = queries.size() / d, used = std::min<std::size_t>(d, 4);
-  double lo[4] = {0, 0, 0, 0}, scale[4] = {0, 0, 0, 0};
+  double lo[4] = {0, 0, 0, 0}, hi[4] = {0, 0, 0, 0}, scale[4] = {0, 0, 0, 0};
   for (std::size_t k = 0; k < used; ++k) {
-    double mn = std::numeric_limits<double>::infinity(), mx = -mn;
-    for (std::size_t i = 0; i < n; ++i) {
-      mn = std::min(mn, queries[i * d + k]);
-      mx = std::max(mx, queries[i * d + k]);
-    }
-    lo[k] = mn;
-    scale[k] = mx > mn ? 255.999 / (mx - mn) : 0.0;
+    lo[k] = std::numeric_limits<double>::infinity();
+    hi[k] = -lo[k];
   }
+  std::mutex merge;
+  parallelFor(n, [&](std::size_t b, std::size_t e) {
+    double clo[4], chi[4];
+    std::copy_n(lo, 4, clo);
+    std::copy_n(hi, 4, chi);
+    for (std::size_t i = b; i < e; ++i)
+      for (std::size_t k = 0; k < used; ++k) {
+        clo[k] = std::min(clo[k], queries[i * d + k]);
+        chi[k] = std::max(chi[k], queries[i * d + k]);
+      }
+    std::lock_guard lock(merge);
+    for (std::size_t k = 0; k < used; ++k) {
+      lo[k] = std::min(lo[k], clo[k]);
+      hi[k] = std::max(hi[k], chi[k]);
+    }
+  });
+  for (std::size_t k = 0; k < used; ++k) scale[k] = hi[k] > lo[k] ? 255.999 / (hi[k] - lo[k]) : 0.0;
   std::uint32_t table[256];
   for (std::uint32_t v = 0; v < 256; ++v) table[v] = spreadBy4(v);
   std::vector<std::uint32_t> keys = largeVector<std::uint32_t>(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t key = 0;
-    for (std::size_t k = 0; k < used; ++k) {
-      const double cell = (queries[i * d + k] - lo[k]) * scale[k];
-      key |= table[static_cast<std::uint32_t>(std::clamp(cell, 0.0, 255.0))] << k;
+  parallelFor(n, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      std::uint32_t key = 0;
+      for (std::size_t k = 0; k < used; ++k) {
+        const double cell = (queries[i * d + k] - lo[k]) * scale[k];
+        key |= table[static_cast<std::uint32_t>(std::clamp(cell, 0.0, 255.0))] << k;
+      }
+      keys[i] = key;
     }
-    keys[i] = key;
-  }
+  });
   std::vector<std::uint32_t> order = largeVector<std::uint32_t>(n),
                              pass = largeVector<std::uint32_t>(n);
   for (std::size_t i = 0; i < n; ++i) pass[i] = static_cast<std::uint32_t>(i);
