@@ -282,6 +282,64 @@ class FitTest : public QObject {
       QVERIFY2(rb.maps.channel(ch) == r.maps.channel(ch), ch);
   }
 
+  void preparedSearchGivesTheSameMapsAndIsChecked() {
+    const SkinModel model;
+    const RigProfile rig;
+    const Lut& lut = ledLut();
+    const MapBundle truth = smoothMaps(16, 12, 11);
+    const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
+    for (FitMode mode : {FitMode::Joint, FitMode::Broadband, FitMode::TwoD}) {
+      FitOptions o;
+      o.pixels.whiteLevel = 0.7;
+      o.mode = mode;
+      const Image* mix = mode == FitMode::Joint ? &pair.blueMix : nullptr;
+      const FitResult own = fitImages(model, rig, lut, pair.broadband, mix, nullptr, o);
+      FitOptions p = o;
+      p.prepared = prepareLutSearch(lut, o);
+      for (int run = 0; run < 2; ++run) {  // reusable
+        const FitResult r = fitImages(model, rig, lut, pair.broadband, mix, nullptr, p);
+        for (const char* ch : {"Cm", "betam", "Ch", "Che", "residual_dE"})
+          QVERIFY2(r.maps.channel(ch) == own.maps.channel(ch), ch);
+      }
+    }
+    FitOptions joint;
+    joint.pixels.whiteLevel = 0.7;
+    joint.prepared = prepareLutSearch(lut, joint);
+    auto errorWith = [&](const FitOptions& o, const Lut& l) {
+      return errorOf([&] { fitImages(model, rig, l, pair.broadband, &pair.blueMix, nullptr, o); });
+    };
+    // Other options than it was prepared for.
+    FitOptions otherMode = joint;
+    otherMode.mode = FitMode::Broadband;
+    QVERIFY(errorWith(otherMode, lut).contains("prepared LUT search is for mode joint"));
+    FitOptions otherWeight = joint;
+    otherWeight.blueWeight = 50;
+    QVERIFY(errorWith(otherWeight, lut).contains("blue weight 100"));
+    FitOptions brute = joint;
+    brute.search = SearchMethod::Brute;
+    QVERIFY(errorWith(brute, lut).contains("search kdtree"));
+    // Another LUT, differing in one feature of one entry.
+    Lut changed = lut;
+    changed.features[changed.features.size() / 2] += 0.5f;
+    QVERIFY(errorWith(joint, changed).contains("prepared from another LUT"));
+    // 2d: prepared for another slice.
+    FitOptions twoD;
+    twoD.pixels.whiteLevel = 0.7;
+    twoD.mode = FitMode::TwoD;
+    twoD.prepared = prepareLutSearch(lut, twoD);
+    twoD.twoDBetam = 0.1;
+    QVERIFY(errorOf([&] {
+              fitImages(model, rig, lut, pair.broadband, nullptr, nullptr, twoD);
+            }).contains("another 2d slice"));
+    // Preparing checks the LUT as a fit would.
+    FitOptions albedo = otherMode;
+    albedo.illuminant = "D65";
+    QVERIFY(errorOf([&] { prepareLutSearch(lut, albedo); }).contains("condition"));
+    FitOptions noWeight;
+    noWeight.blueWeight = 0;
+    QVERIFY(errorOf([&] { prepareLutSearch(lut, noWeight); }).contains("blue weight"));
+  }
+
   void jointBeatsBroadbandAndRefinementHelps() {
     const SkinModel model;
     const RigProfile rig;

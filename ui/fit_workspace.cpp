@@ -309,6 +309,9 @@ int FitWorkspace::startFit(const QString& outputBase) {
                if (!maskFile.isEmpty())
                  mask = std::make_unique<Image>(readImage(maskFile.toStdString()));
                const auto lut = session->lut(requiredLutCondition(o), preset.bins, ctx);
+               JobContext searchCtx = ctx;
+               searchCtx.stage = "search tree";
+               fo.prepared = session->lutSearch(lut, fo, searchCtx);
                JobContext fitCtx = ctx;
                fitCtx.stage = "fitting";
                FitResult r = fitImages(session->model(), *rig, *lut, broadband, blue.get(),

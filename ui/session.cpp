@@ -66,6 +66,23 @@ std::shared_ptr<const Lut> Session::lut(const std::string& condition,
   return luts_.emplace(key, built).first->second;
 }
 
+std::shared_ptr<const PreparedLutSearch> Session::lutSearch(const std::shared_ptr<const Lut>& lut,
+                                                            const FitOptions& o,
+                                                            const JobContext& ctx) {
+  const std::string key =
+      std::string(fitModeName(o.mode)) + "/" + std::string(fitMethodName(o.method)) + "/" +
+      (o.search == SearchMethod::KdTree ? "kdtree" : "brute") + "/" + std::to_string(o.blueWeight) +
+      "/" + std::to_string(o.twoDBetam) + "/" + std::to_string(o.twoDChe);
+  {
+    std::lock_guard lock(lutMutex_);
+    if (lastSearch_.lut == lut && lastSearch_.key == key) return lastSearch_.search;
+  }
+  auto prepared = prepareLutSearch(*lut, o, ctx);
+  std::lock_guard lock(lutMutex_);
+  lastSearch_ = {lut, key, prepared};
+  return prepared;
+}
+
 QString Session::newFileName(const QString& base, const QString& extension) const {
   const QDir dir(folder_.isEmpty() ? QDir::currentPath() : folder_);
   const QString stamp = QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss");

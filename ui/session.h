@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 
+#include "core/fit/fit.h"
 #include "core/io/image_io.h"
 #include "core/io/map_bundle.h"
 #include "core/jobs/job.h"
@@ -51,6 +52,12 @@ class Session : public QObject {
   // from a job). Thread-safe.
   std::shared_ptr<const Lut> lut(const std::string& condition, const std::array<int, 4>& bins,
                                  const JobContext& ctx);
+  // The search of a fit with these options over that LUT: the last one prepared, if it was for
+  // the same LUT and options (a queue of views fitted alike builds its kd-tree once), or a new
+  // one, which replaces it. Thread-safe.
+  std::shared_ptr<const PreparedLutSearch> lutSearch(const std::shared_ptr<const Lut>& lut,
+                                                     const FitOptions& options,
+                                                     const JobContext& ctx);
 
   // A new file name in the folder that does not exist yet: base-YYYYMMDD-HHMMSS[-N].ext.
   QString newFileName(const QString& base, const QString& extension) const;
@@ -71,6 +78,11 @@ class Session : public QObject {
   SkinModel model_;
   mutable std::mutex lutMutex_;  // guards rig_ and luts_
   std::map<std::string, std::shared_ptr<const Lut>> luts_;
+  struct LastSearch {
+    std::shared_ptr<const Lut> lut;
+    std::string key;  // the options it was prepared for
+    std::shared_ptr<const PreparedLutSearch> search;
+  } lastSearch_;  // guarded by lutMutex_
 };
 
 }  // namespace skin::ui

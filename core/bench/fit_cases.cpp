@@ -75,14 +75,18 @@ std::vector<Result> methods(const Options& opt) {
     FitOptions m = o;
     m.mode = mode;
     if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
-    // Three fits: the median is what a session that fits again sees, the first what a one-off
-    // `skinstudio fit` sees (a process's first large buffers cost more to map).
+    // A fit that builds its own kd-tree (for joint, the process's first fit: what a one-off
+    // `skinstudio fit` sees), then the tree prepared once and three fits with it (a session
+    // fitting its views, the bench's seconds: their median).
+    const double ownTree =
+        wallSeconds([&] { fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
+    const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(lut, m); });
     FitResult r;
     std::vector<double> times;
     for (int run = 0; run < 3; ++run)
       times.push_back(wallSeconds(
           [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); }));
-    const double first = times.front();
+    const nlohmann::json runs = times;
     std::sort(times.begin(), times.end());
     const double t = times[1];
     nlohmann::json acc = parameterErrors(r.maps, truth);
@@ -93,13 +97,15 @@ std::vector<Result> methods(const Options& opt) {
                     {"search", "kdtree"},
                     {"mode", fitModeName(mode)},
                     {"image", image},
-                    {"lut_bins", {256, 10, 256, 4}}},
+                    {"lut_bins", {256, 10, 256, 4}},
+                    {"tree", "prepared"}},
                    acc,
                    t,
                    {{"target_seconds",
                      mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)},
-                    {"first_run_seconds", first},
-                    {"runs", 3}}});
+                    {"prepared_runs_seconds", runs},
+                    {"prepare_seconds", prepare},
+                    {"own_tree_seconds", ownTree}}});
   }
   // Brute force and refinement on strided subsamples (every k-th pixel) of two sizes: the time
   // is extrapolated to the whole image from the per-pixel slope (fixed costs such as building

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
@@ -121,59 +122,157 @@ SkinParameters refine(const TabulatedSkinModel& fast, const LutCondition& cond,
   return {x[0] * x[0] * x[0], x[1], x[2] * x[2] * x[2], x[3]};
 }
 
+int searchDims(FitMode mode) {
+  return mode == FitMode::Joint ? 4 : 3;
+}
+
+// 2d searches the slice at the βm and Che bins nearest to the requested values.
+std::array<std::size_t, 2> twoDSliceBins(const Lut& lut, const FitOptions& o) {
+  const auto sizes = lut.axes.sizes();
+  const std::size_t probe = lut.nearestEntry({0.01, o.twoDBetam, 0.01, o.twoDChe});
+  return {(probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3]};
+}
+
+// What a search prepared for these options is, without its search structure.
+std::shared_ptr<PreparedLutSearch> describeSearch(const Lut& lut, const FitOptions& o) {
+  auto p = std::make_shared<PreparedLutSearch>();
+  p->mode = o.mode;
+  p->method = o.search;
+  p->blueWeight = o.blueWeight;
+  if (o.mode == FitMode::TwoD) {
+    p->sliceBins = twoDSliceBins(lut, o);
+    p->slice.emplace(lut.slice2d(p->sliceBins[0], p->sliceBins[1]));
+  }
+  return p;
+}
+
+// The searched entries' features as the search compares them: L, a, b and the blue weight
+// times the blue albedo (joint), entry by entry.
+double weightedFeature(const Lut& searched, const FitOptions& o, std::size_t entry, int k) {
+  const float f = searched.featuresAt(entry)[static_cast<std::size_t>(k)];
+  return k == 3 ? o.blueWeight * f : double{f};
+}
+
+std::vector<double> weightedFeatures(const Lut& searched, const FitOptions& o,
+                                     const JobContext& ctx) {
+  const int dims = searchDims(o.mode);
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  std::vector<double> points = largeVector<double>(searched.entries() * stride);
+  parallelFor(
+      searched.entries(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i)
+          for (int k = 0; k < dims; ++k)
+            points[i * stride + static_cast<std::size_t>(k)] = weightedFeature(searched, o, i, k);
+      },
+      ctx);
+  return points;
+}
+
+// A prepared search used for a fit must be the one prepareLutSearch(lut, o) would give.
+void requirePreparedFor(const PreparedLutSearch& p, const Lut& lut, const FitOptions& o,
+                        const JobContext& ctx) {
+  if (p.mode != o.mode || p.method != o.search || p.blueWeight != o.blueWeight)
+    fail("the prepared LUT search is for mode ", fitModeName(p.mode), ", search ",
+         p.method == SearchMethod::KdTree ? "kdtree" : "brute", ", blue weight ", p.blueWeight,
+         "; this fit asks for mode ", fitModeName(o.mode), ", search ",
+         o.search == SearchMethod::KdTree ? "kdtree" : "brute", ", blue weight ", o.blueWeight);
+  if (p.search.has_value() != (o.method != FitMethod::Nn))
+    fail("the prepared LUT search was prepared for ", p.search ? "a LUT method" : "the nn method",
+         ", this fit uses method ", fitMethodName(o.method));
+  if (o.mode == FitMode::TwoD) {
+    const auto bins = twoDSliceBins(lut, o);
+    const Lut expected = lut.slice2d(bins[0], bins[1]);
+    if (!p.slice || p.sliceBins != bins || p.slice->features != expected.features)
+      fail("the prepared LUT search is for another 2d slice or another LUT");
+  }
+  if (!p.search) return;
+  const Lut& searched = p.slice ? *p.slice : lut;
+  const int dims = p.search->dims();
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  if (dims != searchDims(o.mode) || p.search->size() != searched.entries())
+    fail("the prepared LUT search has ", p.search->size(), " entries of ", dims,
+         " features; this fit searches ", searched.entries(), " of ", searchDims(o.mode));
+  std::atomic<bool> same{true};
+  parallelFor(
+      searched.entries(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e && same.load(std::memory_order_relaxed); ++i)
+          for (int k = 0; k < dims; ++k)
+            if (p.search->points()[i * stride + static_cast<std::size_t>(k)] !=
+                weightedFeature(searched, o, i, k))
+              same = false;
+      },
+      ctx);
+  if (!same) fail("the prepared LUT search was prepared from another LUT");
+}
+
+// The LUT must be built for the condition the options need.
+void requireLutFor(const Lut& lut, const FitOptions& o) {
+  const std::string condition = requiredLutCondition(o);
+  if (lut.condition != condition)
+    fail("the LUT was built for condition '", lut.condition, "' but this fit needs '", condition,
+         "'");
+}
+
+void requireBlueWeight(const FitOptions& o) {
+  if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
+}
+
+void requireBlueFeature(const Lut& searched, const FitOptions& o) {
+  if (o.mode == FitMode::Joint && searched.featureCount() < 4)
+    fail("joint mode needs a LUT with the blue feature");
+}
+
 }  // namespace
+
+std::shared_ptr<const PreparedLutSearch> prepareLutSearch(const Lut& lut, const FitOptions& o,
+                                                          const JobContext& ctx) {
+  requireLutFor(lut, o);
+  requireBlueWeight(o);
+  requireBlueFeature(lut, o);
+  std::shared_ptr<PreparedLutSearch> p = describeSearch(lut, o);
+  const Lut& searched = p->slice ? *p->slice : lut;
+  if (o.method != FitMethod::Nn)
+    p->search.emplace(weightedFeatures(searched, o, ctx), searchDims(o.mode), o.search);
+  return p;
+}
 
 FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                     const Image& broadband, const Image* blueMix, const Image* mask,
                     const FitOptions& o, const JobContext& ctx) {
   const auto t0 = std::chrono::steady_clock::now();
+  requireLutFor(lut, o);
   const std::string condition = requiredLutCondition(o);
-  if (lut.condition != condition)
-    fail("the LUT was built for condition '", lut.condition, "' but this fit needs '", condition,
-         "'");
   if (lut.hashes.value("model_config", "") != model.config().hash())
     fail("the LUT was built for another model configuration (hash ",
          lut.hashes.value("model_config", ""), ")");
   if (o.mode == FitMode::Joint && !blueMix)
     fail("joint mode needs the broadband+blue shot (--blue-mix)");
-  if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
+  requireBlueWeight(o);
   requireNetworkFor(o, model, rig);
   const WavelengthGrid& grid = model.grid();
-  const int dims = o.mode == FitMode::Joint ? 4 : 3;
+  const int dims = searchDims(o.mode);
   const std::size_t stride = static_cast<std::size_t>(dims);
   JobContext quiet;  // the short per-pixel passes: cancellable, without progress of their own
   quiet.cancel = ctx.cancel;
   quiet.threads = ctx.threads;
 
-  // The searched LUT entries. 2d: the slice at the bins nearest to the requested βm and Che.
-  const auto sizes = lut.axes.sizes();
-  const std::size_t probe = lut.nearestEntry({0.01, o.twoDBetam, 0.01, o.twoDChe});
-  std::optional<Lut> slice;  // only 2d searches a copy; the others search the LUT itself
-  if (o.mode == FitMode::TwoD)
-    slice.emplace(lut.slice2d((probe / (sizes[2] * sizes[3])) % sizes[1], probe % sizes[3]));
-  const Lut& searched = slice ? *slice : lut;
+  // The search a caller prepared, checked against this LUT and these options; or one of our own,
+  // whose structure over the weighted LUT features is built while the shots are decoded and the
+  // pixels' features computed: the kd-tree builds on one core and the decoding is mostly
+  // serial, so the two fill both cores.
+  std::shared_ptr<PreparedLutSearch> own;
+  if (o.prepared)
+    requirePreparedFor(*o.prepared, lut, o, quiet);
+  else
+    own = describeSearch(lut, o);
+  const PreparedLutSearch& prepared = o.prepared ? *o.prepared : *own;
+  const Lut& searched = prepared.slice ? *prepared.slice : lut;
   const bool lutSearch = o.method != FitMethod::Nn && !(dims == 4 && searched.featureCount() < 4);
   const double weights[4] = {1, 1, 1, o.blueWeight};
-
-  // The search structure over the (weighted) LUT features depends on the LUT and the options
-  // only, so it is built while the shots are decoded and the pixels' features computed: the
-  // kd-tree builds on one core and the decoding is mostly serial, so the two fill both cores.
-  std::optional<NearestSearch> search;
   auto prepareSearch = [&] {
-    if (!lutSearch) return;
-    std::vector<double> points = largeVector<double>(searched.entries() * stride);
-    parallelFor(
-        searched.entries(),
-        [&](std::size_t b, std::size_t e) {
-          for (std::size_t i = b; i < e; ++i) {
-            const auto f = searched.featuresAt(i);
-            for (int k = 0; k < dims; ++k)
-              points[i * stride + static_cast<std::size_t>(k)] =
-                  weights[k] * f[static_cast<std::size_t>(k)];
-          }
-        },
-        quiet);
-    search.emplace(std::move(points), dims, o.search);
+    if (own && lutSearch) own->search.emplace(weightedFeatures(searched, o, quiet), dims, o.search);
   };
 
   DecodedImage bb;
@@ -242,20 +341,22 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   };
 
   // Side by side; one after the other (the pixels first, whose errors come first) on one thread.
-  parallelFor(
-      2,
-      [&](std::size_t b, std::size_t e) {
-        for (std::size_t t = b; t < e; ++t) {
-          if (t == 0)
-            preparePixels();
-          else
-            prepareSearch();
-        }
-      },
-      quiet, 1);
+  if (own)
+    parallelFor(
+        2,
+        [&](std::size_t b, std::size_t e) {
+          for (std::size_t t = b; t < e; ++t) {
+            if (t == 0)
+              preparePixels();
+            else
+              prepareSearch();
+          }
+        },
+        quiet, 1);
+  else
+    preparePixels();
 
-  if (dims == 4 && searched.featureCount() < 4)
-    fail("joint mode needs a LUT with the blue feature");
+  requireBlueFeature(searched, o);
   JobContext work = ctx;
   if (work.stage.empty()) work.stage = "fitting";
   std::vector<std::size_t> hits;
@@ -269,7 +370,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       for (std::size_t k = 0; k < fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
     params = o.network->predict(in, fittedPixels.size(), work);
   } else {
-    hits = search->nearestAll(queries, work, order.empty() ? nullptr : &order);
+    hits = prepared.search->nearestAll(queries, work, order.empty() ? nullptr : &order);
     if (o.method == FitMethod::LutRefine) {  // the starting points
       params.resize(hits.size());
       parallelFor(

@@ -1,6 +1,7 @@
 #pragma once
 // Per-pixel parameter estimation by exact LUT search (paper §4.3), with optional bounded
 // continuous refinement on the forward model.
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,6 +27,8 @@ enum class FitMethod { Lut, LutRefine, Nn };
 FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine" | "nn"
 std::string_view fitMethodName(FitMethod);
 
+struct PreparedLutSearch;
+
 struct FitOptions {
   FitMode mode = FitMode::Joint;
   FitMethod method = FitMethod::Lut;
@@ -38,7 +41,27 @@ struct FitOptions {
   double twoDBetam = 0.5, twoDChe = 0.25;  // the slice used by 2d (nearest bins)
   int refineIterations = 20;
   std::shared_ptr<const NnCascade> network;  // the nn method's trained cascade
+  // The LUT search prepared for these options (prepareLutSearch); null: fitImages prepares its
+  // own, building the kd-tree alongside the pixels.
+  std::shared_ptr<const PreparedLutSearch> prepared;
 };
+
+// The entries a fit searches (the whole LUT, or the 2d slice) and the nearest-entry search over
+// their weighted features. Its kd-tree over the default LUT takes most of a second to build and
+// depends only on the LUT, the mode, the blue weight, the search method and the 2d slice, so a
+// caller fitting several images against one LUT (the bench, a session's views) prepares it once
+// and passes it in FitOptions::prepared.
+struct PreparedLutSearch {
+  FitMode mode = FitMode::Joint;
+  SearchMethod method = SearchMethod::KdTree;
+  double blueWeight = 0;
+  std::array<std::size_t, 2> sliceBins{};  // 2d: the βm and Che bins of the slice
+  std::optional<Lut> slice;  // 2d: the searched slice; otherwise the LUT itself is searched
+  std::optional<NearestSearch> search;  // empty for the nn method, which does not search
+};
+// Throws as fitImages would for a LUT that does not suit the options.
+std::shared_ptr<const PreparedLutSearch> prepareLutSearch(const Lut& lut, const FitOptions& options,
+                                                          const JobContext& ctx = {});
 
 struct FitStats {
   MaskCounts counts;
@@ -59,7 +82,9 @@ std::string requiredLutCondition(const FitOptions& options);
 void requireNetworkFor(const FitOptions& options, const SkinModel& model, const RigProfile& rig);
 
 // broadband and blueMix as read from disk (encoded per options.pixels.encoding); blueMix is
-// required for joint mode. The LUT must match requiredLutCondition(options).
+// required for joint mode. The LUT must match requiredLutCondition(options), and
+// options.prepared, if set, must have been prepared from this LUT with these options (checked
+// entry by entry).
 FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                     const Image& broadband, const Image* blueMix, const Image* mask,
                     const FitOptions& options, const JobContext& ctx = {});

@@ -40,6 +40,7 @@ class NearestSearch {
   static std::vector<std::uint32_t> searchOrder(const std::vector<double>& queries, int dims);
 
   int dims() const { return dims_; }
+  const std::vector<double>& points() const { return points_; }
   std::size_t size() const { return points_.size() / static_cast<std::size_t>(dims_); }
   SearchMethod method() const { return method_; }
 
