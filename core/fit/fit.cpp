@@ -291,13 +291,34 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
       if (mix.width != bb.width || mix.height != bb.height)
         fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
              mix.width, "x", mix.height);
-      // Isolation on the decoded linear values (Eq. 1).
-      const Image la = toLinearImage(bb), lb = toLinearImage(mix);
-      const IsolationResult iso = isolateBlue(la, lb, rig.blueMixDelta);
-      stats.negativeBlueClamped = iso.negativeClamped;
+      // Isolation on the decoded linear values (Eq. 1), as isolateBlue does on linear images of
+      // them: the registration check on the green values, and the blue channel as the blue
+      // albedo, without linear copies of the two shots.
+      requireBlueMixDelta(rig.blueMixDelta);
+      requireRegistered(
+          bb.width, bb.height, [&](std::size_t p) { return static_cast<float>(bb.rgb[p][1]); },
+          [&](std::size_t p) { return static_cast<float>(mix.rgb[p][1]); });
       resizeLarge(blueAlbedo, bb.rgb.size());
+      std::atomic<std::size_t> clamped{0};
+      parallelFor(
+          bb.rgb.size(),
+          [&](std::size_t b, std::size_t e) {
+            std::size_t chunkClamped = 0;
+            for (std::size_t p = b; p < e; ++p)
+              for (int c = 0; c < 3; ++c) {
+                float v = isolatedValue(static_cast<float>(bb.rgb[p][c]),
+                                        static_cast<float>(mix.rgb[p][c]), rig.blueMixDelta);
+                if (v < 0) {
+                  v = 0;
+                  ++chunkClamped;
+                }
+                if (c == 2) blueAlbedo[p] = v / bc->blueWhite;
+              }
+            clamped += chunkClamped;
+          },
+          quiet);
+      stats.negativeBlueClamped = clamped;
       for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
-        blueAlbedo[p] = iso.blue.at(p, 2) / bc->blueWhite;
         if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
           bb.mask[p] = 0;
           --bb.counts.fitted;
