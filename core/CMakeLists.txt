@@ -31,6 +31,7 @@ add_library(skin_core STATIC
     lut/gamut.cpp
     io/image_io.cpp
     io/map_bundle.cpp
+    fit/kdtree_io.cpp
     fit/lut_search.cpp
     fit/pixels.cpp
     fit/isolation.cpp

@@ -1,8 +1,12 @@
 // The fitting pipeline: images and map bundles through OpenImageIO, blue isolation, exact LUT
 // search, round trips from rendered maps back to maps, edits, reconstruction, comparison, Antera.
+#include <QDir>
+#include <QFile>
 #include <QTemporaryDir>
 #include <QtTest>
 #include <algorithm>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <random>
 
@@ -338,6 +342,52 @@ class FitTest : public QObject {
     FitOptions noWeight;
     noWeight.blueWeight = 0;
     QVERIFY(errorOf([&] { prepareLutSearch(lut, noWeight); }).contains("blue weight"));
+  }
+
+  void savedTreeSearchesExactlyAndIsChecked() {
+    std::mt19937 rng(21);
+    std::uniform_real_distribution<double> u(-50, 50);
+    std::vector<double> points(3000 * 4);
+    for (double& v : points) v = u(rng);
+    for (std::size_t k = 0; k < 4; ++k) points[40 * 4 + k] = points[7 * 4 + k];  // a tie
+    const NearestSearch built(points, 4, SearchMethod::KdTree);
+    const NearestSearch brute(points, 4, SearchMethod::Brute);
+    std::string bytes;
+    built.appendTree(bytes);
+    const NearestSearch loaded(points, 4, bytes);
+    for (int i = 0; i < 500; ++i) {
+      double q[4];
+      for (double& v : q) v = i == 0 ? points[40 * 4 + static_cast<std::size_t>(&v - q)] : u(rng);
+      const std::size_t expected = brute.nearest(q);
+      QCOMPARE(loaded.nearest(q), expected);
+      QCOMPARE(built.nearest(q), expected);
+    }
+    auto loadError = [&](const std::vector<double>& pts, int dims, const std::string& b) {
+      return errorOf([&] { NearestSearch(pts, dims, b); });
+    };
+    QVERIFY(loadError(points, 4, bytes.substr(0, bytes.size() - 1)).contains("truncated"));
+    QVERIFY(loadError(points, 4, bytes + "x").contains("exactly once"));
+    QVERIFY(loadError(std::vector<double>(points.begin(), points.begin() + 2999 * 3), 3, bytes)
+                .contains("not 2999 of 3"));
+    // The layout (lut_search.cpp): 20 bytes of sizes, the root box, the point order, the node
+    // count, then the root split: kind, dimension, divlow, divhigh.
+    const std::size_t order = 20 + 4 * 16, root = order + 3000 * 4 + 8;
+    std::string duplicated = bytes;
+    std::memcpy(duplicated.data() + order + 4, duplicated.data() + order, 4);
+    QVERIFY(loadError(points, 4, duplicated).contains("not a permutation"));
+    QCOMPARE(int(bytes[root]), 1);
+    std::string lowSplit = bytes;
+    const double below = -1e300;
+    std::memcpy(lowSplit.data() + root + 5, &below, sizeof below);
+    QVERIFY(loadError(points, 4, lowSplit).contains("does not separate"));
+    // The same tree over points that moved: refused, never searched inexactly.
+    std::vector<double> moved = points;
+    moved[123 * 4] = 1e6;
+    QVERIFY(loadError(moved, 4, bytes).contains("saved kd-tree"));
+    QVERIFY(errorOf([&] {
+              std::string out;
+              brute.appendTree(out);
+            }).contains("no tree"));
   }
 
   void jointBeatsBroadbandAndRefinementHelps() {

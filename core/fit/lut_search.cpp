@@ -4,35 +4,14 @@
 #include <cstdint>
 #include <limits>
 #include <mutex>
-#include <nanoflann.hpp>
 
+#include "core/fit/kdtree.h"
 #include "core/util/error.h"
 #include "core/util/memory.h"
 
 namespace skin {
 
-namespace {
-
-struct PointCloud {
-  const std::vector<double>* points;
-  int dims;
-  std::size_t kdtree_get_point_count() const {
-    return points->size() / static_cast<std::size_t>(dims);
-  }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const {
-    return (*points)[i * static_cast<std::size_t>(dims) + d];
-  }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const {
-    return false;
-  }
-};
-
-}  // namespace
-
-// The tree behind one virtual call per query. Fixed dimensions (3: CIELAB, 4: CIELAB + blue)
-// let nanoflann keep its per-query distance vector on the stack and unroll the metric; the
-// dynamic form allocates on every query.
+// The tree behind one virtual call per query, specialised for the dimension (kdtree.h).
 struct NearestSearch::Tree {
   // nanoflann's result set for one neighbour, choosing as brute force does: the least squared
   // distance and, among equal ones, the lowest index. nanoflann offers a point only if its
@@ -64,27 +43,36 @@ struct NearestSearch::Tree {
 
   virtual ~Tree() = default;
   virtual void find(Best& result, const double* q) const = 0;
+  virtual void save(std::string& out) const = 0;
 };
 
 namespace {
 
 template <int Dim>
 struct TreeImpl final : NearestSearch::Tree {
-  PointCloud cloud;
-  nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud>, PointCloud,
-                                      Dim, std::size_t>
-      index;
-  TreeImpl(const std::vector<double>* p, int dims)
-      : cloud{p, dims}, index(dims, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
+  kdtree::PointCloud cloud;
+  kdtree::Index<Dim> index;
+  TreeImpl(const std::vector<double>* p, int dims, const std::string_view* saved)
+      : cloud{p, dims},
+        index(dims, cloud,
+              nanoflann::KDTreeSingleIndexAdaptorParams(
+                  kdtree::kLeafSize,
+                  saved ? nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex
+                        : nanoflann::KDTreeSingleIndexAdaptorFlags::None)) {
+    if (saved) kdtree::load<Dim>(index, cloud, *saved);
+  }
   void find(Best& result, const double* q) const override {
     index.findNeighbors(result, q, nanoflann::SearchParams(32, 0.0f));
   }
+
+  void save(std::string& out) const override { kdtree::save<Dim>(index, cloud, out); }
 };
 
-std::unique_ptr<NearestSearch::Tree> makeTree(const std::vector<double>* p, int dims) {
-  if (dims == 3) return std::make_unique<TreeImpl<3>>(p, dims);
-  if (dims == 4) return std::make_unique<TreeImpl<4>>(p, dims);
-  return std::make_unique<TreeImpl<-1>>(p, dims);
+std::unique_ptr<NearestSearch::Tree> makeTree(const std::vector<double>* p, int dims,
+                                              const std::string_view* saved = nullptr) {
+  if (dims == 3) return std::make_unique<TreeImpl<3>>(p, dims, saved);
+  if (dims == 4) return std::make_unique<TreeImpl<4>>(p, dims, saved);
+  return std::make_unique<TreeImpl<-1>>(p, dims, saved);
 }
 
 }  // namespace
@@ -95,12 +83,30 @@ SearchMethod parseSearchMethod(std::string_view s) {
   fail("search method '", s, "': expected kdtree or brute");
 }
 
-NearestSearch::NearestSearch(std::vector<double> points, int dims, SearchMethod method)
-    : points_(std::move(points)), dims_(dims), method_(method) {
+void NearestSearch::requireValidPoints() const {
   if (dims_ < 1 || dims_ > 16) fail("nearest search: ", dims_, " dimensions is not supported");
   if (points_.empty() || points_.size() % static_cast<std::size_t>(dims_) != 0)
     fail("nearest search: need a non-empty point set of ", dims_, "-vectors");
+  if (points_.size() / static_cast<std::size_t>(dims_) > std::numeric_limits<std::uint32_t>::max())
+    fail("nearest search: ", points_.size() / static_cast<std::size_t>(dims_),
+         " points is too many");
+}
+
+NearestSearch::NearestSearch(std::vector<double> points, int dims, SearchMethod method)
+    : points_(std::move(points)), dims_(dims), method_(method) {
+  requireValidPoints();
   if (method_ == SearchMethod::KdTree) tree_ = makeTree(&points_, dims_);
+}
+
+NearestSearch::NearestSearch(std::vector<double> points, int dims, std::string_view savedTree)
+    : points_(std::move(points)), dims_(dims), method_(SearchMethod::KdTree) {
+  requireValidPoints();
+  tree_ = makeTree(&points_, dims_, &savedTree);
+}
+
+void NearestSearch::appendTree(std::string& out) const {
+  if (!tree_) fail("nearest search: brute force has no tree to save");
+  tree_->save(out);
 }
 
 NearestSearch::~NearestSearch() = default;

@@ -4,6 +4,8 @@
 // they return identical entries.
 #include <cstdint>
 #include <memory>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/jobs/job.h"
@@ -17,6 +19,11 @@ class NearestSearch {
  public:
   // points: count × dims, row-major; weights scale each dimension before the distance.
   NearestSearch(std::vector<double> points, int dims, SearchMethod method);
+  // A kd-tree search over points whose tree is read from savedTree (appendTree's bytes) instead
+  // of built. Throws skin::Error if the bytes are malformed or are not a tree over exactly these
+  // points: every split is checked against the points under it and the root box against all of
+  // them, so a tree that loads searches exactly.
+  NearestSearch(std::vector<double> points, int dims, std::string_view savedTree);
   ~NearestSearch();
   NearestSearch(const NearestSearch&) = delete;
   NearestSearch& operator=(const NearestSearch&) = delete;
@@ -39,6 +46,10 @@ class NearestSearch {
   // feature space. Deterministic.
   static std::vector<std::uint32_t> searchOrder(const std::vector<double>& queries, int dims);
 
+  // The kd-tree (its point order and nodes, in this machine's byte order) appended to out; a
+  // kd-tree search only.
+  void appendTree(std::string& out) const;
+
   int dims() const { return dims_; }
   const std::vector<double>& points() const { return points_; }
   std::size_t size() const { return points_.size() / static_cast<std::size_t>(dims_); }
@@ -52,6 +63,7 @@ class NearestSearch {
   int dims_;
   SearchMethod method_;
   std::unique_ptr<Tree> tree_;
+  void requireValidPoints() const;
 };
 
 }  // namespace skin
