@@ -1,10 +1,12 @@
 // The CLI contract, exercised through the real skinstudio binary.
+#include <QDir>
 #include <QFile>
 #include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QProcess>
+#include <QScopeGuard>
 #include <QTemporaryDir>
 #include <QtTest>
 
@@ -469,9 +471,12 @@ class CliTest : public QObject {
   }
 
   void fitPipelineOnRealFiles() {
-    // A rendered capture pair of known maps, written as EXR files.
+    // A rendered capture pair of known maps, written as EXR files; the search trees the fits
+    // keep go to a cache folder of the test's own.
     QTemporaryDir dir;
     const auto path = [&](const char* n) { return dir.filePath(n); };
+    qputenv("XDG_CACHE_HOME", dir.filePath("cache").toUtf8());
+    const auto restoreCache = qScopeGuard([] { qunsetenv("XDG_CACHE_HOME"); });
     skin::MapBundle truth = skin::MapBundle::create(24, 16);
     for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
       truth.channel("Cm")[p] = 0.005f + 0.0004f * static_cast<float>(p % 24);
@@ -493,6 +498,15 @@ class CliTest : public QObject {
     QCOMPARE(fit["fitted"].toInt(), 24 * 16);
     QVERIFY(fit["residual_delta_e00"].toObject()["median"].toDouble() < 1.0);
     QVERIFY(fit.contains("seconds"));
+    // The first kd-tree fit with a LUT builds the search tree and keeps it; the next reads it.
+    QCOMPARE(fit["search_tree"].toObject()["source"].toString(), QString("built"));
+    QCOMPARE(QDir(dir.filePath("cache/skinstudio/lut")).entryList({"search-*.kdtree"}).size(), 1);
+    const auto again =
+        runJson({"fit", "--broadband", path("bb.exr"), "--blue-mix", path("mix.exr"), "--lut", lut,
+                 "--white-level", "0.7", "-o", path("maps-again.exr")});
+    QCOMPARE(again["search_tree"].toObject()["source"].toString(), QString("cache"));
+    QCOMPARE(again["residual_delta_e00"].toObject()["median"].toDouble(),
+             fit["residual_delta_e00"].toObject()["median"].toDouble());
     const skin::MapBundle maps = skin::readMapBundle(path("maps.exr").toStdString());
     QVERIFY(maps.metadata["inputs_sha256"].contains(path("bb.exr").toStdString()));
     QCOMPARE(maps.metadata["mode"].get<std::string>(), std::string("joint"));

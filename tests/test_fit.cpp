@@ -390,6 +390,60 @@ class FitTest : public QObject {
             }).contains("no tree"));
   }
 
+  void cachedLutSearchKeepsTheTree() {
+    const SkinModel model;
+    const RigProfile rig;
+    const Lut& lut = ledLut();
+    const MapBundle truth = smoothMaps(12, 10, 13);
+    const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
+    QTemporaryDir dir;
+    const std::filesystem::path cache = dir.path().toStdString();
+    QStringList logged;
+    auto log = [&](const std::string& m) { logged << QString::fromStdString(m); };
+    FitOptions o;
+    o.pixels.whiteLevel = 0.7;
+    const auto first = cachedLutSearch(lut, o, {}, log, cache);
+    QVERIFY(!first->treeFromCache);
+    const QStringList files = QDir(dir.path()).entryList({"search-led-sphere-*.kdtree"});
+    QCOMPARE(files.size(), 1);
+    const auto second = cachedLutSearch(lut, o, {}, log, cache);
+    QVERIFY(second->treeFromCache);
+    QVERIFY2(logged.isEmpty(), qPrintable(logged.join("; ")));
+    FitOptions a = o, b = o;
+    a.prepared = first;
+    b.prepared = second;
+    const FitResult ra = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, a);
+    const FitResult rb = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, b);
+    for (const char* ch : {"Cm", "betam", "Ch", "Che"})
+      QVERIFY2(ra.maps.channel(ch) == rb.maps.channel(ch), ch);
+    // Other options keep their own file; brute force keeps none.
+    FitOptions broad = o;
+    broad.mode = FitMode::Broadband;
+    QVERIFY(!cachedLutSearch(lut, broad, {}, log, cache)->treeFromCache);
+    FitOptions brute = o;
+    brute.search = SearchMethod::Brute;
+    QVERIFY(!cachedLutSearch(lut, brute, {}, log, cache)->treeFromCache);
+    QCOMPARE(QDir(dir.path()).entryList({"search-*.kdtree"}).size(), 2);
+    // A damaged file is reported and replaced.
+    const QString path = dir.filePath(files[0]);
+    QFile f(path);
+    QVERIFY(f.open(QIODevice::ReadWrite));
+    QVERIFY(f.resize(f.size() / 2));
+    f.close();
+    QVERIFY(!cachedLutSearch(lut, o, {}, log, cache)->treeFromCache);
+    QCOMPARE(logged.size(), 1);
+    QVERIFY2(logged[0].contains("truncated") && logged[0].contains("rebuilding"),
+             qPrintable(logged[0]));
+    QVERIFY(cachedLutSearch(lut, o, {}, log, cache)->treeFromCache);
+    // A cache folder that cannot be written: reported, and the search still works.
+    logged.clear();
+    const std::filesystem::path notAFolder = cache / files[0].toStdString();
+    const auto unsaved = cachedLutSearch(lut, o, {}, log, notAFolder);
+    QVERIFY(unsaved->search.has_value());
+    QCOMPARE(logged.size(), 1);
+    QVERIFY2(logged[0].contains("not cached"), qPrintable(logged[0]));
+  }
+
   void jointBeatsBroadbandAndRefinementHelps() {
     const SkinModel model;
     const RigProfile rig;

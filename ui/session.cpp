@@ -77,7 +77,9 @@ std::shared_ptr<const PreparedLutSearch> Session::lutSearch(const std::shared_pt
     std::lock_guard lock(lutMutex_);
     if (lastSearch_.lut == lut && lastSearch_.key == key) return lastSearch_.search;
   }
-  auto prepared = prepareLutSearch(*lut, o, ctx);
+  auto prepared = cachedLutSearch(*lut, o, ctx, [](const std::string& m) {
+    qCInfo(lcSession).noquote() << QString::fromStdString(m);
+  });
   std::lock_guard lock(lutMutex_);
   lastSearch_ = {lut, key, prepared};
   return prepared;

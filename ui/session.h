@@ -53,8 +53,8 @@ class Session : public QObject {
   std::shared_ptr<const Lut> lut(const std::string& condition, const std::array<int, 4>& bins,
                                  const JobContext& ctx);
   // The search of a fit with these options over that LUT: the last one prepared, if it was for
-  // the same LUT and options (a queue of views fitted alike builds its kd-tree once), or a new
-  // one, which replaces it. Thread-safe.
+  // the same LUT and options (a queue of views fitted alike prepares it once), or a new one from
+  // the LUT cache folder (cachedLutSearch), which replaces it. Thread-safe.
   std::shared_ptr<const PreparedLutSearch> lutSearch(const std::shared_ptr<const Lut>& lut,
                                                      const FitOptions& options,
                                                      const JobContext& ctx);

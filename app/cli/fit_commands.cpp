@@ -1,4 +1,5 @@
 // skinstudio isolate | fit | antera import | edit | reconstruct | compare
+#include <chrono>
 #include <iostream>
 #include <sstream>
 
@@ -79,7 +80,12 @@ std::string statsText(const nlohmann::json& r) {
     << formatNumber(r["residual_delta_e00"]["median"].get<double>(), 3) << ", p95 "
     << formatNumber(r["residual_delta_e00"]["p95"].get<double>(), 3) << ", max "
     << formatNumber(r["residual_delta_e00"]["max"].get<double>(), 3) << ", "
-    << formatNumber(r["seconds"].get<double>(), 3) << " s\n";
+    << formatNumber(r["seconds"].get<double>(), 3) << " s";
+  if (r.contains("search_tree"))
+    o << " (search tree "
+      << (r["search_tree"]["source"] == "cache" ? "read from the cache" : "built") << " in "
+      << formatNumber(r["search_tree"]["seconds"].get<double>(), 3) << " s)";
+  o << "\n";
   return o.str();
 }
 
@@ -144,6 +150,12 @@ nlohmann::json runFit(const Args& a) {
   const auto mask = optionalImage(a, "mask");
   nlohmann::json lutInfo;
   const Lut lut = lutFor(a, model, rig, requiredLutCondition(o), lutInfo);
+  // The kd-tree from the LUT cache folder, or built and kept there for the next fit.
+  const auto treeStart = std::chrono::steady_clock::now();
+  o.prepared = cachedLutSearch(
+      lut, o, {}, [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; });
+  const double treeSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - treeStart).count();
   TerminalProgress progress;
   JobContext ctx;
   ctx.progress = progress.callback();
@@ -158,6 +170,9 @@ nlohmann::json runFit(const Args& a) {
   nlohmann::json out = statsJson(r.stats, broadband.pixelCount());
   out["output"] = a.value("output");
   out["mode"] = a.value("mode");
+  if (o.prepared->search && o.search == SearchMethod::KdTree)
+    out["search_tree"] = {{"seconds", treeSeconds},
+                          {"source", o.prepared->treeFromCache ? "cache" : "built"}};
   out["method"] = a.value("method");
   return out;
 }

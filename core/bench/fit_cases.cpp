@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <random>
 
 #include "core/bench/bench.h"
@@ -9,6 +11,7 @@
 #include "core/fit/fit.h"
 #include "core/fit/maps_ops.h"
 #include "core/sim/capture.h"
+#include "core/util/error.h"
 
 namespace skin::bench {
 
@@ -81,6 +84,22 @@ std::vector<Result> methods(const Options& opt) {
     const double ownTree =
         wallSeconds([&] { fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
     const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(lut, m); });
+    // The same tree through the LUT cache (a folder of the bench's own): built and saved, then
+    // read back and checked, as a second `skinstudio fit` does; the fits below use that one.
+    char folder[] = "/tmp/skinstudio-bench-XXXXXX";
+    if (!mkdtemp(folder)) fail("bench: cannot create a temporary folder in /tmp");
+    std::shared_ptr<const PreparedLutSearch> loaded;
+    double save = 0, load = 0;
+    try {
+      save = wallSeconds([&] { cachedLutSearch(lut, m, {}, {}, folder); });
+      load = wallSeconds([&] { loaded = cachedLutSearch(lut, m, {}, {}, folder); });
+    } catch (...) {
+      std::filesystem::remove_all(folder);
+      throw;
+    }
+    std::filesystem::remove_all(folder);
+    if (!loaded->treeFromCache) fail("bench: the cached search tree was not read back");
+    m.prepared = loaded;
     FitResult r;
     std::vector<double> times;
     for (int run = 0; run < 3; ++run)
@@ -105,6 +124,8 @@ std::vector<Result> methods(const Options& opt) {
                      mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)},
                     {"prepared_runs_seconds", runs},
                     {"prepare_seconds", prepare},
+                    {"cached_tree_save_seconds", save},
+                    {"cached_tree_load_seconds", load},
                     {"own_tree_seconds", ownTree}}});
   }
   // Brute force and refinement on strided subsamples (every k-th pixel) of two sizes: the time

@@ -5,11 +5,15 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 
 #include "core/color/cat.h"
 #include "core/fit/isolation.h"
+#include "core/spectral/table_io.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/memory.h"
 
@@ -224,17 +228,74 @@ void requireBlueFeature(const Lut& searched, const FitOptions& o) {
     fail("joint mode needs a LUT with the blue feature");
 }
 
+// What fitImages checks of the LUT and the options before it searches.
+void requirePreparable(const Lut& lut, const FitOptions& o) {
+  requireLutFor(lut, o);
+  requireBlueWeight(o);
+  requireBlueFeature(lut, o);
+}
+
 }  // namespace
 
 std::shared_ptr<const PreparedLutSearch> prepareLutSearch(const Lut& lut, const FitOptions& o,
                                                           const JobContext& ctx) {
-  requireLutFor(lut, o);
-  requireBlueWeight(o);
-  requireBlueFeature(lut, o);
+  requirePreparable(lut, o);
   std::shared_ptr<PreparedLutSearch> p = describeSearch(lut, o);
   const Lut& searched = p->slice ? *p->slice : lut;
   if (o.method != FitMethod::Nn)
     p->search.emplace(weightedFeatures(searched, o, ctx), searchDims(o.mode), o.search);
+  return p;
+}
+
+std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
+    const Lut& lut, const FitOptions& o, const JobContext& ctx,
+    const std::function<void(const std::string&)>& log, const std::filesystem::path& dir) {
+  if (o.method == FitMethod::Nn || o.search != SearchMethod::KdTree)
+    return prepareLutSearch(lut, o, ctx);
+  requirePreparable(lut, o);
+  std::shared_ptr<PreparedLutSearch> p = describeSearch(lut, o);
+  const Lut& searched = p->slice ? *p->slice : lut;
+  const int dims = searchDims(o.mode);
+  const nlohmann::json header = {{"format", "skinstudio-lut-search"},
+                                 {"version", 1},
+                                 {"lut",
+                                  {{"condition", lut.condition},
+                                   {"hashes", lut.hashes},
+                                   {"bins", lut.info()["bins"]},
+                                   {"features", lut.featureNames}}},
+                                 {"mode", fitModeName(o.mode)},
+                                 {"blue_weight", o.blueWeight},
+                                 {"slice_bins", p->sliceBins}};
+  std::string safeName = lut.condition;
+  for (char& c : safeName)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
+  const std::filesystem::path file =
+      dir / ("search-" + safeName + "-" + sha256Hex(header.dump()).substr(0, 16) + ".kdtree");
+  std::error_code ec;
+  if (std::filesystem::exists(file, ec)) {
+    try {
+      const std::string bytes = readTextFile(file);
+      const std::size_t newline = bytes.find('\n');
+      if (newline == std::string::npos) fail("no header line");
+      if (nlohmann::json::parse(bytes.substr(0, newline), nullptr, false) != header)
+        fail("saved for another LUT or other options");
+      p->search.emplace(weightedFeatures(searched, o, ctx), dims,
+                        std::string_view(bytes).substr(newline + 1));
+      p->treeFromCache = true;
+      return p;
+    } catch (const Error& e) {
+      if (log) log(file.string() + ": " + e.what() + "; rebuilding the search tree");
+    }
+  }
+  p->search.emplace(weightedFeatures(searched, o, ctx), dims, SearchMethod::KdTree);
+  std::string bytes = header.dump() + "\n";
+  p->search->appendTree(bytes);
+  try {
+    std::filesystem::create_directories(dir, ec);
+    writeFileAtomic(file, bytes);
+  } catch (const Error& e) {
+    if (log) log(std::string(e.what()) + "; the search tree is not cached");
+  }
   return p;
 }
 

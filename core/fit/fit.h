@@ -2,6 +2,8 @@
 // Per-pixel parameter estimation by exact LUT search (paper §4.3), with optional bounded
 // continuous refinement on the forward model.
 #include <array>
+#include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -58,10 +60,21 @@ struct PreparedLutSearch {
   std::array<std::size_t, 2> sliceBins{};  // 2d: the βm and Che bins of the slice
   std::optional<Lut> slice;  // 2d: the searched slice; otherwise the LUT itself is searched
   std::optional<NearestSearch> search;  // empty for the nn method, which does not search
+  bool treeFromCache = false;           // cachedLutSearch read the kd-tree instead of building it
 };
 // Throws as fitImages would for a LUT that does not suit the options.
 std::shared_ptr<const PreparedLutSearch> prepareLutSearch(const Lut& lut, const FitOptions& options,
                                                           const JobContext& ctx = {});
+// The same, with a kd-tree kept in the LUT cache folder (cacheDirectory, file
+// search-CONDITION-DIGEST.kdtree, keyed by the LUT's hashes and bins and the options): read back
+// when it is there and checked against the points (NearestSearch's saved-tree constructor), else
+// built and saved. A file that does not match or does not load is reported through `log` and
+// replaced; a cache that cannot be written is reported and the search used all the same. Brute
+// force and the nn method keep nothing.
+std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
+    const Lut& lut, const FitOptions& options, const JobContext& ctx = {},
+    const std::function<void(const std::string&)>& log = {},
+    const std::filesystem::path& cacheDirectory = lutCacheDirectory());
 
 struct FitStats {
   MaskCounts counts;
