@@ -86,8 +86,9 @@ std::vector<Result> methods(const Options& opt) {
     const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(lut, m); });
     // The same tree through the LUT cache (a folder of the bench's own): built and saved, then
     // read back and checked, as a second `skinstudio fit` does; the fits below use that one.
-    char folder[] = "/tmp/skinstudio-bench-XXXXXX";
-    if (!mkdtemp(folder)) fail("bench: cannot create a temporary folder in /tmp");
+    std::string folder =
+        (std::filesystem::temp_directory_path() / "skinstudio-bench-XXXXXX").string();
+    if (!mkdtemp(folder.data())) fail("bench: cannot create a temporary folder (", folder, ")");
     std::shared_ptr<const PreparedLutSearch> loaded;
     double save = 0, load = 0;
     try {
