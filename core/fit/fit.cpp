@@ -5,7 +5,6 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <atomic>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -266,11 +265,8 @@ std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
                                  {"mode", fitModeName(o.mode)},
                                  {"blue_weight", o.blueWeight},
                                  {"slice_bins", p->sliceBins}};
-  std::string safeName = lut.condition;
-  for (char& c : safeName)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
-  const std::filesystem::path file =
-      dir / ("search-" + safeName + "-" + sha256Hex(header.dump()).substr(0, 16) + ".kdtree");
+  const std::filesystem::path file = dir / ("search-" + cacheSafeName(lut.condition) + "-" +
+                                            sha256Hex(header.dump()).substr(0, 16) + ".kdtree");
   std::error_code ec;
   if (std::filesystem::exists(file, ec)) {
     try {

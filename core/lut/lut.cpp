@@ -396,6 +396,13 @@ std::filesystem::path lutCacheDirectory() {
   fail("no cache folder: neither XDG_CACHE_HOME nor HOME is set");
 }
 
+std::string cacheSafeName(std::string_view condition) {
+  std::string name(condition);
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
+  return name;
+}
+
 Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
               const JobContext& ctx, const std::function<void(const std::string&)>& log,
               std::filesystem::path* cacheFile) {
@@ -408,11 +415,9 @@ Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBu
                         {"table", options.epidermisTableSamples},
                         {"version", Lut::kFormatVersion}};
   const std::string digest = sha256Hex(key.dump()).substr(0, 16);
-  std::string safeName = condition.name;
-  for (char& c : safeName)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-') c = '_';
   const std::filesystem::path dir = lutCacheDirectory();
-  const std::filesystem::path file = dir / (safeName + "-" + digest + ".skinlut");
+  const std::filesystem::path file =
+      dir / (cacheSafeName(condition.name) + "-" + digest + ".skinlut");
   if (cacheFile) *cacheFile = file;
   std::error_code ec;
   if (std::filesystem::exists(file, ec)) {

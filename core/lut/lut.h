@@ -106,6 +106,8 @@ Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBui
 
 // The user cache folder for LUTs ($XDG_CACHE_HOME/skinstudio/lut or ~/.cache/skinstudio/lut).
 std::filesystem::path lutCacheDirectory();
+// A condition name made safe for a cache file name: anything but letters, digits and '-' is '_'.
+std::string cacheSafeName(std::string_view condition);
 // Loads the cached LUT whose hashes match, or builds and caches it. A corrupt or mismatched
 // cache file is reported through `log` and rebuilt, never used.
 // `file`, when given, receives the cache file's path.
