@@ -231,6 +231,7 @@ class TestColor : public QObject {
   void ciede2000Sharma();
   void ciede2000Symmetry_data();
   void ciede2000Symmetry();
+  void ciede2000MatchesThePublishedRule();
   // O4
   void otherDeltaE_data();
   void otherDeltaE();
@@ -273,6 +274,47 @@ class TestColor : public QObject {
 
 // ---- O3 -------------------------------------------------------------------------------------
 
+// CIEDE2000 exactly as Sharma, Wu & Dalal (2005) write it, from the two hue angles: the reference
+// for deltaE2000, which takes the mean hue and ΔH′ from the hue vectors when the hues are at
+// most 90° apart.
+double publishedDeltaE2000(const Vec3& lab1, const Vec3& lab2) {
+  const double pi = 3.14159265358979323846, deg = 180.0 / pi;
+  const double C1 = std::hypot(lab1[1], lab1[2]), C2 = std::hypot(lab2[1], lab2[2]);
+  const double Cb7 = std::pow(0.5 * (C1 + C2), 7.0);
+  const double G = 0.5 * (1.0 - std::sqrt(Cb7 / (Cb7 + std::pow(25.0, 7.0))));
+  const double a1 = (1.0 + G) * lab1[1], a2 = (1.0 + G) * lab2[1];
+  const double C1p = std::hypot(a1, lab1[2]), C2p = std::hypot(a2, lab2[2]);
+  auto hue = [&](double b, double a) {
+    if (a == 0.0 && b == 0.0) return 0.0;
+    const double h = std::atan2(b, a) * deg;
+    return h < 0 ? h + 360.0 : h;
+  };
+  const double h1 = hue(lab1[2], a1), h2 = hue(lab2[2], a2);
+  double dh = 0.0, hb = h1 + h2;
+  if (C1p * C2p != 0.0) {
+    dh = h2 - h1;
+    if (dh > 180.0) dh -= 360.0;
+    if (dh < -180.0) dh += 360.0;
+    if (std::abs(h1 - h2) <= 180.0)
+      hb = 0.5 * (h1 + h2);
+    else
+      hb = h1 + h2 < 360.0 ? 0.5 * (h1 + h2 + 360.0) : 0.5 * (h1 + h2 - 360.0);
+  }
+  const double dH = 2.0 * std::sqrt(C1p * C2p) * std::sin(dh / 2.0 / deg);
+  const double T = 1.0 - 0.17 * std::cos((hb - 30.0) / deg) + 0.24 * std::cos(2.0 * hb / deg) +
+                   0.32 * std::cos((3.0 * hb + 6.0) / deg) -
+                   0.20 * std::cos((4.0 * hb - 63.0) / deg);
+  const double Lb = 0.5 * (lab1[0] + lab2[0]), Cbp = 0.5 * (C1p + C2p);
+  const double SL =
+      1.0 + 0.015 * (Lb - 50.0) * (Lb - 50.0) / std::sqrt(20.0 + (Lb - 50.0) * (Lb - 50.0));
+  const double SC = 1.0 + 0.045 * Cbp, SH = 1.0 + 0.015 * Cbp * T;
+  const double Cbp7 = std::pow(Cbp, 7.0);
+  const double RT = -2.0 * std::sqrt(Cbp7 / (Cbp7 + std::pow(25.0, 7.0))) *
+                    std::sin(2.0 * 30.0 * std::exp(-std::pow((hb - 275.0) / 25.0, 2.0)) / deg);
+  const double tL = (lab2[0] - lab1[0]) / SL, tC = (C2p - C1p) / SC, tH = dH / SH;
+  return std::sqrt(std::max(0.0, tL * tL + tC * tC + tH * tH + RT * tC * tH));
+}
+
 void TestColor::ciede2000Sharma_data() {
   addSharmaRows();
 }
@@ -285,6 +327,41 @@ void TestColor::ciede2000Sharma() {
   CHECKED(near(d, p.rounded, 1e-4, "CIEDE2000 vs Table 1 (4 decimals)"));
   // 6-decimal unrounded value of an independent implementation.
   CHECKED(near(d, p.unrounded, 1e-5, "CIEDE2000 vs unrounded reference"));
+}
+
+void TestColor::ciede2000MatchesThePublishedRule() {
+  std::mt19937 rng(kSeed);
+  const double pi = 3.14159265358979323846;
+  for (int i = 0; i < kSamples; ++i) {
+    // Hue separations over the whole circle, with extra weight on the 90° switch-over between
+    // the two ways deltaE2000 computes the hue terms, and on tiny and large differences.
+    const double L1 = uniform(rng, 0.0, 100.0), C1 = uniform(rng, 0.0, 120.0);
+    const double h1 = uniform(rng, 0.0, 2.0 * pi);
+    const int kind = i % 4;
+    const double sep = kind == 0   ? uniform(rng, -pi, pi)
+                       : kind == 1 ? (i % 8 < 4 ? 1.0 : -1.0) * (pi / 2 + uniform(rng, -1e-6, 1e-6))
+                       : kind == 2 ? uniform(rng, -1e-6, 1e-6)
+                                   : uniform(rng, -0.05, 0.05);
+    const double scale = kind == 2 ? 1e-6 : kind == 3 ? 0.1 : 30.0;
+    const double L2 = std::clamp(L1 + scale * uniform(rng, -1.0, 1.0), 0.0, 100.0);
+    const double C2 = std::max(0.0, C1 + scale * uniform(rng, -1.0, 1.0));
+    const Vec3 a(L1, C1 * std::cos(h1), C1 * std::sin(h1));
+    const Vec3 b(L2, C2 * std::cos(h1 + sep), C2 * std::sin(h1 + sep));
+    const double got = skin::deltaE2000(a, b), want = publishedDeltaE2000(a, b);
+    CHECKED(near(got, want, 1e-9 * std::max(1.0, want), "deltaE2000 vs the published rule"));
+  }
+  // Achromatic colours (the hue is undefined; the rule takes the other colour's), alone and
+  // against a chromatic one, and identical colours.
+  for (const auto& [a, b] : std::vector<std::pair<Vec3, Vec3>>{
+           {Vec3(50, 0, 0), Vec3(60, 0, 0)},
+           {Vec3(50, 0, 0), Vec3(50, 3, -4)},
+           {Vec3(50, 3, -4), Vec3(50, 0, 0)},
+           {Vec3(40, -20, 7), Vec3(40, -20, 7)},
+           {Vec3(50, 30, 0), Vec3(50, 0, 30)},          // exactly 90° apart
+           {Vec3(50, 30, 0), Vec3(50, -30, 1e-12)}}) {  // almost opposite
+    CHECKED(near(skin::deltaE2000(a, b), publishedDeltaE2000(a, b), 1e-9,
+                 "deltaE2000 vs the published rule"));
+  }
 }
 
 void TestColor::ciede2000Symmetry_data() {

@@ -227,35 +227,54 @@ double deltaE2000(const Vec3& lab1, const Vec3& lab2, double kL, double kC, doub
   const double G = 0.5 * (1.0 - std::sqrt(chromaRatio7(Cbar)));
   const double a1p = (1.0 + G) * a1, a2p = (1.0 + G) * a2;
   const double C1p = chroma(a1p, b1), C2p = chroma(a2p, b2);
-  auto hue = [](double b, double ap) {
-    if (b == 0.0 && ap == 0.0) return 0.0;
-    double h = degrees(std::atan2(b, ap));
-    return h < 0 ? h + 360.0 : h;
-  };
-  const double h1p = hue(b1, a1p), h2p = hue(b2, a2p);
   const double dLp = L2 - L1, dCp = C2p - C1p;
-  double dhp = 0.0;
-  if (C1p * C2p != 0.0) {
-    dhp = h2p - h1p;
-    if (dhp > 180.0)
-      dhp -= 360.0;
-    else if (dhp < -180.0)
-      dhp += 360.0;
-  }
-  const double dHp = 2.0 * std::sqrt(C1p * C2p) * std::sin(radians(dhp / 2.0));
   const double Lbarp = 0.5 * (L1 + L2), Cbarp = 0.5 * (C1p + C2p);
-  double hbarp = h1p + h2p;
-  if (C1p * C2p != 0.0) {
-    if (std::abs(h1p - h2p) <= 180.0)
-      hbarp = 0.5 * (h1p + h2p);
-    else if (h1p + h2p < 360.0)
-      hbarp = 0.5 * (h1p + h2p + 360.0);
-    else
-      hbarp = 0.5 * (h1p + h2p - 360.0);
+  // ΔH′ = 2√(C1′C2′) sin(Δh′/2) and the mean hue h̄′ (with its cosine and sine, for T).
+  double dHp = 0.0, hbarp = 0.0, c1 = 1.0, s1 = 0.0;
+  if (C1p * C2p != 0.0 && a1p * a2p + b1 * b2 >= 0.0) {
+    // Hues at most 90° apart (every fit residual): h̄′ is the direction halfway along the
+    // shorter arc, which is the rule's mean hue, and sin(Δh′/2) is half the distance between
+    // the unit hue vectors, signed by the turn from the first to the second. One arctangent
+    // instead of two, and no sine or cosine of an angle.
+    const double r1 = 1.0 / C1p, r2 = 1.0 / C2p;
+    const double u1a = a1p * r1, u1b = b1 * r1, u2a = a2p * r2, u2b = b2 * r2;
+    const double sa = u1a + u2a, sb = u1b + u2b, rlen = 1.0 / std::sqrt(sa * sa + sb * sb);
+    c1 = sa * rlen;
+    s1 = sb * rlen;
+    hbarp = degrees(std::atan2(sb, sa));
+    if (hbarp < 0) hbarp += 360.0;
+    const double da = u2a - u1a, db = u2b - u1b;
+    const double half = 0.5 * std::sqrt(da * da + db * db);
+    dHp = 2.0 * std::sqrt(C1p * C2p) * (u1a * u2b - u1b * u2a < 0 ? -half : half);
+  } else {
+    // The rule as published (Sharma et al. 2005, Eqs. 10-14), from the two hue angles.
+    auto hue = [](double b, double ap) {
+      if (b == 0.0 && ap == 0.0) return 0.0;
+      double h = degrees(std::atan2(b, ap));
+      return h < 0 ? h + 360.0 : h;
+    };
+    const double h1p = hue(b1, a1p), h2p = hue(b2, a2p);
+    double dhp = 0.0;
+    hbarp = h1p + h2p;
+    if (C1p * C2p != 0.0) {
+      dhp = h2p - h1p;
+      if (dhp > 180.0)
+        dhp -= 360.0;
+      else if (dhp < -180.0)
+        dhp += 360.0;
+      if (std::abs(h1p - h2p) <= 180.0)
+        hbarp = 0.5 * (h1p + h2p);
+      else if (h1p + h2p < 360.0)
+        hbarp = 0.5 * (h1p + h2p + 360.0);
+      else
+        hbarp = 0.5 * (h1p + h2p - 360.0);
+    }
+    dHp = 2.0 * std::sqrt(C1p * C2p) * std::sin(radians(dhp / 2.0));
+    c1 = std::cos(radians(hbarp));
+    s1 = std::sin(radians(hbarp));
   }
   // T = 1 − 0.17 cos(h̄′ − 30°) + 0.24 cos 2h̄′ + 0.32 cos(3h̄′ + 6°) − 0.20 cos(4h̄′ − 63°), from
-  // one cosine and sine of h̄′ by the multiple-angle identities rather than four cosines.
-  const double hr = radians(hbarp), c1 = std::cos(hr), s1 = std::sin(hr);
+  // the cosine and sine of h̄′ by the multiple-angle identities rather than four cosines.
   const double c2 = c1 * c1 - s1 * s1, s2 = 2.0 * s1 * c1;
   const double c3 = c2 * c1 - s2 * s1, s3 = s2 * c1 + c2 * s1;
   const double c4 = c2 * c2 - s2 * s2, s4 = 2.0 * s2 * c2;
