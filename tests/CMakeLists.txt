@@ -12,7 +12,11 @@ function(skin_add_test name)
       SKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       SKINSTUDIO_BIN="$<TARGET_FILE:skinstudio>")
   add_test(NAME ${name} COMMAND ${T_WRAPPER} $<TARGET_FILE:${name}>)
-  set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 300)
+  # The LUTs and search trees a test builds into "the user cache" go to the build tree's own
+  # folder, never the user's ~/.cache; tests that check the cache set a folder of their own.
+  set_tests_properties(${name} PROPERTIES
+      ENVIRONMENT "QT_QPA_PLATFORM=offscreen;XDG_CACHE_HOME=${CMAKE_CURRENT_BINARY_DIR}/cache"
+      TIMEOUT 300)
 endfunction()
 
 skin_add_test(test_color SOURCES test_color.cpp LIBS skin_core)

@@ -459,10 +459,11 @@ class CliTest : public QObject {
     QCOMPARE(noDir.exitCode, 1);
     QVERIFY(noDir.err.contains("missing"));
     // --cache builds into the user cache once, then reuses it.
+    const QByteArray previousCache = qgetenv("XDG_CACHE_HOME");
     qputenv("XDG_CACHE_HOME", dir.path().toUtf8());
     const auto c1 = runJson({"lut", "build", "--condition", "A", "--bins", "16,3,16,2", "--cache"});
     const auto c2 = runJson({"lut", "build", "--condition", "A", "--bins", "16,3,16,2", "--cache"});
-    qunsetenv("XDG_CACHE_HOME");
+    qputenv("XDG_CACHE_HOME", previousCache);
     QVERIFY(c1["file"].toString().startsWith(dir.path()));
     QCOMPARE(c1["file"].toString(), c2["file"].toString());
     QVERIFY(QFile::exists(c1["file"].toString()));
@@ -475,8 +476,10 @@ class CliTest : public QObject {
     // keep go to a cache folder of the test's own.
     QTemporaryDir dir;
     const auto path = [&](const char* n) { return dir.filePath(n); };
+    const QByteArray previousCache = qgetenv("XDG_CACHE_HOME");
     qputenv("XDG_CACHE_HOME", dir.filePath("cache").toUtf8());
-    const auto restoreCache = qScopeGuard([] { qunsetenv("XDG_CACHE_HOME"); });
+    const auto restoreCache =
+        qScopeGuard([&previousCache] { qputenv("XDG_CACHE_HOME", previousCache); });
     skin::MapBundle truth = skin::MapBundle::create(24, 16);
     for (std::size_t p = 0; p < truth.pixelCount(); ++p) {
       truth.channel("Cm")[p] = 0.005f + 0.0004f * static_cast<float>(p % 24);

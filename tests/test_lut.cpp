@@ -1,5 +1,6 @@
 // 4D LUTs: axes, build determinism and cancellation, interpolation, the file format's checks,
 // the cache, the rig profile defaults and the gamut search.
+#include <QScopeGuard>
 #include <QTemporaryDir>
 #include <QtTest>
 #include <atomic>
@@ -217,7 +218,10 @@ class LutTest : public QObject {
 
   void cacheReusesOnlyMatchingFiles() {
     QTemporaryDir dir;
+    const QByteArray previousCache = qgetenv("XDG_CACHE_HOME");
     qputenv("XDG_CACHE_HOME", dir.path().toUtf8());
+    const auto restoreCache =
+        qScopeGuard([&previousCache] { qputenv("XDG_CACHE_HOME", previousCache); });
     QVERIFY(QString::fromStdString(lutCacheDirectory().string()).startsWith(dir.path()));
     const SkinModel model;
     const LutCondition cond = makeLutCondition("D65", RigProfile{}, model.grid());
@@ -254,7 +258,6 @@ class LutTest : public QObject {
     for (const auto& f : std::filesystem::directory_iterator(lutCacheDirectory()))
       count += f.is_regular_file();
     QCOMPARE(count, std::size_t(2));
-    qunsetenv("XDG_CACHE_HOME");
   }
 
   void gamutFindsReachableColours() {
