@@ -828,6 +828,15 @@ class CliTest : public QObject {
       else
         QVERIFY(obj["accuracy"].toObject()["delta_e00_max"].toDouble() > 0);
     }
+    // The machine the figures were measured on, and its speed on the two reference workloads.
+    const QJsonObject machine = o["machine"].toObject();
+    QVERIFY(!machine["cpu"].toString().isEmpty());
+    QVERIFY(machine["threads"].toInt() >= 1);
+    QVERIFY(machine["lab_ns_per_call"].toDouble() > 0);
+    QVERIFY(machine["memory_latency_ns"].toDouble() > 0);
+    const Run text = run({"bench", "--quick", "--filter", "color.spectrum-to-lab"});
+    QCOMPARE(text.exitCode, 0);
+    QVERIFY2(text.out.startsWith("machine  cpu="), text.out.constData());
   }
 };
 

@@ -47,6 +47,8 @@ nlohmann::json runBench(const Args& args) {
   options.quick = args.has("quick");
   options.log = [](const std::string& line) { std::cerr << "bench: " << line << "\n"; };
   nlohmann::json cases = nlohmann::json::array();
+  // Measured first, on an idle machine, so that it is comparable between runs.
+  const nlohmann::json machine = args.has("list") ? nlohmann::json() : bench::machineReference();
   std::size_t matched = 0;
   std::vector<bench::Case> all = bench::allCases();
   for (auto& c : led::benchCases()) all.push_back(std::move(c));
@@ -69,11 +71,18 @@ nlohmann::json runBench(const Args& args) {
   }
   if (matched == 0)
     throw UsageError("--filter matches no bench case (see 'skinstudio bench --list')");
-  return {{"cases", cases}, {"quick", options.quick}};
+  if (args.has("list")) return {{"cases", cases}, {"quick", options.quick}};
+  return {{"cases", cases}, {"quick", options.quick}, {"machine", machine}};
 }
 
 std::string benchText(const nlohmann::json& r) {
   std::ostringstream out;
+  if (r.contains("machine")) {
+    const auto& m = r["machine"];
+    out << "machine  cpu=" << m["cpu"].get<std::string>() << " threads=" << m["threads"].get<int>()
+        << " | lab_ns_per_call=" << compact(m["lab_ns_per_call"])
+        << " memory_latency_ns=" << compact(m["memory_latency_ns"]) << "\n";
+  }
   for (const auto& c : r["cases"]) {
     out << c["name"].get<std::string>();
     if (!c.contains("params")) {
@@ -98,7 +107,9 @@ std::vector<Command> benchCommands() {
            "run the accuracy-beside-time bench cases",
            "",
            "Each case prints what it varied, an accuracy measure and the median time of several "
-           "runs. --quick uses smaller batches and fewer repeats.",
+           "runs. --quick uses smaller batches and fewer repeats. The first line says what the "
+           "machine is and how fast it runs two fixed workloads (a CIELAB conversion and a "
+           "memory-latency walk), so that figures from different machines can be compared.",
            {{"quick", "", "smaller batches, fewer repeats", ""},
             {"filter", "REGEX", "run only cases whose name matches", ""},
             {"list", "", "list the cases without running them", ""}},
