@@ -74,15 +74,19 @@ double labNanoseconds() {
 // waits for the one before, so this is the memory latency (caches missed, TLB included).
 double memoryLatencyNanoseconds() {
   constexpr std::size_t kSlots = (std::size_t(64) << 20) / sizeof(std::uint32_t);
-  constexpr std::size_t kSteps = std::size_t(1) << 22;
+  constexpr std::size_t kSteps = std::size_t(1) << 20;
   std::vector<std::uint32_t> order(kSlots), next(kSlots);
   std::iota(order.begin(), order.end(), 0u);
   std::shuffle(order.begin() + 1, order.end(), std::mt19937_64(20201207));
   for (std::size_t i = 0; i < kSlots; ++i) next[order[i]] = order[(i + 1) % kSlots];
   std::uint32_t at = 0;
-  const double seconds = medianSeconds(3, [&] {
-    for (std::size_t i = 0; i < kSteps; ++i) at = next[at];
-  });
+  // No warm-up: building the cycle has just touched every page.
+  const double seconds = medianSeconds(
+      3,
+      [&] {
+        for (std::size_t i = 0; i < kSteps; ++i) at = next[at];
+      },
+      false);
   volatile std::uint32_t keep = at;
   (void)keep;
   return seconds * 1e9 / kSteps;

@@ -37,7 +37,8 @@ double wallSeconds(const std::function<void()>& fn);
 // What the machine is and how fast it runs two fixed single-thread workloads: the project's
 // CIELAB conversion (arithmetic and cube roots) and a dependent random walk over 64 MiB (memory
 // latency, what a kd-tree walk waits on). The machines this bench runs on differ in speed from
-// one session to the next (docs/accuracy.md); these figures say by how much. Takes about 0.5 s.
+// one session to the next (docs/accuracy.md); these figures say by how much.
+// Takes about 1.5 s.
 nlohmann::json machineReference();
 
 // Per-module registrations (explicit, so static linking never drops them).
