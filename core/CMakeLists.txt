@@ -4,6 +4,8 @@ add_library(skin_core STATIC
     util/sha256.cpp
     util/atomic_file.cpp
     util/parse.cpp
+    util/file_read.cpp
+    util/json_io.cpp
     util/memory.cpp
     jobs/job.cpp
     spectral/spectrum.cpp
@@ -54,7 +56,10 @@ add_library(skin_core STATIC
     bench/nn_cases.cpp
     bench/render_cases.cpp)
 target_include_directories(skin_core PUBLIC "${PROJECT_SOURCE_DIR}")
-target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}")
+# JSON_DIAGNOSTICS: nlohmann's errors name the JSON pointer of the offending value ("(/axes/betam)
+# type must be array"), so every reader's error names the key; it changes the library's ABI
+# namespace, so every target that sees nlohmann through skin_core gets it.
+target_compile_definitions(skin_core PUBLIC SKIN_VERSION="${PROJECT_VERSION}" JSON_DIAGNOSTICS=1)
 target_link_libraries(skin_core
     PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json nanoflann::nanoflann ${OpenCV_LIBS} OpenImageIO::OpenImageIO
            Threads::Threads

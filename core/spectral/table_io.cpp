@@ -244,31 +244,6 @@ SpectralTable parseCgatsTable(std::string_view text, const std::string& source) 
   return table;
 }
 
-std::string readTextFile(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) fail(path.string(), ": no such file");
-  if (std::filesystem::is_directory(path, ec)) fail(path.string(), ": is a directory, not a file");
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) fail(path.string(), ": cannot open for reading");
-  // A regular file is read in one piece into a buffer of its size (LUTs and search trees are
-  // tens of megabytes: growing a stream buffer copied them several times); anything without a
-  // size (a pipe) is streamed.
-  if (const std::streamoff size = in.tellg(); size >= 0) {
-    std::string bytes(static_cast<std::size_t>(size), '\0');
-    in.seekg(0);
-    if (size > 0 && !in.read(bytes.data(), size)) fail(path.string(), ": read error");
-    if (in.peek() == std::ifstream::traits_type::eof()) return bytes;
-    in.clear();
-    in.seekg(0);  // it grew while being read: stream it instead
-  } else {
-    in.clear();
-  }
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) fail(path.string(), ": read error");
-  return buffer.str();
-}
-
 SpectralTable readSpectralFile(const std::filesystem::path& path) {
   const std::string text = readTextFile(path);
   std::string_view firstLine = text;

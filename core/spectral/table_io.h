@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "core/spectral/spectrum.h"
+#include "core/util/file_read.h"
 
 namespace skin {
 
@@ -16,7 +17,5 @@ SpectralTable parseCgatsTable(std::string_view text, const std::string& source);
 // Chooses the parser from the content (a CGATS file starts with a keyword line such as SPECT or
 // CMF; anything else is read as CSV). Throws skin::Error naming the file.
 SpectralTable readSpectralFile(const std::filesystem::path& path);
-
-std::string readTextFile(const std::filesystem::path& path);
 
 }  // namespace skin
