@@ -16,11 +16,40 @@ int Image::channelIndex(const std::string& name) const {
   return -1;
 }
 
+namespace {
+
+// Bounds on what a header may claim before anything is allocated: a PNG header can claim
+// 100000 × 100000 pixels in a 100-byte file. 2^28 pixels is ten times the rig's 24 MP frames.
+constexpr long long kMaxImagePixels = 1LL << 28;
+constexpr int kMaxImageChannels = 64;
+
+void requireSaneImageSpec(const OIIO::ImageSpec& spec, const std::string& file) {
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
+    fail(file, ": image has no pixels");
+  if (static_cast<long long>(spec.width) * spec.height > kMaxImagePixels)
+    fail(file, ": ", spec.width, " × ", spec.height, " pixels is more than the ", kMaxImagePixels,
+         " an image may have");
+  if (spec.nchannels > kMaxImageChannels)
+    fail(file, ": ", spec.nchannels, " channels is more than the ", kMaxImageChannels,
+         " an image may have");
+  // skinstudio's images cover their whole frame; a data window that differs from the display
+  // window (an EXR edited to claim more rows than it stores) would be read as another image.
+  if (spec.x != spec.full_x || spec.y != spec.full_y || spec.width != spec.full_width ||
+      spec.height != spec.full_height || spec.depth > 1)
+    fail(file, ": data window ", spec.width, " × ", spec.height, " at (", spec.x, ", ", spec.y,
+         ") is not the display window ", spec.full_width, " × ", spec.full_height, " at (",
+         spec.full_x, ", ", spec.full_y, ")");
+}
+
+}  // namespace
+
 Image readImage(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fail(file, ": no such file");
   if (std::filesystem::is_directory(path, ec)) fail(file, ": is a directory, not an image");
+  if (!std::filesystem::is_regular_file(path, ec))
+    fail(file, ": is not a regular file (a device, FIFO or socket)");
   OIIO::ImageSpec config;
   // Camera raw: linear camera-native values, no auto brightening, no white balance or matrix.
   config.attribute("raw:ColorSpace", "raw");
@@ -34,8 +63,7 @@ Image readImage(const std::filesystem::path& path) {
     fail(file, ": cannot read image (", why, ")");
   }
   const OIIO::ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-    fail(file, ": image has no pixels");
+  requireSaneImageSpec(spec, file);
   Image img;
   img.width = spec.width;
   img.height = spec.height;
@@ -56,6 +84,7 @@ void writeImage(const std::filesystem::path& path, const Image& image, PixelForm
     fail(file, ": refusing to write an empty image");
   if (image.pixels.size() != image.pixelCount() * static_cast<std::size_t>(image.channels))
     fail(file, ": pixel buffer does not match the image size");
+  requireWritableTarget(path);
   const std::filesystem::path tmp = temporarySiblingPath(path);
   std::error_code ec;
   auto out = OIIO::ImageOutput::create(file);
@@ -71,7 +100,12 @@ void writeImage(const std::filesystem::path& path, const Image& image, PixelForm
   spec.alpha_channel = alpha;
   for (const auto& [k, v] : image.attributes) spec.attribute(k, v);
   if (std::string(out->format_name()) == "openexr") spec.attribute("compression", "zip");
-  if (!out->open(tmp.string(), spec)) fail(file, ": cannot create (", out->geterror(), ")");
+  if (!out->open(tmp.string(), spec)) {
+    // Some writers create the file before they refuse the data (PNG with seven channels).
+    const std::string why = out->geterror();
+    std::filesystem::remove(tmp, ec);
+    fail(file, ": cannot write this image as ", out->format_name(), " (", why, ")");
+  }
   const bool ok = out->write_image(OIIO::TypeFloat, image.pixels.data());
   const std::string err = ok ? std::string() : out->geterror();
   const bool closed = out->close();
@@ -79,11 +113,7 @@ void writeImage(const std::filesystem::path& path, const Image& image, PixelForm
     std::filesystem::remove(tmp, ec);
     fail(file, ": write failed (", err.empty() ? out->geterror() : err, ")");
   }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    fail(file, ": cannot replace the file (", ec.message(), ")");
-  }
+  commitTemporaryFile(tmp, path);
 }
 
 InputEncoding parseInputEncoding(std::string_view s) {
