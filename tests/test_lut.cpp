@@ -4,7 +4,9 @@
 #include <QTemporaryDir>
 #include <QtTest>
 #include <atomic>
+#include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "core/color/cct.h"
 #include "core/lut/gamut.h"
@@ -173,7 +175,7 @@ class LutTest : public QObject {
     // The header starts with the magic and the version, little-endian.
     const std::string bytes = readAll(path);
     QCOMPARE(bytes.substr(0, 8), std::string("SKINLUT\0", 8));
-    QCOMPARE(int(static_cast<unsigned char>(bytes[8])), 1);
+    QCOMPARE(int(static_cast<unsigned char>(bytes[8])), Lut::kFormatVersion);
   }
 
   void corruptFilesAreRejected_data() {
@@ -214,6 +216,89 @@ class LutTest : public QObject {
     writeAll(path, bytes);
     const QString msg = errorOf([&] { Lut::load(path); });
     QVERIFY2(msg.contains(expected) && msg.contains(QString::fromStdString(path)), qPrintable(msg));
+  }
+
+  // Headers an attacker or a careless edit produces: each must be refused naming the file and
+  // what is wrong, never crash, and never load with different axes (the content hash covers the
+  // header since format 2).
+  void hostileHeadersAreRejected_data() {
+    QTest::addColumn<QString>("edit");
+    QTest::addColumn<QString>("expected");
+    QTest::newRow("reversed betam axis") << "reverse"
+                                         << "axes.betam is not strictly increasing";
+    QTest::newRow("edited axis value") << "nudge"
+                                       << "checksum mismatch";
+    QTest::newRow("edited condition") << "condition"
+                                      << "checksum mismatch";
+    QTest::newRow("hashes as an array") << "hashes-array"
+                                        << "hashes must be an object";
+    QTest::newRow("features of the wrong type") << "features-number"
+                                                << "/features";
+    QTest::newRow("number beyond double") << "huge"
+                                          << "number overflow";
+    QTest::newRow("details nested 100000 deep") << "deep"
+                                                << "nested more than 64 levels";
+    QTest::newRow("axis sizes whose product overflows") << "overflow"
+                                                        << "overflow";
+  }
+  void hostileHeadersAreRejected() {
+    QFETCH(QString, edit);
+    QFETCH(QString, expected);
+    QTemporaryDir dir;
+    const SkinModel model;
+    LutBuildOptions o;
+    o.bins = kSmall;
+    const std::string path = dir.filePath("x.skinlut").toStdString();
+    buildLut(model, makeLutCondition("D65", RigProfile{}, model.grid()), o).save(path);
+    const std::string bytes = readAll(path);
+    std::uint32_t headerSize;
+    std::memcpy(&headerSize, bytes.data() + 12, 4);
+    nlohmann::json h = nlohmann::json::parse(bytes.substr(16, headerSize));
+    std::string headerText;
+    if (edit == "reverse") {
+      auto b = h["axes"]["betam"].get<std::vector<double>>();
+      std::reverse(b.begin(), b.end());
+      h["axes"]["betam"] = b;
+    }
+    if (edit == "nudge") h["axes"]["betam"][1] = h["axes"]["betam"][1].get<double>() + 1e-3;
+    if (edit == "condition") h["condition"] = "D50";
+    if (edit == "hashes-array") h["hashes"] = nlohmann::json::array({1, 2});
+    if (edit == "features-number") h["features"] = 3;
+    if (edit == "overflow") {
+      // 4 axes of 70 000 values each: 2.4e19 entries, more than size_t holds.
+      std::vector<double> axis(70000);
+      for (std::size_t i = 0; i < axis.size(); ++i) axis[i] = static_cast<double>(i);
+      for (const char* k : {"cube_root_cm", "betam", "cube_root_ch", "che"}) h["axes"][k] = axis;
+    }
+    headerText = h.dump();
+    if (edit == "huge") headerText.insert(1, "\"x\": 1e999, ");
+    if (edit == "deep") {
+      const std::size_t at = headerText.find("\"details\":") + 10;
+      headerText.insert(at, std::string(100000, '[') + std::string(100000, ']') + ",\"d\":");
+    }
+    std::string out = bytes.substr(0, 12);
+    const auto size = static_cast<std::uint32_t>(headerText.size());
+    out.append(reinterpret_cast<const char*>(&size), 4);
+    out += headerText;
+    out += bytes.substr(16 + headerSize);
+    writeAll(path, out);
+    const QString msg = errorOf([&] { Lut::load(path); });
+    QVERIFY2(msg.contains(expected) && msg.contains(QString::fromStdString(path)), qPrintable(msg));
+  }
+
+  // A LUT whose features are not finite is refused when it loads (a NaN is never the nearest
+  // entry and made the prepared-search check report "prepared from another LUT").
+  void nonFiniteFeaturesAreRejected() {
+    QTemporaryDir dir;
+    const SkinModel model;
+    LutBuildOptions o;
+    o.bins = kSmall;
+    Lut lut = buildLut(model, makeLutCondition("D65", RigProfile{}, model.grid()), o);
+    lut.features[5] = std::numeric_limits<float>::quiet_NaN();
+    const std::string path = dir.filePath("nan.skinlut").toStdString();
+    lut.save(path);
+    const QString msg = errorOf([&] { Lut::load(path); });
+    QVERIFY2(msg.contains("entry 1") && msg.contains("not finite"), qPrintable(msg));
   }
 
   void cacheReusesOnlyMatchingFiles() {

@@ -14,6 +14,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/memory.h"
 
 namespace skin {
@@ -63,6 +64,21 @@ std::string requiredLutCondition(const FitOptions& o) {
     return *o.illuminant;
   }
   return "led-sphere";
+}
+
+void FitOptions::check() const {
+  pixels.check();
+  if (!(blueWeight >= kMinBlueWeight && blueWeight <= kMaxBlueWeight))
+    fail("fit option blue-weight = ", blueWeight, ": expected ", kMinBlueWeight, " to ",
+         kMaxBlueWeight, " (beyond, one feature swamps the other and the squared distances ",
+         "overflow)");
+  if (refineIterations < 0 || refineIterations > kMaxRefineIterations)
+    fail("fit option refine-iterations = ", refineIterations, ": expected 0 to ",
+         kMaxRefineIterations);
+  // The 2d slice is the nearest bins: any finite value has one.
+  if (!std::isfinite(twoDBetam)) fail("fit option 2d betam = ", twoDBetam, ": expected a number");
+  if (!std::isfinite(twoDChe)) fail("fit option 2d Che = ", twoDChe, ": expected a number");
+  if (illuminant && illuminant->empty()) fail("fit option illuminant: empty name");
 }
 
 namespace {
@@ -218,8 +234,8 @@ void requireLutFor(const Lut& lut, const FitOptions& o) {
          "'");
 }
 
-void requireBlueWeight(const FitOptions& o) {
-  if (!(o.blueWeight > 0)) fail("blue weight must be positive, got ", o.blueWeight);
+void requireValidOptions(const FitOptions& o) {
+  o.check();
 }
 
 void requireBlueFeature(const Lut& searched, const FitOptions& o) {
@@ -230,7 +246,7 @@ void requireBlueFeature(const Lut& searched, const FitOptions& o) {
 // What fitImages checks of the LUT and the options before it searches.
 void requirePreparable(const Lut& lut, const FitOptions& o) {
   requireLutFor(lut, o);
-  requireBlueWeight(o);
+  requireValidOptions(o);
   requireBlueFeature(lut, o);
 }
 
@@ -266,14 +282,16 @@ std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
                                  {"blue_weight", o.blueWeight},
                                  {"slice_bins", p->sliceBins}};
   const std::filesystem::path file = dir / ("search-" + cacheSafeName(lut.condition) + "-" +
-                                            sha256Hex(header.dump()).substr(0, 16) + ".kdtree");
+                                            sha256Hex(jsonText(header)).substr(0, 16) + ".kdtree");
   std::error_code ec;
   if (std::filesystem::exists(file, ec)) {
     try {
-      const std::string bytes = readTextFile(file);
+      const std::string bytes = readTextFile(file, kMaxBinaryFileBytes);
       const std::size_t newline = bytes.find('\n');
       if (newline == std::string::npos) fail("no header line");
-      if (nlohmann::json::parse(bytes.substr(0, newline), nullptr, false) != header)
+      // parseJson throws on a header that is not JSON (nlohmann's non-throwing parse returns a
+      // "discarded" value, which compares neither equal nor unequal to anything).
+      if (parseJson(std::string_view(bytes).substr(0, newline), "header line") != header)
         fail("saved for another LUT or other options");
       p->search.emplace(weightedFeatures(searched, o, ctx), dims,
                         std::string_view(bytes).substr(newline + 1));
@@ -284,7 +302,7 @@ std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
     }
   }
   p->search.emplace(weightedFeatures(searched, o, ctx), dims, SearchMethod::KdTree);
-  std::string bytes = header.dump() + "\n";
+  std::string bytes = jsonText(header) + "\n";
   p->search->appendTree(bytes);
   try {
     std::filesystem::create_directories(dir, ec);
@@ -306,7 +324,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
          lut.hashes.value("model_config", ""), ")");
   if (o.mode == FitMode::Joint && !blueMix)
     fail("joint mode needs the broadband+blue shot (--blue-mix)");
-  requireBlueWeight(o);
+  requireValidOptions(o);
   requireNetworkFor(o, model, rig);
   const WavelengthGrid& grid = model.grid();
   const int dims = searchDims(o.mode);
@@ -339,6 +357,7 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   std::vector<std::uint32_t> order;  // the kd-tree's visiting order of the queries
   auto preparePixels = [&] {
     bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
+    requireWhiteLevelFits(bb, o.pixels, "broadband shot");
     std::vector<double> blueAlbedo;
     std::optional<RigColorimetry> bc;
     if (!o.illuminant) bc = rigColorimetry(rig, grid);

@@ -11,6 +11,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
 
@@ -257,6 +258,45 @@ nlohmann::json Lut::info() const {
           {"payload_bytes", payloadBytes()}};
 }
 
+namespace {
+
+// Format 2: `content_sha256` covers the header (as JSON without that key) and the payload, so
+// that an edited axis or condition is caught like a flipped payload byte.
+std::string lutContentHash(nlohmann::json header, std::string_view payload) {
+  header.erase("content_sha256");
+  Sha256 hash;
+  hash.update(jsonText(header));
+  hash.update(payload);
+  return hash.hexDigest();
+}
+
+// Each axis strictly increasing and finite: interpolation and the nearest-bin lookups rely on it.
+void requireValidAxes(const LutAxes& axes, const std::string& file) {
+  const std::pair<const char*, const std::vector<double>*> named[] = {
+      {"cube_root_cm", &axes.cubeRootCm},
+      {"betam", &axes.betam},
+      {"cube_root_ch", &axes.cubeRootCh},
+      {"che", &axes.che}};
+  for (const auto& [name, axis] : named) {
+    if (axis->empty()) fail(file, ": axes.", name, " is empty");
+    for (std::size_t i = 0; i < axis->size(); ++i) {
+      if (!std::isfinite((*axis)[i]) || (*axis)[i] < 0)
+        fail(file, ": axes.", name, "[", i, "] = ", (*axis)[i], " is not a finite value >= 0");
+      if (i > 0 && (*axis)[i] <= (*axis)[i - 1])
+        fail(file, ": axes.", name, " is not strictly increasing at index ", i);
+    }
+  }
+}
+
+// a × b, or a failure naming `what` when the product does not fit in size_t.
+std::size_t checkedProduct(std::size_t a, std::size_t b, const std::string& what) {
+  std::size_t out;
+  if (__builtin_mul_overflow(a, b, &out)) fail(what, ": sizes overflow");
+  return out;
+}
+
+}  // namespace
+
 void Lut::save(const std::filesystem::path& path) const {
   std::string payload(payloadBytes(), '\0');
   std::memcpy(payload.data(), features.data(), features.size() * sizeof(float));
@@ -265,9 +305,9 @@ void Lut::save(const std::filesystem::path& path) const {
                 spectra.size() * sizeof(float));
   nlohmann::json header = info();
   header["format"] = "skinstudio-lut";
-  header["payload_sha256"] = sha256Hex(payload);
   header["software_version"] = SKIN_VERSION;
-  const std::string headerText = header.dump();
+  header["content_sha256"] = lutContentHash(header, payload);
+  const std::string headerText = jsonText(header);
   std::string bytes(kMagic, sizeof(kMagic));
   appendU32(bytes, kFormatVersion);
   appendU32(bytes, static_cast<std::uint32_t>(headerText.size()));
@@ -278,54 +318,57 @@ void Lut::save(const std::filesystem::path& path) const {
 
 Lut Lut::load(const std::filesystem::path& path) {
   const std::string file = path.string();
-  const std::string bytes = readTextFile(path);
+  const std::string bytes = readTextFile(path, kMaxBinaryFileBytes);
   if (bytes.size() < 16 || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
     fail(file, ": not a skinstudio LUT (bad magic)");
   const std::uint32_t version = readU32(bytes.data() + 8);
   if (version != kFormatVersion)
     fail(file, ": LUT format version ", version, " is not supported (expected ", kFormatVersion,
-         ")");
+         "; rebuild it with 'skinstudio lut build')");
   const std::uint32_t headerSize = readU32(bytes.data() + 12);
   if (16 + static_cast<std::size_t>(headerSize) > bytes.size())
     fail(file, ": truncated LUT header");
-  nlohmann::json h;
-  try {
-    h = nlohmann::json::parse(bytes.substr(16, headerSize));
-  } catch (const nlohmann::json::exception& e) {
-    fail(file, ": corrupt LUT header (", e.what(), ")");
-  }
+  const nlohmann::json h = parseJson(std::string_view(bytes).substr(16, headerSize), file);
   Lut lut;
-  try {
+  const std::string_view payload = interpretJson(file, [&] {
     const auto& a = h.at("axes");
     lut.axes = {
         a.at("cube_root_cm").get<std::vector<double>>(), a.at("betam").get<std::vector<double>>(),
         a.at("cube_root_ch").get<std::vector<double>>(), a.at("che").get<std::vector<double>>()};
+    requireValidAxes(lut.axes, file);
     lut.condition = h.at("condition").get<std::string>();
     lut.featureNames = h.at("features").get<std::vector<std::string>>();
     lut.hashes = h.at("hashes");
+    if (!lut.hashes.is_object()) fail(file, ": hashes must be an object");
     lut.details = h.value("details", nlohmann::json::object());
     lut.grid = WavelengthGrid::parse(h.at("grid").get<std::string>());
     const bool hasSpectra = h.at("spectra").get<bool>();
-    const std::size_t entries = lut.axes.entries();
-    if (entries == 0 || lut.featureNames.empty()) fail(file, ": LUT header describes no entries");
+    const std::size_t entries =
+        checkedProduct(checkedProduct(lut.axes.cubeRootCm.size(), lut.axes.betam.size(), file),
+                       checkedProduct(lut.axes.cubeRootCh.size(), lut.axes.che.size(), file), file);
+    if (lut.featureNames.empty()) fail(file, ": LUT header describes no features");
+    const std::size_t perEntry = lut.featureCount() + (hasSpectra ? lut.grid.size() : 0);
     const std::size_t expected =
-        entries * (lut.featureCount() + (hasSpectra ? lut.grid.size() : 0)) * sizeof(float);
+        checkedProduct(checkedProduct(entries, perEntry, file), sizeof(float), file);
     const std::size_t have = bytes.size() - 16 - headerSize;
     if (have < expected) fail(file, ": truncated LUT (", have, " of ", expected, " payload bytes)");
     if (have > expected) fail(file, ": LUT has ", have - expected, " unexpected trailing bytes");
-    const std::string_view payload(bytes.data() + 16 + headerSize, expected);
-    if (sha256Hex(payload) != h.at("payload_sha256").get<std::string>())
-      fail(file, ": LUT checksum mismatch (the file is corrupt)");
+    const std::string_view body(bytes.data() + 16 + headerSize, expected);
+    if (lutContentHash(h, body) != h.at("content_sha256").get<std::string>())
+      fail(file, ": LUT checksum mismatch (the file is corrupt or was edited)");
     lut.features.resize(entries * lut.featureCount());
-    std::memcpy(lut.features.data(), payload.data(), lut.features.size() * sizeof(float));
-    if (hasSpectra) {
-      lut.spectra.resize(entries * lut.grid.size());
-      std::memcpy(lut.spectra.data(), payload.data() + lut.features.size() * sizeof(float),
-                  lut.spectra.size() * sizeof(float));
-    }
-  } catch (const nlohmann::json::exception& e) {
-    fail(file, ": LUT header is missing a field (", e.what(), ")");
-  }
+    if (hasSpectra) lut.spectra.resize(entries * lut.grid.size());
+    return body;
+  });
+  std::memcpy(lut.features.data(), payload.data(), lut.features.size() * sizeof(float));
+  if (!lut.spectra.empty())
+    std::memcpy(lut.spectra.data(), payload.data() + lut.features.size() * sizeof(float),
+                lut.spectra.size() * sizeof(float));
+  // A non-finite feature would never be the nearest entry and compares unequal to itself.
+  for (std::size_t i = 0; i < lut.features.size(); ++i)
+    if (!std::isfinite(lut.features[i]))
+      fail(file, ": feature ", lut.featureNames[i % lut.featureCount()], " of entry ",
+           i / lut.featureCount(), " is not finite");
   return lut;
 }
 
@@ -425,9 +468,11 @@ Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBu
       Lut lut = Lut::load(file);
       nlohmann::json expected = condition.hashes;
       expected["model_config"] = model.config().hash();
-      if (lut.hashes == expected &&
-          lut.axes.sizes() == LutAxes::uniform(model.config(), options.bins).sizes() &&
-          lut.grid == model.grid() && lut.spectra.empty() == !options.spectra)
+      const LutAxes axes = LutAxes::uniform(model.config(), options.bins);
+      if (lut.hashes == expected && lut.axes.cubeRootCm == axes.cubeRootCm &&
+          lut.axes.betam == axes.betam && lut.axes.cubeRootCh == axes.cubeRootCh &&
+          lut.axes.che == axes.che && lut.grid == model.grid() &&
+          lut.spectra.empty() == !options.spectra)
         return lut;
       if (log) log(file.string() + ": cached LUT does not match (hashes differ); rebuilding");
     } catch (const Error& e) {

@@ -57,7 +57,7 @@ LutCondition makeLutCondition(const std::string& name, const RigProfile& rig,
 
 class Lut {
  public:
-  static constexpr int kFormatVersion = 1;
+  static constexpr int kFormatVersion = 2;  // 2: content_sha256 covers header and payload
 
   LutAxes axes;
   std::string condition;
