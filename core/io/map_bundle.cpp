@@ -2,6 +2,7 @@
 
 #include "core/io/image_io.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/memory.h"
 
 namespace skin {
@@ -59,7 +60,7 @@ void writeMapBundle(const std::filesystem::path& path, const MapBundle& b) {
   nlohmann::json meta = b.metadata;
   meta["format"] = "skinstudio-maps";
   meta["version"] = MapBundle::kVersion;
-  img.attributes["skinstudio:metadata"] = meta.dump();
+  img.attributes["skinstudio:metadata"] = jsonText(meta);
   writeImage(path, img, PixelFormat::Float32);
 }
 
@@ -70,11 +71,8 @@ MapBundle readMapBundle(const std::filesystem::path& path) {
   if (it == img.attributes.end())
     fail(file, ": not a skinstudio map bundle (no skinstudio:metadata)");
   MapBundle b;
-  try {
-    b.metadata = nlohmann::json::parse(it->second);
-  } catch (const nlohmann::json::exception& e) {
-    fail(file, ": corrupt map-bundle metadata (", e.what(), ")");
-  }
+  b.metadata = parseJson(it->second, file + ": skinstudio:metadata");
+  if (!b.metadata.is_object()) fail(file, ": skinstudio:metadata must be a JSON object");
   if (b.metadata.value("format", "") != "skinstudio-maps")
     fail(file, ": metadata format is not skinstudio-maps");
   if (!b.metadata.contains("version") || b.metadata["version"] != MapBundle::kVersion)

@@ -10,6 +10,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 
 namespace skin {
 namespace {
@@ -439,17 +440,12 @@ NnCascade NnCascade::fromJson(const nlohmann::json& j, const std::string& where)
 }
 
 void NnCascade::save(const std::filesystem::path& path) const {
-  writeFileAtomic(path, toJson().dump() + "\n");
+  writeFileAtomic(path, jsonText(toJson()) + "\n");
 }
 
 NnCascade NnCascade::load(const std::filesystem::path& path) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(readTextFile(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    fail(path.string(), ": not a valid model file (", e.what(), ")");
-  }
-  NnCascade c = fromJson(j, path.string());
+  const nlohmann::json j = readJsonFile(path, kMaxBinaryFileBytes);
+  NnCascade c = interpretJson(path.string(), [&] { return fromJson(j, path.string()); });
   c.source = path.string();
   return c;
 }

@@ -13,6 +13,7 @@
 #include "core/fit/maps_ops.h"
 #include "core/fit/pixels.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
 
@@ -308,7 +309,7 @@ std::shared_ptr<const ProfileTable> profileTableFor(
                         {"sigmas", o.gaussianSigmasMm}};
   std::string bytes(reinterpret_cast<const char*>(weights.data()),
                     static_cast<std::size_t>(weights.size()) * sizeof(double));
-  const std::string id = sha256Hex(key.dump() + bytes);
+  const std::string id = sha256Hex(jsonText(key) + bytes);
   static std::mutex mutex;
   static std::vector<std::pair<std::string, std::shared_ptr<const ProfileTable>>> cache;
   {

@@ -11,6 +11,7 @@
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
 
@@ -327,8 +328,8 @@ RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& sour
       "metamer_weights", "led_intensities", "provenance"};
   for (const auto& [key, value] : j.items()) {
     (void)value;
-    if (std::find_if(std::begin(known), std::end(known), [&](const char* k) { return key == k; }) ==
-        std::end(known))
+    // std::find, not a lambda: clang 14 cannot capture structured bindings.
+    if (std::find(std::begin(known), std::end(known), key) == std::end(known))
       fail(source, ": unknown key '", key, "'");
   }
   auto str = [&](const char* key, std::string& out) {
@@ -346,8 +347,7 @@ RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& sour
   if (j.contains("leds")) {
     if (!j["leds"].is_object()) fail(source, ": key 'leds' must be an object");
     for (const auto& [k, v] : j["leds"].items()) {
-      if (std::find_if(kLedNames.begin(), kLedNames.end(), [&](const char* n) { return k == n; }) ==
-          kLedNames.end())
+      if (std::find(kLedNames.begin(), kLedNames.end(), k) == kLedNames.end())
         fail(source, ": key 'leds.", k, "' is not one of W27, W40, W57, Red, Green, Blue");
       if (!v.is_string()) fail(source, ": key 'leds.", k, "' must be a string");
       r.leds[k] = v.get<std::string>();
@@ -400,21 +400,16 @@ RigProfile RigProfile::fromJson(const nlohmann::json& j, const std::string& sour
 }
 
 RigProfile RigProfile::load(const std::filesystem::path& path) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(readTextFile(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    fail(path.string(), ": not valid JSON (", e.what(), ")");
-  }
-  return fromJson(j, path.string());
+  const nlohmann::json j = readJsonFile(path);
+  return interpretJson(path.string(), [&] { return fromJson(j, path.string()); });
 }
 
 void RigProfile::save(const std::filesystem::path& path) const {
-  writeFileAtomic(path, toJson().dump(2) + "\n");
+  writeFileAtomic(path, jsonText(toJson(), 2) + "\n");
 }
 
 std::string RigProfile::hash() const {
-  return sha256Hex(toJson().dump());
+  return sha256Hex(jsonText(toJson()));
 }
 
 }  // namespace skin

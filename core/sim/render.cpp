@@ -16,6 +16,7 @@
 #include "core/spectral/registry.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/sha256.h"
 
 namespace skin {
@@ -597,7 +598,7 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
                 {"chart_shot", result.chartShot},
                 // What `skinstudio fit` needs to read the shots back.
                 {"fit", fitHint(scene)}};
-    writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
+    writeFileAtomic(temporary / "manifest.json", jsonText(manifest, 2) + "\n");
   });
   return manifest;
 }
@@ -660,7 +661,7 @@ nlohmann::json writeChartSeries(const std::filesystem::path& dir, const ChartSer
                 {"rig_sha256", base.rig.hash()},
                 {"chart", placement},
                 {"truth", {{"gamma", {gamma[0], gamma[1], gamma[2]}}, {"alpha", alpha}}}};
-    writeFileAtomic(temporary / "manifest.json", manifest.dump(2) + "\n");
+    writeFileAtomic(temporary / "manifest.json", jsonText(manifest, 2) + "\n");
   });
   return manifest;
 }

@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 
 namespace skin {
 
@@ -117,9 +118,7 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
     if (!obj.contains(key)) return fallback;
     const auto& v = obj.at(key);
     if (!v.is_number_integer()) fail(where(path + key), " must be an integer");
-    const long x = v.get<long>();
-    if (x < lo || x > hi) fail(where(path + key), " = ", x, " is outside ", lo, "..", hi);
-    return x;
+    return static_cast<long>(jsonIntegerIn(v, where(path + key), lo, hi));
   };
   auto flag = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
     if (!obj.contains(key)) return false;
@@ -146,8 +145,9 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
     if (!size.is_array() || size.size() != 2 || !size[0].is_number_integer() ||
         !size[1].is_number_integer())
       fail(where("subject.size"), " must be [width, height]");
-    s.subject.width = size[0].get<int>();
-    s.subject.height = size[1].get<int>();
+    // jsonIntegerIn: get<int>() would wrap 4294967304 to 8.
+    s.subject.width = static_cast<int>(jsonIntegerIn(size[0], where("subject.size[0]"), 1, 16384));
+    s.subject.height = static_cast<int>(jsonIntegerIn(size[1], where("subject.size[1]"), 1, 16384));
   }
   s.subject.skinType = static_cast<int>(integer(subject, "skin_type", 1, 6, 2, "subject."));
   s.subject.seed = static_cast<std::uint64_t>(integer(subject, "seed", 0, 1L << 53, 1, "subject."));
@@ -172,19 +172,21 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
   s.camera.exposureLight = text(cam, "exposure_light", "", "camera.");
   s.camera.fullWellElectrons = number(cam, "full_well_electrons", 10, 1e7, 20000, "camera.");
   s.camera.readNoiseElectrons = number(cam, "read_noise_electrons", 0, 1e4, 3, "camera.");
-  auto triple = [&](const char* key, Vec3& into) {
+  auto triple = [&](const char* key, double lo, double hi, Vec3& into) {
     if (!cam.contains(key)) return;
     const auto& g = cam.at(key);
     if (!g.is_array() || g.size() != 3)
       fail(where(std::string("camera.") + key), " must be [r, g, b]");
     for (std::size_t c = 0; c < 3; ++c) {
-      if (!g[c].is_number() || !(g[c].get<double>() > 0))
-        fail(where(std::string("camera.") + key), " entries must be positive numbers");
+      if (!g[c].is_number() || !(g[c].get<double>() >= lo && g[c].get<double>() <= hi))
+        fail(where(std::string("camera.") + key), " entries must be numbers in ", lo, "..", hi);
       into[static_cast<int>(c)] = g[c].get<double>();
     }
   };
-  triple("gamma", s.camera.gamma);
-  triple("white_balance", s.camera.whiteBalance);
+  // Gammas beyond 0.1..10 and gains beyond 1e-3..1e3 are no camera's; a gain of 1e300 would
+  // write infinite pixels.
+  triple("gamma", 0.1, 10, s.camera.gamma);
+  triple("white_balance", 1e-3, 1e3, s.camera.whiteBalance);
   s.camera.bitDepth = static_cast<int>(integer(cam, "bit_depth", 8, 16, 16, "camera."));
   s.camera.vignetting = number(cam, "vignetting", 0, 10, 0.3, "camera.");
   s.camera.defocusSigmaPx = number(cam, "defocus_sigma_px", 0, 100, 1.5, "camera.");
@@ -213,9 +215,9 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
     const auto& b = render.at("lut_bins");
     if (!b.is_array() || b.size() != 4) fail(where("render.lut_bins"), " must be 4 integers");
     for (std::size_t k = 0; k < 4; ++k) {
-      if (!b[k].is_number_integer() || b[k].get<int>() < 2 || b[k].get<int>() > 512)
+      if (!b[k].is_number_integer())
         fail(where("render.lut_bins"), " entries must be integers 2..512");
-      s.renderLutBins[k] = b[k].get<int>();
+      s.renderLutBins[k] = static_cast<int>(jsonIntegerIn(b[k], where("render.lut_bins"), 2, 512));
     }
     double entries = 1;
     for (int bins : s.renderLutBins) entries *= bins;
@@ -230,15 +232,10 @@ Scene Scene::fromJson(const nlohmann::json& j, const std::string& source,
 }
 
 Scene Scene::load(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) fail(path.string(), ": cannot open the scene file");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const nlohmann::json::exception& e) {
-    fail(path.string(), ": not JSON (", e.what(), ")");
-  }
-  return fromJson(j, path.string(), path.parent_path());
+  // The whole file must be one JSON value: text after it (a second object) is an error.
+  const nlohmann::json j = readJsonFile(path);
+  return interpretJson(path.string(),
+                       [&] { return fromJson(j, path.string(), path.parent_path()); });
 }
 
 }  // namespace skin

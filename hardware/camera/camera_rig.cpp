@@ -27,6 +27,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/sha256.h"
 
 namespace skin::camera {
@@ -235,18 +236,15 @@ std::filesystem::path CameraNames::defaultPath() {
 CameraNames CameraNames::load(const std::filesystem::path& path) {
   CameraNames n;
   n.path_ = path;
-  std::ifstream in(path);
-  if (!in) return n;
-  nlohmann::json j;
-  try {
-    in >> j;
-    if (j.value("format", "") != "skinstudio-camera-names")
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return n;
+  const nlohmann::json j = readJsonFile(path);
+  interpretJson(path.string(), [&] {
+    if (!j.is_object() || j.value("format", "") != "skinstudio-camera-names")
       fail("not a skinstudio camera-names file (format)");
-    for (const auto& [serial, name] : j.at("names").items())
-      n.names_[serial] = name.get<std::string>();
-  } catch (const std::exception& e) {
-    fail(path.string(), ": ", e.what());
-  }
+    // Through set(): a name becomes a folder in every session, so it is checked as when it is set.
+    for (const auto& [serial, name] : j.at("names").items()) n.set(serial, name.get<std::string>());
+  });
   return n;
 }
 
@@ -267,7 +265,7 @@ void CameraNames::set(const std::string& serial, const std::string& name) {
 void CameraNames::save() const {
   nlohmann::json j = {{"format", "skinstudio-camera-names"}, {"version", 1}, {"names", names_}};
   std::filesystem::create_directories(path_.parent_path());
-  writeFileAtomic(path_, j.dump(2) + "\n");
+  writeFileAtomic(path_, jsonText(j, 2) + "\n");
 }
 
 nlohmann::json CameraInfo::toJson() const {
@@ -899,8 +897,9 @@ std::vector<SettingCheck> CameraRig::configure(
                      const_cast<char*>(target));
     }
     std::vector<std::future<std::string>> results;
+    // Init-captures: clang 14 cannot capture the structured bindings themselves.
     for (auto& w : workers_)
-      results.push_back(w->submit([wp = w.get(), key, value] {
+      results.push_back(w->submit([wp = w.get(), key = key, value = value] {
         wp->putSetting(key, value);
         return wp->getSetting(key);
       }));

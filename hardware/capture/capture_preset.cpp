@@ -5,6 +5,7 @@
 #include <set>
 
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "hardware/led/protocol.h"
 
 namespace skin::capture {
@@ -68,15 +69,8 @@ CapturePreset CapturePreset::builtIn(const std::string& name) {
 CapturePreset CapturePreset::load(const std::string& fileOrName) {
   std::error_code ec;
   if (!std::filesystem::exists(fileOrName, ec)) return builtIn(fileOrName);
-  std::ifstream in(fileOrName);
-  if (!in) fail(fileOrName, ": cannot be read");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const nlohmann::json::exception& e) {
-    fail(fileOrName, ": not JSON (", e.what(), ")");
-  }
-  return fromJson(j, fileOrName);
+  const nlohmann::json j = readJsonFile(fileOrName);
+  return interpretJson(fileOrName, [&] { return fromJson(j, fileOrName); });
 }
 
 CapturePreset CapturePreset::fromJson(const nlohmann::json& j, const std::string& source) {

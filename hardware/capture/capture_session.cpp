@@ -22,6 +22,7 @@
 #include "core/io/image_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/sha256.h"
 
 namespace skin::capture {
@@ -91,7 +92,7 @@ class Journal {
   void append(nlohmann::json event) {
     std::lock_guard lock(mutex_);
     event["t"] = utcNow();
-    writeAll(event.dump() + "\n");
+    writeAll(jsonText(event) + "\n");
   }
   // A torn last line (a crash mid-write) is ended so that the next record starts a line.
   void endTornLine() { writeAll("\n"); }
@@ -168,35 +169,67 @@ struct JournalState {
   }
 };
 
-nlohmann::json readJson(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) fail(path.string(), ": missing or unreadable");
-  try {
-    nlohmann::json j;
-    in >> j;
-    return j;
-  } catch (const nlohmann::json::exception& e) {
-    fail(path.string(), ": not JSON (", e.what(), ")");
+// A camera name from session.json names a folder inside the session: one plain path component
+// ("../escape" would make resume --close delete files in a sibling folder).
+void requirePlainName(const std::string& name, const fs::path& file) {
+  if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
+      name.find('\0') != std::string::npos)
+    fail(file.string(), ": camera name '", name, "' is not a plain folder name inside the session");
+}
+
+// A path from the journal: relative and inside the session (an absolute path or a ".." would let
+// verify read, and close remove, files elsewhere).
+bool insideSession(const std::string& rel) {
+  const fs::path p(rel);
+  if (rel.empty() || p.is_absolute()) return false;
+  for (const auto& part : p)
+    if (part == ".." || part == "." || part.empty()) return false;
+  return true;
+}
+
+// Applies one journal record to the state; false (with a problem recorded) for a record that
+// must not be applied. nlohmann exceptions (a value of the wrong type) propagate to the caller.
+bool applyJournalRecord(JournalState& s, const nlohmann::json& e, int lineNumber) {
+  const std::string event = e.value("event", "");
+  if (event == "step-begin") {
+    const int step = e.value("step", -1), shot = e.value("shot", 0);
+    s.latestShot[step] = std::max(s.latestShot[step], shot);
+    s.lastShot = std::max(s.lastShot, shot);
+  } else if (event == "file") {
+    const std::string path = e.value("path", "");
+    if (!insideSession(path)) {
+      s.problems.push_back({"error", "journal", kJournalFile,
+                            concat("line ", lineNumber, ": path '", path,
+                                   "' is not a relative path inside the session")});
+      return false;
+    }
+    s.files[path] = e;
+    const int step = e.value("step", -1), shot = e.value("shot", 0);
+    s.latestShot[step] = std::max(s.latestShot[step], shot);
+    s.lastShot = std::max(s.lastShot, shot);
+  } else if (event == "session-close") {
+    s.closed = true;
+    s.closedState = e.value("state", "closed");
   }
+  return true;
 }
 
 JournalState readState(const fs::path& dir) {
   JournalState s;
-  s.info = readJson(dir / kInfoFile);
-  if (s.info.value("format", "") != kSessionFormat)
-    fail((dir / kInfoFile).string(), ": 'format': expected \"", kSessionFormat, "\"");
-  if (s.info.value("version", 0) != 1)
-    fail((dir / kInfoFile).string(), ": 'version': this build reads version 1");
-  try {
-    s.preset = CapturePreset::fromJson(s.info.at("preset"), (dir / kInfoFile).string() + " preset");
-    for (const auto& c : s.info.at("cameras"))
+  const fs::path infoFile = dir / kInfoFile;
+  s.info = readJsonFile(infoFile);
+  interpretJson(infoFile.string(), [&] {
+    if (!s.info.is_object()) fail("a session file is a JSON object");
+    if (s.info.value("format", "") != kSessionFormat)
+      fail("'format': expected \"", kSessionFormat, "\"");
+    if (s.info.value("version", 0) != 1) fail("'version': this build reads version 1");
+    s.preset = CapturePreset::fromJson(s.info.at("preset"), infoFile.string() + " preset");
+    for (const auto& c : s.info.at("cameras")) {
       s.cameras.push_back({c.at("name").get<std::string>(), c.at("serial").get<std::string>()});
-  } catch (const nlohmann::json::exception& e) {
-    fail((dir / kInfoFile).string(), ": ", e.what());
-  }
-  std::ifstream in(dir / kJournalFile, std::ios::binary);
-  if (!in) fail((dir / kJournalFile).string(), ": missing or unreadable");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      requirePlainName(s.cameras.back().name, infoFile);
+    }
+  });
+  const std::string text = readTextFile(dir / kJournalFile, kMaxTableFileBytes);
   s.tornTail = !text.empty() && text.back() != '\n';
   std::size_t start = 0;
   int lineNumber = 0;
@@ -210,31 +243,27 @@ JournalState readState(const fs::path& dir) {
     if (line.empty()) continue;
     nlohmann::json e;
     try {
-      e = nlohmann::json::parse(line);
-    } catch (const nlohmann::json::exception&) {
+      e = parseJson(line, kJournalFile);
+      if (!e.is_object()) fail("not an object");
+    } catch (const Error&) {
       if (pendingBadLine)
         s.problems.push_back({"error", "journal", kJournalFile,
                               concat("line ", pendingBadLine, " is not a journal record")});
       pendingBadLine = lineNumber;
       continue;
     }
-    const std::string event = e.value("event", "");
-    if (pendingBadLine && !(event == "journal-repaired" && e.value("line", 0) == pendingBadLine))
+    try {
+      const std::string event = e.value("event", "");
+      if (pendingBadLine && !(event == "journal-repaired" && e.value("line", 0) == pendingBadLine))
+        s.problems.push_back({"error", "journal", kJournalFile,
+                              concat("line ", pendingBadLine, " is not a journal record")});
+      pendingBadLine = 0;
+      if (!applyJournalRecord(s, e, lineNumber)) continue;
+    } catch (const nlohmann::json::exception& x) {
+      // A record of the right shape with a value of the wrong type: reported, not applied.
       s.problems.push_back({"error", "journal", kJournalFile,
-                            concat("line ", pendingBadLine, " is not a journal record")});
-    pendingBadLine = 0;
-    if (event == "step-begin") {
-      const int step = e.value("step", -1), shot = e.value("shot", 0);
-      s.latestShot[step] = std::max(s.latestShot[step], shot);
-      s.lastShot = std::max(s.lastShot, shot);
-    } else if (event == "file") {
-      s.files[e.value("path", "")] = e;
-      const int step = e.value("step", -1), shot = e.value("shot", 0);
-      s.latestShot[step] = std::max(s.latestShot[step], shot);
-      s.lastShot = std::max(s.lastShot, shot);
-    } else if (event == "session-close") {
-      s.closed = true;
-      s.closedState = e.value("state", "closed");
+                            concat("line ", lineNumber, ": ", jsonErrorMessage(x))});
+      continue;
     }
     s.events.push_back(std::move(e));
   }
@@ -247,7 +276,7 @@ JournalState readState(const fs::path& dir) {
 void writeInfo(const fs::path& dir, nlohmann::json info, const std::string& state) {
   info["state"] = state;
   info["updated"] = utcNow();
-  writeFileAtomic(dir / kInfoFile, info.dump(2) + "\n");
+  writeFileAtomic(dir / kInfoFile, jsonText(info, 2) + "\n");
 }
 
 // Test hook (docs/hardware.md "Fault injection"): the process kills itself after this many files

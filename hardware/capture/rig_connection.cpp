@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 
 namespace skin::capture {
 
@@ -20,12 +21,12 @@ std::filesystem::path emulatorAnnouncementPath() {
 }
 
 std::optional<EmulatorAnnouncement> runningEmulators() {
-  std::ifstream in(emulatorAnnouncementPath());
-  if (!in) return std::nullopt;
+  std::error_code ec;
+  if (!std::filesystem::exists(emulatorAnnouncementPath(), ec)) return std::nullopt;
   try {
-    nlohmann::json j;
-    in >> j;
-    const auto pid = j.at("pid").get<int>();
+    // A damaged or hostile announcement means no emulators: it is never more than a hint.
+    const nlohmann::json j = readJsonFile(emulatorAnnouncementPath());
+    const auto pid = jsonInteger<int>(j.at("pid"), "pid", 1);
     if (::kill(pid, 0) != 0) return std::nullopt;  // stale: its process is gone
     return EmulatorAnnouncement{j.at("ports").get<std::vector<std::string>>(), j.value("led", "")};
   } catch (const std::exception&) {
