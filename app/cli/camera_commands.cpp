@@ -19,6 +19,7 @@
 #include "core/sim/subject.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "hardware/camera/camera_rig.h"
 #include "hardware/camera/emulator_rig.h"
@@ -228,7 +229,7 @@ nlohmann::json runCapture(const Args& a) {
                              {"version", 1},
                              {"cameras", camerasJson(*s.rig)},
                              {"capture", r}};
-  writeFileAtomic(dir / "capture.json", manifest.dump(2) + "\n");
+  writeFileAtomic(dir / "capture.json", jsonText(manifest, 2) + "\n");
   if (!report.complete()) {
     std::cerr << "skinstudio: capture incomplete:\n";
     for (const auto& c : report.cameras)
@@ -318,7 +319,7 @@ nlohmann::json runEmulate(const Args& a) {
                       {"pid", ::getpid()},
                       {"ports", rig.ports()},
                       {"led", rig.ledDevice()}};
-  writeFileAtomic(announcement, j.dump(2) + "\n");
+  writeFileAtomic(announcement, jsonText(j, 2) + "\n");
   // The ports alone on stdout, first, one per line, so that scripts can read them.
   for (const auto& p : rig.ports()) std::cout << p << "\n";
   std::cout.flush();

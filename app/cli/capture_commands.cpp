@@ -9,6 +9,7 @@
 #include "app/cli/progress.h"
 #include "app/cli/rig_args.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "hardware/capture/capture_session.h"
 
 namespace skin::cli {
@@ -178,7 +179,7 @@ std::string presetText(const nlohmann::json& r) {
     }
     return o.str();
   }
-  return r.dump(2) + "\n";
+  return jsonText(r, 2) + "\n";
 }
 
 }  // namespace

@@ -5,7 +5,9 @@
 #include <iostream>
 #include <sstream>
 
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "hardware/runtime_info.h"
 
 namespace skin::cli {
@@ -133,6 +135,15 @@ double requireWholeNumber(double v, double lo, double hi, const std::string& wha
 
 double Args::wholeNumber(const std::string& name, double lo, double hi) const {
   return requireWholeNumber(number(name), lo, hi, "--" + name);
+}
+
+void Args::requireSafeOutput(std::initializer_list<const char*> inputs, const char* output) const {
+  const auto out = get(output);
+  if (!out) return;
+  requireWritableTarget(*out);
+  for (const char* name : inputs)
+    if (const auto in = get(name)) requireNotAnInput(*out, {*in}, std::string("--") + output);
+  for (const auto& in : positional_) requireNotAnInput(*out, {in}, std::string("--") + output);
 }
 
 double Args::positionalNumber(std::size_t i, const std::string& what) const {
@@ -283,8 +294,7 @@ int dispatch(int argc, char** argv) {
     }
     if (tokens[0] == "--version") {
       if (json) {
-        std::cout << nlohmann::json{{"version", SKIN_VERSION}, {"qt", hardware::qtRuntimeVersion()}}
-                         .dump()
+        std::cout << jsonText({{"version", SKIN_VERSION}, {"qt", hardware::qtRuntimeVersion()}})
                   << "\n";
       } else {
         std::cout << "skinstudio " << SKIN_VERSION << "\n";
@@ -320,10 +330,12 @@ int dispatch(int argc, char** argv) {
       return 0;
     }
     const auto print = [&](const nlohmann::json& result) {
+      // jsonText: a non-UTF-8 path in a result prints as U+FFFD instead of failing after the
+      // command has done its work.
       if (args.json())
-        std::cout << result.dump() << "\n";
+        std::cout << jsonText(result) << "\n";
       else
-        std::cout << (match->text ? match->text(result) : result.dump(2) + "\n");
+        std::cout << (match->text ? match->text(result) : jsonText(result, 2) + "\n");
     };
     try {
       print(match->run(args));

@@ -37,6 +37,12 @@ class Args {
   // A whole number within [lo, hi]; throws UsageError naming the option otherwise.
   double wholeNumber(const std::string& name, double lo, double hi) const;
   const std::vector<std::string>& positional() const { return positional_; }
+  // Checks an `output` file option before any work: it must be a writable target (not a
+  // device, FIFO, folder or link: requireWritableTarget) and not the same file as one of the
+  // `inputs` options that are set or a positional argument (a run never overwrites what it
+  // reads). Throws skin::Error naming the file.
+  void requireSafeOutput(std::initializer_list<const char*> inputs,
+                         const char* output = "output") const;
   double positionalNumber(std::size_t i, const std::string& what) const;
   bool json() const { return has("json"); }
 

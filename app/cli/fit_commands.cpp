@@ -8,7 +8,10 @@
 #include "core/fit/antera.h"
 #include "core/fit/isolation.h"
 #include "core/fit/maps_ops.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
+#include "core/util/parse.h"
 #include "core/util/sha256.h"
 
 namespace skin::cli {
@@ -49,12 +52,6 @@ const Option kOutput{"output", "FILE", "file to write", "", 'o'};
 std::unique_ptr<Image> optionalImage(const Args& a, const char* option) {
   if (auto f = a.get(option)) return std::make_unique<Image>(readImage(*f));
   return nullptr;
-}
-
-void refuseSame(const std::filesystem::path& in, const std::filesystem::path& out) {
-  std::error_code ec;
-  if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(in, out, ec))
-    fail(out.string(), ": refusing to overwrite the input; write the result to a new file");
 }
 
 nlohmann::json statsJson(const FitStats& s, std::size_t pixels) {
@@ -99,6 +96,7 @@ PixelOptions pixelOptions(const Args& a) {
 }
 
 nlohmann::json runIsolate(const Args& a) {
+  a.requireSafeOutput({"broadband", "blue-mix", "rig"});
   const RigProfile rig = rigProfileOf(a);
   const Image bb = readImage(a.value("broadband")), mix = readImage(a.value("blue-mix"));
   const PixelOptions p = pixelOptions(a);
@@ -127,6 +125,7 @@ nlohmann::json runIsolate(const Args& a) {
 }
 
 nlohmann::json runFit(const Args& a) {
+  a.requireSafeOutput({"broadband", "blue-mix", "mask", "lut", "model", "config", "rig"});
   const SkinModel model = modelOf(a);
   const RigProfile rig = rigProfileOf(a);
   FitOptions o;
@@ -136,6 +135,7 @@ nlohmann::json runFit(const Args& a) {
   o.pixels = pixelOptions(a);
   o.blueWeight = a.number("blue-weight");
   if (auto il = a.get("illuminant")) o.illuminant = *il;
+  o.check();  // before images are read and a LUT is built for nothing
   if (o.method == FitMethod::Nn) {
     if (!a.get("model")) throw UsageError("--method nn needs --model F (skinstudio nn train)");
     o.network = std::make_shared<const NnCascade>(NnCascade::load(*a.get("model")));
@@ -178,6 +178,7 @@ nlohmann::json runFit(const Args& a) {
 }
 
 nlohmann::json runAntera(const Args& a) {
+  a.requireSafeOutput({"albedo", "pigmentation", "redness", "height", "config", "rig"});
   const SkinModel model = modelOf(a);
   const RigProfile rig = rigProfileOf(a);
   AnteraInputs in;
@@ -188,11 +189,14 @@ nlohmann::json runAntera(const Args& a) {
   if (auto f = a.get("height")) in.height = *f;
   if (in.albedo.empty() || in.pigmentation.path.empty() || in.redness.path.empty())
     throw UsageError("give --albedo, --pigmentation and --redness, or --dir D");
+  requireNotAnInput(a.value("output"),
+                    {in.albedo, in.pigmentation.path, in.redness.path, in.height.value_or("")},
+                    "--output");
   auto range = [](const std::string& text, ScalarMapSpec& s) {
     const auto comma = text.find(',');
     if (comma == std::string::npos) throw UsageError("map range '" + text + "': expected MIN,MAX");
-    s.min = std::stod(text.substr(0, comma));
-    s.max = std::stod(text.substr(comma + 1));
+    s.min = parseNumber(text.substr(0, comma), "map range '" + text + "' minimum");
+    s.max = parseNumber(text.substr(comma + 1), "map range '" + text + "' maximum");
   };
   in.pigmentation.colormap = a.value("pigmentation-colormap");
   in.redness.colormap = a.value("redness-colormap");
@@ -245,7 +249,7 @@ nlohmann::json runAntera(const Args& a) {
 
 nlohmann::json runEdit(const Args& a) {
   const std::string in = a.positional()[0];
-  refuseSame(in, a.value("output"));
+  a.requireSafeOutput({});
   const MapBundle maps = readMapBundle(in);
   const SkinModelConfig config = bundleModelConfig(maps, in);
   const EditStrengths s{a.number("tan"), a.number("drain"), a.number("flush")};
@@ -278,7 +282,7 @@ std::string writeLinearOrDisplay(const std::filesystem::path& out, Image img,
       for (int c = 0; c < 3; ++c) rgb.at(p, c) = img.at(p, c);
     img = std::move(rgb);
   }
-  img.attributes["skinstudio:metadata"] = metadata.dump();
+  img.attributes["skinstudio:metadata"] = jsonText(metadata);
   if (linear)
     writeImage(out, img, PixelFormat::Float32);
   else if (ext == ".png" || ext == ".jpg" || ext == ".jpeg")
@@ -293,6 +297,7 @@ std::string writeLinearOrDisplay(const std::filesystem::path& out, Image img,
 namespace {
 
 nlohmann::json runReconstruct(const Args& a) {
+  a.requireSafeOutput({"rig"});
   const std::string in = a.positional()[0];
   const MapBundle maps = readMapBundle(in);
   const SkinModel model(bundleModelConfig(maps, in));
@@ -342,8 +347,10 @@ nlohmann::json runCompare(const Args& a) {
 const std::vector<Option> kPixelOptions = {
     {"input-encoding", "linear|srgb|camera", "how the image values encode light (never guessed)",
      "linear"},
-    {"white-level", "V", "decoded value of the perfect white's green channel", "1"},
-    {"saturation", "V", "raw value at or above which a pixel counts as saturated", "0.98"},
+    {"white-level", "V", "decoded value of the perfect white's green channel (positive)",
+     formatNumber(PixelOptions{}.whiteLevel)},
+    {"saturation", "V", "raw value at or above which a pixel counts as saturated (positive)",
+     formatNumber(PixelOptions{}.saturation)},
     {"mask-nonfinite", "", "mask and count NaN or infinite pixels instead of failing", ""}};
 
 std::vector<Option> join(std::vector<Option> a, const std::vector<Option>& b) {
@@ -388,7 +395,8 @@ std::vector<Command> fitCommands() {
               "LUT hit, LUT hit refined on the model, or the neural cascade", "lut"},
              {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
              {"search", "kdtree|brute", "exact nearest-neighbour search", "kdtree"},
-             {"blue-weight", "W", "weight of the blue albedo against CIELAB units", "100"},
+             {"blue-weight", "W", "weight of the blue albedo against CIELAB units (0.001 to 1e6)",
+              formatNumber(FitOptions{}.blueWeight)},
              {"illuminant", "NAME|FILE", "fit an albedo under this light", ""},
              {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
              kRig,

@@ -35,6 +35,7 @@ nlohmann::json summary(const NnCascade& c) {
 }
 
 nlohmann::json runTrain(const Args& a) {
+  a.requireSafeOutput({"rig", "config", "lut", "noise-chart"});
   const SkinModel model = modelOf(a);
   const RigProfile rig = rigProfileOf(a);
   NnTrainOptions o;
