@@ -1,0 +1,66 @@
+// The shared pieces of the hard-case table: the scratch folder and the outcome helpers.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/util/error.h"
+#include "tests/hard_cases/hard_cases.h"
+
+namespace skin::hard {
+
+const std::filesystem::path& scratchDir() {
+  static const std::filesystem::path dir = [] {
+    std::string templ = (std::filesystem::temp_directory_path() / "skin-hard-XXXXXX").string();
+    if (!::mkdtemp(templ.data())) fail("cannot create a scratch folder from ", templ);
+    return std::filesystem::path(templ);
+  }();
+  return dir;
+}
+
+namespace {
+
+std::string scrubbed(std::string text) {
+  const std::string dir = scratchDir().string();
+  for (std::size_t at; (at = text.find(dir)) != std::string::npos;)
+    text.replace(at, dir.size(), "DIR");
+  return text;
+}
+
+}  // namespace
+
+std::string formatNumber(double value, int digits) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*g", digits, value);
+  return buffer;
+}
+
+Outcome errorContaining(const std::function<void()>& action,
+                        std::initializer_list<std::string_view> needles) {
+  try {
+    action();
+  } catch (const Error& e) {
+    const std::string message = scrubbed(e.what());
+    bool all = true;
+    for (std::string_view n : needles) all = all && message.find(n) != std::string::npos;
+    return {all, "error: " + message};
+  } catch (const std::exception& e) {
+    return {false, "unexpected exception: " + scrubbed(e.what())};
+  }
+  return {false, "no error"};
+}
+
+Outcome within(double value, double lo, double hi, int digits) {
+  return {std::isfinite(value) && value >= lo && value <= hi, formatNumber(value, digits)};
+}
+
+Outcome succeeds(const std::function<std::string()>& action) {
+  try {
+    return {true, scrubbed(action())};
+  } catch (const std::exception& e) {
+    return {false, "error: " + scrubbed(e.what())};
+  }
+}
+
+}  // namespace skin::hard
