@@ -18,6 +18,8 @@
 
 using namespace skin;
 using skin::test::errorOf;
+using skin::test::kInf;
+using skin::test::kNaN;
 
 namespace {
 
@@ -341,7 +343,7 @@ class FitTest : public QObject {
     QVERIFY(errorOf([&] { prepareLutSearch(lut, albedo); }).contains("condition"));
     FitOptions noWeight;
     noWeight.blueWeight = 0;
-    QVERIFY(errorOf([&] { prepareLutSearch(lut, noWeight); }).contains("blue weight"));
+    QVERIFY(errorOf([&] { prepareLutSearch(lut, noWeight); }).contains("blue-weight = 0"));
   }
 
   void savedTreeSearchesExactlyAndIsChecked() {
@@ -544,6 +546,64 @@ class FitTest : public QObject {
     QVERIFY(errorOf([&] {
               fitImages(SkinModel(other), rig, lut, pair.broadband, &pair.blueMix, nullptr, o);
             }).contains("model configuration"));
+  }
+
+  // Options that overflow the features or make no sense are refused, naming the option and the
+  // value, by check() and by fitImages (which the CLI and the GUI both go through).
+  void fitOptionsCheckThemselves() {
+    const SkinModel model;
+    const RigProfile rig;
+    const Lut& lut = ledLut();
+    const CapturePair pair = renderCapturePair(model, rig, smoothMaps(8, 6, 21), 0.7);
+    FitOptions o;
+    o.pixels.whiteLevel = 0.7;
+    o.check();
+    auto fitError = [&](const FitOptions& bad) {
+      return errorOf(
+          [&] { fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, bad); });
+    };
+    // A weight whose squared blue differences overflow maps every pixel to the first node.
+    FitOptions b = o;
+    b.blueWeight = 1e160;
+    QVERIFY(fitError(b).contains("blue-weight = 1e+160"));
+    QVERIFY(errorOf([&] { b.check(); }).contains("blue-weight = 1e+160"));
+    b.blueWeight = kNaN;
+    QVERIFY(fitError(b).contains("blue-weight = nan"));
+    b.blueWeight = 1e6;  // the largest accepted: still a fit of every pixel
+    const FitResult heavy = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, b);
+    QCOMPARE(heavy.stats.counts.fitted, std::size_t(48));
+    QVERIFY(std::isfinite(heavy.stats.residualMax));
+    // A white level far below the shot's makes every pixel brighter than a perfect white.
+    FitOptions w = o;
+    w.pixels.whiteLevel = 1e-300;
+    QVERIFY(fitError(w).contains("white-level = 1e-300"));
+    w.pixels.whiteLevel = kInf;
+    QVERIFY(fitError(w).contains("white-level = inf"));
+    // Half the shot's median green: most pixels then decode brighter than the perfect white.
+    std::vector<float> green;
+    for (std::size_t p = 0; p < pair.broadband.pixelCount(); ++p)
+      green.push_back(pair.broadband.at(p, 1));
+    std::nth_element(green.begin(), green.begin() + green.size() / 2, green.end());
+    w.pixels.whiteLevel = green[green.size() / 2] / 2;
+    QVERIFY(fitError(w).contains("brighter than a perfect white"));
+    w.pixels.whiteLevel = green[green.size() / 2] * 2;  // a dim exposure is still a fit
+    QCOMPARE(
+        fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, w).stats.counts.fitted,
+        std::size_t(48));
+    // A saturation level that masks everything, or nothing at all.
+    FitOptions s = o;
+    s.pixels.saturation = -1;
+    QVERIFY(fitError(s).contains("saturation = -1"));
+    s.pixels.saturation = kNaN;
+    QVERIFY(errorOf([&] { s.check(); }).contains("saturation = nan"));
+    s.pixels.saturation = 5e-5;  // below the black level: no pixel is both unsaturated and lit
+    QVERIFY(errorOf([&] { s.check(); }).contains("black level"));
+    FitOptions r = o;
+    r.refineIterations = -1;
+    QVERIFY(errorOf([&] { r.check(); }).contains("refine-iterations = -1"));
+    r = o;
+    r.twoDChe = kNaN;
+    QVERIFY(errorOf([&] { r.check(); }).contains("2d Che = nan"));
   }
 
   void editsFollowThePaper() {

@@ -46,6 +46,18 @@ struct FitOptions {
   // The LUT search prepared for these options (prepareLutSearch); null: fitImages prepares its
   // own, building the kd-tree alongside the pixels.
   std::shared_ptr<const PreparedLutSearch> prepared;
+
+  // The accepted range of the blue weight (check()). Below kMinBlueWeight a blue difference over
+  // the whole albedo range weighs under 0.001 CIELAB units: the search is broadband's (use that
+  // mode). Above kMaxBlueWeight a blue difference of 1e-4, under the LUT's spacing, outweighs the
+  // whole CIELAB range: colour stops counting; by about 1e150 the squared distances overflow and
+  // every pixel maps to the first LUT entry.
+  static constexpr double kMinBlueWeight = 1e-3, kMaxBlueWeight = 1e6;
+  static constexpr int kMaxRefineIterations = 10000;  // each costs 9 model evaluations per pixel
+  // Throws skin::Error naming the option (as the CLI spells it) and its value when one makes no
+  // sense (pixels.check() included). fitImages and prepareLutSearch check; the CLI and the GUI
+  // rely on that.
+  void check() const;
 };
 
 // The entries a fit searches (the whole LUT, or the 2d slice) and the nearest-entry search over

@@ -12,12 +12,43 @@
 
 namespace skin {
 
+void PixelOptions::check() const {
+  // Every decoded value is divided by the white level: it must be a positive, finite level.
+  if (!(whiteLevel > 0) || !std::isfinite(whiteLevel))
+    fail("fit option white-level = ", whiteLevel, ": expected a positive finite level (the value ",
+         "a perfect white's green has in the shot)");
+  // NaN compares false and would mark nothing saturated; 0 or below marks every pixel.
+  if (!(saturation > 0) || !std::isfinite(saturation))
+    fail("fit option saturation = ", saturation,
+         ": expected a positive finite raw value (at or above it a pixel is saturated)");
+  if (!(black >= 0 && black < 1))
+    fail("fit option black = ", black, ": expected a decoded level in [0, 1)");
+  // A saturation level that decodes at or below the black level leaves no pixel both unsaturated
+  // and lit. (The camera encoding's γ is the rig's, so only linear and sRGB are checked here.)
+  const double decoded = encoding == InputEncoding::Linear ? saturation
+                         : encoding == InputEncoding::Srgb ? srgbDecode(std::min(saturation, 1.0))
+                                                           : 1.0;
+  if (encoding != InputEncoding::Camera && decoded / whiteLevel <= black)
+    fail("fit option saturation = ", saturation, " decodes to ", decoded / whiteLevel,
+         " of the white level ", whiteLevel, ", at or below the black level ", black,
+         ": every pixel would be masked");
+}
+
+void requireWhiteLevelFits(const DecodedImage& d, const PixelOptions& o, const std::string& name) {
+  std::size_t brighter = 0;
+  for (std::size_t p = 0; p < d.rgb.size(); ++p) brighter += d.mask[p] && d.rgb[p][1] > 1.0;
+  // Highlights may pass the white; most of the skin may not.
+  if (d.counts.fitted > 0 && 2 * brighter > d.counts.fitted)
+    fail("fit option white-level = ", o.whiteLevel, ": ", brighter, " of the ", d.counts.fitted,
+         " pixels of the ", name, " decode brighter than a perfect white; give the value a ",
+         "perfect white's green has in the shot");
+}
+
 DecodedImage decodeImage(const Image& image, const PixelOptions& o, const Vec3& gamma,
                          const Image* userMask, const std::string& name) {
+  o.check();
   if (image.channels < 3)
     fail(name, ": needs at least three colour channels, has ", image.channels);
-  if (!(o.whiteLevel > 0) || !std::isfinite(o.whiteLevel))
-    fail("white level must be positive, got ", o.whiteLevel);
   if (userMask && (userMask->width != image.width || userMask->height != image.height))
     fail(name, ": the mask is ", userMask->width, "x", userMask->height, " but the image is ",
          image.width, "x", image.height);

@@ -27,6 +27,11 @@ struct PixelOptions {
   // NaN or infinite pixels are an error (a broken file or conversion) unless this asks to mask
   // and count them.
   bool maskNonFinite = false;
+  // Throws skin::Error naming the option (as the CLI spells it) and its value when a value makes
+  // no sense: a white level that is not a positive finite level, a saturation level that is not
+  // positive or lies at or below the black level (every pixel masked), a black level outside
+  // [0, 1). decodeImage checks; front ends may check earlier.
+  void check() const;
 };
 
 // Decodes an RGB(A) image to linear values per the encoding (γ from the rig for Camera) and
@@ -40,6 +45,13 @@ struct DecodedImage {
 };
 DecodedImage decodeImage(const Image& image, const PixelOptions& options, const Vec3& gamma,
                          const Image* userMask = nullptr, const std::string& name = "image");
+
+// The white level must be the shot's: a perfect white's green decodes to 1, so skin (albedo well
+// below 1) decodes below 1. Throws naming white-level when more than half of the fitted pixels
+// decode brighter than a perfect white (a white level far below the data's, such as 1e-300,
+// would otherwise "fit" every pixel at the LUT's brightest entry without a word).
+void requireWhiteLevelFits(const DecodedImage& d, const PixelOptions& options,
+                           const std::string& name = "image");
 
 // The decoded values as a 3-channel image, multiplied by `scale` (whiteLevel restores the
 // camera's scale). Masked pixels are 0, or the raw values of `maskedFrom` when given.
