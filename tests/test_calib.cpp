@@ -294,6 +294,26 @@ class CalibTest : public QObject {
     QVERIFY(errorOf([&] { fitResponse({}, rig); }).contains("no chart shots"));
   }
 
+  // A series whose values do not change with the drive level or the patch drives γ to its bound:
+  // an error, never a converged fit.
+  void responseAtItsBoundIsRefused() {
+    const RigProfile rig;
+    auto uniform = modelShots(rig, {0.5, 0.5, 0.5}, kAlpha, 0);
+    for (auto& s : uniform)
+      for (auto& v : s.rgb) v = Vec3(0.5, 0.5, 0.5);
+    const QString e = errorOf([&] { fitResponse(uniform, rig); });
+    QVERIFY2(e.contains("gamma") && e.contains("lower bound 0.05"), qPrintable(e));
+    // One channel alone flat is named.
+    auto flatBlue = modelShots(rig, {0.5, 0.5, 0.5}, kAlpha, 0);
+    for (auto& s : flatBlue)
+      for (auto& v : s.rgb) v[2] = 0.5;
+    QVERIFY(errorOf([&] { fitResponse(flatBlue, rig); }).contains("channel B"));
+    // A fit of real data reports no warnings.
+    const ResponseFit fit = fitResponse(modelShots(rig, {0.5, 0.5, 0.5}, kAlpha, 0.001), rig);
+    QVERIFY(fit.toJson().contains("warnings"));
+    QCOMPARE(fit.toJson()["warnings"].size(), std::size_t(0));
+  }
+
   // --- metamer -----------------------------------------------------------------------------
   void metamerIsNonNegativeAndClose() {
     const RigProfile rig;
@@ -361,6 +381,33 @@ class CalibTest : public QObject {
     QVERIFY(errorOf([&] { fitMetamer(partial, o); }).contains("only 2 of the 6"));
     o.leds = {"Amber"};
     QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("'Amber'"));
+  }
+
+  // An LED listed twice cannot be told from itself; weights that overflow the objective are
+  // refused; proportional LED spectra are flagged in the result's warnings.
+  void metamerUnidentifiableIsRefusedOrFlagged() {
+    MetamerOptions o;
+    o.starts = 2;
+    o.leds = {"W57", "Red", "W57"};
+    QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("'W57' is listed twice"));
+    o.leds = {kLedNames.begin(), kLedNames.end()};
+    o.cameraWeight = 1e300;
+    QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("w_c = 1e+300"));
+    o.cameraWeight = 100;
+    o.perceptualWeight = kInf;
+    QVERIFY(errorOf([&] { fitMetamer(RigProfile{}, o); }).contains("w_h = inf"));
+    o.perceptualWeight = 1e6;  // the largest accepted
+    const MetamerResult heavy = fitMetamer(RigProfile{}, o);
+    QVERIFY(std::isfinite(heavy.objective) && heavy.meanDeltaE00 < 3);
+    o.perceptualWeight = 1;
+    const MetamerResult plain = fitMetamer(RigProfile{}, o);
+    QCOMPARE(plain.toJson()["warnings"].size(), std::size_t(0));
+    RigProfile twins;
+    twins.leds["W40"] = twins.leds["W57"];
+    const auto warnings = fitMetamer(twins, o).toJson()["warnings"];
+    QCOMPARE(warnings.size(), std::size_t(1));
+    const std::string w = warnings[0].get<std::string>();
+    QVERIFY2(w.find("W40") != std::string::npos && w.find("W57") != std::string::npos, w.c_str());
   }
 
   // --- illuminant --------------------------------------------------------------------------
@@ -441,6 +488,45 @@ class CalibTest : public QObject {
     QVERIFY(errorOf([&] { recoverIlluminant(patches, o); }).contains("basis size"));
   }
 
+  // A chart whose colours do not span three directions leaves the Luther matrix undetermined
+  // (its rows equal): refused with the condition number. Negative values are counted, or refused
+  // when they are more than noise.
+  void illuminantUnidentifiableIsRefused() {
+    const WavelengthGrid g = IlluminantOptions{}.grid;
+    IlluminantOptions o;
+    const QString grey =
+        errorOf([&] { recoverIlluminant(std::vector<Vec3>(24, Vec3(0.5, 0.5, 0.5)), o); });
+    QVERIFY2(grey.contains("condition number"), qPrintable(grey));
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> noise(0, 0.005);
+    std::vector<Vec3> noisyGrey(24);
+    for (auto& v : noisyGrey)
+      for (int c = 0; c < 3; ++c) v[c] = 0.5 + noise(rng);
+    const QString noisy = errorOf([&] { recoverIlluminant(noisyGrey, o); });
+    QVERIFY2(noisy.contains("condition number"), qPrintable(noisy));
+    // Real charts under a Luther camera are identifiable: daylight, tungsten, the rig's lights.
+    const RigProfile rig;
+    const auto css = colourMatching(g);
+    for (const Spectrum& light : {loadIlluminant("D65", g), loadIlluminant("A", g),
+                                  rig.broadbandSpectrum(g), rig.ledSpectrum("W27", g)}) {
+      const auto chart = renderChartPatches(light, css, {1, 1, 1}, 0.002, 1);
+      const auto sv = recoverIlluminant(chart, o).patchSingularValues;
+      QVERIFY2(sv[0] / sv[2] < kMaxPatchCondition / 3, light.name.c_str());
+    }
+    auto patches = renderChartPatches(loadIlluminant("D65", g), css, {1, 1, 1}, 0, 1);
+    const IlluminantResult r = recoverIlluminant(patches, o);
+    QCOMPARE(r.toJson()["warnings"].size(), std::size_t(0));
+    // Slightly negative (noise around a dark patch): clamped, counted and flagged.
+    patches[23] = Vec3(-0.002, 0.01, 0.01);
+    const auto flagged = recoverIlluminant(patches, o).toJson();
+    QCOMPARE(flagged["negative_values_clamped"].get<int>(), 1);
+    QCOMPARE(flagged["warnings"].size(), std::size_t(1));
+    // Far below zero: no noise does that; a wrong black level or a broken file.
+    patches[23] = Vec3(-0.3, 0.01, 0.01);
+    const QString neg = errorOf([&] { recoverIlluminant(patches, o); });
+    QVERIFY2(neg.contains("patch 24") && neg.contains("-0.3"), qPrintable(neg));
+  }
+
   // --- rig profile -------------------------------------------------------------------------
   void rigProfileKeepsIntensitiesAndProvenance() {
     RigProfile rig;
@@ -449,6 +535,10 @@ class CalibTest : public QObject {
     const std::filesystem::path input = dir.filePath("in.txt").toStdString();
     writeFileAtomic(input, "abc");
     rig.provenance.push_back(provenanceEntry("response", {input}, {{"k", 1}}, {{"rms", 0.1}}));
+    // Warnings of a calibration go into its provenance record, an empty list when there are none.
+    QCOMPARE(rig.provenance[0]["warnings"], nlohmann::json::array());
+    const auto warned = provenanceEntry("response", {}, {}, {}, {"gamma B at its bound"});
+    QCOMPARE(warned["warnings"][0].get<std::string>(), std::string("gamma B at its bound"));
     const RigProfile back = RigProfile::fromJson(rig.toJson());
     QCOMPARE(back.ledIntensities.at("Red"), 0.6);
     QCOMPARE(back.provenance[0]["inputs"][0]["sha256"].get<std::string>(),

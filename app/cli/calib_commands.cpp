@@ -76,6 +76,14 @@ std::string chartText(const nlohmann::json& r) {
   return o.str();
 }
 
+// A calibration's warnings, one line each: a doubtful result is never printed as a clean one.
+std::string warningsText(const nlohmann::json& r) {
+  std::string out;
+  if (r.contains("warnings"))
+    for (const auto& w : r["warnings"]) out += "warning: " + w.get<std::string>() + "\n";
+  return out;
+}
+
 // --- calibrate response ----------------------------------------------------------------------
 
 nlohmann::json runResponse(const Args& a) {
@@ -107,7 +115,7 @@ nlohmann::json runResponse(const Args& a) {
                                            {{"black_level", o.blackLevel},
                                             {"signal_range", {o.minSignal, o.maxSignal}},
                                             {"reference", fit.reference}},
-                                           fit.toJson()));
+                                           fit.toJson(), fit.warnings));
   rig.save(a.value("output"));
   nlohmann::json out = fit.toJson();
   out["output"] = a.value("output");
@@ -126,8 +134,8 @@ std::string responseText(const nlohmann::json& r) {
   o << "\nresidual (log): rms " << formatNumber(r["rms_log_residual"].get<double>(), 3) << ", max "
     << formatNumber(r["max_log_residual"].get<double>(), 3) << " over "
     << r["points_used"].get<int>() << " values (" << r["left_out_saturated"].get<int>()
-    << " saturated and " << r["left_out_range"].get<int>() << " out of range left out)\nwrote "
-    << r["output"].get<std::string>() << "\n";
+    << " saturated and " << r["left_out_range"].get<int>() << " out of range left out)\n"
+    << warningsText(r) << "wrote " << r["output"].get<std::string>() << "\n";
   return o.str();
 }
 
@@ -146,7 +154,7 @@ nlohmann::json runMetamer(const Args& a) {
   o.starts = static_cast<int>(starts);
   o.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
   o.whiteLevel = a.number("white-level");
-  if (!(o.whiteLevel > 0 && o.whiteLevel <= 1)) throw UsageError("--white-level: expected (0, 1]");
+  o.check();  // LEDs listed twice, weights out of range: before any fit
   const MetamerResult m = fitMetamer(rig, o);
   const std::vector<MetamerResult> ranked = rankMetamerSubsets(rig, o);
   rig.metamerWeights = m.weights;
@@ -163,7 +171,7 @@ nlohmann::json runMetamer(const Args& a) {
                                             {"weights", {o.cameraWeight, o.perceptualWeight}},
                                             {"starts", o.starts},
                                             {"seed", o.seed}},
-                                           residuals));
+                                           residuals, m.warnings));
   rig.save(a.value("output"));
   nlohmann::json out = m.toJson();
   nlohmann::json ranking = nlohmann::json::array();
@@ -201,7 +209,7 @@ std::string metamerText(const nlohmann::json& r) {
     o << "  " << leds << ": dE00 mean " << formatNumber(s["delta_e00_mean"].get<double>(), 3)
       << ", max " << formatNumber(s["delta_e00_max"].get<double>(), 3) << "\n";
   }
-  o << "wrote " << r["output"].get<std::string>() << "\n";
+  o << warningsText(r) << "wrote " << r["output"].get<std::string>() << "\n";
   return o.str();
 }
 
@@ -280,7 +288,9 @@ nlohmann::json runIlluminant(const Args& a) {
                          {"output", output.string()},
                          {"output_sha256", sha256File(output)}},
                         {{"rms_residual", r.rmsResidual},
-                         {"determinable_at_1_percent", r.determinableAt1Percent}}));
+                         {"determinable_at_1_percent", r.determinableAt1Percent},
+                         {"negative_values_clamped", r.negativeValuesClamped}},
+                        r.warnings));
     updated.save(*rigOut);
     out["rig"] = *rigOut;
     out["rig_sha256"] = updated.hash();
@@ -300,7 +310,7 @@ std::string illuminantText(const nlohmann::json& r) {
       << formatNumber(r["score"]["spectral_rmse"].get<double>(), 3) << ", xy error "
       << formatNumber(r["score"]["xy_error"].get<double>(), 3) << ", chart dE00 mean "
       << formatNumber(r["score"]["chart_delta_e00_mean"].get<double>(), 3) << "\n";
-  o << "wrote " << r["output"].get<std::string>() << "\n";
+  o << warningsText(r) << "wrote " << r["output"].get<std::string>() << "\n";
   return o.str();
 }
 

@@ -192,7 +192,8 @@ LmResult boundedLevenbergMarquardt(const std::function<Eigen::VectorXd(const Eig
 
 nlohmann::json provenanceEntry(const std::string& kind,
                                const std::vector<std::filesystem::path>& inputs,
-                               const nlohmann::json& settings, const nlohmann::json& residuals) {
+                               const nlohmann::json& settings, const nlohmann::json& residuals,
+                               const std::vector<std::string>& warnings) {
   nlohmann::json files = nlohmann::json::array();
   for (const auto& p : inputs) files.push_back({{"file", p.string()}, {"sha256", sha256File(p)}});
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -200,8 +201,9 @@ nlohmann::json provenanceEntry(const std::string& kind,
   gmtime_r(&now, &utc);
   char date[32];
   std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", &utc);
-  return {{"kind", kind},    {"date", date},         {"software_version", SKIN_VERSION},
-          {"inputs", files}, {"settings", settings}, {"residuals", residuals}};
+  return {{"kind", kind},        {"date", date},         {"software_version", SKIN_VERSION},
+          {"inputs", files},     {"settings", settings}, {"residuals", residuals},
+          {"warnings", warnings}};
 }
 
 }  // namespace skin

@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "core/calib/calibration.h"
@@ -100,6 +101,43 @@ double roughness(const Eigen::VectorXd& s) {
   return std::sqrt((d.array() - mean).square().mean());
 }
 
+// Decodes the patches to linear, scaled so the white patch's peak is 1; refuses values far below
+// the black level and counts those within the noise; and (Luther) refuses a chart whose
+// channels do not vary independently, with its condition number.
+void decodePatches(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
+                   Eigen::Matrix<double, 3, 24>& Y, IlluminantResult& out) {
+  for (int n = 0; n < 24; ++n)
+    for (int c = 0; c < 3; ++c)
+      if (!std::isfinite(rgb[static_cast<std::size_t>(n)][c]))
+        fail("illuminant recovery: patch ", n + 1, " is not finite");
+  const double whiteRaw = (rgb[18] - Vec3::Constant(o.blackLevel)).maxCoeff();
+  if (!(whiteRaw > 0)) fail("illuminant recovery: the white patch (19) holds no signal");
+  const char* channel[3] = {"R", "G", "B"};
+  for (int n = 0; n < 24; ++n)
+    for (int c = 0; c < 3; ++c) {
+      const double v = rgb[static_cast<std::size_t>(n)][c] - o.blackLevel;
+      if (v < -kNegativeNoise * whiteRaw)
+        fail("illuminant recovery: patch ", n + 1, " ", channel[c], " = ", v,
+             " after the black level ", o.blackLevel, ", more than noise (", kNegativeNoise * 100,
+             " % of the white patch's ", whiteRaw, ") below zero: check the black level");
+      if (v < 0) ++out.negativeValuesClamped;
+      Y(c, n) = std::pow(std::max(0.0, v), 1.0 / o.gamma[c]);
+    }
+  Y /= Y.col(18).maxCoeff();
+  if (out.negativeValuesClamped > 0)
+    out.warnings.push_back(concat(out.negativeValuesClamped, " patch values below the black level ",
+                                  o.blackLevel, " (within the noise) were taken as 0"));
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix<double, 3, 24>>(Y).singularValues();
+  out.patchSingularValues = {sv[0], sv[1], sv[2]};
+  const double condition = sv[2] > 0 ? sv[0] / sv[2] : std::numeric_limits<double>::infinity();
+  if (o.camera == "luther" && !(condition <= kMaxPatchCondition))
+    fail(
+        "illuminant recovery: the chart's colours do not determine a colorimetric camera: the "
+        "condition number of its 24 patch values is ",
+        condition, " (at most ", kMaxPatchCondition,
+        "), the three channels do not vary independently (a grey or single-colour chart?)");
+}
+
 }  // namespace
 
 nlohmann::json IlluminantResult::toJson() const {
@@ -114,7 +152,10 @@ nlohmann::json IlluminantResult::toJson() const {
           {"rms_residual", rmsResidual},
           {"singular_values", singularValues},
           {"determinable_at_1_percent", determinableAt1Percent},
-          {"evaluations", evaluations}};
+          {"evaluations", evaluations},
+          {"patch_singular_values", patchSingularValues},
+          {"negative_values_clamped", negativeValuesClamped},
+          {"warnings", warnings}};
 }
 
 IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
@@ -145,19 +186,10 @@ IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const Illuminan
     model.A.resize(72, N);
     for (int n = 0; n < 24; ++n) model.A.middleRows(3 * n, 3) = C * R.row(n).asDiagonal();
   }
-  // Decode to linear and scale so the white patch's peak is 1.
-  for (int n = 0; n < 24; ++n)
-    for (int c = 0; c < 3; ++c) {
-      const double v = rgb[static_cast<std::size_t>(n)][c];
-      if (!std::isfinite(v)) fail("illuminant recovery: patch ", n + 1, " is not finite");
-      model.Y(c, n) = std::pow(std::max(0.0, v - o.blackLevel), 1.0 / o.gamma[c]);
-    }
-  const double peak = model.Y.col(18).maxCoeff();
-  if (!(peak > 0)) fail("illuminant recovery: the white patch (19) holds no signal");
-  model.Y /= peak;
+  IlluminantResult out;
+  decodePatches(rgb, o, model.Y, out);
   model.y = Eigen::Map<const Eigen::VectorXd>(model.Y.data(), 72);
 
-  IlluminantResult out;
   out.method = o.method;
   out.camera = o.camera;
   Eigen::VectorXd S;

@@ -42,17 +42,32 @@ struct IlluminantOptions {
 struct IlluminantResult {
   Spectrum spectrum;  // peak 1 on options.grid
   std::string method, camera;
-  Mat3 lutherMatrix = Mat3::Identity();  // CSS = M · CMF (luther), for the peak-1 spectrum
-  double rmsResidual = 0;                // RMS of the linear camera residuals / the white's peak
-  std::vector<double> singularValues;    // of the chart's linear map from spectrum to camera,
-                                         // normalised to the largest
-  int determinableAt1Percent = 0;        // how many of them exceed 1 %
-  std::size_t evaluations = 0;           // forward-model evaluations (ga) or alternations
+  Mat3 lutherMatrix = Mat3::Identity();     // CSS = M · CMF (luther), for the peak-1 spectrum
+  double rmsResidual = 0;                   // RMS of the linear camera residuals / the white's peak
+  std::vector<double> singularValues;       // of the chart's linear map from spectrum to camera,
+                                            // normalised to the largest
+  int determinableAt1Percent = 0;           // how many of them exceed 1 %
+  std::size_t evaluations = 0;              // forward-model evaluations (ga) or alternations
+  std::vector<double> patchSingularValues;  // of the 3 × 24 decoded patch values, largest first
+  int negativeValuesClamped = 0;  // values below the black level within the noise, taken as 0
+  std::vector<std::string> warnings;
   nlohmann::json toJson() const;
 };
 
+// Limits of what a chart can identify. Luther: the three channels must vary independently over
+// the patches, or M is undetermined (identical grey patches give three equal rows): the 3 × 24
+// patch values' condition number σ1/σ3 must not pass kMaxPatchCondition, i.e. the weakest
+// colour direction must carry at least 1 % of the strongest. A ColorChecker under daylight,
+// tungsten or the rig's LEDs gives about 15 (more by the condition of the camera's M); 24
+// identical greys give infinity, with 0.5 % noise a few hundred. Values below the black level
+// are noise up to kNegativeNoise of the white patch's peak (clamped to 0, counted and warned
+// of); further below, the black level is wrong or the file broken.
+inline constexpr double kMaxPatchCondition = 100;
+inline constexpr double kNegativeNoise = 0.02;
+
 // `rgb` are the 24 patch values (1 dark skin ... 24 black). Throws skin::Error on a method or
-// camera it does not know, non-finite values, or a chart that holds no signal.
+// camera it does not know, non-finite values, a chart that holds no signal, values far below
+// the black level, or (Luther) a chart that cannot determine M.
 IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const IlluminantOptions& options,
                                    const JobContext& ctx = {});
 

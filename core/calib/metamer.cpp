@@ -32,11 +32,37 @@ nlohmann::json MetamerResult::toJson() const {
            {{"delta", recommendedDelta},
             {"blue_drive", recommendedBlueDrive},
             {"blue_weight", recommendedBlueWeight},
-            {"white_peak", mixWhitePeak}}}};
+            {"white_peak", mixWhitePeak}}},
+          {"warnings", warnings}};
+}
+
+void MetamerOptions::check() const {
+  if (leds.empty()) fail("metamer: no LEDs to mix");
+  for (std::size_t i = 0; i < leds.size(); ++i)
+    for (std::size_t j = i + 1; j < leds.size(); ++j)
+      if (leds[i] == leds[j])
+        fail("metamer: LED '", leds[i], "' is listed twice; the fit cannot split a weight ",
+             "between two copies of one LED");
+  auto weight = [](double w, const char* name) {
+    if (!(w >= 0 && w <= kMaxWeight))
+      fail("metamer: weight ", name, " = ", w, ": expected 0 to ", kMaxWeight,
+           " (only the ratio of the weights matters)");
+  };
+  weight(cameraWeight, "w_c");
+  weight(perceptualWeight, "w_h");
+  if (!(cameraWeight + perceptualWeight > 0))
+    fail("metamer: the weights w_c, w_h must be >= 0 and not both 0, got ", cameraWeight, ", ",
+         perceptualWeight);
+  if (starts < 0 || starts > kMaxStarts)
+    fail("metamer: starts = ", starts, ": expected 0 to ", kMaxStarts);
+  if (!(whiteLevel > 0 && whiteLevel <= 1))
+    fail("metamer: white level = ", whiteLevel, ": expected a level in (0, 1]");
+  if (!(headroom > 0 && headroom <= 1))
+    fail("metamer: headroom = ", headroom, ": expected a level in (0, 1]");
 }
 
 MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
-  if (o.leds.empty()) fail("metamer: no LEDs to mix");
+  o.check();
   int calibrated = 0;
   for (const auto& led : o.leds) {
     if (!rig.leds.count(led)) fail("metamer: the rig has no LED named '", led, "'");
@@ -46,9 +72,6 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
   if (calibrated != 0 && calibrated != static_cast<int>(o.leds.size()))
     fail("metamer: the rig profile has LED intensities for only ", calibrated, " of the ",
          o.leds.size(), " LEDs to mix; calibrate the response with all of them");
-  if (!(o.cameraWeight >= 0 && o.perceptualWeight >= 0 && o.cameraWeight + o.perceptualWeight > 0))
-    fail("metamer: the weights w_c, w_h must be >= 0 and not both 0, got ", o.cameraWeight, ", ",
-         o.perceptualWeight);
   const WavelengthGrid grid;
   const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
   const auto cmf = colourMatching(grid);
@@ -148,6 +171,19 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
   if (!a.allFinite() || !(a.maxCoeff() > 0))
     fail("metamer: the fit found no LED mix the camera sees (objective ", best.cost, ")");
   out.converged = best.converged;
+  if (!out.converged)
+    out.warnings.push_back(concat("the best run did not converge (objective ", best.cost,
+                                  "); more --starts may find a better mix"));
+  // Proportional spectra: any split of their total weight gives the same light.
+  for (int q = 0; q < K; ++q)
+    for (int r = q + 1; r < K; ++r) {
+      const double norms = S.col(q).norm() * S.col(r).norm();
+      if (norms > 0 && S.col(q).dot(S.col(r)) >= (1 - 1e-9) * norms)
+        out.warnings.push_back(concat("LEDs ", o.leds[static_cast<std::size_t>(q)], " and ",
+                                      o.leds[static_cast<std::size_t>(r)],
+                                      " have proportional spectra: the fit cannot tell them ",
+                                      "apart, so their split of the weight is arbitrary"));
+    }
   double maxDrive = 0;
   for (int q = 0; q < K; ++q) {
     const std::string& led = o.leds[static_cast<std::size_t>(q)];

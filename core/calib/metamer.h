@@ -22,6 +22,15 @@ struct MetamerOptions {
   std::uint64_t seed = 1;
   double whiteLevel = 0.8;  // the broadband shot's exposure: perfect white's linear green
   double headroom = 0.95;   // highest recorded value (after γ) the broadband+blue shot may reach
+  // The minimiser depends only on w_c / w_h. Above kMaxWeight either weight makes the other term
+  // less than a millionth of the objective, the same as a weight of 0 (which is accepted); by
+  // 1e300 the squared residuals overflow.
+  static constexpr double kMaxWeight = 1e6;
+  static constexpr int kMaxStarts = 1000;
+  // Throws skin::Error naming the option and its value: no LEDs or one listed twice (its weight
+  // would be split arbitrarily between the copies), weights outside [0, kMaxWeight] or both 0,
+  // starts outside [0, kMaxStarts], a white level or headroom outside (0, 1]. fitMetamer checks.
+  void check() const;
 };
 
 struct MetamerResult {
@@ -44,6 +53,9 @@ struct MetamerResult {
   // perfect white's highest channel at or below the headroom.
   double recommendedDelta = 1, recommendedBlueDrive = 1, recommendedBlueWeight = 1;
   double mixWhitePeak = 0;
+  // What makes the result doubtful without making it wrong: LEDs the fit cannot tell apart
+  // (proportional spectra: their split of the weight is arbitrary), a run that did not converge.
+  std::vector<std::string> warnings;
   nlohmann::json toJson() const;
 };
 

@@ -41,7 +41,8 @@ nlohmann::json ResponseFit::toJson() const {
           {"max_log_residual", maxLogResidual},
           {"rms_log_residual_by_led", byLed},
           {"iterations", iterations},
-          {"converged", converged}};
+          {"converged", converged},
+          {"warnings", warnings}};
 }
 
 ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
@@ -167,11 +168,12 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
   }
   const Eigen::VectorXd start2 = A2.colPivHouseholderQr().solve(b2);
 
-  // Step 3: all parameters together (bounded LM; γ ≥ 0.05).
+  // Step 3: all parameters together (bounded LM; γ ≥ kMinResponseGamma).
   Eigen::VectorXd x(6 + K - 1);
   x << gamma, start2;
-  Eigen::VectorXd lower = Eigen::VectorXd::Constant(x.size(), -1e6);
-  lower.head(3).setConstant(0.05);
+  constexpr double kLogFloor = -1e6;  // log g, log α: the bound only keeps the steps finite
+  Eigen::VectorXd lower = Eigen::VectorXd::Constant(x.size(), kLogFloor);
+  lower.head(3).setConstant(kMinResponseGamma);
   auto residuals = [&](const Eigen::VectorXd& p) {
     Eigen::VectorXd r(static_cast<Eigen::Index>(points.size()));
     for (std::size_t i = 0; i < points.size(); ++i) {
@@ -197,6 +199,22 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
   if (!lm.x.allFinite() || !r.allFinite())
     fail("response calibration: the fit did not reach finite values (", points.size(),
          " chart values used); check the drive levels and the black level");
+  // A parameter held at its bound is not a fit of it: the data do not determine it.
+  for (int c = 0; c < 3; ++c)
+    if (lm.x[c] <= kMinResponseGamma * (1 + 1e-6))
+      fail("response calibration: channel ", kChannel[c], ": gamma = ", lm.x[c],
+           " is at its lower bound ", kMinResponseGamma,
+           ": its values do not grow with the drive level and the patch (a uniform or constant ",
+           "series?), so the response cannot be determined from these shots");
+  for (Eigen::Index i = 3; i < lm.x.size(); ++i)
+    if (lm.x[i] <= kLogFloor * (1 - 1e-6))
+      fail("response calibration: ",
+           i < 6 ? concat("the gain of channel ", kChannel[i - 3])
+                 : concat("the intensity of LED ", leds[static_cast<std::size_t>(i - 6 + 1)]),
+           " is at its lower bound (no light)");
+  if (!lm.converged)
+    fit.warnings.push_back(concat("the fit did not converge in ", lm.iterations,
+                                  " iterations; the values are the last iterate's"));
   for (int c = 0; c < 3; ++c) {
     fit.gamma[c] = lm.x[c];
     fit.gain[c] = std::exp(lm.x[3 + c]);

@@ -43,10 +43,16 @@ struct ResponseFit {
   std::map<std::string, Vec3> rmsByLed;           // per LED and channel (NaN: no data)
   int iterations = 0;
   bool converged = false;
+  std::vector<std::string> warnings;  // e.g. a fit that did not converge; none when all is well
   nlohmann::json toJson() const;
 };
 
-// Throws skin::Error when a channel or an LED has no usable point, naming it.
+// γ ≥ kMinResponseGamma in the fit: a channel's γ at this bound means its values do not grow
+// with the light (a uniform or constant series), so the response is not identifiable.
+inline constexpr double kMinResponseGamma = 0.05;
+
+// Throws skin::Error when a channel or an LED has no usable point, naming it, or when a
+// parameter ends at its bound (γ at kMinResponseGamma, an intensity at its floor).
 ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
                         const ResponseOptions& options = {});
 
