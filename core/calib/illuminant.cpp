@@ -125,8 +125,10 @@ void decodePatches(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
     }
   Y /= Y.col(18).maxCoeff();
   if (out.negativeValuesClamped > 0)
-    out.warnings.push_back(concat(out.negativeValuesClamped, " patch values below the black level ",
-                                  o.blackLevel, " (within the noise) were taken as 0"));
+    out.warnings.push_back(concat(out.negativeValuesClamped,
+                                  out.negativeValuesClamped == 1 ? " patch value" : " patch values",
+                                  " below the black level ", o.blackLevel,
+                                  " (within the noise), taken as 0"));
   const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix<double, 3, 24>>(Y).singularValues();
   out.patchSingularValues = {sv[0], sv[1], sv[2]};
   const double condition = sv[2] > 0 ? sv[0] / sv[2] : std::numeric_limits<double>::infinity();
@@ -134,7 +136,9 @@ void decodePatches(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
     fail(
         "illuminant recovery: the chart's colours do not determine a colorimetric camera: the "
         "condition number of its 24 patch values is ",
-        condition, " (at most ", kMaxPatchCondition,
+        // Beyond 1e12 the third value is rounding noise: its digits mean nothing.
+        condition > 1e12 ? std::string("over 1e12 (rank below 3)") : concat(condition),
+        " (at most ", kMaxPatchCondition,
         "), the three channels do not vary independently (a grey or single-colour chart?)");
 }
 
