@@ -294,6 +294,14 @@ class TestSkinModel : public QObject {
   void configJsonRejects();
   void configJsonPoles_data();
   void configJsonPoles();
+  void fresnelFitRange();
+  void configRangeEndsGiveSaneSpectra_data();
+  void configRangeEndsGiveSaneSpectra();
+  void configFormulaOverflowIsRejected_data();
+  void configFormulaOverflowIsRejected();
+  void adaptivePolesAtVanishingAbsorption();
+  void closedFormAtTinyAbsorption();
+  void profileRequestBounds();
 };
 
 void TestSkinModel::coefficientsTable_data() {
@@ -486,7 +494,7 @@ void TestSkinModel::closedFormEqualsSummation() {
         skin::multipoleTotalsBySummation(m, thickness, a0, ad, adaptiveOptions, &diag);
     CHECKED(near(closed.R, adaptive.R, 1e-6, ("R: infinite vs adaptive, " + tag).constData()));
     CHECKED(near(closed.T, adaptive.T, 1e-6, ("T: infinite vs adaptive, " + tag).constData()));
-    QVERIFY2(diag.pairs >= 1 && !diag.poleCapReached, tag.constData());
+    QVERIFY2(diag.pairs >= 1, tag.constData());
     // multipoleTotals with a non-infinite mode is the explicit sum.
     const SlabTotals viaTotals = skin::multipoleTotals(m, thickness, a0, ad, adaptiveOptions);
     QVERIFY2(viaTotals.R == adaptive.R && viaTotals.T == adaptive.T, tag.constData());
@@ -554,7 +562,7 @@ void TestSkinModel::nearZeroAbsorption() {
         CHECKED(near(s.R + s.T, 1.0, 1e-12, ("R + T = 1 at sigma_a = 0, " + tag).constData()));
       } else {
         QVERIFY2(!diag.noAbsorptionLimit, tag.constData());
-        QVERIFY2(!adaptiveDiag.poleCapReached, tag.constData());
+        QVERIFY2(adaptiveDiag.pairs >= 1, tag.constData());
       }
     }
   }
@@ -666,7 +674,6 @@ void TestSkinModel::thinSlab() {
     const std::vector<double> r = model.reflectance(p, &diag);
     QCOMPARE(r.size(), kGridSize);
     QVERIFY2(diag.thinSlabClamps == 0, (str(p) + " clamps " + num(diag.thinSlabClamps)).data());
-    QVERIFY2(diag.poleCaps == 0, str(p).constData());
     for (std::size_t i = 0; i < r.size(); ++i) CHECKED(inRange(r[i], 0.0, 1.0, str(p)));
   }
 
@@ -776,7 +783,6 @@ void TestSkinModel::denseBoxIsStable() {
         }
   QCOMPARE(evaluated, 12 * 3 * 12 * 3);
   QCOMPARE(diag.thinSlabClamps, 0);
-  QCOMPARE(diag.poleCaps, 0);
 }
 
 void TestSkinModel::parameterRanges_data() {
@@ -1180,6 +1186,36 @@ void TestSkinModel::configJsonRejects_data() {
       << QByteArray(R"({"diffusion": {"pole_tolerance": 1}})") << "diffusion\\.pole_tolerance";
   QTest::newRow("empty Cm range") << QByteArray(R"({"ranges": {"cm_min": 0.6}})")
                                   << "ranges\\.cm_min";
+  // Issue 24 item 11: every index ratio must lie where the diffuse-Fresnel fit holds.
+  QTest::newRow("eta_epidermis 5")
+      << QByteArray(R"({"layers": {"eta_epidermis": 5}})")
+      << "layers\\.eta_epidermis / layers\\.eta_outside = 5 is outside \\[0\\.45, 2\\.3\\]"
+         ".*diffuse-Fresnel";
+  QTest::newRow("eta_epidermis 10") << QByteArray(R"({"layers": {"eta_epidermis": 10}})")
+                                    << "layers\\.eta_epidermis.*= 10 is outside";
+  QTest::newRow("eta_outside 1e-300")
+      << QByteArray(R"({"layers": {"eta_outside": 1e-300}})")
+      << "layers\\.eta_epidermis / layers\\.eta_outside = 1\\.4e\\+300 is outside";
+  QTest::newRow("top ratio just above the fit")
+      << QByteArray(R"({"layers": {"eta_epidermis": 2.31, "eta_dermis": 2.31}})")
+      << "layers\\.eta_epidermis / layers\\.eta_outside = 2\\.31 is outside";
+  QTest::newRow("top ratio just below the fit")
+      << QByteArray(R"({"layers": {"eta_outside": 3.12}})") << "layers\\.eta_outside = 0\\.448";
+  QTest::newRow("dermis far denser")
+      << QByteArray(R"({"layers": {"eta_dermis": 3.2}})")
+      << "layers\\.eta_(epidermis / layers\\.eta_dermis|dermis / layers\\.eta_epidermis)";
+  QTest::newRow("dermis far lighter")
+      << QByteArray(R"({"layers": {"eta_dermis": 0.6}})")
+      << "layers\\.eta_(epidermis / layers\\.eta_dermis|dermis / layers\\.eta_epidermis)";
+  // No absorption anywhere in the box: the LUT's log σa grid and the diffusion limit break.
+  QTest::newRow("no baseline absorption")
+      << QByteArray(R"({"baseline": {"a": 0, "b": 0}, "ranges": {"cm_min": 0, "ch_min": 0}})")
+      << "baseline\\.a = 0";
+  QTest::newRow("baseline width 0")
+      << QByteArray(R"({"baseline": {"width_nm": 0}})") << "baseline\\.width_nm";
+  QTest::newRow("pole tolerance 1e-300")
+      << QByteArray(R"({"diffusion": {"pole_tolerance": 1e-300}})")
+      << "diffusion\\.pole_tolerance = 1e-300";
 }
 
 void TestSkinModel::configJsonRejects() {
@@ -1207,6 +1243,14 @@ void TestSkinModel::configJsonPoles_data() {
   QTest::newRow("2.5") << QByteArray("2.5") << false << 0 << 0;
   QTest::newRow("true") << QByteArray("true") << false << 0 << 0;
   QTest::newRow("Infinite") << QByteArray(R"("Infinite")") << false << 0 << 0;
+  // Issue 24 items 2 and 10: a count is bounded and never wraps.
+  QTest::newRow("10000") << QByteArray("10000") << true << static_cast<int>(PoleMode::Fixed)
+                         << 10000;
+  QTest::newRow("10001") << QByteArray("10001") << false << 0 << 0;
+  QTest::newRow("2e9 as an integer") << QByteArray("2000000000") << false << 0 << 0;
+  QTest::newRow("2^32 + 1") << QByteArray("4294967297") << false << 0 << 0;
+  QTest::newRow("2^64 + 1") << QByteArray("18446744073709551617") << false << 0 << 0;
+  QTest::newRow("2e9") << QByteArray("2e9") << false << 0 << 0;
 }
 
 void TestSkinModel::configJsonPoles() {
@@ -1238,6 +1282,215 @@ void TestSkinModel::configJsonPoles() {
         CHECKED(near(r[i], reference[i], 1e-6, ("poles " + poles + " " + str(p)).constData()));
     }
   }
+}
+
+// Fdr by definition: the cosine-weighted hemispherical mean of the unpolarised Fresnel
+// reflectance for light inside the medium of relative index η (midpoint rule, 20 000 nodes).
+double exactDiffuseFresnel(double eta) {
+  constexpr int kNodes = 20000;
+  double sum = 0;
+  for (int k = 0; k < kNodes; ++k) {
+    const double theta = (k + 0.5) * (kPi / 2) / kNodes;
+    const double ci = std::cos(theta), si = std::sin(theta), st = eta * si;
+    double f = 1.0;  // total internal reflection
+    if (st < 1.0) {
+      const double ct = std::sqrt(1.0 - st * st);
+      const double rs = (eta * ci - ct) / (eta * ci + ct), rp = (eta * ct - ci) / (eta * ct + ci);
+      f = 0.5 * (rs * rs + rp * rp);
+    }
+    sum += 2.0 * si * ci * f;
+  }
+  return sum * (kPi / 2) / kNodes;
+}
+
+void TestSkinModel::fresnelFitRange() {
+  // Issue 24 item 11: the Egan & Hilgeman fits reach Fdr = 1 at η = 3.848 and η = 0.260 (A turns
+  // infinite, then negative: η = 5 gave R = -0.246). They are used where A stays within 2 % of
+  // the exact hemispherical mean: [0.45, 2.3]. Both ends are accepted and hold that promise.
+  for (double eta : {0.45, 0.5, 0.7, 0.9, 1.1, 1.4, 2.0, 2.3}) {
+    const double fit = skin::fresnelDiffuseReflectance(eta);
+    const double exact = exactDiffuseFresnel(eta);
+    const double aFit = skin::boundaryA(eta), aExact = (1.0 + exact) / (1.0 - exact);
+    CHECKED(nearRel(aFit, aExact, 0.02, ("A(" + num(eta) + ") against the exact mean").data()));
+    CHECKED(near(fit, exact, 0.01, ("Fdr(" + num(eta) + ") against the exact mean").data()));
+  }
+  // A little outside (the 2 % points are 0.445 and 2.33), the fit is off by more than that.
+  for (double eta : {0.44, 2.35}) {
+    const double exact = exactDiffuseFresnel(eta);
+    const double fit =
+        eta < 1 ? -0.4399 + 0.7099 / eta - 0.3319 / (eta * eta) + 0.0636 / (eta * eta * eta)
+                : -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
+    const double departure = (1.0 + fit) / (1.0 - fit) * (1.0 - exact) / (1.0 + exact) - 1.0;
+    QVERIFY2(departure > 0.02, ("A departs by " + num(departure) + " at " + num(eta)).data());
+  }
+  for (double eta : {0.44, 0.26, 0.1, 1e-300, 2.31, 3.9, 5.0, 10.0, 1e300}) {
+    const QByteArray what = "eta = " + num(eta);
+    CHECKED(expectError([&] { skin::fresnelDiffuseReflectance(eta); },
+                        QRegularExpression::escape("= " + QString::number(eta, 'g', 10) +
+                                                   " is outside [0.45, 2.3] where the "
+                                                   "diffuse-Fresnel fit holds"),
+                        "Fdr " + what));
+    CHECKED(expectError([&] { skin::boundaryA(eta); }, "diffuse-Fresnel", "A " + what));
+  }
+  // The dipole and the slab with the largest and smallest accepted η stay physical.
+  for (double eta : {0.45, 2.3}) {
+    const double a = skin::boundaryA(eta);
+    for (const Medium& m : {Medium{1e-4, 3.0}, Medium{0.05, 3.0}, Medium{10.0, 2.0}}) {
+      const QByteArray tag = "eta " + num(eta) + " " + str(m);
+      CHECKED(inRange(skin::dipoleTotal(m, a), 0.0, 1.0, "dipole " + tag));
+      CHECKED(validSlab(skin::multipoleTotals(m, 0.33, a, a), "slab " + tag));
+      CHECKED(validSlab(skin::multipoleTotals(m, 0.33, a, 1.0), "slab, matched far face " + tag));
+    }
+  }
+}
+
+void TestSkinModel::configRangeEndsGiveSaneSpectra_data() {
+  QTest::addColumn<QByteArray>("patch");
+  // The largest and smallest accepted index ratios at each face, and the least absorbing tissue.
+  QTest::newRow("top ratio 2.3") << QByteArray(R"({"layers": {"eta_epidermis": 2.3,
+                                      "eta_dermis": 2.3}})");
+  QTest::newRow("top ratio 0.45") << QByteArray(R"({"layers": {"eta_outside": 3.1111111111}})");
+  // The epidermis-dermis face is seen from both sides: its ratio r and 1/r both in range.
+  QTest::newRow("epidermis / dermis 0.45")
+      << QByteArray(R"({"layers": {"eta_dermis": 3.1111111111}})");
+  QTest::newRow("dermis / epidermis 0.45") << QByteArray(R"({"layers": {"eta_dermis": 0.63}})");
+  QTest::newRow("baseline a 1e-9, b 0")
+      << QByteArray(R"({"baseline": {"a": 1e-9, "b": 0}, "ranges": {"cm_min": 0, "ch_min": 0}})");
+}
+
+void TestSkinModel::configRangeEndsGiveSaneSpectra() {
+  QFETCH(QByteArray, patch);
+  nlohmann::json j = SkinModelConfig{}.toJson();
+  j.merge_patch(nlohmann::json::parse(patch.toStdString()));
+  SkinModelConfig config;
+  const QString error = errorOf([&] { config = SkinModelConfig::fromJson(j, "ends.json"); });
+  QVERIFY2(error.isEmpty(), error.toUtf8().constData());
+  for (LayerCombination combination : kCombinations) {
+    config.combination = combination;
+    const SkinModel model(config, WavelengthGrid{});
+    const auto& c = model.config();
+    for (const SkinParameters& p : {SkinParameters{}, SkinParameters{c.cm.min, 0.0, c.ch.min, 0.0},
+                                    SkinParameters{c.cm.max, 1.0, c.ch.max, c.che.max}}) {
+      const std::vector<double> r = model.reflectance(p);
+      for (std::size_t i = 0; i < kGridSize; ++i)
+        CHECKED(inRange(r[i], 0.0, 1.0, patch + " " + nameOf(combination) + " " + str(p)));
+    }
+    // The tabulated path (LUT builds) too: its log σa grid needs σa > 0 at every corner.
+    const skin::TabulatedSkinModel fast(model, 64);
+    const std::vector<double> r = fast.reflectance({c.cm.min, 0.0, c.ch.min, 0.0});
+    for (std::size_t i = 0; i < kGridSize; ++i)
+      CHECKED(inRange(r[i], 0.0, 1.0, "tabulated " + patch + " " + nameOf(combination)));
+  }
+}
+
+void TestSkinModel::configFormulaOverflowIsRejected_data() {
+  QTest::addColumn<QByteArray>("patch");
+  QTest::addColumn<QString>("pattern");
+  // Finite constants whose spectra overflow on the grid: an error naming the key, never a NaN.
+  QTest::newRow("eumelanin exponent 300")
+      << QByteArray(R"({"melanin": {"eumelanin_exponent": 300}})")
+      << "melanin\\.eumelanin_exponent";
+  QTest::newRow("pheomelanin K 1e308, exponent 1")
+      << QByteArray(R"({"melanin": {"pheomelanin_K": 1e308, "pheomelanin_exponent": 1}})")
+      << "melanin\\.pheomelanin";
+  QTest::newRow("baseline centre far above the grid")
+      << QByteArray(R"({"baseline": {"c_nm": 1e6}})") << "baseline\\.c_nm";
+  QTest::newRow("haemoglobin 1e308 g/L")
+      << QByteArray(R"({"hemoglobin": {"grams_per_litre": 1e308}})")
+      << "hemoglobin\\.grams_per_litre";
+  QTest::newRow("Mie exponent 300")
+      << QByteArray(R"({"scattering": {"mie_exponent": 300}})") << "scattering\\.mie_exponent";
+  QTest::newRow("dermis factor 1e308")
+      << QByteArray(R"({"scattering": {"dermis_factor": 1e308}})") << "scattering\\.dermis_factor";
+}
+
+void TestSkinModel::configFormulaOverflowIsRejected() {
+  QFETCH(QByteArray, patch);
+  QFETCH(QString, pattern);
+  nlohmann::json j = SkinModelConfig{}.toJson();
+  j.merge_patch(nlohmann::json::parse(patch.toStdString()));
+  // Either the configuration or the model built from it refuses; nothing returns a NaN.
+  CHECKED(expectError(
+      [&] {
+        const SkinModel model(SkinModelConfig::fromJson(j, "overflow.json"), WavelengthGrid{});
+        for (double v : model.reflectance(SkinParameters{}))
+          if (!std::isfinite(v)) return;  // no error: the check below reports it
+      },
+      pattern, "overflow " + patch));
+}
+
+void TestSkinModel::adaptivePolesAtVanishingAbsorption() {
+  // Issue 24 item 12: the adaptive sum at σa → 0 needs more pairs than its cap; it returned
+  // R 1.0 / T 0.0 (closed form 0.5 / 0.5) with only a flag. It is now the right value or an error
+  // that says what to use instead.
+  const double a = aSkin();
+  for (double sigmaA : {1e-300, 1e-12}) {
+    const Medium m{sigmaA, 2.0};
+    const QByteArray tag = str(m);
+    const SlabTotals closed = skin::multipoleTotals(m, 1.0, a, a);
+    CHECKED(validSlab(closed, "closed form " + tag));
+    CHECKED(expectError(
+        [&] { skin::multipoleTotals(m, 1.0, a, a, PoleOptions{PoleMode::Adaptive}); },
+        "adaptive pole sum.*sigma_a = " +
+            QRegularExpression::escape(QString::number(sigmaA, 'g', 10)) + ".*pairs.*\"infinite\"",
+        "adaptive " + tag));
+  }
+  // Where the sum fits under the cap it equals the closed form; near the cap too.
+  for (double sigmaA : {1e-3, 1e-6, 1e-8}) {
+    const Medium m{sigmaA, 2.0};
+    SlabDiagnostics diag;
+    const SlabTotals closed = skin::multipoleTotals(m, 1.0, a, a);
+    const SlabTotals adaptive =
+        skin::multipoleTotals(m, 1.0, a, a, PoleOptions{PoleMode::Adaptive}, &diag);
+    CHECKED(near(adaptive.R, closed.R, 1e-6, ("adaptive R " + str(m)).constData()));
+    CHECKED(near(adaptive.T, closed.T, 1e-6, ("adaptive T " + str(m)).constData()));
+    QVERIFY2(diag.pairs >= 1 && diag.pairs <= 200000, num(diag.pairs).constData());
+  }
+}
+
+void TestSkinModel::closedFormAtTinyAbsorption() {
+  // The closed form tends to the exact σa = 0 limit as O(σtr): between 1e-16 and 1e-30 mm⁻¹ it
+  // must agree with that limit to 1e-7 (the differences of exponentials near 1 are taken with
+  // expm1, so no digits are lost to cancellation), and keep R + T = α'.
+  for (double sigmaS : {0.5, 2.0, 30.0})
+    for (double d : {0.05, 1.0, 20.0}) {
+      const double a = aSkin();
+      const SlabTotals limit = skin::multipoleTotals({0.0, sigmaS}, d, a, 1.0);
+      for (double sigmaA : {1e-16, 1e-18, 1e-20, 1e-22, 1e-24, 1e-26, 1e-30, 1e-300}) {
+        const Medium m{sigmaA, sigmaS};
+        const QByteArray tag = str(m) + " d " + num(d);
+        const SlabTotals s = skin::multipoleTotals(m, d, a, 1.0);
+        CHECKED(near(s.R, limit.R, 1e-7, ("R against the sigma_a = 0 limit, " + tag).constData()));
+        CHECKED(near(s.T, limit.T, 1e-7, ("T against the sigma_a = 0 limit, " + tag).constData()));
+        CHECKED(near(s.R + s.T, m.albedo(), 1e-9, ("R + T = albedo, " + tag).constData()));
+      }
+    }
+}
+
+void TestSkinModel::profileRequestBounds() {
+  // Issue 24 item 16: the quadrature size and the radii are bounded where the computation holds.
+  const SkinModel& model = defaultModel();
+  const SkinParameters p{};
+  const std::array<double, 1> far = {1000.0};
+  const std::vector<double> atLimit =
+      model.profile(p, k650, far, SkinModel::ProfileQuadrature{1024, 0});
+  CHECKED(inRange(atLimit.at(0), 0.0, 1e-6, "R(1000 mm)"));
+  for (double r : {1000.001, 1e6, 1e308}) {
+    const std::array<double, 1> radius = {r};
+    CHECKED(expectError(
+        [&] {
+          model.profile(p, k650, radius, SkinModel::ProfileQuadrature{1024, 0});
+        },
+        QRegularExpression::escape("profile radius " + QString::number(r, 'g', 10) +
+                                   " mm is above 1000 mm"),
+        "r = " + num(r)));
+  }
+  const std::array<double, 1> radius = {0.5};
+  CHECKED(expectError(
+      [&] {
+        model.profile(p, k650, radius, SkinModel::ProfileQuadrature{(1 << 19) + 1, 0});
+      },
+      "524289 q samples.*524288", "q samples 2^19 + 1"));
 }
 
 QTEST_APPLESS_MAIN(TestSkinModel)

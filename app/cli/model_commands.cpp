@@ -53,12 +53,12 @@ nlohmann::json runSpectrum(const Args& args) {
   const SkinParameters p = parametersFrom(args, model);
   ModelDiagnostics diag;
   const auto r = model.reflectance(p, &diag);
-  return {
-      {"wavelength_nm", model.grid().wavelengths()},
-      {"reflectance", r},
-      {"parameters", parametersJson(p)},
-      {"model_config_sha256", model.config().hash()},
-      {"diagnostics", {{"thin_slab_clamps", diag.thinSlabClamps}, {"pole_caps", diag.poleCaps}}}};
+  return {{"wavelength_nm", model.grid().wavelengths()},
+          {"reflectance", r},
+          {"parameters", parametersJson(p)},
+          {"model_config_sha256", model.config().hash()},
+          {"diagnostics",
+           {{"thin_slab_clamps", diag.thinSlabClamps}, {"max_pole_pairs", diag.maxPolePairs}}}};
 }
 
 nlohmann::json runColor(const Args& args) {
@@ -99,19 +99,28 @@ PoleOptions polesFrom(const Args& args) {
   else if (s == "adaptive")
     p.mode = PoleMode::Adaptive;
   else {
-    const double n = args.number("poles");
-    if (n < 0 || n != std::floor(n) || n > 1e7)
-      throw UsageError("--poles: expected auto, adaptive or a pair count >= 0");
+    // Bounded like diffusion.poles in a configuration: 2e9 pairs would hang.
     p.mode = PoleMode::Fixed;
-    p.pairs = static_cast<int>(n);
+    p.pairs = static_cast<int>(args.wholeNumber("poles", 0, kMaxPolePairs));
   }
   return p;
 }
 
+// A relative index where the diffuse-Fresnel fit holds (η = 10 gave R = 3226).
+double etaOption(const Args& args, const std::string& name) {
+  const double eta = args.number(name);
+  try {
+    requireFresnelFitRange(eta, "--" + name);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return eta;
+}
+
 nlohmann::json runDiffusion(const Args& args) {
   const Medium m{args.number("sigma-a"), args.number("sigma-s-prime")};
-  const double etaTop = args.number("eta-top");
-  const double etaBottom = args.get("eta-bottom") ? args.number("eta-bottom") : etaTop;
+  const double etaTop = etaOption(args, "eta-top");
+  const double etaBottom = args.get("eta-bottom") ? etaOption(args, "eta-bottom") : etaTop;
   if (!args.get("thickness")) {
     const double r = dipoleTotal(m, boundaryA(etaTop));
     return {{"R_total", r}, {"T_total", 0.0}, {"model", "dipole"}, {"A_top", boundaryA(etaTop)}};
@@ -124,8 +133,7 @@ nlohmann::json runDiffusion(const Args& args) {
                         {"model", "multipole"},
                         {"A_top", boundaryA(etaTop)},
                         {"A_bottom", boundaryA(etaBottom)},
-                        {"thin_slab_clamped", diag.thinSlabClamped},
-                        {"pole_cap_reached", diag.poleCapReached}};
+                        {"thin_slab_clamped", diag.thinSlabClamped}};
   out["pole_pairs"] = diag.pairs < 0 ? nlohmann::json("infinite") : nlohmann::json(diag.pairs);
   return out;
 }
@@ -134,14 +142,19 @@ nlohmann::json runProfile(const Args& args) {
   const SkinModel model = modelFrom(args);
   const SkinParameters p = parametersFrom(args, model);
   const double rMax = args.number("r-max");
-  const double samples = args.number("samples");
-  if (!(rMax > 0)) throw UsageError("--r-max must be positive");
-  if (samples < 2 || samples > 100000 || samples != std::floor(samples))
-    throw UsageError("--samples: expected 2 to 100000");
-  std::vector<double> r(static_cast<std::size_t>(samples));
-  for (std::size_t k = 0; k < r.size(); ++k) r[k] = rMax * static_cast<double>(k) / (samples - 1);
+  if (!(rMax > 0 && rMax <= SkinModel::kMaxProfileRadiusMm))
+    throw UsageError("--r-max: expected a radius in (0, " +
+                     formatNumber(SkinModel::kMaxProfileRadiusMm) + "] mm, got " +
+                     formatNumber(rMax));
+  // Whole numbers in range before any cast: 16.9 is not 16, 3e9 is not -2147483648.
+  const auto samples = static_cast<std::size_t>(args.wholeNumber("samples", 2, 100000));
   SkinModel::ProfileQuadrature quad;
-  quad.qSamples = static_cast<int>(args.number("q-samples"));
+  quad.qSamples = static_cast<int>(args.wholeNumber("q-samples", SkinModel::kMinProfileQSamples,
+                                                    SkinModel::kMaxProfileQSamples));
+  std::vector<double> r(samples);
+  // The fraction first: rMax · k would overflow before the division for rMax near DBL_MAX.
+  for (std::size_t k = 0; k < r.size(); ++k)
+    r[k] = rMax * (static_cast<double>(k) / static_cast<double>(samples - 1));
   const WavelengthGrid& g = model.grid();
   nlohmann::json out = {{"r_mm", r}, {"parameters", parametersJson(p)}};
   if (args.get("wavelength") && args.get("illuminant"))

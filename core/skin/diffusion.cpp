@@ -47,13 +47,24 @@ Poles placePoles(const Medium& m, double d, double aEntry, double aExit, const P
   }
   p.period = 2.0 * (d + p.zb0 + p.zbd);
   if (opt.mode == PoleMode::Fixed) {
-    if (opt.pairs < 0) fail("pole pair count must not be negative, got ", opt.pairs);
+    if (opt.pairs < 0 || opt.pairs > kMaxPolePairs)
+      fail("pole pair count ", opt.pairs, " is outside [0, ", kMaxPolePairs, "]");
     p.pairs = opt.pairs;
   } else {
-    const double needed = std::log(1.0 / opt.tolerance) / std::max(decay * p.period, 1e-300);
-    p.pairs = static_cast<int>(std::min<double>(opt.maxPairs, std::ceil(needed)));
-    p.pairs = std::max(p.pairs, 1);
-    if (needed > opt.maxPairs && diag) diag->poleCapReached = true;
+    if (!(opt.tolerance > 0 && opt.tolerance < 1))
+      fail("adaptive pole tolerance ", opt.tolerance, " must lie in (0, 1)");
+    // The first omitted pair is damped by e^(-σtr·P·n); the tail beyond it is smaller still.
+    const double needed = std::ceil(std::log(1.0 / opt.tolerance) / (decay * p.period));
+    if (!(needed <= opt.maxPairs)) {
+      if (opt.mode == PoleMode::Adaptive)
+        fail("adaptive pole sum at sigma_a = ", m.sigmaA, " mm^-1 needs ", needed,
+             " pairs, above its cap of ", opt.maxPairs,
+             ": a truncated sum would be wrong; use poles \"infinite\" (the closed form)");
+      // Profiles and their transforms have no closed form in the pair index.
+      fail("multipole profile at sigma_a = ", m.sigmaA, " mm^-1 needs ", needed,
+           " pole pairs, above the cap of ", opt.maxPairs, ": the absorption is too weak");
+    }
+    p.pairs = std::max(static_cast<int>(needed), 1);
   }
   if (diag) diag->pairs = p.pairs;
   return p;
@@ -78,9 +89,19 @@ SlabTotals sumPoles(const Poles& p, double d, F&& f) {
 
 }  // namespace
 
+void requireFresnelFitRange(double eta, const std::string& what) {
+  requireFinite(eta, what.c_str());
+  if (!(eta >= kFresnelFitEtaMin && eta <= kFresnelFitEtaMax))
+    fail(what, " = ", eta, " is outside [", kFresnelFitEtaMin, ", ", kFresnelFitEtaMax,
+         "] where the diffuse-Fresnel fit holds");
+}
+
+// Egan & Hilgeman, Optical Properties of Inhomogeneous Materials (Academic Press, 1979), as
+// Jensen et al. 2001 Eq. 5 prints the η ≥ 1 branch; valid range: kFresnelFitEtaMin/Max.
 double fresnelDiffuseReflectance(double eta) {
   requireFinite(eta, "relative index of refraction");
   if (!(eta > 0)) fail("relative index of refraction must be positive, got ", eta);
+  requireFresnelFitRange(eta, "relative index of refraction");
   if (indexMatched(eta)) return 0.0;
   if (eta >= 1.0) return -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
   return -0.4399 + 0.7099 / eta - 0.3319 / (eta * eta) + 0.0636 / (eta * eta * eta);
@@ -137,15 +158,20 @@ SlabTotals multipoleTotals(const Medium& m, double d, double aEntry, double aExi
   // With 0 < a < d and b < P every pole keeps its sign as i grows, so each of the four image
   // families is e^(-σ·offset) · Σ q^k with q = e^(-σP) (docs/model.md §2): all exponents stay
   // negative, and 1 - q is taken with expm1 so that small σ keeps its digits.
-  const double oneMinusQ = -std::expm1(-sigma * P);
-  if (sigma * P < 1e-12) {
+  if (sigma * P == 0.0) {
     if (diag) diag->noAbsorptionLimit = true;
     return {alpha * (d + p.zbd - a) / span, alpha * (a + p.zb0) / span};
   }
-  const double series = 1.0 / oneMinusQ;
-  auto e = [&](double x) { return std::exp(-sigma * x); };
-  const double R = (e(a) - e(P - a) - e(P - b) + e(b)) * series;
-  const double T = (e(d - a) - e(P - d + a) - e(d + b) + e(P - d - b)) * series;
+  const double series = 1.0 / -std::expm1(-sigma * P);
+  // e^(-σx) - e^(-σy) = e^(-σx)·(1 - e^(-σ(y - x))) for y ≥ x, the bracket by expm1: as σ → 0
+  // both terms tend to 1 and their plain difference would lose every digit. The smaller argument
+  // leads, so no exponent is positive (b > P - b when z_b0 is large).
+  auto diff = [&](double x, double y) {
+    if (y < x) return std::exp(-sigma * y) * std::expm1(-sigma * (x - y));
+    return -std::exp(-sigma * x) * std::expm1(-sigma * (y - x));
+  };
+  const double R = (diff(a, P - a) + diff(b, P - b)) * series;
+  const double T = (diff(d - a, d + b) + diff(P - d - b, P - d + a)) * series;
   if (diag) diag->pairs = -1;
   return {0.5 * alpha * R, 0.5 * alpha * T};
 }

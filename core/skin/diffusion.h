@@ -4,14 +4,25 @@
 // 2005), with closed-form totals, radial profiles and their Hankel transforms
 // (docs/model.md §2; shared skin-model.md §4).
 #include <cstddef>
+#include <string>
 
 namespace skin {
 
 // Diffuse Fresnel reflectance Fdr(η) (Egan & Hilgeman fits, both branches), η = n_inside /
 // n_outside. Index-matched faces (|η - 1| < 1e-6) return exactly 0: the fits give ≈0.0017 there.
+// The fits hold on [kFresnelFitEtaMin, kFresnelFitEtaMax]; any other η throws skin::Error.
 double fresnelDiffuseReflectance(double eta);
 // Boundary term A = (1 + Fdr) / (1 - Fdr); exactly 1 for index-matched faces.
 double boundaryA(double eta);
+
+// Where the Fdr fits hold: A stays within 2 % of the exact cosine-weighted hemispherical Fresnel
+// mean (the 2 % points are η = 0.445 and 2.33, rounded inwards; docs/model.md §3). Outside, the
+// fits drift and then diverge: Fdr = 1 at η = 3.848 and η = 0.260, beyond which A < 0 and R < 0.
+inline constexpr double kFresnelFitEtaMin = 0.45;
+inline constexpr double kFresnelFitEtaMax = 2.3;
+// Throws skin::Error "<what> = η is outside [0.45, 2.3] where the diffuse-Fresnel fit holds"
+// unless η is finite and inside that range; `what` names the key or option.
+void requireFresnelFitRange(double eta, const std::string& what);
 
 struct Medium {
   double sigmaA = 0;       // absorption, mm⁻¹ (≥ 0)
@@ -25,25 +36,31 @@ struct Medium {
 // Throws skin::Error naming the value unless σa ≥ 0 and σs' > 0 are finite.
 void validateMedium(const Medium& m);
 
+// The largest explicit pair count (Fixed, and configuration or --poles): the explicit sum equals
+// the closed form to 1e-15 from a few thousand pairs on (docs/model.md §3), and every pair costs
+// four exponentials per wavelength and slab, so 2e9 pairs would hang `model spectrum`.
+inline constexpr int kMaxPolePairs = 10000;
+
 // How many image-source pairs i = -n..n the multipole uses.
 enum class PoleMode {
   Infinite,  // the whole series: the totals are geometric in the pair index, so closed form
   Adaptive,  // explicit sum until the first omitted pair is damped below `tolerance`
-  Fixed,     // explicit sum of `pairs` pairs (DJ05 and the public code use 5-10)
+  Fixed,     // explicit sum of `pairs` pairs (DJ05 and the public code use 5-10), ≤ kMaxPolePairs
 };
 
 struct PoleOptions {
   PoleMode mode = PoleMode::Infinite;
   int pairs = 10;           // Fixed
   double tolerance = 1e-7;  // Adaptive
-  int maxPairs = 200000;    // Adaptive cap (σa → 0 needs many poles)
+  // Adaptive: a sum that would need more pairs (σa → 0) throws skin::Error instead of returning
+  // a truncated series; the closed form (Infinite) holds there.
+  int maxPairs = 200000;
 };
 
 // How the slab was evaluated, for the hard cases the user should know about.
 struct SlabDiagnostics {
   int pairs = 0;                 // n of i = -n..n
   bool thinSlabClamped = false;  // ℓ ≥ d: the real source was moved to d/2 (patwonder guard a)
-  bool poleCapReached = false;
   bool noAbsorptionLimit = false;  // σa = 0: the exact linear-fluence limit was used
 };
 

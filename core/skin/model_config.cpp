@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/sha256.h"
 
 namespace skin {
@@ -119,16 +121,17 @@ SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::st
   }
   if (j.contains(pointer("diffusion.poles"))) {
     const auto& v = j.at(pointer("diffusion.poles"));
-    if (v.is_number_integer() && v.get<int>() >= 0) {
+    // Read as unsigned 64-bit and bounded before narrowing: 4294967297 must not become 1.
+    if (v.is_number_unsigned() && v.get<std::uint64_t>() <= kMaxPolePairs) {
       c.poleMode = PoleMode::Fixed;
-      c.polePairs = v.get<int>();
+      c.polePairs = static_cast<int>(v.get<std::uint64_t>());
     } else if (v == "infinite") {
       c.poleMode = PoleMode::Infinite;
     } else if (v == "adaptive") {
       c.poleMode = PoleMode::Adaptive;
     } else {
-      fail(source,
-           ": key 'diffusion.poles' must be \"infinite\", \"adaptive\" or a pair count >= 0");
+      fail(source, ": key 'diffusion.poles' = ", v.dump(),
+           " must be \"infinite\", \"adaptive\" or a pair count from 0 to ", kMaxPolePairs);
     }
   }
   // Reject unknown keys: a typo must not silently fall back to a default.
@@ -156,22 +159,16 @@ SkinModelConfig SkinModelConfig::fromJson(const nlohmann::json& j, const std::st
 }
 
 SkinModelConfig SkinModelConfig::load(const std::filesystem::path& path) {
-  const std::string text = readTextFile(path);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    fail(path.string(), ": not valid JSON (", e.what(), ")");
-  }
-  return fromJson(j, path.string());
+  const nlohmann::json j = readJsonFile(path);
+  return interpretJson(path.string(), [&] { return fromJson(j, path.string()); });
 }
 
 void SkinModelConfig::save(const std::filesystem::path& path) const {
-  writeFileAtomic(path, toJson().dump(2) + "\n");
+  writeFileAtomic(path, jsonText(toJson(), 2) + "\n");
 }
 
 std::string SkinModelConfig::hash() const {
-  return sha256Hex(toJson().dump());
+  return sha256Hex(jsonText(toJson()));
 }
 
 void SkinModelConfig::validate() const {
@@ -192,13 +189,31 @@ void SkinModelConfig::validate() const {
   positive(etaEpidermis, "layers.eta_epidermis");
   positive(etaDermis, "layers.eta_dermis");
   positive(etaOutside, "layers.eta_outside");
-  positive(poleTolerance, "diffusion.pole_tolerance");
-  if (baselineA < 0 || baselineB < 0)
-    fail("model configuration: baseline absorption must not be negative");
+  positive(baselineW, "baseline.width_nm");
+  // Each face's relative index must lie where the diffuse-Fresnel fit holds (diffusion.h); the
+  // epidermis-dermis face is seen from both sides.
+  requireFresnelFitRange(etaEpidermis / etaOutside,
+                         "model configuration: layers.eta_epidermis / layers.eta_outside");
+  requireFresnelFitRange(etaEpidermis / etaDermis,
+                         "model configuration: layers.eta_epidermis / layers.eta_dermis");
+  requireFresnelFitRange(etaDermis / etaEpidermis,
+                         "model configuration: layers.eta_dermis / layers.eta_epidermis");
+  // Tissue always absorbs: with a = 0 the box can reach σa = 0, where the LUT's log σa grid has no
+  // node and the albedo is exactly 1 (DJ06's a is 0.0244 mm⁻¹).
+  if (!(baselineA > 0))
+    fail("model configuration: baseline.a = ", baselineA,
+         " must be positive (the tissue baseline absorption, mm^-1)");
+  if (baselineB < 0) fail("model configuration: baseline.b = ", baselineB, " must not be negative");
   if (scatterRayleigh < 0) fail("model configuration: 'scattering.rayleigh' must not be negative");
   if (oxygenation < 0 || oxygenation > 1)
     fail("model configuration: 'hemoglobin.oxygenation' must be in [0, 1]");
-  if (poleTolerance >= 1) fail("model configuration: 'diffusion.pole_tolerance' must be below 1");
+  // Below 1e-15 the adaptive criterion asks for digits a double does not have.
+  if (!(poleTolerance >= 1e-15 && poleTolerance < 1))
+    fail("model configuration: diffusion.pole_tolerance = ", poleTolerance,
+         " is outside [1e-15, 1)");
+  if (poleMode == PoleMode::Fixed && (polePairs < 0 || polePairs > kMaxPolePairs))
+    fail("model configuration: diffusion.poles = ", polePairs, " is outside [0, ", kMaxPolePairs,
+         "]");
   auto range = [](const ParameterRange& r, const char* name, double lo, double hi) {
     if (!(r.min >= lo && r.max <= hi && r.min < r.max))
       fail("model configuration: 'ranges.", name, "_min' and 'ranges.", name, "_max' [", r.min,

@@ -27,6 +27,15 @@ std::vector<double> bloodAbsorption(const char* name, const WavelengthGrid& g,
   return out;
 }
 
+// Finite constants can still overflow on the grid (λ^300): name the keys of the formula.
+void requireSpectrum(const std::vector<double>& s, const WavelengthGrid& g, const char* formula,
+                     bool positive) {
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (!std::isfinite(s[i]) || (positive && !(s[i] > 0)))
+      fail("model configuration: ", formula, " = ", s[i], " at ", g.at(i), " nm (must be finite",
+           positive ? " and positive)" : ")");
+}
+
 double checkOne(double v, const ParameterRange& r, const char* name, RangePolicy policy) {
   requireFinite(v, name);
   if (v >= r.min && v <= r.max) return v;
@@ -55,6 +64,23 @@ SkinModel::SkinModel(SkinModelConfig config, WavelengthGrid grid) : config_(conf
   blood_.resize(grid_.size());
   for (std::size_t i = 0; i < grid_.size(); ++i)
     blood_[i] = c.oxygenation * oxy_[i] + (1.0 - c.oxygenation) * deoxy_[i];
+  requireSpectrum(eumelanin_, grid_, "melanin.eumelanin_K * lambda^melanin.eumelanin_exponent",
+                  false);
+  requireSpectrum(pheomelanin_, grid_,
+                  "melanin.pheomelanin_K * lambda^melanin.pheomelanin_exponent", false);
+  requireSpectrum(baseline_, grid_,
+                  "baseline.a + baseline.b * exp(-(lambda - baseline.c_nm) / baseline.width_nm)",
+                  true);
+  requireSpectrum(blood_, grid_,
+                  "blood absorption from hemoglobin.grams_per_litre / hemoglobin.molar_mass",
+                  false);
+  requireSpectrum(scatterEpi_, grid_,
+                  "scattering.mie_a * lambda^scattering.mie_exponent + scattering.rayleigh * "
+                  "lambda^scattering.rayleigh_exponent",
+                  true);
+  std::vector<double> dermis(grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i) dermis[i] = c.dermisScattering * scatterEpi_[i];
+  requireSpectrum(dermis, grid_, "scattering.dermis_factor * the epidermal scattering", true);
   // Boundary terms: η is the index of the layer over that of the medium across the face.
   aTop_ = boundaryA(c.etaEpidermis / c.etaOutside);
   aInterfaceDown_ = boundaryA(c.etaEpidermis / c.etaDermis);
@@ -106,7 +132,6 @@ EpidermisTotals SkinModel::epidermisTotals(double sigmaA, std::size_t i,
   const SlabTotals su = multipoleTotals(epi, d, aInterfaceUp_, aTop_, poles(), &up);
   if (diag) {
     diag->thinSlabClamps += down.thinSlabClamped + up.thinSlabClamped;
-    diag->poleCaps += down.poleCapReached + up.poleCapReached;
     diag->maxPolePairs = std::max({diag->maxPolePairs, down.pairs, up.pairs});
   }
   return {sd.R, sd.T, su.R, su.T};
@@ -161,10 +186,15 @@ std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters
                                                             const ProfileQuadrature& quad) const {
   if (weights.cols() != static_cast<Eigen::Index>(grid_.size()))
     fail("profile weights have ", weights.cols(), " columns, the grid has ", grid_.size());
-  if (quad.qSamples < 16) fail("profile quadrature needs at least 16 samples, got ", quad.qSamples);
+  if (quad.qSamples < kMinProfileQSamples || quad.qSamples > kMaxProfileQSamples)
+    fail("profile quadrature of ", quad.qSamples, " q samples is outside [", kMinProfileQSamples,
+         ", ", kMaxProfileQSamples, "]");
+  requireFinite(quad.qMax, "profile q_max");
   for (double r : rMm) {
     requireFinite(r, "profile radius");
     if (r < 0) fail("profile radius must not be negative, got ", r, " mm");
+    if (r > kMaxProfileRadiusMm)
+      fail("profile radius ", r, " mm is above ", kMaxProfileRadiusMm, " mm");
   }
   const double d = config_.epidermisThicknessMm;
   const bool directional = config_.combination == LayerCombination::Directional;

@@ -26,9 +26,9 @@ struct LayerCoefficients {
 };
 
 // Counts of the hard cases met while evaluating (docs/model.md "Numerical hard cases").
+// (An adaptive pole sum that would exceed its cap throws instead of being counted.)
 struct ModelDiagnostics {
   int thinSlabClamps = 0;
-  int poleCaps = 0;
   int maxPolePairs = 0;
 };
 
@@ -80,6 +80,12 @@ class SkinModel {
     int qSamples = 8192;
     double qMax = 0;
   };
+  // Bounds of a profile request. Each radius costs qSamples Bessel evaluations per row of weights,
+  // and 2^19 steps are 64 times the default. Skin profiles fall below 1e-6 mm⁻² within 50 mm
+  // (tested); beyond a metre q·r would only feed J0 arguments that overflow (r = 1e308).
+  static constexpr int kMinProfileQSamples = 16;
+  static constexpr int kMaxProfileQSamples = 1 << 19;
+  static constexpr double kMaxProfileRadiusMm = 1000.0;
   std::vector<double> profile(const SkinParameters& p, std::size_t i, std::span<const double> rMm,
                               const ProfileQuadrature& quad) const;
   std::vector<double> profile(const SkinParameters& p, std::size_t i,
