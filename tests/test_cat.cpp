@@ -146,6 +146,8 @@ class TestCat : public QObject {
   void nonPositiveConeResponseThrows_data();
   void nonPositiveConeResponseThrows();
   void zeroXyzAdaptsToZero();
+  void extremeWhitesAndOverflow_data();
+  void extremeWhitesAndOverflow();
 };
 
 void TestCat::allMethodsListed() {
@@ -378,6 +380,32 @@ void TestCat::zeroXyzAdaptsToZero() {
       QVERIFY2(zero == Vec3::Zero(), (nameOf(m) + " " + str(zero)).constData());
     }
   }
+}
+
+void TestCat::extremeWhitesAndOverflow_data() {
+  addMethodRows();
+}
+
+void TestCat::extremeWhitesAndOverflow() {
+  // Issue 24 item 15: `color adapt` with a white of 1e-320 printed null matrices. Every gain and
+  // matrix entry must be finite, or the call throws naming the white.
+  QFETCH(int, method);
+  const CatMethod m = methodAt(method);
+  const Vec3 d65 = kWhites[0].xyz, illuminantA = kWhites[2].xyz;
+  const Vec3 subnormal = d65 * 1e-320;
+  for (const auto& [src, dst] : {std::pair{subnormal, d65}, std::pair{d65, subnormal}}) {
+    const QString message = errorOf([&] { skin::adaptationMatrix(m, src, dst); });
+    QVERIFY2(message.contains("white"), (nameOf(m) + ": '" + message.toUtf8() + "'").constData());
+  }
+  // Tiny but normal whites scale exactly: the matrix is the one of the unscaled whites.
+  const Mat3 reference = skin::adaptationMatrix(m, illuminantA, d65);
+  const Mat3 scaled = skin::adaptationMatrix(m, illuminantA * 1e-300, d65 * 1e-300);
+  CHECKED(nearMat(scaled, reference, 1e-12, (nameOf(m) + " whites scaled by 1e-300").constData()));
+  // Finite XYZ whose adapted value overflows: an error, not infinities.
+  const Vec3 huge(1.5e308, 1.5e308, 1.5e308);
+  const QString overflow = errorOf([&] { skin::adapt(m, huge, illuminantA, d65); });
+  QVERIFY2(overflow.contains("adapted XYZ"),
+           (nameOf(m) + ": '" + overflow.toUtf8() + "'").constData());
 }
 
 QTEST_APPLESS_MAIN(TestCat)

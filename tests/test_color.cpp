@@ -9,11 +9,13 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <utility>
 #include <vector>
 
+#include "core/color/colorimetry.h"
 #include "core/color/colormap.h"
 #include "core/color/conversions.h"
 #include "core/util/error.h"
@@ -270,6 +272,8 @@ class TestColor : public QObject {
   void extremeDeltaE2000IsFinite();
   void deltaEFormulaNames();
   void reviewFindings();
+  void overflowingResultsThrow();
+  void hugeXyzKeepsItsChromaticity();
 };
 
 // ---- O3 -------------------------------------------------------------------------------------
@@ -1085,6 +1089,62 @@ void TestColor::colormapExtremesAndErrors() {
   QVERIFY(!skin::test::errorOf([] {
              skin::makeColormap("x", "", {Vec3(20, 0, 0), Vec3(90, 0, 0)}, true);
            }).isEmpty());
+}
+
+// Holds when fn throws skin::Error whose message contains every needle.
+template <class F>
+void expectErrorContaining(F&& fn, std::initializer_list<const char*> needles, const char* what) {
+  const QString message = errorOf(std::forward<F>(fn));
+  QVERIFY2(!message.isEmpty(), (QByteArray(what) + ": no skin::Error").constData());
+  for (const char* n : needles)
+    QVERIFY2(message.contains(QString::fromUtf8(n)),
+             (QByteArray(what) + ": '" + message.toUtf8() + "' lacks '" + n + "'").constData());
+}
+
+void TestColor::overflowingResultsThrow() {
+  // Issue 24 item 15: finite inputs whose results overflow gave [null, null, null] with exit 0.
+  const Vec3 d65(95.047, 100.0, 108.883);
+  CHECKED(expectErrorContaining([&] { skin::labToXyz(Vec3(1e300, 0, 0), d65); },
+                                {"L*a*b*", "1e+300", "no finite XYZ"}, "Lab L = 1e300"));
+  CHECKED(expectErrorContaining([&] { skin::labToXyz(Vec3(50, 1e300, 0), d65); },
+                                {"L*a*b*", "no finite XYZ"}, "Lab a = 1e300"));
+  CHECKED(expectErrorContaining([&] { skin::labToXyz(Vec3(50, 0, -1e300), d65); },
+                                {"L*a*b*", "no finite XYZ"}, "Lab b = -1e300"));
+  // A huge L* whose XYZ is still finite (f_y³ · 100 ≈ 6e307) converts.
+  const Vec3 big = skin::labToXyz(Vec3(1e104, 0, 0), d65);
+  QVERIFY2(std::isfinite(big.maxCoeff()) && big[1] > 1e307, str(big).constData());
+  // A subnormal white divides finite XYZ into infinities.
+  const Vec3 tiny(1e-320, 1e-320, 1e-320);
+  CHECKED(expectErrorContaining([&] { skin::xyzToLab(Vec3(50, 50, 50), tiny); },
+                                {"XYZ", "white", "no finite L*a*b*"}, "white 1e-320"));
+  CHECKED(expectErrorContaining([&] { skin::xyyToXyz(Vec3(0.3, 1e-320, 1.0)); },
+                                {"xyY", "no finite XYZ"}, "xyY y = 1e-320"));
+  CHECKED(expectErrorContaining([&] { skin::linearSrgbToXyz(Vec3(1.7e308, 1.7e308, 1.7e308)); },
+                                {"linear sRGB", "no finite XYZ"}, "linear sRGB 1.7e308"));
+  CHECKED(expectErrorContaining([&] { skin::xyzToLinearSrgb(Vec3(1e308, -1e308, 0)); },
+                                {"XYZ", "no finite linear sRGB"}, "XYZ (1e308, -1e308, 0)"));
+  CHECKED(expectErrorContaining([&] { skin::labToLch(Vec3(50, 1.7e308, 1.7e308)); },
+                                {"L*a*b*", "no finite LCh"}, "chroma of (1.7e308, 1.7e308)"));
+  // A white Y near DBL_MAX: Z = 1.089 Y overflows the white.
+  const skin::Observer observer = skin::loadObserver("2");
+  const skin::Spectrum d65Light = skin::loadIlluminant("D65", observer.grid);
+  CHECKED(expectErrorContaining([&] { skin::Colorimeter(observer, d65Light, 1.7e308); },
+                                {"white Y", "overflows"}, "Colorimeter white Y 1.7e308"));
+  QVERIFY_THROWS_NO_EXCEPTION(skin::Colorimeter(observer, d65Light, 1e300));
+  // Just inside: the chroma of (1e308, 1e308) is finite.
+  const Vec3 lch = skin::labToLch(Vec3(50, 1e308, 1e308));
+  QVERIFY2(std::isfinite(lch[1]) && std::abs(lch[2] - 45.0) < 1e-12, str(lch).constData());
+}
+
+void TestColor::hugeXyzKeepsItsChromaticity() {
+  // X + Y + Z overflowed to infinity and every chromaticity became 0.
+  const Vec3 d65(95.047, 100.0, 108.883);
+  const Vec3 xyY = skin::xyzToXyy(Vec3(1e308, 1e308, 1e308), d65);
+  CHECKED(nearRel(xyY[0], 1.0 / 3.0, 1e-15, "x of (1e308, 1e308, 1e308)"));
+  CHECKED(nearRel(xyY[1], 1.0 / 3.0, 1e-15, "y of (1e308, 1e308, 1e308)"));
+  QCOMPARE(xyY[2], 1e308);
+  const Vec3 small = skin::xyzToXyy(Vec3(3e-320, 2e-320, 5e-320), d65);
+  CHECKED(nearRel(small[0], 0.3, 1e-3, "x of subnormal XYZ"));  // subnormals carry few digits
 }
 
 QTEST_APPLESS_MAIN(TestColor)

@@ -96,7 +96,7 @@ nlohmann::json runAdapt(const Args& args) {
   const Vec3 xyz(args.positionalNumber(0, "X"), args.positionalNumber(1, "Y"),
                  args.positionalNumber(2, "Z"));
   const Mat3 m = adaptationMatrix(method, src, dst);
-  const Vec3 out = m * xyz;
+  const Vec3 out = adapt(method, xyz, src, dst);  // throws when the result overflows
   nlohmann::json rows = nlohmann::json::array();
   for (int r = 0; r < 3; ++r) rows.push_back(vec3Json(m(r, 0), m(r, 1), m(r, 2)));
   return {{"xyz", vec3Json(out[0], out[1], out[2])},

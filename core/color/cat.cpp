@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <array>
+#include <limits>
 
 #include "core/util/error.h"
 
@@ -112,6 +113,12 @@ void requirePhysicalWhite(const Vec3& w, const char* what) {
   if (w.minCoeff() < 0 || !(w[1] > 0))
     fail(what, " (", w[0], ", ", w[1], ", ", w[2],
          ") is not a white point: X, Y, Z must be non-negative and Y positive");
+  // Subnormal components carry only a few digits, and their cone ratios overflow (1e-320 gave a
+  // matrix of infinities).
+  for (int i = 0; i < 3; ++i)
+    if (w[i] != 0.0 && w[i] < std::numeric_limits<double>::min())
+      fail(what, " (", w[0], ", ", w[1], ", ", w[2], ") has a subnormal component (below ",
+           std::numeric_limits<double>::min(), "): too small for a white point");
 }
 
 }  // namespace
@@ -128,13 +135,23 @@ Mat3 adaptationMatrix(CatMethod method, const Vec3& sourceWhite, const Vec3& des
            !(src[i] > 0) ? "source" : "destination", " white has a non-positive cone response ",
            i + 1, "; use a real white point");
   const Vec3 gain = dst.cwiseQuotient(src);
-  return M.inverse() * gain.asDiagonal() * M;
+  const Mat3 a = M.inverse() * gain.asDiagonal() * M;
+  if (!a.allFinite())
+    fail("chromatic adaptation (", catName(method), ") from the white (", sourceWhite[0], ", ",
+         sourceWhite[1], ", ", sourceWhite[2], ") to (", destinationWhite[0], ", ",
+         destinationWhite[1], ", ", destinationWhite[2],
+         "): the white ratio overflows; use whites of comparable scale");
+  return a;
 }
 
 Vec3 adapt(CatMethod method, const Vec3& xyz, const Vec3& sourceWhite,
            const Vec3& destinationWhite) {
   requireFinite(xyz, "XYZ");
-  return adaptationMatrix(method, sourceWhite, destinationWhite) * xyz;
+  const Vec3 out = adaptationMatrix(method, sourceWhite, destinationWhite) * xyz;
+  if (!out.allFinite())
+    fail("adapted XYZ of (", xyz[0], ", ", xyz[1], ", ", xyz[2], ") overflows (", catName(method),
+         ")");
+  return out;
 }
 
 }  // namespace skin

@@ -1,5 +1,7 @@
 #include "core/color/colorimetry.h"
 
+#include <algorithm>
+
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
 #include "core/util/parse.h"
@@ -38,6 +40,9 @@ Colorimeter::Colorimeter(const Observer& observer, const Spectrum& illuminant, d
   requireFinite(whiteY, "white Y");
   if (!(whiteY > 0)) fail("white Y must be positive, got ", whiteY);
   const Vec3 raw = emitterXyz(observer, illuminant);
+  if (!raw.allFinite())
+    fail(illuminant.name, ": the illuminant's XYZ overflows (power up to ",
+         *std::max_element(illuminant.values.begin(), illuminant.values.end()), ")");
   if (!(raw[1] > 0))
     fail(illuminant.name, ": the illuminant has no luminance on ", grid_.toString(),
          " nm (Σ S·ȳ = ", raw[1], ")");
@@ -50,6 +55,9 @@ Colorimeter::Colorimeter(const Observer& observer, const Spectrum& illuminant, d
         w * observer.z[i];
   }
   white_ = raw * k;
+  // A finite white Y can still overflow the weights (white Y = 1e308 under a bright light).
+  if (!weights_.allFinite() || !white_.allFinite())
+    fail(illuminant.name, ": white Y = ", whiteY, " overflows the colorimetric weights");
 }
 
 Vec3 Colorimeter::xyz(std::span<const double> reflectance) const {

@@ -33,6 +33,25 @@ double finiteDifference(double de) {
   return de;
 }
 
+// Finite inputs can still give infinite results (L* = 1e300 cubes past DBL_MAX, a subnormal
+// white divides into infinity): those are errors naming the input, never silent infinities.
+const Vec3& finiteResult(const Vec3& out, const char* from, const Vec3& in, const char* to) {
+  if (!out.allFinite())
+    fail(from, " (", in[0], ", ", in[1], ", ", in[2], ") has no finite ", to,
+         ": the result overflows");
+  return out;
+}
+
+// Chromaticity coordinates of v, computed on v scaled by its largest component so that the sum
+// cannot overflow (X = Y = Z = 1e308).
+Vec3 chromaticity(const Vec3& v) {
+  const Vec3 scaled = v / v.cwiseAbs().maxCoeff();
+  const double sum = scaled.sum();
+  if (!(sum > 0))
+    fail("XYZ (", v[0], ", ", v[1], ", ", v[2], ") has a non-positive sum: no chromaticity");
+  return {scaled[0] / sum, scaled[1] / sum, v[1]};
+}
+
 double degrees(double rad) {
   return rad * 180.0 / std::numbers::pi;
 }
@@ -52,13 +71,10 @@ Vec3 xyzToXyy(const Vec3& xyz, const Vec3& white) {
   requireFinite(xyz, "XYZ");
   requirePositiveWhite(white);
   if (xyz.isZero(0.0)) {
-    const double ws = white.sum();
-    return {white[0] / ws, white[1] / ws, 0.0};
+    const Vec3 w = chromaticity(white);
+    return {w[0], w[1], 0.0};
   }
-  const double sum = xyz.sum();
-  if (!(sum > 0))
-    fail("XYZ (", xyz[0], ", ", xyz[1], ", ", xyz[2], ") has a non-positive sum: no chromaticity");
-  return {xyz[0] / sum, xyz[1] / sum, xyz[1]};
+  return chromaticity(xyz);
 }
 
 Vec3 xyyToXyz(const Vec3& xyY) {
@@ -68,7 +84,7 @@ Vec3 xyyToXyz(const Vec3& xyY) {
     if (Y == 0.0) return Vec3::Zero();
     fail("xyY with y = 0 and Y = ", Y, " has no XYZ");
   }
-  return {x * Y / y, Y, (1.0 - x - y) * Y / y};
+  return finiteResult({x * Y / y, Y, (1.0 - x - y) * Y / y}, "xyY", xyY, "XYZ");
 }
 
 Vec3 whiteFromChromaticity(double x, double y, double Y) {
@@ -81,7 +97,11 @@ Vec3 xyzToLab(const Vec3& xyz, const Vec3& white) {
   const double fx = labF(xyz[0] / white[0]);
   const double fy = labF(xyz[1] / white[1]);
   const double fz = labF(xyz[2] / white[2]);
-  return {116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)};
+  const Vec3 lab(116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz));
+  if (!lab.allFinite())
+    fail("XYZ (", xyz[0], ", ", xyz[1], ", ", xyz[2], ") against the white (", white[0], ", ",
+         white[1], ", ", white[2], ") has no finite L*a*b*: the ratio overflows");
+  return lab;
 }
 
 Vec3 labToXyz(const Vec3& lab, const Vec3& white) {
@@ -92,12 +112,16 @@ Vec3 labToXyz(const Vec3& lab, const Vec3& white) {
   const double fz = fy - lab[2] / 200.0;
   // Y uses L* directly below the threshold so that L* = 8 (the branch point) is exact.
   const double yr = lab[0] > kKappa * kEpsilon ? fy * fy * fy : lab[0] / kKappa;
-  return {labFInverse(fx) * white[0], yr * white[1], labFInverse(fz) * white[2]};
+  return finiteResult({labFInverse(fx) * white[0], yr * white[1], labFInverse(fz) * white[2]},
+                      "L*a*b*", lab, "XYZ");
 }
 
 Vec3 labToLch(const Vec3& lab) {
   requireFinite(lab, "L*a*b*");
   const double c = std::hypot(lab[1], lab[2]);
+  if (!std::isfinite(c))
+    fail("L*a*b* (", lab[0], ", ", lab[1], ", ", lab[2],
+         ") has no finite LCh: the chroma overflows");
   double h = c == 0.0 ? 0.0 : degrees(std::atan2(lab[2], lab[1]));
   if (h < 0) h += 360.0;
   if (h >= 360.0) h -= 360.0;
@@ -115,14 +139,14 @@ Vec3 xyzToLinearSrgb(const Vec3& xyz) {
   requireFinite(xyz, "XYZ");
   Mat3 m;
   m << 3.2406, -1.5372, -0.4986, -0.9689, 1.8758, 0.0415, 0.0557, -0.2040, 1.0570;
-  return m * xyz;
+  return finiteResult(m * xyz, "XYZ", xyz, "linear sRGB");
 }
 
 Vec3 linearSrgbToXyz(const Vec3& rgb) {
   requireFinite(rgb, "linear sRGB");
   Mat3 m;
   m << 0.4124, 0.3576, 0.1805, 0.2126, 0.7152, 0.0722, 0.0193, 0.1192, 0.9505;
-  return m * rgb;
+  return finiteResult(m * rgb, "linear sRGB", rgb, "XYZ");
 }
 
 double srgbEncode(double v) {
