@@ -13,6 +13,7 @@ endif()
 option(SKIN_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(SKIN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SKIN_BUILD_TESTS "Build the test executables" ON)
+option(SKIN_FUZZ "Instrument for libFuzzer (clang) and build the fuzz targets in tests/fuzz" OFF)
 option(SKIN_PACKAGING "Desktop integration files, the man page and the Debian package" ON)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -37,9 +38,19 @@ if(SKIN_SANITIZE)
   target_compile_options(skin_project_options INTERFACE -fsanitize=address,undefined
                                                         -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(skin_project_options INTERFACE -fsanitize=address,undefined)
-  # GCC 12 reports false maybe-uninitialized warnings inside libstdc++'s <regex> when built
-  # with the sanitizers; the release preset keeps the warning.
-  target_compile_options(skin_project_options INTERFACE -Wno-maybe-uninitialized)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 reports false maybe-uninitialized warnings inside libstdc++'s <regex> when built
+    # with the sanitizers; the release preset keeps the warning.
+    target_compile_options(skin_project_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
+endif()
+if(SKIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SKIN_FUZZ needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Coverage instrumentation for all project code; only the fuzz targets link libFuzzer's main
+  # (-fsanitize=fuzzer), so the same build also runs the ordinary tests.
+  target_compile_options(skin_project_options INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 
 include(GNUInstallDirs)

@@ -76,7 +76,10 @@ std::vector<Result> runSpectrumToLab(const Options& opt) {
       opt.log("color.spectrum-to-lab: step " + std::to_string(int(step)) + " nm, " + method);
     const WavelengthGrid grid{380, 780, step};
     std::vector<std::vector<double>> spectra;
-    const auto [colorimeter, labs] = labsAt(grid, v.method, spectra);
+    // Named, not a structured binding: clang 14 cannot capture bindings in the lambdas below.
+    const auto measured = labsAt(grid, v.method, spectra);
+    const auto& colorimeter = measured.first;
+    const auto& labs = measured.second;
     double maxDe = 0, sumDe = 0;
     for (std::size_t p = 0; p < labs.size(); ++p) {
       const double de = deltaE2000(labs[p], reference[p]);

@@ -71,7 +71,10 @@ std::vector<Result> poles(const Options& opt) {
   adaptive.mode = PoleMode::Adaptive;
   variants.push_back({"adaptive", adaptive});
   variants.push_back({"infinite (closed form)", PoleOptions{}});
-  for (const auto& [name, o] : variants) {
+  for (const auto& variant : variants) {
+    // Named, not a structured binding: clang 14 cannot capture bindings in a lambda.
+    const std::string& name = variant.first;
+    const PoleOptions& o = variant.second;
     std::vector<SlabTotals> got;
     const double seconds = medianSeconds(opt.quick ? 3 : 5, [&] { run(o, got); });
     double maxR = 0, maxT = 0;
