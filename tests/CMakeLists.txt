@@ -41,6 +41,8 @@ skin_add_test(test_gui_render SOURCES test_gui_render.cpp LIBS skin_ui)
 set_tests_properties(test_gui_render PROPERTIES TIMEOUT 900)
 add_dependencies(test_gui_render skinstudio)
 skin_add_test(test_lut SOURCES test_lut.cpp LIBS skin_core)
+skin_add_test(test_hostile_cli SOURCES test_hostile_cli.cpp LIBS skin_core)
+add_dependencies(test_hostile_cli skinstudio)
 skin_add_test(test_skin_model SOURCES test_skin_model.cpp LIBS skin_core)
 skin_add_test(test_fit SOURCES test_fit.cpp LIBS skin_core)
 skin_add_test(test_led SOURCES test_led.cpp LIBS skin_hardware)
@@ -64,6 +66,11 @@ add_dependencies(test_capture skinstudio)
 skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 
+# The libFuzzer targets and their corpus replays (the asan preset).
+if(SKIN_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # The Debian package: built with CPack from this tree, unpacked and run. Release builds only: a
 # package of a sanitizer build is not one anybody installs, and its binary needs the sanitizer
 # runtime's options.
@@ -80,3 +87,10 @@ if(SKIN_PACKAGING AND NOT SKIN_SANITIZE)
   add_dependencies(test_package skinstudio skin_desktop_files)
   set_tests_properties(test_package PROPERTIES TIMEOUT 600)
 endif()
+
+# The hard-case table (docs/hard-cases.md): each area's cases in a file of its own.
+skin_add_test(test_hard_cases
+              SOURCES test_hard_cases.cpp hard_cases/support.cpp hard_cases/model_cases.cpp
+                      hard_cases/color_cases.cpp hard_cases/fit_cases.cpp
+                      hard_cases/calib_cases.cpp hard_cases/reader_cases.cpp
+              LIBS skin_hardware)

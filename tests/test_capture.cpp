@@ -409,7 +409,7 @@ class TestCapture : public QObject {
   void badInput() {
     cli_.run({"capture", "verify", "nosuch"});
     QCOMPARE(cli_.code, 1);
-    QVERIFY2(cli_.err.contains("nosuch/session.json: missing"), cli_.err.constData());
+    QVERIFY2(cli_.err.contains("nosuch/session.json: no such file"), cli_.err.constData());
     cli_.run({"capture", "session", "-o", "x", "--preset", "nosuch"});
     QCOMPARE(cli_.code, 1);
     QVERIFY(cli_.err.contains("capture preset 'nosuch'"));

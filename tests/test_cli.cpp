@@ -617,7 +617,7 @@ class CliTest : public QObject {
     const Run same =
         run({"edit", path("maps.exr"), "--tan", "1", "-o", path("maps.exr"), "--json"});
     QCOMPARE(same.exitCode, 1);
-    QVERIFY(same.err.contains("refusing to overwrite"));
+    QVERIFY2(same.err.contains("is an input of this command"), same.err.constData());
   }
 
   void anteraImportOnFiles() {
