@@ -28,10 +28,12 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "core/io/image_io.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "hardware/capture/capture_session.h"
 #include "hardware/capture/rig_connection.h"
 #include "hardware/capture/sphere_lights.h"
@@ -128,11 +130,18 @@ QImage displayOf(const Image& image, bool linear, bool normalise, int maxSide) {
 
 std::vector<nlohmann::json> readJournal(const QString& dir) {
   std::vector<nlohmann::json> out;
-  std::ifstream in(QDir(dir).filePath("journal.jsonl").toStdString());
+  std::string text;
+  try {
+    text = readTextFile(QDir(dir).filePath("journal.jsonl").toStdString());
+  } catch (const Error&) {
+    return out;  // not there yet, or not a file: nothing to show
+  }
+  std::istringstream in(text);
   for (std::string line; std::getline(in, line);) {
     try {
-      if (!line.empty()) out.push_back(nlohmann::json::parse(line));
-    } catch (const nlohmann::json::exception&) {
+      if (!line.empty()) out.push_back(parseJson(line, "journal.jsonl"));
+      if (!out.empty() && !out.back().is_object()) out.pop_back();
+    } catch (const Error&) {
       // a torn last line while the capture writes it: read again at the next poll
     }
   }

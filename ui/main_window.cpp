@@ -32,6 +32,7 @@
 
 #include "core/sim/render.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "ui/about_dialog.h"
 #include "ui/antera_workspace.h"
 #include "ui/calibration_workspace.h"
@@ -253,22 +254,26 @@ QString MainWindow::openPath(const QString& path) {
       // A simulated capture says how to read its shots (manifest.json "fit").
       const QDir dir(info.absoluteFilePath());
       if (QFileInfo::exists(dir.filePath("manifest.json"))) {
-        QFile f(dir.filePath("manifest.json"));
-        if (f.open(QIODevice::ReadOnly)) {
-          const auto m = nlohmann::json::parse(f.readAll().toStdString(), nullptr, false);
-          if (m.is_object() && m.contains("files") && m.contains("fit")) {
-            Photographs p;
-            for (const auto& e : m["files"]) {
-              const QString name = dir.filePath(QString::fromStdString(e.value("file", "")));
-              if (e.value("shot", "") == "broadband") p.broadband = name;
-              if (e.value("shot", "") == "blue-mix") p.blueMix = name;
-              if (e.value("shot", "") == "chart") calibration_->setChartPhoto(name);
+        // A manifest that does not read (damaged, hostile) is said and the folder opened as is.
+        try {
+          const auto m = readJsonFile(dir.filePath("manifest.json").toStdString());
+          interpretJson(dir.filePath("manifest.json").toStdString(), [&] {
+            if (m.is_object() && m.contains("files") && m.contains("fit")) {
+              Photographs p;
+              for (const auto& e : m["files"]) {
+                const QString name = dir.filePath(QString::fromStdString(e.value("file", "")));
+                if (e.value("shot", "") == "broadband") p.broadband = name;
+                if (e.value("shot", "") == "blue-mix") p.blueMix = name;
+                if (e.value("shot", "") == "chart") calibration_->setChartPhoto(name);
+              }
+              if (QFileInfo::exists(dir.filePath("mask.png"))) p.mask = dir.filePath("mask.png");
+              p.encoding = parseInputEncoding(m["fit"].value("input_encoding", "linear"));
+              p.whiteLevel = m["fit"].value("white_level", 1.0);
+              if (!p.broadband.isEmpty()) session_.setPhotographs(p);
             }
-            if (QFileInfo::exists(dir.filePath("mask.png"))) p.mask = dir.filePath("mask.png");
-            p.encoding = parseInputEncoding(m["fit"].value("input_encoding", "linear"));
-            p.whiteLevel = m["fit"].value("white_level", 1.0);
-            if (!p.broadband.isEmpty()) session_.setPhotographs(p);
-          }
+          });
+        } catch (const Error& e) {
+          QMessageBox::warning(this, tr("Simulated capture"), QString::fromStdString(e.what()));
         }
       }
       showWorkspace("fit");

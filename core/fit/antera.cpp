@@ -194,6 +194,10 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
   requireFinite(in.pitchMm, "pixel pitch");
   if (!(in.pitchMm > 0)) fail("pixel pitch must be positive, got ", in.pitchMm, " mm");
   const Image albedo = readImage(in.albedo);
+  if (albedo.channels < 3)
+    fail(in.albedo, ": the albedo has ", albedo.channels,
+         albedo.channels == 1 ? " channel (a grey image)" : " channels",
+         "; the Antera albedo export is an RGB image");
   FitOptions o;
   o.illuminant = rig.anteraIlluminant;
   o.pixels.encoding = in.albedoEncoding;
@@ -231,8 +235,12 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
       LinearRemap r;
       std::tie(r.mapMean, r.mapStd) = meanStd(a);
       std::tie(r.fittedMean, r.fittedStd) = meanStd(b);
-      if (!(r.mapStd > 0))
-        fail("Antera import: the ", what, " map is constant; it cannot be remapped");
+      // A constant map has a standard deviation of rounding noise (1e-12 of its mean), which
+      // would give a scale of 1e11: compare the spread with the values' own size.
+      const auto [lo, hi] = std::minmax_element(a.begin(), a.end());
+      if (!(*hi - *lo > 1e-6 * std::max(1.0, std::abs(r.mapMean))) || !(r.mapStd > 0))
+        fail("Antera import: the ", what, " map is constant (", *lo, " to ", *hi,
+             "); it cannot be remapped");
       r.scale = r.fittedStd / r.mapStd;
       r.offset = r.fittedMean - r.scale * r.mapMean;
       return r;

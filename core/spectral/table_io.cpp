@@ -208,8 +208,9 @@ SpectralTable parseCgatsTable(std::string_view text, const std::string& source) 
   }
   if (specFields.empty()) fail(source, ": no SPEC_<nm> fields in the data format");
   if (auto it = keywords.find("SPECTRAL_BANDS"); it != keywords.end()) {
+    // Compared as a double: casting 1e300, NaN or -3 to size_t is undefined behaviour.
     double bands;
-    if (parseDouble(it->second, bands) && static_cast<std::size_t>(bands) != specFields.size())
+    if (parseDouble(it->second, bands) && !(bands == static_cast<double>(specFields.size())))
       fail(source, ": SPECTRAL_BANDS says ", it->second, " but the format has ", specFields.size(),
            " SPEC fields");
   }

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 
+#include "core/fit/antera.h"
 #include "core/fit/fit.h"
 #include "core/io/image_io.h"
 #include "core/io/map_bundle.h"
@@ -20,6 +21,7 @@
 #include "core/util/error.h"
 #include "core/util/file_read.h"
 #include "core/util/json_io.h"
+#include "core/util/sha256.h"
 #include "hardware/camera/camera_rig.h"
 #include "hardware/capture/capture_preset.h"
 #include "hardware/capture/capture_session.h"
@@ -350,12 +352,91 @@ std::vector<Case> imageCases() {
   };
 }
 
+// The kd-tree kept beside a LUT (fit's search cache) with its header line replaced by `header`.
+Outcome damagedSearchCache(const std::string& header) {
+  const fs::path dir = scratchDir() / ("kdtree-" + sha256Hex(header).substr(0, 8));
+  fs::create_directories(dir);
+  LutBuildOptions options;
+  options.bins = {8, 3, 8, 2};
+  const SkinModel model;
+  const Lut lut =
+      buildLut(model, makeLutCondition("led-sphere", RigProfile{}, model.grid()), options);
+  cachedLutSearch(lut, FitOptions{}, {}, {}, dir);
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    std::string bytes = readBack(entry.path());
+    bytes.replace(0, bytes.find('\n'), header);
+    std::ofstream(entry.path(), std::ios::binary | std::ios::trunc) << bytes;
+  }
+  std::string said;
+  const auto again = cachedLutSearch(
+      lut, FitOptions{}, {}, [&](const std::string& m) { said = m; }, dir);
+  const std::string d = dir.string();
+  if (const auto at = said.find(d); at != std::string::npos) said.replace(at, d.size(), "DIR");
+  return {!again->treeFromCache && !said.empty(), said.empty() ? "used without a word" : said};
+}
+
+// An 8 × 8 Antera export in the scratch folder: an sRGB albedo with `channels` channels and
+// pigmentation and redness maps, `constantPigmentation` making the first a flat 0.5.
+AnteraInputs anteraExport(const std::string& name, int channels, bool constantPigmentation) {
+  const auto image = [&](const std::string& file, int c, auto value) {
+    Image img;
+    img.width = img.height = 8;
+    img.channels = c;
+    img.pixels.resize(64 * static_cast<std::size_t>(c));
+    for (std::size_t p = 0; p < 64; ++p)
+      for (int k = 0; k < c; ++k) img.at(p, k) = value(p, k);
+    const fs::path path = scratchDir() / (name + "-" + file);
+    writeImage(path, img, PixelFormat::UInt8);
+    return path.string();
+  };
+  AnteraInputs in;
+  in.albedo = image("albedo.png", channels, [](std::size_t p, int k) {
+    return 0.55f + 0.002f * static_cast<float>(p) - 0.1f * static_cast<float>(k);
+  });
+  in.pigmentation.path = image("pigmentation.png", 1, [&](std::size_t p, int) {
+    return constantPigmentation ? 0.5f : 0.3f + 0.005f * static_cast<float>(p);
+  });
+  in.redness.path = image("redness.png", 1, [](std::size_t p, int) {
+    return 0.2f + 0.004f * static_cast<float>(p % 9);
+  });
+  return in;
+}
+
+Outcome anteraImport(int channels, bool constantPigmentation,
+                     std::initializer_list<std::string_view> needles) {
+  const SkinModel model;
+  const RigProfile rig;
+  LutBuildOptions options;
+  options.bins = {8, 3, 8, 2};
+  const Lut lut =
+      buildLut(model, makeLutCondition(rig.anteraIlluminant, rig, model.grid()), options);
+  const AnteraInputs in =
+      anteraExport(constantPigmentation ? "flat" : "grey", channels, constantPigmentation);
+  return errorContaining([&] { importAntera(model, rig, lut, in, AnteraMode::Augmented); },
+                         needles);
+}
+
+std::vector<Case> cacheCases() {
+  return {
+      {"Antera import", "a constant pigmentation map", "error: the map is constant",
+       [] { return anteraImport(3, true, {"pigmentation map is constant"}); }},
+      {"Antera import", "a grey (one-channel) albedo", "error naming the albedo file",
+       [] {
+         return anteraImport(1, false, {"grey-albedo.png", "a grey image"});
+       }},
+      {"kd-tree cache", "a header line that is not JSON", "reported and rebuilt",
+       [] { return damagedSearchCache("{not json"); }},
+      {"kd-tree cache", "a header for another LUT", "reported and rebuilt",
+       [] { return damagedSearchCache(R"({"format": "skinstudio-lut-search", "version": 1})"); }},
+  };
+}
+
 }  // namespace
 
 std::vector<Case> readerCases() {
   std::vector<Case> all;
   for (auto part : {fileKindCases(), jsonCases(), deepDocumentCases(), typeAndRangeCases(),
-                    sessionCases(), imageCases()})
+                    sessionCases(), imageCases(), cacheCases()})
     all.insert(all.end(), part.begin(), part.end());
   return all;
 }
