@@ -9,6 +9,7 @@
 #include "core/calib/calibration.h"
 #include "core/spectral/table_io.h"
 #include "core/util/error.h"
+#include "core/util/json_io.h"
 #include "core/util/sha256.h"
 
 namespace skin {
@@ -247,12 +248,7 @@ std::vector<ResponseShot> readChartSeries(const std::filesystem::path& path,
   const std::filesystem::path manifestPath =
       std::filesystem::is_directory(path) ? path / "manifest.json" : path;
   const std::filesystem::path dir = manifestPath.parent_path();
-  nlohmann::json m;
-  try {
-    m = nlohmann::json::parse(readTextFile(manifestPath));
-  } catch (const nlohmann::json::parse_error& e) {
-    fail(manifestPath.string(), ": not valid JSON (", e.what(), ")");
-  }
+  const nlohmann::json m = readJsonFile(manifestPath);
   const std::string where = manifestPath.string();
   if (!m.is_object() || !m.contains("format") || m["format"] != "skinstudio-chart-series")
     fail(where, ": key 'format' must be \"skinstudio-chart-series\"");

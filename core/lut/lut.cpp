@@ -457,7 +457,7 @@ Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBu
                         {"spectra", options.spectra},
                         {"table", options.epidermisTableSamples},
                         {"version", Lut::kFormatVersion}};
-  const std::string digest = sha256Hex(key.dump()).substr(0, 16);
+  const std::string digest = sha256Hex(jsonText(key)).substr(0, 16);
   const std::filesystem::path dir = lutCacheDirectory();
   const std::filesystem::path file =
       dir / (cacheSafeName(condition.name) + "-" + digest + ".skinlut");
