@@ -90,6 +90,8 @@ class HostileCliTest : public QObject {
         "lut", "build", "--condition", "D65", "--config", "config.json", "-o", "config.json"};
     QTest::newRow("nn train") << QStringList{"nn",          "train", "--config",
                                              "config.json", "-o",    "config.json"};
+    QTest::newRow("render") << QStringList{"render", "in.exr", "-o", "in.exr"};
+    QTest::newRow("chart detect") << QStringList{"chart", "detect", "in.exr", "-o", "in.exr"};
     QTest::newRow("antera import")
         << QStringList{"antera",  "import",    "--albedo", "in.exr", "--pigmentation",
                        "mix.exr", "--redness", "mix.exr",  "-o",     "in.exr"};

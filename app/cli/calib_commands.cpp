@@ -13,6 +13,7 @@
 #include "core/calib/response.h"
 #include "core/color/colorimetry.h"
 #include "core/util/atomic_file.h"
+#include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
 
@@ -51,6 +52,7 @@ ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
 // --- chart detect ----------------------------------------------------------------------------
 
 nlohmann::json runChartDetect(const Args& a) {
+  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
   const std::filesystem::path file = a.positional().at(0);
   const ChartSample s = sampleImage(file, a);
   nlohmann::json out = s.toJson();
@@ -58,7 +60,7 @@ nlohmann::json runChartDetect(const Args& a) {
   out["image_sha256"] = sha256File(file);
   if (auto path = a.get("output")) {
     const std::filesystem::path p = *path;
-    writeFileAtomic(p, p.extension() == ".csv" ? s.toCsv() : out.dump(2) + "\n");
+    writeFileAtomic(p, p.extension() == ".csv" ? s.toCsv() : jsonText(out, 2) + "\n");
     out["output"] = p.string();
   }
   return out;
@@ -87,6 +89,7 @@ std::string warningsText(const nlohmann::json& r) {
 // --- calibrate response ----------------------------------------------------------------------
 
 nlohmann::json runResponse(const Args& a) {
+  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
   RigProfile rig = rigProfileOf(a);
   ResponseOptions o;
   o.blackLevel = a.number("black-level");
@@ -142,6 +145,7 @@ std::string responseText(const nlohmann::json& r) {
 // --- calibrate metamer -----------------------------------------------------------------------
 
 nlohmann::json runMetamer(const Args& a) {
+  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
   RigProfile rig = rigProfileOf(a);
   MetamerOptions o;
   o.leds = splitList(a.value("leds"));
@@ -216,6 +220,8 @@ std::string metamerText(const nlohmann::json& r) {
 // --- calibrate illuminant --------------------------------------------------------------------
 
 nlohmann::json runIlluminant(const Args& a) {
+  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
+  a.requireSafeOutput({"rig", "chart", "shots", "truth"}, "write-rig");
   const std::filesystem::path chart = a.value("chart");
   IlluminantOptions o;
   o.method = a.value("method");

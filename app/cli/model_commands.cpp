@@ -228,6 +228,7 @@ std::string gamutText(const nlohmann::json& r) {
 }
 
 nlohmann::json runLutBuild(const Args& args) {
+  args.requireSafeOutput({"config", "rig"});
   const SkinModel model = modelFrom(args);
   const RigProfile rig = rigProfileOf(args);
   LutBuildOptions options;

@@ -49,10 +49,9 @@ std::vector<float> heightMapFrom(const std::string& path) {
 }
 
 nlohmann::json runRender(const Args& a) {
+  a.requireSafeOutput({"rig", "config", "mesh", "height"});
   const std::string in = a.positional()[0];
   const std::filesystem::path out = a.value("output");
-  if (std::filesystem::exists(out) && std::filesystem::equivalent(out, in))
-    throw UsageError("the output would overwrite the maps " + in);
   const MapBundle maps = readMapBundle(in);
   const SkinModel model(bundleModelConfig(maps, in));
   const RigProfile rig = rigProfileOf(a);
