@@ -24,6 +24,18 @@
 
 namespace skin::ui {
 
+namespace {
+
+// What a calibration could identify only weakly, under its figures (never a silent result).
+QString warningsHtml(const std::vector<std::string>& warnings) {
+  QString html;
+  for (const auto& w : warnings)
+    html += QStringLiteral("<br><b>Warning:</b> ") + QString::fromStdString(w).toHtmlEscaped();
+  return html;
+}
+
+}  // namespace
+
 SpectrumPlot::SpectrumPlot(QWidget* parent) : QWidget(parent) {
   setMinimumHeight(160);
 }
@@ -281,7 +293,8 @@ int CalibrationWorkspace::fitMetamer() {
                                     .arg(r.cameraRms, 0, 'g', 3)
                                     .arg(r.cctKelvin, 0, 'f', 0)
                                     .arg(r.startsAgreeing)
-                                    .arg(r.starts));
+                                    .arg(r.starts) +
+                                warningsHtml(r.warnings));
           const WavelengthGrid grid = r.spectrum.grid;
           spectra_->clear();
           spectra_->addCurve(loadIlluminant("D65", grid), QColor(90, 90, 90), "D65");
@@ -314,7 +327,8 @@ int CalibrationWorkspace::recoverIlluminant() {
                  "spectral components determinable at 1 %.")
                   .arg(QString::fromStdString(r.method), QString::fromStdString(r.camera))
                   .arg(r.rmsResidual, 0, 'g', 3)
-                  .arg(r.determinableAt1Percent));
+                  .arg(r.determinableAt1Percent) +
+              warningsHtml(r.warnings));
           spectra_->clear();
           spectra_->addCurve(loadIlluminant("D65", r.spectrum.grid), QColor(90, 90, 90), "D65");
           if (metamer_) spectra_->addCurve(metamer_->spectrum, QColor(200, 60, 30), tr("metamer"));
