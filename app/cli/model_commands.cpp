@@ -31,7 +31,14 @@ std::vector<Option> withParameters(std::vector<Option> extra) {
 SkinModel modelFrom(const Args& args) {
   const SkinModelConfig config =
       args.get("config") ? SkinModelConfig::load(*args.get("config")) : SkinModelConfig{};
-  return SkinModel(config, WavelengthGrid::parse(args.value("grid")));
+  const WavelengthGrid grid = WavelengthGrid::parse(args.value("grid"));
+  try {
+    return SkinModel(config, grid);
+  } catch (const Error& e) {
+    // The spectra are only known on the grid: a constant that overflows there names the file.
+    if (args.get("config")) fail(*args.get("config"), ": ", e.what());
+    throw;
+  }
 }
 
 SkinParameters parametersFrom(const Args& args, const SkinModel& model) {

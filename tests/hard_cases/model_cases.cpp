@@ -322,6 +322,15 @@ std::vector<Case> cliCases() {
                      "--che", "0.25", "--config", QString::fromStdString(file)},
                     1, "diffusion.poles");
        }},
+      {"skinstudio model spectrum", "--config with melanin.eumelanin_exponent = 300",
+       "exit 1 naming the file and the key",
+       [] {
+         const std::string file =
+             configFile("exponent-300.json", R"({"melanin": {"eumelanin_exponent": 300}})");
+         return cli({"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                     "--che", "0.25", "--config", QString::fromStdString(file)},
+                    1, "exponent-300.json: model configuration: melanin.eumelanin_K");
+       }},
   };
 }
 
