@@ -1244,9 +1244,9 @@ void TestSkinModel::configJsonPoles_data() {
   QTest::newRow("true") << QByteArray("true") << false << 0 << 0;
   QTest::newRow("Infinite") << QByteArray(R"("Infinite")") << false << 0 << 0;
   // Issue 24 items 2 and 10: a count is bounded and never wraps.
-  QTest::newRow("10000") << QByteArray("10000") << true << static_cast<int>(PoleMode::Fixed)
-                         << 10000;
-  QTest::newRow("10001") << QByteArray("10001") << false << 0 << 0;
+  QTest::newRow("20000") << QByteArray("20000") << true << static_cast<int>(PoleMode::Fixed)
+                         << 20000;
+  QTest::newRow("20001") << QByteArray("20001") << false << 0 << 0;
   QTest::newRow("2e9 as an integer") << QByteArray("2000000000") << false << 0 << 0;
   QTest::newRow("2^32 + 1") << QByteArray("4294967297") << false << 0 << 0;
   QTest::newRow("2^64 + 1") << QByteArray("18446744073709551617") << false << 0 << 0;

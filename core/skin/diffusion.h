@@ -37,9 +37,10 @@ struct Medium {
 void validateMedium(const Medium& m);
 
 // The largest explicit pair count (Fixed, and configuration or --poles): the explicit sum equals
-// the closed form to 1e-15 from a few thousand pairs on (docs/model.md §3), and every pair costs
-// four exponentials per wavelength and slab, so 2e9 pairs would hang `model spectrum`.
-inline constexpr int kMaxPolePairs = 10000;
+// the closed form to 1e-15 from a few thousand pairs on (docs/model.md §3), 20 000 is the
+// reference count of `bench --filter model.poles`, and every pair costs four exponentials per
+// wavelength and slab, so 2e9 pairs would hang `model spectrum`.
+inline constexpr int kMaxPolePairs = 20000;
 
 // How many image-source pairs i = -n..n the multipole uses.
 enum class PoleMode {

@@ -207,15 +207,15 @@ std::vector<Case> configCases() {
          return configRejected(R"({"diffusion": {"pole_tolerance": 1e-300}})",
                                {"diffusion.pole_tolerance = 1e-300", "[1e-15, 1)"});
        }},
-      {subject, "diffusion.poles = 10000 (largest accepted)", "a spectrum in [0, 1]",
-       [] { return spectraWithin(R"({"diffusion": {"poles": 10000}})", false); }},
-      {subject, "diffusion.poles = 10001 (first rejected)", "error naming diffusion.poles",
-       [] { return configRejected(R"({"diffusion": {"poles": 10001}})", {"diffusion.poles"}); }},
+      {subject, "diffusion.poles = 20000 (largest accepted)", "a spectrum in [0, 1]",
+       [] { return spectraWithin(R"({"diffusion": {"poles": 20000}})", false); }},
+      {subject, "diffusion.poles = 20001 (first rejected)", "error naming diffusion.poles",
+       [] { return configRejected(R"({"diffusion": {"poles": 20001}})", {"diffusion.poles"}); }},
       {subject, "diffusion.poles = 2000000000 (hung model spectrum)",
        "error naming diffusion.poles",
        [] {
          return configRejected(R"({"diffusion": {"poles": 2000000000}})",
-                               {"diffusion.poles", "0 to 10000"});
+                               {"diffusion.poles", "0 to 20000"});
        }},
       {subject, "diffusion.poles = 4294967297 (ran as 1)", "error naming diffusion.poles",
        [] {
