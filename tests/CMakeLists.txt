@@ -94,3 +94,5 @@ skin_add_test(test_hard_cases
                       hard_cases/color_cases.cpp hard_cases/fit_cases.cpp
                       hard_cases/calib_cases.cpp hard_cases/reader_cases.cpp
               LIBS skin_hardware)
+# Some rows run the real binary (SKINSTUDIO_BIN).
+add_dependencies(test_hard_cases skinstudio)

@@ -128,8 +128,8 @@ double Args::number(const std::string& name) const {
 
 double requireWholeNumber(double v, double lo, double hi, const std::string& what) {
   if (!(v >= lo && v <= hi) || v != std::floor(v))
-    throw UsageError(what + ": expected a whole number in " + formatNumber(lo) + ".." +
-                     formatNumber(hi));
+    throw UsageError(what + " = " + formatNumber(v, 17) + ": expected a whole number in " +
+                     formatNumber(lo, 17) + ".." + formatNumber(hi, 17));
   return v;
 }
 
