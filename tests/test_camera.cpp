@@ -77,6 +77,9 @@ class TestCamera : public QObject {
     QCOMPARE(f.cardBytes, std::uint64_t(10000000));
     QVERIFY(errorOf([] { CameraFaults::parse("speed=3"); }).contains("unknown key 'speed'"));
     QVERIFY(errorOf([] { CameraFaults::parse("rate=-1MB"); }).contains("rate"));
+    // A size beyond 2^64 bytes (an undefined cast before) is refused.
+    QVERIFY(errorOf([] { CameraFaults::parse("card=1e30GB"); }).contains("too large"));
+    QVERIFY(errorOf([] { CameraFaults::parse("hang-after-bytes=2e19"); }).contains("too large"));
   }
 
   void namesBySerial() {

@@ -302,7 +302,10 @@ class TestLed : public QObject {
     QCOMPARE(f.delayUs, Micros{20000});
     QCOMPARE(f.disconnectAfter, 4);
     QCOMPARE(f.seed, 9u);
-    for (const char* bad : {"drop=2", "delay=20", "fly=1", "drop", "disconnect-after=0"})
+    // Beyond the range of the field's type (undefined casts before): refused.
+    for (const char* bad :
+         {"drop=2", "delay=20", "fly=1", "drop", "disconnect-after=0", "disconnect-after=1e30",
+          "disconnect-after=2.5", "seed=-1", "seed=4294967296", "delay=1e300ms", "delay=-5ms"})
       QVERIFY2(!errorOf([&] { FaultSpec::parse(bad); }).isEmpty(), bad);
   }
 

@@ -114,12 +114,17 @@ CameraFaults CameraFaults::parse(std::string_view text) {
       if (!(n >= 0)) fail("camera faults: ", key, " must not be negative, got '", value, "'");
       return n * scale;
     };
+    // A byte count: casting a double beyond 2^64 is undefined.
+    auto count = [&](double n) {
+      if (!(n < 0x1p64)) fail("camera faults: ", key, "='", value, "' is too large");
+      return static_cast<std::uint64_t>(n);
+    };
     if (key == "hang-after-bytes")
-      f.hangAfterBytes = static_cast<std::uint64_t>(bytes(value));
+      f.hangAfterBytes = count(bytes(value));
     else if (key == "rate")
       f.bytesPerSecond = bytes(value);
     else if (key == "card")
-      f.cardBytes = static_cast<std::uint64_t>(bytes(value));
+      f.cardBytes = count(bytes(value));
     else
       fail("camera faults: unknown key '", key, "' (hang-after-bytes, rate, card)");
   }

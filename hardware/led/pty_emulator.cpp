@@ -8,6 +8,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <deque>
 #include <thread>
@@ -33,6 +34,13 @@ FaultSpec FaultSpec::parse(std::string_view text) {
         return parseNumber(value.substr(0, value.size() - unit.size()), key) * scale;
       fail("--faults: ", key, "='", value, "' needs the unit ", unit);
     };
+    // A whole number in [lo, hi]: casting a double outside its type's range is undefined.
+    auto whole = [&](double lo, double hi) {
+      const double n = parseNumber(value, key);
+      if (!(n >= lo && n <= hi && n == std::floor(n)))
+        fail("--faults: ", key, "=", value, " is not a whole number in ", lo, "..", hi);
+      return n;
+    };
     auto probability = [&] {
       const double p = parseNumber(value, key);
       if (p < 0 || p > 1) fail("--faults: ", key, "=", value, " is not a probability in 0..1");
@@ -43,14 +51,15 @@ FaultSpec FaultSpec::parse(std::string_view text) {
     } else if (key == "garbage") {
       f.garbage = probability();
     } else if (key == "delay") {
-      f.delayUs = static_cast<Micros>(withUnit("ms", 1000.0));
+      const double us = withUnit("ms", 1000.0);
+      if (!(us >= 0 && us <= 3.6e9)) fail("--faults: delay=", value, " is not in 0..3600000ms");
+      f.delayUs = static_cast<Micros>(us);
     } else if (key == "disconnect-after") {
-      f.disconnectAfter = static_cast<int>(parseNumber(value, key));
-      if (f.disconnectAfter < 1) fail("--faults: disconnect-after must be at least 1");
+      f.disconnectAfter = static_cast<int>(whole(1, 1e9));
     } else if (key == "overtemp-after") {
       f.overTemperatureAfterS = withUnit("s", 1.0);
     } else if (key == "seed") {
-      f.seed = static_cast<unsigned>(parseNumber(value, key));
+      f.seed = static_cast<unsigned>(whole(0, 4294967295.0));
     } else {
       fail("--faults: unknown fault '", key,
            "' (drop, garbage, delay, disconnect-after, overtemp-after, seed)");
