@@ -39,13 +39,12 @@ void readExact(int fd, char* out, std::size_t n) {
 }
 
 // One PTP/IP packet: its type and body (after the 8-byte header).
-std::pair<std::uint32_t, std::string> readPacket(int fd) {
+ptpip::Packet readPacket(int fd) {
   char header[8];
   readExact(fd, header, 8);
-  Reader h(std::string_view(header, 8), "PTP/IP header");
-  const std::uint32_t length = h.u32(), type = h.u32();
-  if (length < 8 || length > kMaxPacket) throw ConnectionClosed{};
-  std::string body(length - 8, '\0');
+  const auto [length, type] = ptpip::parseHeader(std::string_view(header, 8));
+  if (!length) throw ConnectionClosed{};
+  std::string body(*length, '\0');
   if (!body.empty()) readExact(fd, body.data(), body.size());
   return {type, body};
 }
@@ -68,6 +67,43 @@ void closeFd(int& fd) {
 }
 
 }  // namespace
+
+namespace ptpip {
+
+std::pair<std::optional<std::size_t>, std::uint32_t> parseHeader(std::string_view header) {
+  Reader h(header, "PTP/IP header");
+  const std::uint32_t length = h.u32(), type = h.u32();
+  if (length < 8 || length > kMaxPacket) return {std::nullopt, type};
+  return {length - 8, type};
+}
+
+EmulatedCamera::Operation readCommand(std::string_view request,
+                                      const std::function<Packet()>& next) {
+  Reader in(request, "PTP/IP command request");
+  const std::uint32_t dataPhase = in.u32();
+  EmulatedCamera::Operation op;
+  op.code = in.u16();
+  op.transaction = in.u32();
+  while (in.remaining() >= 4) op.params.push_back(in.u32());
+  if (dataPhase == 2) {
+    // Host → device data: StartData [tid][u64 total], then Data/EndData [tid][bytes].
+    const Packet start = next();
+    Reader s(start.body, "PTP/IP start data");
+    s.u32();
+    const std::uint64_t total = s.u64();
+    // No property value is this large; a host must not make the camera buffer gigabytes.
+    if (total > kMaxPacket) fail("PTP/IP start data: ", total, " bytes is too large");
+    while (op.dataIn.size() < total) {
+      const Packet piece = next();
+      if (piece.body.size() < 4) fail("PTP/IP data: a piece of ", piece.body.size(), " bytes");
+      op.dataIn.append(piece.body, 4, std::string::npos);
+      if (piece.type == EndData) break;
+    }
+  }
+  return op;
+}
+
+}  // namespace ptpip
 
 PtpIpServer::PtpIpServer(EmulatedCamera& camera, std::uint16_t port,
                          std::function<void(const std::string&)> log)
@@ -156,27 +192,10 @@ void PtpIpServer::sendData(std::uint32_t transaction, const std::string& payload
 }
 
 bool PtpIpServer::serveCommand() {
-  auto [type, body] = readPacket(command_);
-  if (type != CommandRequest) return true;  // nothing else is expected from the host here
-  Reader in(body, "PTP/IP command request");
-  const std::uint32_t dataPhase = in.u32();
-  EmulatedCamera::Operation op;
-  op.code = in.u16();
-  op.transaction = in.u32();
-  while (in.remaining() >= 4) op.params.push_back(in.u32());
-  if (dataPhase == 2) {
-    // Host → device data: StartData [tid][u64 total], then Data/EndData [tid][bytes].
-    auto [startType, start] = readPacket(command_);
-    Reader s(start, "PTP/IP start data");
-    s.u32();
-    const std::uint64_t total = s.u64();
-    while (op.dataIn.size() < total) {
-      auto [pieceType, piece] = readPacket(command_);
-      if (piece.size() < 4) throw ConnectionClosed{};
-      op.dataIn.append(piece, 4, std::string::npos);
-      if (pieceType == EndData) break;
-    }
-  }
+  const ptpip::Packet request = readPacket(command_);
+  if (request.type != CommandRequest) return true;  // nothing else is expected from the host here
+  const EmulatedCamera::Operation op =
+      ptpip::readCommand(request.body, [&] { return readPacket(command_); });
   EmulatedCamera::Reply reply = camera_.handle(op);
   if (reply.dataOut) {
     sendData(op.transaction, *reply.dataOut, reply.fileData);
@@ -233,7 +252,7 @@ void PtpIpServer::serve() {
           const timeval sendTimeout{kReadTimeoutMs / 1000, (kReadTimeoutMs % 1000) * 1000};
           ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &sendTimeout, sizeof sendTimeout);
           try {
-            auto [type, body] = readPacket(fd);
+            const std::uint32_t type = readPacket(fd).type;
             if (type == InitCommandRequest) {
               closeConnections();  // a new host replaces the old one
               Writer ack;

@@ -5,12 +5,29 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
+#include <utility>
 
 #include "hardware/camera/emulated_camera.h"
 
 namespace skin::camera {
+
+// What the emulator parses of the host's bytes (the fuzz target tests/fuzz/fuzz_ptpip.cpp).
+namespace ptpip {
+struct Packet {
+  std::uint32_t type = 0;
+  std::string body;  // after the 8-byte header
+};
+// The body length and type of an 8-byte PTP/IP header; no length when it is out of range.
+std::pair<std::optional<std::size_t>, std::uint32_t> parseHeader(std::string_view header);
+// One command from the body of its CommandRequest packet and, for a host → device data phase,
+// the StartData and Data/EndData packets `next` reads. Throws skin::Error for a malformed one.
+EmulatedCamera::Operation readCommand(std::string_view request,
+                                      const std::function<Packet()>& next);
+}  // namespace ptpip
 
 class PtpIpServer {
  public:

@@ -1,4 +1,4 @@
-// libFuzzer target for the LED controller protocol (scripts/fuzz.sh builds and runs it): any
+// libFuzzer target for the LED controller protocol (tests/fuzz/CMakeLists.txt): any
 // bytes, split into lines, go to the firmware's line handler and the host's reply parser. Beyond
 // "no crash, no sanitizer report", the firmware must answer every line with exactly one reply,
 // echoing the request id (or 0 for a line it cannot parse), everything else it sends must be an
