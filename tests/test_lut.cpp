@@ -30,6 +30,16 @@ void writeAll(const std::string& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
 
+// A small D65 LUT saved as x.skinlut in `dir`; returns its path.
+std::string savedSmallLut(const QTemporaryDir& dir) {
+  const SkinModel model;
+  LutBuildOptions o;
+  o.bins = kSmall;
+  const std::string path = dir.filePath("x.skinlut").toStdString();
+  buildLut(model, makeLutCondition("D65", RigProfile{}, model.grid()), o).save(path);
+  return path;
+}
+
 }  // namespace
 
 class LutTest : public QObject {
@@ -200,11 +210,7 @@ class LutTest : public QObject {
     QFETCH(QString, damage);
     QFETCH(QString, expected);
     QTemporaryDir dir;
-    const SkinModel model;
-    LutBuildOptions o;
-    o.bins = kSmall;
-    const std::string path = dir.filePath("x.skinlut").toStdString();
-    buildLut(model, makeLutCondition("D65", RigProfile{}, model.grid()), o).save(path);
+    const std::string path = savedSmallLut(dir);
     std::string bytes = readAll(path);
     if (damage == "truncate") bytes.resize(bytes.size() - 10);
     if (damage == "flip") bytes[bytes.size() - 5] ^= 0x40;
@@ -245,11 +251,7 @@ class LutTest : public QObject {
     QFETCH(QString, edit);
     QFETCH(QString, expected);
     QTemporaryDir dir;
-    const SkinModel model;
-    LutBuildOptions o;
-    o.bins = kSmall;
-    const std::string path = dir.filePath("x.skinlut").toStdString();
-    buildLut(model, makeLutCondition("D65", RigProfile{}, model.grid()), o).save(path);
+    const std::string path = savedSmallLut(dir);
     const std::string bytes = readAll(path);
     std::uint32_t headerSize;
     std::memcpy(&headerSize, bytes.data() + 12, 4);

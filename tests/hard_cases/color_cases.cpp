@@ -1,6 +1,5 @@
 // Hard cases: color. Conversions and chromatic adaptation at the ends of double range: a finite
 // result is returned only when every component is finite; otherwise an error names the input.
-#include <QProcess>
 #include <QString>
 #include <QStringList>
 
@@ -27,22 +26,6 @@ std::string triple(const Vec3& v, int digits = 6) {
 // Holds when every component is finite; observed: the components.
 Outcome finite(const Vec3& v, int digits = 6) {
   return {v.allFinite(), triple(v, digits)};
-}
-
-// Runs the skinstudio binary; holds when it exits with `code` and stderr contains `needle`.
-Outcome cli(const QStringList& args, int code, const std::string& needle) {
-  QProcess p;
-  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
-  if (!p.waitForFinished(120000)) {
-    p.kill();
-    p.waitForFinished();
-    return {false, "timed out"};
-  }
-  std::string err = p.readAllStandardError().toStdString();
-  err = err.substr(0, err.find('\n'));
-  const int exit = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1;
-  return {exit == code && err.find(needle) != std::string::npos,
-          "exit " + std::to_string(exit) + ": " + err};
 }
 
 std::vector<Case> conversionCases() {
@@ -164,16 +147,16 @@ std::vector<Case> cliCases() {
       {"skinstudio color convert", "--from lab --to xyz 1e300 0 0 --json (printed nulls)",
        "exit 1: no finite XYZ",
        [] {
-         return cli(
+         return runCli(
              {"color", "convert", "--from", "lab", "--to", "xyz", "1e300", "0", "0", "--json"}, 1,
              "no finite XYZ");
        }},
       {"skinstudio color adapt", "--from-white 1e-320,1e-320,1e-320 --json (printed nulls)",
        "exit 1 naming the white",
        [] {
-         return cli({"color", "adapt", "--from-white", "1e-320,1e-320,1e-320", "--to-white", "D65",
-                     "50", "50", "50", "--json"},
-                    1, "subnormal");
+         return runCli({"color", "adapt", "--from-white", "1e-320,1e-320,1e-320", "--to-white",
+                        "D65", "50", "50", "50", "--json"},
+                       1, "subnormal");
        }},
   };
 }

@@ -3,6 +3,7 @@
 // what a user should get and what the code gives. test_hard_cases runs every case, fails on any
 // that does not hold, and fails when the committed table is not the one the cases generate
 // (SKIN_UPDATE_HARD_CASES=1 rewrites it). Each area keeps its cases in a file of its own.
+#include <QStringList>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
@@ -37,6 +38,10 @@ Outcome within(double value, double lo, double hi, int digits = 6);
 
 // Holds when `action` returns without throwing; the observed text is what it returns.
 Outcome succeeds(const std::function<std::string()>& action);
+
+// Runs the skinstudio binary; holds when it exits with `code` and the first line of stderr
+// contains `needle`. Observed: the exit code and that line, the scratch folder as "DIR".
+Outcome runCli(const QStringList& args, int code, std::string_view needle);
 
 // A number to `digits` significant digits, as the table prints it.
 std::string formatNumber(double value, int digits = 6);

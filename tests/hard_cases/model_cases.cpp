@@ -1,7 +1,6 @@
 // Hard cases: model. Every range the model configuration and the diffusion code validate, tried
 // at both ends (the last accepted value gives a sane result, the first rejected one a named
 // error), the σa → 0 and σa → ∞ ends of the multipole, and the CLI options that read counts.
-#include <QProcess>
 #include <QString>
 #include <QStringList>
 
@@ -105,26 +104,6 @@ double profileAt(double radius, int qSamples) {
   return defaultModel()
       .profile(SkinParameters{}, 54, r, SkinModel::ProfileQuadrature{qSamples, 0})
       .at(0);
-}
-
-// Runs the skinstudio binary; holds when it exits with `code` and stderr contains `needle`.
-// Observed: the exit code and the first line of stderr.
-Outcome cli(const QStringList& args, int code, const std::string& needle) {
-  QProcess p;
-  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
-  if (!p.waitForFinished(120000)) {
-    p.kill();
-    p.waitForFinished();
-    return {false, "timed out"};
-  }
-  std::string err = p.readAllStandardError().toStdString();
-  err = err.substr(0, err.find('\n'));
-  const std::string dir = scratchDir().string();
-  for (std::size_t at; (at = err.find(dir)) != std::string::npos;)
-    err.replace(at, dir.size(), "DIR");
-  const int exit = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1;
-  return {exit == code && err.find(needle) != std::string::npos,
-          "exit " + std::to_string(exit) + ": " + err};
 }
 
 const QStringList kProfileArgs = {"model",     "profile", "--cm",         "0.0135", "--betam",
@@ -282,54 +261,54 @@ std::vector<Case> cliCases() {
   return {
       {diffusion, "--eta-top 10 (was R = 3226)", "exit 2 naming --eta-top",
        [=] {
-         return cli(slabArgs + QStringList{"--sigma-a", "0.01", "--eta-top", "10"}, 2,
-                    "--eta-top = 10 is outside");
+         return runCli(slabArgs + QStringList{"--sigma-a", "0.01", "--eta-top", "10"}, 2,
+                       "--eta-top = 10 is outside");
        }},
       {diffusion, "--eta-top 1e-300 (printed nulls)", "exit 2 naming --eta-top",
        [=] {
-         return cli(slabArgs + QStringList{"--sigma-a", "0.01", "--eta-top", "1e-300"}, 2,
-                    "--eta-top = 1e-300 is outside");
+         return runCli(slabArgs + QStringList{"--sigma-a", "0.01", "--eta-top", "1e-300"}, 2,
+                       "--eta-top = 1e-300 is outside");
        }},
       {diffusion, "--poles 2e9", "exit 2 naming --poles",
        [=] {
-         return cli(slabArgs + QStringList{"--sigma-a", "0.01", "--poles", "2e9"}, 2, "--poles");
+         return runCli(slabArgs + QStringList{"--sigma-a", "0.01", "--poles", "2e9"}, 2, "--poles");
        }},
       {diffusion, "--poles adaptive --sigma-a 1e-300", "exit 1: the cap, and what to use",
        [=] {
-         return cli(slabArgs + QStringList{"--sigma-a", "1e-300", "--poles", "adaptive"}, 1,
-                    "adaptive pole sum");
+         return runCli(slabArgs + QStringList{"--sigma-a", "1e-300", "--poles", "adaptive"}, 1,
+                       "adaptive pole sum");
        }},
       {profile, "--q-samples 3e9 (reported −2147483648)", "exit 2 naming --q-samples",
        [] {
-         return cli(kProfileArgs + QStringList{"--r-max", "1", "--q-samples", "3e9"}, 2,
-                    "--q-samples");
+         return runCli(kProfileArgs + QStringList{"--r-max", "1", "--q-samples", "3e9"}, 2,
+                       "--q-samples");
        }},
       {profile, "--q-samples 16.9 (ran as 16)", "exit 2 naming --q-samples",
        [] {
-         return cli(kProfileArgs + QStringList{"--r-max", "1", "--q-samples", "16.9"}, 2,
-                    "--q-samples");
+         return runCli(kProfileArgs + QStringList{"--r-max", "1", "--q-samples", "16.9"}, 2,
+                       "--q-samples");
        }},
       {profile, "--r-max 1e308 (overflowed before dividing)", "exit 2 naming --r-max",
        [] {
-         return cli(kProfileArgs + QStringList{"--r-max", "1e308"}, 2, "--r-max");
+         return runCli(kProfileArgs + QStringList{"--r-max", "1e308"}, 2, "--r-max");
        }},
       {"skinstudio model spectrum", "--config with diffusion.poles = 2000000000 (hung)",
        "exit 1 naming the file and diffusion.poles",
        [] {
          const std::string file =
              configFile("poles-2e9.json", R"({"diffusion": {"poles": 2000000000}})");
-         return cli({"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
-                     "--che", "0.25", "--config", QString::fromStdString(file)},
-                    1, "diffusion.poles");
+         return runCli({"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                        "--che", "0.25", "--config", QString::fromStdString(file)},
+                       1, "diffusion.poles");
        }},
       {"skinstudio model spectrum", "--config with melanin.eumelanin_exponent = 300",
        "exit 1 naming the file and the key",
        [] {
          const std::string file =
              configFile("exponent-300.json", R"({"melanin": {"eumelanin_exponent": 300}})");
-         return cli({"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
-                     "--che", "0.25", "--config", QString::fromStdString(file)},
-                    1, "exponent-300.json: model configuration: melanin.eumelanin_K");
+         return runCli({"model", "spectrum", "--cm", "0.0135", "--betam", "0.5", "--ch", "0.07",
+                        "--che", "0.25", "--config", QString::fromStdString(file)},
+                       1, "exponent-300.json: model configuration: melanin.eumelanin_K");
        }},
   };
 }

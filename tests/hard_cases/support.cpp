@@ -1,6 +1,9 @@
 // The shared pieces of the hard-case table: the scratch folder and the outcome helpers.
 #include <unistd.h>
 
+#include <QProcess>
+#include <QStringList>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -49,6 +52,21 @@ Outcome errorContaining(const std::function<void()>& action,
     return {false, "unexpected exception: " + scrubbed(e.what())};
   }
   return {false, "no error"};
+}
+
+Outcome runCli(const QStringList& args, int code, std::string_view needle) {
+  QProcess p;
+  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
+  if (!p.waitForFinished(120000)) {
+    p.kill();
+    p.waitForFinished();
+    return {false, "timed out"};
+  }
+  std::string err = p.readAllStandardError().toStdString();
+  err = scrubbed(err.substr(0, err.find('\n')));
+  const int exit = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1;
+  return {exit == code && err.find(needle) != std::string::npos,
+          "exit " + std::to_string(exit) + ": " + err};
 }
 
 Outcome within(double value, double lo, double hi, int digits) {
