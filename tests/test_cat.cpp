@@ -393,8 +393,10 @@ void TestCat::extremeWhitesAndOverflow() {
   const CatMethod m = methodAt(method);
   const Vec3 d65 = kWhites[0].xyz, illuminantA = kWhites[2].xyz;
   const Vec3 subnormal = d65 * 1e-320;
-  for (const auto& [src, dst] : {std::pair{subnormal, d65}, std::pair{d65, subnormal}}) {
-    const QString message = errorOf([&] { skin::adaptationMatrix(m, src, dst); });
+  for (const auto& whites : {std::pair{subnormal, d65}, std::pair{d65, subnormal}}) {
+    // Not a structured binding: clang 14 (the asan preset) cannot capture one in a lambda.
+    const QString message =
+        errorOf([&] { skin::adaptationMatrix(m, whites.first, whites.second); });
     QVERIFY2(message.contains("white"), (nameOf(m) + ": '" + message.toUtf8() + "'").constData());
   }
   // Tiny but normal whites scale exactly: the matrix is the one of the unscaled whites.
