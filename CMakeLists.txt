@@ -30,6 +30,9 @@ target_compile_options(skin_project_options INTERFACE -Wall -Wextra -Wpedantic -
 # and above (GCC bug 105329); the warning stays on for other compilers.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   target_compile_options(skin_project_options INTERFACE -Wno-restrict)
+  # Likewise false -Warray-bounds errors inside libstdc++'s red-black tree once nlohmann-json keeps
+  # parent pointers (JSON_DIAGNOSTICS, see core/CMakeLists.txt), seen with GCC 12.2 at -O2 and above.
+  target_compile_options(skin_project_options INTERFACE -Wno-array-bounds)
 endif()
 if(SKIN_WARNINGS_AS_ERRORS)
   target_compile_options(skin_project_options INTERFACE -Werror)
