@@ -17,6 +17,7 @@
 #include "core/rig/rig_profile.h"
 #include "core/sim/scene.h"
 #include "core/skin/model_config.h"
+#include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/file_read.h"
@@ -416,6 +417,34 @@ Outcome anteraImport(int channels, bool constantPigmentation,
                          needles);
 }
 
+// An Argyll-style CGATS spectrum whose SPECTRAL_BANDS keyword says `bands`.
+std::string cgatsWithBands(const std::string& bands) {
+  return "SPECT\nKEYWORD \"SPECTRAL_BANDS\"\nSPECTRAL_BANDS \"" + bands +
+         "\"\nNUMBER_OF_FIELDS 4\nBEGIN_DATA_FORMAT\nSAMPLE_ID SPEC_400 SPEC_410 SPEC_420\n"
+         "END_DATA_FORMAT\nNUMBER_OF_SETS 1\nBEGIN_DATA\np1 0.1 0.2 0.3\nEND_DATA\n";
+}
+
+std::vector<Case> cgatsCases() {
+  std::vector<Case> out;
+  // Casting these to a count was undefined behaviour (UBSan flags it).
+  for (const char* bands : {"1e300", "nan", "-3"})
+    out.push_back({"CGATS reader", std::string("SPECTRAL_BANDS ") + bands,
+                   "error naming the keyword", [bands] {
+                     return errorContaining(
+                         [&] { parseCgatsTable(cgatsWithBands(bands), "bands.sp"); },
+                         {"bands.sp", "SPECTRAL_BANDS says"});
+                   }});
+  out.push_back(
+      {"CGATS reader", "SPECTRAL_BANDS 3 with 3 SPEC fields", "read", [] {
+         return succeeds([] {
+           return std::to_string(
+                      parseCgatsTable(cgatsWithBands("3"), "bands.sp").wavelengths.size()) +
+                  " bands";
+         });
+       }});
+  return out;
+}
+
 std::vector<Case> cacheCases() {
   return {
       {"Antera import", "a constant pigmentation map", "error: the map is constant",
@@ -436,7 +465,7 @@ std::vector<Case> cacheCases() {
 std::vector<Case> readerCases() {
   std::vector<Case> all;
   for (auto part : {fileKindCases(), jsonCases(), deepDocumentCases(), typeAndRangeCases(),
-                    sessionCases(), imageCases(), cacheCases()})
+                    sessionCases(), imageCases(), cgatsCases(), cacheCases()})
     all.insert(all.end(), part.begin(), part.end());
   return all;
 }
