@@ -145,7 +145,8 @@ class CliTest : public QObject {
     QCOMPARE(bad.exitCode, 1);
     QVERIFY(bad.err.contains("point light"));
     bad = run({"render", maps, "-o", maps});
-    QCOMPARE(bad.exitCode, 2);
+    QCOMPARE(bad.exitCode, 1);
+    QVERIFY2(bad.err.contains("is an input of this command"), bad.err.constData());
     QVERIFY(!QFileInfo::exists(none));
   }
 

@@ -52,7 +52,8 @@ ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
 // --- chart detect ----------------------------------------------------------------------------
 
 nlohmann::json runChartDetect(const Args& a) {
-  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
+  // The rig profile may be its own output: a calibration updates it and appends its record.
+  a.requireSafeOutput({"chart", "shots", "truth"});
   const std::filesystem::path file = a.positional().at(0);
   const ChartSample s = sampleImage(file, a);
   nlohmann::json out = s.toJson();
@@ -89,7 +90,7 @@ std::string warningsText(const nlohmann::json& r) {
 // --- calibrate response ----------------------------------------------------------------------
 
 nlohmann::json runResponse(const Args& a) {
-  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
+  a.requireSafeOutput({"chart", "shots", "truth"});
   RigProfile rig = rigProfileOf(a);
   ResponseOptions o;
   o.blackLevel = a.number("black-level");
@@ -145,7 +146,7 @@ std::string responseText(const nlohmann::json& r) {
 // --- calibrate metamer -----------------------------------------------------------------------
 
 nlohmann::json runMetamer(const Args& a) {
-  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
+  a.requireSafeOutput({"chart", "shots", "truth"});
   RigProfile rig = rigProfileOf(a);
   MetamerOptions o;
   o.leds = splitList(a.value("leds"));
@@ -220,8 +221,8 @@ std::string metamerText(const nlohmann::json& r) {
 // --- calibrate illuminant --------------------------------------------------------------------
 
 nlohmann::json runIlluminant(const Args& a) {
-  a.requireSafeOutput({"rig", "chart", "shots", "truth"});
-  a.requireSafeOutput({"rig", "chart", "shots", "truth"}, "write-rig");
+  a.requireSafeOutput({"chart", "shots", "truth"});
+  a.requireSafeOutput({"chart", "shots", "truth"}, "write-rig");
   const std::filesystem::path chart = a.value("chart");
   IlluminantOptions o;
   o.method = a.value("method");
