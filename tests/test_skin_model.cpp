@@ -31,6 +31,7 @@
 #include "core/skin/skin_model.h"
 #include "core/spectral/spectrum.h"
 #include "core/util/error.h"
+#include "tests/fresnel_reference.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -1282,25 +1283,6 @@ void TestSkinModel::configJsonPoles() {
         CHECKED(near(r[i], reference[i], 1e-6, ("poles " + poles + " " + str(p)).constData()));
     }
   }
-}
-
-// Fdr by definition: the cosine-weighted hemispherical mean of the unpolarised Fresnel
-// reflectance for light inside the medium of relative index η (midpoint rule, 20 000 nodes).
-double exactDiffuseFresnel(double eta) {
-  constexpr int kNodes = 20000;
-  double sum = 0;
-  for (int k = 0; k < kNodes; ++k) {
-    const double theta = (k + 0.5) * (kPi / 2) / kNodes;
-    const double ci = std::cos(theta), si = std::sin(theta), st = eta * si;
-    double f = 1.0;  // total internal reflection
-    if (st < 1.0) {
-      const double ct = std::sqrt(1.0 - st * st);
-      const double rs = (eta * ci - ct) / (eta * ci + ct), rp = (eta * ct - ci) / (eta * ct + ci);
-      f = 0.5 * (rs * rs + rp * rp);
-    }
-    sum += 2.0 * si * ci * f;
-  }
-  return sum * (kPi / 2) / kNodes;
 }
 
 void TestSkinModel::fresnelFitRange() {
