@@ -9,7 +9,9 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <mutex>
 #include <random>
+#include <set>
 
 #include "core/util/error.h"
 
@@ -48,6 +50,14 @@ long temporaryOwner(const std::string& name, const std::string& prefix, const st
 
 void removeStaleTemporaries(const fs::path& dir, const std::string& prefix,
                             const std::string& ext) {
+  // Once per folder and pattern: a capture writes hundreds of files into one camera folder, and
+  // what a dead run left is there from the start.
+  static std::mutex mutex;
+  static std::set<std::string> cleaned;
+  {
+    const std::lock_guard lock(mutex);
+    if (!cleaned.insert(dir.string() + '\0' + prefix + '\0' + ext).second) return;
+  }
   std::error_code ec;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const long pid = temporaryOwner(it->path().filename().string(), prefix, ext);

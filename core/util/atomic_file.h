@@ -18,7 +18,7 @@ void requireWritableTarget(const std::filesystem::path& path);
 // A unique hidden name next to `path` that keeps its extension (writers that pick the format by
 // extension need it): "dir/.name.tmp<pid>-<random>.ext". Throws if the folder does not exist.
 // Temporaries of the same pattern left by processes that no longer run (a killed run) and older
-// than this process are removed first.
+// than this process are removed first (at the first call per folder and pattern).
 std::filesystem::path temporarySiblingPath(const std::filesystem::path& path);
 
 // Moves a finished temporary file over `path`: the file is synced to the disk, renamed, and the
