@@ -33,5 +33,5 @@ target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0>=1.0.26)
 pkg_check_modules(GPHOTO2 REQUIRED IMPORTED_TARGET libgphoto2>=2.5.30)
-target_link_libraries(skin_hardware PUBLIC skin_core skin_led_protocol Qt6::Core Qt6::SerialPort
+target_link_libraries(skin_hardware PUBLIC skin_core skin_bench skin_led_protocol Qt6::Core Qt6::SerialPort
                       PRIVATE PkgConfig::LIBUSB PkgConfig::GPHOTO2 skin_project_options)

@@ -10,7 +10,7 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/io/map_bundle.h"
 #include "core/render/mesh.h"
 #include "core/sim/capture.h"

@@ -12,7 +12,7 @@
 
 #include "core/fit/antera.h"
 #include "core/fit/isolation.h"
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/sim/capture.h"
 #include "tests/test_support.h"
 

@@ -16,7 +16,7 @@
 #include <QtTest>
 #include <cmath>
 
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/io/map_bundle.h"
 #include "core/sim/subject.h"
 #include "tests/gui_support.h"

@@ -8,8 +8,8 @@
 #include <random>
 
 #include "core/color/conversions.h"
-#include "core/fit/maps_ops.h"
-#include "core/fit/pixels.h"
+#include "core/maps/maps_ops.h"
+#include "core/maps/pixels.h"
 #include "core/render/render.h"
 #include "core/rig/rig_profile.h"
 #include "tests/test_support.h"

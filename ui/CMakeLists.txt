@@ -18,4 +18,4 @@ add_library(skin_ui STATIC
     thumbnail_model.cpp
     gui_bench.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(skin_ui PUBLIC skin_core skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)
+target_link_libraries(skin_ui PUBLIC skin_core skin_bench skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)

@@ -17,8 +17,8 @@
 
 #include <utility>
 
-#include "core/fit/maps_ops.h"
-#include "core/fit/pixels.h"
+#include "core/maps/maps_ops.h"
+#include "core/maps/pixels.h"
 #include "core/util/sha256.h"
 #include "ui/image_view.h"
 

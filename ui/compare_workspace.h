@@ -6,7 +6,7 @@
 #include <map>
 #include <memory>
 
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/io/image_io.h"
 #include "ui/job_queue.h"
 #include "ui/map_render.h"

@@ -14,7 +14,7 @@
 #include <QVBoxLayout>
 #include <utility>
 
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "ui/image_view.h"
 #include "ui/map_render.h"
 

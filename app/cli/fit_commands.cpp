@@ -7,7 +7,7 @@
 #include "app/cli/progress.h"
 #include "core/fit/antera.h"
 #include "core/fit/isolation.h"
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"

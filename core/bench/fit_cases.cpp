@@ -9,7 +9,7 @@
 #include "core/bench/bench.h"
 #include "core/bench/fit_support.h"
 #include "core/fit/fit.h"
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/sim/capture.h"
 #include "core/util/error.h"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "core/bench/bench.h"
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/render/render.h"
 #include "core/sim/subject.h"
 

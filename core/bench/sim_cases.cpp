@@ -7,7 +7,7 @@
 
 #include "core/bench/bench.h"
 #include "core/fit/fit.h"
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 #include "core/lut/lut.h"
 #include "core/sim/render.h"
 

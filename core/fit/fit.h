@@ -9,7 +9,7 @@
 #include <string>
 
 #include "core/fit/lut_search.h"
-#include "core/fit/pixels.h"
+#include "core/maps/pixels.h"
 #include "core/io/map_bundle.h"
 #include "core/lut/lut.h"
 #include "core/nn/cascade.h"

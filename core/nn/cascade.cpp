@@ -6,7 +6,7 @@
 #include <random>
 
 #include "core/color/colorimetry.h"
-#include "core/fit/pixels.h"
+#include "core/maps/pixels.h"
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"

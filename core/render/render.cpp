@@ -10,8 +10,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/color/colorimetry.h"
-#include "core/fit/maps_ops.h"
-#include "core/fit/pixels.h"
+#include "core/maps/maps_ops.h"
+#include "core/maps/pixels.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
 #include "core/util/parse.h"

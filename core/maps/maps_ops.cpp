@@ -1,4 +1,4 @@
-#include "core/fit/maps_ops.h"
+#include "core/maps/maps_ops.h"
 
 #include <algorithm>
 #include <cmath>

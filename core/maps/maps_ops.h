@@ -4,7 +4,7 @@
 #include <optional>
 #include <string>
 
-#include "core/fit/pixels.h"
+#include "core/maps/pixels.h"
 #include "core/io/map_bundle.h"
 #include "core/jobs/job.h"
 #include "core/skin/skin_model.h"

@@ -1,4 +1,4 @@
-#include "core/fit/pixels.h"
+#include "core/maps/pixels.h"
 
 #include <algorithm>
 #include <cmath>
