@@ -68,10 +68,17 @@ skin_core_module(sim
     DEPENDS render
     LIBS ${OpenCV_LIBS})
 
+# The user workflows, once, below both front ends: each takes an options struct and a JobContext
+# and returns a result that the CLI's JSON and the GUI's views are built from.
+skin_core_module(workflows
+    SOURCES workflows/inputs.cpp
+    DEPENDS sim fit calib)
+
 # Every production module; front ends and tests link this.
 add_library(skin_core INTERFACE)
 target_link_libraries(skin_core INTERFACE skin_util skin_jobs skin_spectral skin_color skin_skin
-    skin_rig skin_io skin_lut skin_maps skin_calib skin_nn skin_fit skin_render skin_sim)
+    skin_rig skin_io skin_lut skin_maps skin_calib skin_nn skin_fit skin_render skin_sim
+    skin_workflows)
 
 # The bench cases: linked by the executable and the tests only.
 skin_core_module(bench

@@ -117,6 +117,29 @@ class JobsTest : public QObject {
     QCOMPARE(seen.back(), 1.0);
   }
 
+  void subRangesMapIntoTheirSpanOfTheBar() {
+    std::vector<std::pair<double, std::string>> seen;
+    skin::JobContext ctx;
+    ctx.stage = "whole";
+    ctx.progress = [&](double f, const std::string& stage) { seen.emplace_back(f, stage); };
+    const skin::JobContext decode = ctx.sub(0.2, 0.6, "decode");
+    decode.report(0.0);
+    decode.report(0.5);
+    decode.report(1.0);
+    const skin::JobContext nested = decode.sub(0.5, 1.0);  // keeps the stage name
+    nested.report(0.5);
+    QCOMPARE(seen.size(), std::size_t(4));
+    QCOMPARE(seen[0].first, 0.2);
+    QCOMPARE(seen[1].first, 0.4);
+    QCOMPARE(seen[2].first, 0.6);
+    QCOMPARE(seen[3].first, 0.5);
+    QCOMPARE(QString::fromStdString(seen[3].second), QString("decode"));
+    QVERIFY_THROWS_EXCEPTION(skin::Error, ctx.sub(0.6, 0.2));
+    QVERIFY_THROWS_EXCEPTION(skin::Error, ctx.sub(-0.1, 0.5));
+    skin::JobContext silent;  // no sink: the stage still has none, and reports do nothing
+    silent.sub(0, 1, "x").report(0.5);
+  }
+
   void largeBuffersKeepTheirContents() {
     // Below the threshold the helpers are plain resize/assign/reserve.
     std::vector<int> small = {1, 2, 3};

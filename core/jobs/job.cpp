@@ -8,6 +8,19 @@
 
 namespace skin {
 
+JobContext JobContext::sub(double lo, double hi, const std::string& name) const {
+  if (!(lo >= 0 && lo <= hi && hi <= 1))
+    fail("JobContext::sub: range [", lo, ", ", hi, "] is not inside [0, 1]");
+  JobContext c = *this;
+  if (!name.empty()) c.stage = name;
+  if (progress) {
+    c.progress = [outer = progress, lo, hi](double f, const std::string& stageName) {
+      outer(lo + (hi - lo) * f, stageName);
+    };
+  }
+  return c;
+}
+
 int hardwareThreads() {
   const unsigned n = std::thread::hardware_concurrency();
   return n == 0 ? 1 : static_cast<int>(n);

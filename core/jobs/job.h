@@ -42,6 +42,10 @@ struct JobContext {
   void report(double fraction) const {
     if (progress) progress(fraction, stage);
   }
+  // A stage of this job: its fractions [0, 1] fill [lo, hi] of this job's bar (so the bar and
+  // its ETA move forward across stages), under `name` unless that is empty; same cancel token
+  // and threads.
+  JobContext sub(double lo, double hi, const std::string& name = {}) const;
 };
 
 int hardwareThreads();
