@@ -4,6 +4,9 @@
 #include <chrono>
 #include <functional>
 #include <string>
+#include <utility>
+
+#include "core/jobs/job.h"
 
 namespace skin::cli {
 
@@ -20,6 +23,22 @@ class TerminalProgress {
   bool enabled_;
   bool drawn_ = false;
   std::chrono::steady_clock::time_point start_, lastDraw_;
+};
+
+// The set-up every long command shares: a bar on stderr (when it is a terminal) and a
+// JobContext wired to it, named after the command's first stage. Keep it alive for the work.
+class CliJob {
+ public:
+  explicit CliJob(std::string stage = {}) {
+    ctx.progress = progress_.callback();
+    ctx.stage = std::move(stage);
+  }
+  CliJob(const CliJob&) = delete;
+  CliJob& operator=(const CliJob&) = delete;
+  JobContext ctx;
+
+ private:
+  TerminalProgress progress_;
 };
 
 }  // namespace skin::cli
