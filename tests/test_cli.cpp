@@ -10,8 +10,8 @@
 #include <QTemporaryDir>
 #include <QtTest>
 
-#include "core/maps/maps_ops.h"
 #include "core/io/map_bundle.h"
+#include "core/maps/maps_ops.h"
 #include "core/render/mesh.h"
 #include "core/sim/capture.h"
 

@@ -16,8 +16,8 @@
 #include <QtTest>
 #include <cmath>
 
-#include "core/maps/maps_ops.h"
 #include "core/io/map_bundle.h"
+#include "core/maps/maps_ops.h"
 #include "core/sim/subject.h"
 #include "tests/gui_support.h"
 #include "ui/antera_workspace.h"

@@ -6,8 +6,8 @@
 #include <map>
 #include <memory>
 
-#include "core/maps/maps_ops.h"
 #include "core/io/image_io.h"
+#include "core/maps/maps_ops.h"
 #include "ui/job_queue.h"
 #include "ui/map_render.h"
 #include "ui/session.h"

@@ -7,8 +7,8 @@
 
 #include "core/bench/bench.h"
 #include "core/fit/fit.h"
-#include "core/maps/maps_ops.h"
 #include "core/lut/lut.h"
+#include "core/maps/maps_ops.h"
 #include "core/sim/render.h"
 
 namespace skin::bench {

@@ -9,9 +9,9 @@
 #include <string>
 
 #include "core/fit/lut_search.h"
-#include "core/maps/pixels.h"
 #include "core/io/map_bundle.h"
 #include "core/lut/lut.h"
+#include "core/maps/pixels.h"
 #include "core/nn/cascade.h"
 
 namespace skin {

@@ -4,9 +4,9 @@
 #include <optional>
 #include <string>
 
-#include "core/maps/pixels.h"
 #include "core/io/map_bundle.h"
 #include "core/jobs/job.h"
+#include "core/maps/pixels.h"
 #include "core/skin/skin_model.h"
 
 namespace skin {
