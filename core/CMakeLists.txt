@@ -60,7 +60,9 @@ skin_core_module(fit
     DEPENDS nn
     LIBS nanoflann::nanoflann ${OpenCV_LIBS})
 skin_core_module(render
-    SOURCES render/mesh.cpp render/profile_table.cpp render/render.cpp
+    SOURCES render/mesh.cpp render/profile_table.cpp render/render_options.cpp
+            render/profile_cache.cpp render/specular.cpp render/renderer.cpp render/lighting.cpp
+            render/scattering.cpp render/specular_layer.cpp
     DEPENDS maps lut
     LIBS ${OpenCV_LIBS})
 skin_core_module(sim
@@ -73,6 +75,8 @@ skin_core_module(sim
 skin_core_module(workflows
     SOURCES workflows/inputs.cpp
     DEPENDS sim fit calib)
+target_sources(skin_workflows PRIVATE workflows/calibrate_workflow.cpp workflows/nn_workflow.cpp)
+target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp)
 
 # Every production module; front ends and tests link this.
 add_library(skin_core INTERFACE)

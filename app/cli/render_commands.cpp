@@ -68,11 +68,11 @@ nlohmann::json runRender(const Args& a) {
       start = end + 1;
     }
     o.profiles.bins = LutAxes::parseBins(a.value("profile-bins"));
+    o.specular.model = parseSpecularModel(a.value("specular-model"));
   } catch (const Error& e) {
     throw UsageError(e.what());
   }
   if (a.has("pitch")) o.pitchMm = a.number("pitch");
-  o.specular.model = a.value("specular-model");
   o.specular.roughness = a.number("roughness");
   o.specular.intensity = a.number("specular-intensity");
   o.aoStrength = a.number("ao-strength");

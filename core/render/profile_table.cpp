@@ -18,20 +18,25 @@ double gaussianShellEnergy(double sigma, double a, double b) {
   return ea - eb;
 }
 
+void ProfileTableOptions::check() const {
+  if (shells < 4 || shells > 400) fail("profile table shells must be within 4..400, got ", shells);
+  if (!(innerMm > 0) || !(reachMm > innerMm))
+    fail("profile table radii need 0 < inner < reach, got ", innerMm, " and ", reachMm, " mm");
+  for (int b : bins)
+    if (b < 1 || b > 64) fail("profile table bins must be within 1..64, got ", b);
+  if (qSamples < SkinModel::kMinProfileQSamples || qSamples > SkinModel::kMaxProfileQSamples)
+    fail("profile table qSamples must be within ", SkinModel::kMinProfileQSamples, "..",
+         SkinModel::kMaxProfileQSamples, ", got ", qSamples);
+  if (gaussianSigmasMm.empty()) fail("the fitted form needs at least one Gaussian");
+  for (double s : gaussianSigmasMm)
+    if (!(s > 0)) fail("Gaussian widths must be positive, got ", s, " mm");
+}
+
 ProfileTable ProfileTable::build(const SkinModel& model,
                                  const Eigen::Matrix<double, 3, Eigen::Dynamic>& channelWeights,
                                  const ProfileTableOptions& options, const JobContext& ctx) {
   const auto start = std::chrono::steady_clock::now();
-  if (options.shells < 4 || options.shells > 400)
-    fail("profile table shells must be within 4..400, got ", options.shells);
-  if (!(options.innerMm > 0) || !(options.reachMm > options.innerMm))
-    fail("profile table radii need 0 < inner < reach, got ", options.innerMm, " and ",
-         options.reachMm, " mm");
-  for (int b : options.bins)
-    if (b < 1 || b > 64) fail("profile table bins must be within 1..64, got ", b);
-  if (options.gaussianSigmasMm.empty()) fail("the fitted form needs at least one Gaussian");
-  for (double s : options.gaussianSigmasMm)
-    if (!(s > 0)) fail("Gaussian widths must be positive, got ", s, " mm");
+  options.check();
 
   ProfileTable t;
   t.options_ = options;

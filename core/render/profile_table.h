@@ -24,6 +24,11 @@ struct ProfileTableOptions {
   // The Gaussian widths (mm) of the fitted form, shared by every node so that a render blurs
   // each width once: from sub-texel to the red light's diffusion reach.
   std::vector<double> gaussianSigmasMm = {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2};
+
+  // Throws skin::Error naming the field and its value: bins within 1..64, shells within 4..400,
+  // 0 < inner < reach, qSamples within the model's quadrature range, at least one Gaussian width,
+  // every width positive.
+  void check() const;
 };
 
 class ProfileTable {

@@ -58,12 +58,20 @@ struct RenderLight {
 // "uniform[:SPD[:I]]" or "point:x,y,z[:SPD[:I]]"; throws naming the text.
 RenderLight parseRenderLight(std::string_view text);
 
+// The specular lobe: GGX with height-correlated Smith visibility (Walter et al. 2007, Heitz
+// 2014), or the Blinn-Phong lobe of matching width.
+enum class SpecularModel { Ggx, BlinnPhong };
+SpecularModel parseSpecularModel(std::string_view name);  // "ggx" | "blinn-phong"
+std::string_view specularModelName(SpecularModel m);
+
 struct SpecularOptions {
-  std::string model = "ggx";  // ggx | blinn-phong
-  double roughness = 0.35;    // perceptual roughness (α = roughness²); a "roughness" channel
-                              // of the bundle overrides it per texel
-  double intensity = 1;       // × the Fresnel reflectance (F0 = 0.028, n = 1.4); a "specular"
-                              // channel of the bundle multiplies it per texel
+  SpecularModel model = SpecularModel::Ggx;
+  double roughness = 0.35;  // perceptual roughness (α = roughness²); a "roughness" channel of
+                            // the bundle overrides it per texel
+  double intensity = 1;     // × the Fresnel reflectance (F0 = 0.028, n = 1.4); a "specular"
+                            // channel of the bundle multiplies it per texel
+  // Throws skin::Error naming the field and its value: roughness within (0, 1], intensity ≥ 0.
+  void check() const;
 };
 
 struct RenderOptions {
@@ -89,6 +97,11 @@ struct RenderOptions {
   ViewCamera camera;
   double aoStrength = 0.5;
   bool layers = false;  // also the diffuse and specular layers as channels
+
+  // Throws skin::Error naming the field and its value: no lights, a negative light intensity,
+  // ao strength outside 0..1, a negative or non-finite pitch, shadows without a point light, and
+  // the specular and profile options' own checks.
+  void check() const;
 };
 
 struct RenderCounters {
