@@ -26,7 +26,11 @@ add_library(skin_hardware STATIC
     capture/rig_connection.cpp capture/rig_connection.h
     capture/sphere_lights.cpp capture/sphere_lights.h
     capture/capture_preset.cpp capture/capture_preset.h
+    capture/journal.cpp capture/journal.h
+    capture/session_state.cpp capture/session_state.h
+    capture/exposure.cpp capture/exposure.h
     capture/capture_session.cpp capture/capture_session.h
+    capture/session_reading.cpp
     capture/capture_bench.cpp capture/capture_bench.h)
 set_target_properties(skin_hardware PROPERTIES AUTOMOC ON)
 target_include_directories(skin_hardware PUBLIC "${PROJECT_SOURCE_DIR}")

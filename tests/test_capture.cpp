@@ -187,11 +187,11 @@ class TestCapture : public QObject {
     info.subject = "S001";
     info.operatorName = "tester";
     const SessionResult r =
-        CaptureSession::run(dir, CapturePreset::builtIn("two-light"), info, profile, rig, lights);
+        session::run(dir, CapturePreset::builtIn("two-light"), info, profile, rig, lights);
     QVERIFY2(r.state == "complete", r.toJson().dump().c_str());
     QCOMPARE(r.steps.size(), std::size_t(2));
     QVERIFY(lightsDark(lights));
-    const nlohmann::json s = CaptureSession::readInfo(dir);
+    const nlohmann::json s = session::readInfo(dir);
     QCOMPARE(s["subject"].get<std::string>(), std::string("S001"));
     QCOMPARE(s["state"].get<std::string>(), std::string("complete"));
     QCOMPARE(s["rig_profile"]["hash"].get<std::string>(), profile.hash());
@@ -206,13 +206,13 @@ class TestCapture : public QObject {
       if (e["event"] == "file")
         QCOMPARE(sha256File(dir / e["path"].get<std::string>()), e["sha256"].get<std::string>());
     QVERIFY(fs::exists(dir / "EMU800D0004" / "EMU800D0004_d65m-blue_0002.jpg"));
-    const VerifyReport v = CaptureSession::verify(dir);
+    const VerifyReport v = session::verify(dir);
     QVERIFY2(v.ok() && v.problems.empty(), v.toJson().dump().c_str());
     QCOMPARE(v.files, 18);
     QCOMPARE(v.state, std::string("complete"));
 
     // Each view's pair: the blue LED shows in the second shot; a joint fit of one view.
-    const auto pairs = CaptureSession::viewPairs(dir);
+    const auto pairs = session::viewPairs(dir);
     QCOMPARE(pairs.size(), std::size_t(9));
     const Image broadband = readImage(pairs[4].broadband), blue = readImage(pairs[4].blueMix);
     QVERIFY(channelMean(blue, 2) > 1.2 * channelMean(broadband, 2));
@@ -228,10 +228,9 @@ class TestCapture : public QObject {
     QVERIFY2(fit.stats.residualMedian < 3, QByteArray::number(fit.stats.residualMedian));
     // A second session never writes into the first.
     QVERIFY(errorOf([&] {
-              CaptureSession::run(dir, CapturePreset::builtIn("two-light"), info, profile, rig,
-                                  lights);
+              session::run(dir, CapturePreset::builtIn("two-light"), info, profile, rig, lights);
             }).contains("exists"));
-    QVERIFY(errorOf([&] { CaptureSession::resume(dir, rig, lights); }).contains("already closed"));
+    QVERIFY(errorOf([&] { session::resume(dir, rig, lights); }).contains("already closed"));
   }
 
   // A camera unplugged after the first light: the session stops there with the lights off and
@@ -246,8 +245,8 @@ class TestCapture : public QObject {
     const fs::path dir = fs::path(out.path().toStdString()) / "drop";
     CapturePreset preset = CapturePreset::builtIn("two-light");
     preset.steps[1].prompt = "keep still";  // logged before the second light: unplug there
-    const SessionResult first = CaptureSession::run(
-        dir, preset, {}, profile, rig, lights, {}, [&](const std::string& line) {
+    const SessionResult first =
+        session::run(dir, preset, {}, profile, rig, lights, {}, [&](const std::string& line) {
           if (line.find("keep still") != std::string::npos) emulators.unplug(1);
         });
     QCOMPARE(first.state, std::string("interrupted"));
@@ -257,31 +256,31 @@ class TestCapture : public QObject {
     QVERIFY(lightsDark(lights));
     const auto before = filesOf(dir);
     QCOMPARE(before.count("EMU800D0002/EMU800D0002_d65m_0001.jpg"), std::size_t(1));
-    VerifyReport v = CaptureSession::verify(dir);
+    VerifyReport v = session::verify(dir);
     QVERIFY(!v.ok());
     bool stepProblem = false;
     for (const auto& p : v.problems)
       stepProblem =
           stepProblem || (p.kind == "step" && p.message.find("EMU800D0002") != std::string::npos);
     QVERIFY2(stepProblem, v.toJson().dump().c_str());
-    QCOMPARE(CaptureSession::interrupted(dir.parent_path()), std::vector<fs::path>{dir});
+    QCOMPARE(session::interrupted(dir.parent_path()), std::vector<fs::path>{dir});
 
     emulators.replug(1);
-    SessionResult resumed = CaptureSession::resume(dir, rig, lights);
+    SessionResult resumed = session::resume(dir, rig, lights);
     if (resumed.state != "complete") {
       // The reconnect queued by the failure may take the first attempt.
       qInfo("first resume: %s", resumed.toJson().dump().c_str());
-      resumed = CaptureSession::resume(dir, rig, lights);
+      resumed = session::resume(dir, rig, lights);
     }
     QVERIFY2(resumed.state == "complete", resumed.toJson().dump().c_str());
     QVERIFY(lightsDark(lights));
     const auto after = filesOf(dir);
     for (const auto& [path, hash] : before) QCOMPARE(after.at(path), hash);  // nothing lost
-    v = CaptureSession::verify(dir);
+    v = session::verify(dir);
     QVERIFY2(v.ok(), v.toJson().dump().c_str());
-    QVERIFY(CaptureSession::interrupted(dir.parent_path()).empty());
+    QVERIFY(session::interrupted(dir.parent_path()).empty());
     // The first light's shot stays the one resumed against; the second light has a new shot.
-    const auto pairs = CaptureSession::viewPairs(dir);
+    const auto pairs = session::viewPairs(dir);
     QCOMPARE(pairs[1].broadband.filename().string(), std::string("EMU800D0002_d65m_0001.jpg"));
     QVERIFY(pairs[1].blueMix.filename().string() != "EMU800D0002_d65m-blue_0002.jpg");
   }
@@ -302,21 +301,20 @@ class TestCapture : public QObject {
     JobContext ctx;
     ctx.cancel = &token;
     QCOMPARE(errorOf([&] {
-               CaptureSession::run(dir, preset, {}, profile, rig, lights, ctx,
-                                   [&](const std::string& line) {
-                                     if (line.find("keep still") != std::string::npos)
-                                       token.cancel();
-                                   });
+               session::run(dir, preset, {}, profile, rig, lights, ctx,
+                            [&](const std::string& line) {
+                              if (line.find("keep still") != std::string::npos) token.cancel();
+                            });
              }),
              QString("cancelled"));
     QVERIFY(lightsDark(lights));
     const auto events = journal(dir);
     QCOMPARE(countEvents(events, "file"), 2);  // the first light's, on both cameras
     QCOMPARE(events.back()["event"].get<std::string>(), std::string("session-interrupted"));
-    QCOMPARE(CaptureSession::readInfo(dir)["state"].get<std::string>(), std::string("interrupted"));
-    const SessionResult r = CaptureSession::resume(dir, rig, lights);
+    QCOMPARE(session::readInfo(dir)["state"].get<std::string>(), std::string("interrupted"));
+    const SessionResult r = session::resume(dir, rig, lights);
     QCOMPARE(r.state, std::string("complete"));
-    QVERIFY(CaptureSession::verify(dir).ok());
+    QVERIFY(session::verify(dir).ok());
   }
 
   // The CLI killed right after a file is renamed into place and before its journal record: the
@@ -352,7 +350,7 @@ class TestCapture : public QObject {
       if (path.find(".tmp") == std::string::npos) QCOMPARE(after.at(path), hash);
     out = cli_.run({"capture", "verify", "crashed", "--json"});
     QVERIFY2(cli_.code == 0, out.constData());
-    QCOMPARE(CaptureSession::readInfo(dir)["subject"].get<std::string>(), std::string("S002"));
+    QCOMPARE(session::readInfo(dir)["subject"].get<std::string>(), std::string("S002"));
     // Resuming or closing a finished session is refused.
     cli_.run({"capture", "resume", "crashed", "--close"});
     QCOMPARE(cli_.code, 1);

@@ -109,7 +109,7 @@ class TestGuiCapture : public QObject {
     QCOMPARE(c->sessions(), QStringList{dir});
     QCOMPARE(w.session().folder(), dir);
     QVERIFY(c->filmStrip().contains("EMU800D0007_d65m-blue_0002.jpg"));
-    QCOMPARE(capture::CaptureSession::readInfo(dir.toStdString())["subject"].get<std::string>(),
+    QCOMPARE(capture::session::readInfo(dir.toStdString())["subject"].get<std::string>(),
              std::string("S100"));
     for (int i = 0; i < 9; ++i) QVERIFY(c->tile(i)->warning().isEmpty());
     // The lights are off after the session.
@@ -168,7 +168,7 @@ class TestGuiCapture : public QObject {
     QCOMPARE(c->lastState(), QString("complete"));
     QVERIFY(c->interruptedSessions().isEmpty());
     QVERIFY(c->statusText().contains("recovered"));
-    const auto v = capture::CaptureSession::verify(QDir(sessions).filePath("S200").toStdString());
+    const auto v = capture::session::verify(QDir(sessions).filePath("S200").toStdString());
     QVERIFY2(v.ok(), v.toJson().dump().c_str());
   }
 

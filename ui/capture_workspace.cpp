@@ -31,10 +31,12 @@
 #include <sstream>
 #include <thread>
 
+#include "core/color/conversions.h"
 #include "core/io/image_io.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
 #include "hardware/capture/capture_session.h"
+#include "hardware/capture/journal.h"
 #include "hardware/capture/rig_connection.h"
 #include "hardware/capture/sphere_lights.h"
 #include "ui/file_field.h"
@@ -56,11 +58,6 @@ namespace {
 constexpr int kTileFrame = 220;  // the longest side of a tile's frame, in pixels
 constexpr int kStripIcon = 96;
 
-float srgbEncode(float v) {
-  v = std::clamp(v, 0.0f, 1.0f);
-  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1 / 2.4f) - 0.055f;
-}
-
 // A frame for the screen: reduced to `maxSide`, optionally scaled so that its 99th percentile is
 // near white (emulated and raw shots are dark), sRGB-encoded when the data are linear. Linear
 // data are camera RGB without white balance: each channel gets its own gain then.
@@ -81,15 +78,11 @@ QImage toDisplay(int width, int height, const std::function<void(int, int, float
       for (int c = 0; c < 3; ++c) samples[static_cast<std::size_t>(c)].push_back(p[c]);
       samples[3].push_back(std::max({p[0], p[1], p[2]}));
     }
-  auto p99 = [](std::vector<float>& v) {
-    const auto k = static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-    return v[k];
-  };
   std::array<float, 3> gain{1, 1, 1};
   if (normalise && !samples[3].empty())
     for (int c = 0; c < 3; ++c) {
-      const float top = p99(samples[linear ? static_cast<std::size_t>(c) : 3]);
+      const float top =
+          capture::percentile(samples[linear ? static_cast<std::size_t>(c) : 3], 0.99);
       if (top > 1e-4f) gain[static_cast<std::size_t>(c)] = 0.95f / top;
     }
   QImage out(w, h, QImage::Format_RGB888);
@@ -100,7 +93,8 @@ QImage toDisplay(int width, int height, const std::function<void(int, int, float
                           static_cast<std::size_t>(x)] *
                       gain[static_cast<std::size_t>(x % 3)];
       line[x] = static_cast<uchar>(
-          std::lround(255 * (linear ? srgbEncode(v) : std::clamp(v, 0.0f, 1.0f))));
+          std::lround(255 * (linear ? srgbEncode(std::clamp(static_cast<double>(v), 0.0, 1.0))
+                                    : std::clamp(v, 0.0f, 1.0f))));
     }
   }
   return out;
@@ -126,26 +120,6 @@ QImage displayOf(const Image& image, bool linear, bool normalise, int maxSide) {
         for (int c = 0; c < 3; ++c) p[c] = image.at(i, std::min(c, image.channels - 1));
       },
       linear, normalise, maxSide);
-}
-
-std::vector<nlohmann::json> readJournal(const QString& dir) {
-  std::vector<nlohmann::json> out;
-  std::string text;
-  try {
-    text = readTextFile(QDir(dir).filePath("journal.jsonl").toStdString());
-  } catch (const Error&) {
-    return out;  // not there yet, or not a file: nothing to show
-  }
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) {
-    try {
-      if (!line.empty()) out.push_back(parseJson(line, "journal.jsonl"));
-      if (!out.empty() && !out.back().is_object()) out.pop_back();
-    } catch (const Error&) {
-      // a torn last line while the capture writes it: read again at the next poll
-    }
-  }
-  return out;
 }
 
 capture::LightSetting lightNamed(const QString& preset) {
@@ -431,7 +405,7 @@ QStringList CaptureWorkspace::filmStrip() const {
 // "Detected on start": the sessions folder's interrupted sessions, offered for resume or close.
 void CaptureWorkspace::refreshInterrupted() {
   interrupted_.clear();
-  for (const auto& p : capture::CaptureSession::interrupted(sessionsFolder().toStdString()))
+  for (const auto& p : capture::session::interrupted(sessionsFolder().toStdString()))
     interrupted_ << QString::fromStdString(p.string());
   const bool any = !interrupted_.isEmpty();
   interruptedText_->setText(
@@ -463,7 +437,7 @@ QStringList CaptureWorkspace::sessions() const {
 void CaptureWorkspace::openSession(const QString& dir) {
   if (dir.isEmpty()) return;
   try {
-    lastState_ = QString::fromStdString(capture::CaptureSession::stateOf(dir.toStdString()));
+    lastState_ = QString::fromStdString(capture::session::stateOf(dir.toStdString()));
   } catch (const std::exception& e) {
     status_->setText(QString::fromUtf8(e.what()));
     return;
@@ -692,7 +666,7 @@ int CaptureWorkspace::captureSession() {
         capture::SessionInfo i = info;
         i.fitHint = holder->connection->fitHint;
         capture::SphereLights lights(holder->connection->ledPort, holder->profile);
-        const auto r = capture::CaptureSession::run(
+        const auto r = capture::session::run(
             dir.toStdString(), preset, i, holder->profile, *holder->connection->rig, lights, ctx,
             [](const std::string& m) { qCInfo(lcCapture).noquote() << QString::fromStdString(m); });
         const nlohmann::json led = lights.status();
@@ -732,7 +706,7 @@ int CaptureWorkspace::sessionJob(const QString& title, const QString& dir, int k
     };
     QString text, state;
     if (kind == 2) {
-      const capture::VerifyReport v = capture::CaptureSession::verify(path, ctx);
+      const capture::VerifyReport v = capture::session::verify(path, ctx);
       text = tr("%1: %2, %3 file(s) checked, %4")
                  .arg(dir, QString::fromStdString(v.state))
                  .arg(v.files)
@@ -744,15 +718,13 @@ int CaptureWorkspace::sessionJob(const QString& title, const QString& dir, int k
     } else {
       capture::SessionResult r;
       if (kind == 1) {
-        r = capture::CaptureSession::close(path, log);
+        r = capture::session::close(path, log);
       } else {
         std::lock_guard lock(holder->mutex);
         if (!holder->connection) fail("the rig is not connected");
-        const nlohmann::json info = capture::CaptureSession::readInfo(path);
-        const RigProfile profile = RigProfile::fromJson(info.at("rig_profile").at("profile"),
-                                                        dir.toStdString() + "/session.json");
-        capture::SphereLights lights(holder->connection->ledPort, profile);
-        r = capture::CaptureSession::resume(path, *holder->connection->rig, lights, ctx, log);
+        capture::SphereLights lights(holder->connection->ledPort,
+                                     capture::session::rigProfileOf(path));
+        r = capture::session::resume(path, *holder->connection->rig, lights, ctx, log);
       }
       state = QString::fromStdString(r.state);
       text = tr("%1: %2 (%3 file(s) recovered, %4 partial download(s) removed)")
@@ -793,34 +765,14 @@ int CaptureWorkspace::verifySession(const QString& dir) {
 // Per-camera progress and warnings from the journal the capture is writing.
 void CaptureWorkspace::pollJournal() {
   if (capturing_.isEmpty()) return;
-  const auto events = readJournal(capturing_);
-  std::map<std::string, int> files;
-  std::map<std::string, QString> warnings;
-  int steps = 0, perCamera = 1;
-  try {
-    const nlohmann::json info = capture::CaptureSession::readInfo(capturing_.toStdString());
-    steps = static_cast<int>(info["preset"]["steps"].size());
-    perCamera = info["preset"].value("files_per_camera", 1);
-  } catch (const std::exception&) {
-    return;  // not created yet
-  }
-  std::map<std::string, std::string> cameraOfPath;
-  for (const auto& e : events) {
-    const std::string ev = e.value("event", "");
-    if (ev == "file") {
-      ++files[e.value("camera", "")];
-      cameraOfPath[e.value("path", "")] = e.value("camera", "");
-    } else if (ev == "camera-failed") {
-      warnings[e.value("camera", "")] = QString::fromStdString(e.value("error", ""));
-    } else if (ev == "exposure" && e.contains("problem")) {
-      warnings[cameraOfPath[e.value("path", "")]] =
-          QString::fromStdString(e["problem"].get<std::string>());
-    }
-  }
+  const capture::CaptureProgress p = capture::readProgress(capturing_.toStdString());
+  if (!p.started) return;  // not created yet
   for (int i = 0; i < cameraNames_.size() && i < static_cast<int>(tiles_.size()); ++i) {
-    const std::string name = cameraNames_[i].toStdString();
-    tiles_[static_cast<std::size_t>(i)]->setProgress(files[name], steps * perCamera);
-    if (warnings.count(name)) tiles_[static_cast<std::size_t>(i)]->setWarning(warnings[name]);
+    const auto it = p.cameras.find(cameraNames_[i].toStdString());
+    CameraTile* tile = tiles_[static_cast<std::size_t>(i)];
+    tile->setProgress(it == p.cameras.end() ? 0 : it->second.files, p.filesPerCamera);
+    if (it != p.cameras.end() && !it->second.warning.empty())
+      tile->setWarning(QString::fromStdString(it->second.warning));
   }
 }
 
@@ -831,9 +783,8 @@ void CaptureWorkspace::showSession(const QString& dir) {
   verify_->setEnabled(true);
   strip_->clear();
   QStringList paths;
-  for (const auto& e : readJournal(dir))
-    if (e.value("event", "") == "file")
-      paths << QDir(dir).filePath(QString::fromStdString(e.value("path", "")));
+  for (const std::string& rel : capture::readProgress(dir.toStdString()).files)
+    paths << QDir(dir).filePath(QString::fromStdString(rel));
   // By camera, then shot (the journal has them in download order): <camera>_<light>_<shot>.ext.
   auto key = [](const QString& p) {
     const QString stem = QFileInfo(p).completeBaseName();
@@ -848,7 +799,7 @@ void CaptureWorkspace::showSession(const QString& dir) {
   }
   bool pairs = false;
   try {
-    pairs = !capture::CaptureSession::viewPairs(dir.toStdString()).empty();
+    pairs = !capture::session::viewPairs(dir.toStdString()).empty();
   } catch (const Error&) {
   }
   fitAll_->setEnabled(pairs);
@@ -884,8 +835,8 @@ int CaptureWorkspace::fitAllViews() {
   std::vector<capture::ViewPair> pairs;
   nlohmann::json info;
   try {
-    pairs = capture::CaptureSession::viewPairs(lastSession_.toStdString());
-    info = capture::CaptureSession::readInfo(lastSession_.toStdString());
+    pairs = capture::session::viewPairs(lastSession_.toStdString());
+    info = capture::session::readInfo(lastSession_.toStdString());
   } catch (const std::exception& e) {
     status_->setText(QString::fromUtf8(e.what()));
     return 0;

@@ -16,7 +16,7 @@ namespace skin::cli {
 namespace {
 
 using capture::CapturePreset;
-using capture::CaptureSession;
+namespace session = capture::session;
 
 CancelToken gCancel;
 void onInterrupt(int) {
@@ -83,7 +83,7 @@ nlohmann::json runSession(const Args& a) {
   info.operatorName = a.get("operator").value_or("");
   info.rigSource = a.get("rig").value_or("built-in default");
   const std::filesystem::path parent = dir.has_parent_path() ? dir.parent_path() : ".";
-  for (const auto& p : CaptureSession::interrupted(parent))
+  for (const auto& p : session::interrupted(parent))
     logLine(concat("note: ", p.string(),
                    " is an interrupted session (`skinstudio capture resume` finishes it)"));
   std::error_code ec;
@@ -93,21 +93,19 @@ nlohmann::json runSession(const Args& a) {
                         [&](capture::RigConnection& connection, capture::SphereLights& lights,
                             const JobContext& ctx) {
                           info.fitHint = connection.fitHint;
-                          return CaptureSession::run(dir, preset, info, rig, *connection.rig,
-                                                     lights, ctx, logLine);
+                          return session::run(dir, preset, info, rig, *connection.rig, lights, ctx,
+                                              logLine);
                         }));
 }
 
 nlohmann::json runResume(const Args& a) {
   const std::filesystem::path dir = a.positional().at(0);
-  if (a.has("close")) return finish(CaptureSession::close(dir, logLine));
-  const nlohmann::json info = CaptureSession::readInfo(dir);
-  const RigProfile rig = RigProfile::fromJson(info.at("rig_profile").at("profile"),
-                                              (dir / "session.json").string() + " rig profile");
+  if (a.has("close")) return finish(session::close(dir, logLine));
+  const RigProfile rig = session::rigProfileOf(dir);
   return finish(withRig(a, rig,
                         [&](capture::RigConnection& connection, capture::SphereLights& lights,
                             const JobContext& ctx) {
-                          return CaptureSession::resume(dir, *connection.rig, lights, ctx, logLine);
+                          return session::resume(dir, *connection.rig, lights, ctx, logLine);
                         }));
 }
 
@@ -135,7 +133,7 @@ std::string sessionText(const nlohmann::json& r) {
 }
 
 nlohmann::json runVerify(const Args& a) {
-  const capture::VerifyReport v = CaptureSession::verify(a.positional().at(0));
+  const capture::VerifyReport v = session::verify(a.positional().at(0));
   nlohmann::json j = v.toJson();
   if (!v.ok()) {
     int errors = 0;

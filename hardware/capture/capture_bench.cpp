@@ -26,7 +26,7 @@ double median(std::vector<double> v) {
 
 // The two-light session end to end (lights, fire, download with SHA-256, journal with a sync per
 // record, exposure checks), then `verify`. A first session warms the emulators' renders up.
-std::vector<bench::Result> session(const bench::Options& opt) {
+std::vector<bench::Result> sessionCase(const bench::Options& opt) {
   std::vector<bench::Result> out;
   const std::filesystem::path root =
       temporarySiblingPath(std::filesystem::temp_directory_path() / "skinstudio-bench-sessions");
@@ -60,7 +60,7 @@ std::vector<bench::Result> session(const bench::Options& opt) {
       for (int run = 0; run <= runs; ++run) {
         const std::filesystem::path dir = root / concat("s", ++n);
         const auto t0 = Clock::now();
-        const SessionResult r = CaptureSession::run(dir, preset, {}, profile, rig, lights);
+        const SessionResult r = session::run(dir, preset, {}, profile, rig, lights);
         const double seconds = secondsSince(t0);
         if (run == 0) continue;  // warm-up: renders the subject under both lights
         times.push_back(seconds);
@@ -69,7 +69,7 @@ std::vector<bench::Result> session(const bench::Options& opt) {
         for (const auto& s : r.steps) spread = std::max(spread, s.spreadS);
         spreads.push_back(spread);
         const auto v0 = Clock::now();
-        const VerifyReport v = CaptureSession::verify(dir);
+        const VerifyReport v = session::verify(dir);
         verifyTimes.push_back(secondsSince(v0));
         files += v.files;
         verified += v.ok() ? v.files : 0;
@@ -101,7 +101,7 @@ std::vector<bench::Case> benchCases() {
   return {{"capture.session",
            "the two-light session on nine emulated cameras: software against hardware trigger, "
            "JPEG against RAW+JPEG; session and verification time, spread, files verified",
-           session}};
+           sessionCase}};
 }
 
 }  // namespace skin::capture

@@ -15,6 +15,7 @@
 #include "core/rig/rig_profile.h"
 #include "hardware/camera/camera_rig.h"
 #include "hardware/capture/capture_preset.h"
+#include "hardware/capture/exposure.h"
 #include "hardware/capture/sphere_lights.h"
 
 namespace skin::capture {
@@ -24,13 +25,6 @@ struct SessionInfo {
   std::string operatorName;  // default: the login name
   std::string rigSource;     // where the rig profile came from ("built-in default" or a path)
   nlohmann::json fitHint;    // how the shots decode for a fit (RigConnection::fitHint), or null
-};
-
-struct ExposureCheck {
-  std::string path;  // relative to the session folder
-  double clippedFraction = 0, p99 = 0;
-  std::string problem;  // empty: within the preset's limits
-  nlohmann::json toJson() const;
 };
 
 struct StepResult {
@@ -77,39 +71,43 @@ struct ViewPair {
   std::filesystem::path broadband, blueMix;
 };
 
-class CaptureSession {
- public:
-  using Log = std::function<void(const std::string&)>;
+// The session workflow, one function per use. The CLI's `capture` commands and the Capture
+// workspace gather options, call these and present the result.
+namespace session {
 
-  // Creates `dir` (it must not exist) and runs the whole preset. A step that not every camera
-  // completed stops the session there, lights off, state "interrupted" (resume redoes it).
-  // Cancel and errors leave the rig dark and the journal consistent, then rethrow.
-  static SessionResult run(const std::filesystem::path& dir, const CapturePreset& preset,
-                           const SessionInfo& info, const RigProfile& rig,
-                           camera::CameraRig& cameras, SphereLights& lights,
-                           const JobContext& ctx = {}, const Log& log = {});
-  // Finishes an interrupted session: completes the journal (a torn last line, files renamed but
-  // not journaled, partial downloads removed), then captures again from the first step not every
-  // camera completed. The rig must have the session's cameras (by serial number).
-  static SessionResult resume(const std::filesystem::path& dir, camera::CameraRig& cameras,
-                              SphereLights& lights, const JobContext& ctx = {},
-                              const Log& log = {});
-  // Closes an interrupted session without capturing (its journal completed as in resume).
-  static SessionResult close(const std::filesystem::path& dir, const Log& log = {});
-  static VerifyReport verify(const std::filesystem::path& dir, const JobContext& ctx = {});
-  // The sessions directly in `parent` that are interrupted (no close record, nobody writing).
-  static std::vector<std::filesystem::path> interrupted(const std::filesystem::path& parent);
-  static nlohmann::json readInfo(const std::filesystem::path& dir);  // session.json
-  // The state by the journal (session.json's may be stale after a crash): complete | closed |
-  // in-use (another process writes it) | interrupted.
-  static std::string stateOf(const std::filesystem::path& dir);
-  static std::vector<ViewPair> viewPairs(const std::filesystem::path& dir);
-  // The room a session needs on the disk of `dir`, and the check made before capturing.
-  static std::uintmax_t bytesNeeded(const CapturePreset& preset, int cameras, int steps);
-  static void checkDiskSpace(const std::filesystem::path& dir, std::uintmax_t needed);
-};
+using Log = std::function<void(const std::string&)>;
 
-// The checks made on every captured image (clipping, underexposure), on its own for tests.
-ExposureCheck checkExposure(const std::filesystem::path& file, const ExposureLimits& limits);
+// Creates `dir` (it must not exist) and runs the whole preset. A step that not every camera
+// completed stops the session there, lights off, state "interrupted" (resume redoes it).
+// Cancel and errors leave the rig dark and the journal consistent, then rethrow.
+SessionResult run(const std::filesystem::path& dir, const CapturePreset& preset,
+                  const SessionInfo& info, const RigProfile& rig, camera::CameraRig& cameras,
+                  SphereLights& lights, const JobContext& ctx = {}, const Log& log = {});
+// Finishes an interrupted session: completes the journal (a torn last line, files renamed but
+// not journaled, partial downloads removed), then captures again from the first step not every
+// camera completed. The rig must have the session's cameras (by serial number).
+SessionResult resume(const std::filesystem::path& dir, camera::CameraRig& cameras,
+                     SphereLights& lights, const JobContext& ctx = {}, const Log& log = {});
+// Closes an interrupted session without capturing (its journal completed as in resume).
+SessionResult close(const std::filesystem::path& dir, const Log& log = {});
+VerifyReport verify(const std::filesystem::path& dir, const JobContext& ctx = {});
+// The sessions directly in `parent` that are interrupted (no close record, nobody writing).
+std::vector<std::filesystem::path> interrupted(const std::filesystem::path& parent);
+nlohmann::json readInfo(const std::filesystem::path& dir);  // session.json
+// The rig profile recorded in session.json (what resume lights the sphere with).
+RigProfile rigProfileOf(const std::filesystem::path& dir);
+// The state by the journal (session.json's may be stale after a crash): complete | closed |
+// in-use (another process writes it) | interrupted.
+std::string stateOf(const std::filesystem::path& dir);
+std::vector<ViewPair> viewPairs(const std::filesystem::path& dir);
+// The room a session needs on the disk of `dir`, and the check made before capturing.
+std::uintmax_t bytesNeeded(const CapturePreset& preset, int cameras, int steps);
+void checkDiskSpace(const std::filesystem::path& dir, std::uintmax_t needed);
+
+}  // namespace session
+
+// The name these functions had as static members; kept for callers not yet moved to
+// capture::session.
+namespace CaptureSession = session;
 
 }  // namespace skin::capture
