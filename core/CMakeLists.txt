@@ -60,7 +60,8 @@ skin_core_module(fit
     DEPENDS nn
     LIBS nanoflann::nanoflann ${OpenCV_LIBS})
 skin_core_module(render
-    SOURCES render/mesh.cpp render/profile_table.cpp render/render_options.cpp
+    SOURCES render/mesh_obj.cpp render/texture_bake.cpp render/view_raster.cpp render/mesh_bvh.cpp
+            render/profile_table.cpp render/render_options.cpp
             render/profile_cache.cpp render/specular.cpp render/renderer.cpp render/lighting.cpp
             render/scattering.cpp render/specular_layer.cpp
     DEPENDS maps lut
