@@ -12,6 +12,7 @@
 #include "core/color/colorimetry.h"
 #include "core/sim/render.h"
 #include "core/util/atomic_file.h"
+#include "core/workflows/calibrate_workflow.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -446,7 +447,7 @@ class CalibTest : public QObject {
     const IlluminantResult r = recoverIlluminant(patches, o);
     QVERIFY2(r.rmsResidual < 0.01, qPrintable(QString::number(r.rmsResidual)));
     // The Luther camera's M reproduces the chart: the fit explains the data, whatever light
-    // it settles on within the chart's ambiguity (numerics.md §4).
+    // it settles on within the chart's ambiguity (docs/calibration.md).
     QVERIFY(std::isfinite(r.lutherMatrix.sum()));
   }
 
@@ -534,10 +535,11 @@ class CalibTest : public QObject {
     QTemporaryDir dir;
     const std::filesystem::path input = dir.filePath("in.txt").toStdString();
     writeFileAtomic(input, "abc");
-    rig.provenance.push_back(provenanceEntry("response", {input}, {{"k", 1}}, {{"rms", 0.1}}));
+    rig.provenance.push_back(provenanceEntry(
+        "response", workflows::provenanceInputs({input.string()}), {{"k", 1}}, {{"rms", 0.1}}));
     // Warnings of a calibration go into its provenance record, an empty list when there are none.
     QCOMPARE(rig.provenance[0]["warnings"], nlohmann::json::array());
-    const auto warned = provenanceEntry("response", {}, {}, {}, {"gamma B at its bound"});
+    const auto warned = provenanceEntry("response", nullptr, {}, {}, {"gamma B at its bound"});
     QCOMPARE(warned["warnings"][0].get<std::string>(), std::string("gamma B at its bound"));
     const RigProfile back = RigProfile::fromJson(rig.toJson());
     QCOMPARE(back.ledIntensities.at("Red"), 0.6);

@@ -19,6 +19,7 @@
 #include "core/calib/calibration.h"
 #include "core/color/colorimetry.h"
 #include "core/color/conversions.h"
+#include "core/workflows/calibrate_workflow.h"
 #include "ui/image_view.h"
 #include "ui/map_render.h"
 
@@ -161,6 +162,7 @@ CalibrationWorkspace::CalibrationWorkspace(Session& session, JobQueue& jobs, QWi
   method_ = new QComboBox(this);
   method_->addItem(tr("smooth basis (fast)"), "basis");
   method_->addItem(tr("genetic algorithm (the paper's)"), "ga");
+  method_->setCurrentIndex(method_->findData(QString::fromStdString(IlluminantOptions{}.method)));
   auto* metamer = new QPushButton(tr("Fit the D65 metamer"), this);
   metamer->setToolTip(tr("LED weights whose mix looks like D65 to the camera and to the eye"));
   auto* recover = new QPushButton(tr("Recover the chart's light"), this);
@@ -276,8 +278,10 @@ int CalibrationWorkspace::fitMetamer() {
   const auto rig = session_.rig();
   metamerInfo_->setText(tr("Fitting the metamer…"));
   return jobs_.submit(
-      tr("Fit the D65 metamer"), [this, rig](const JobContext&) -> std::function<void()> {
-        MetamerResult r = skin::fitMetamer(*rig);
+      tr("Fit the D65 metamer"), [this, rig](const JobContext& ctx) -> std::function<void()> {
+        workflows::CalibrateMetamerOptions o;
+        o.rankSubsets = false;  // the workspace shows the one fit
+        MetamerResult r = workflows::calibrateMetamer(*rig, o, ctx).metamer;
         return [this, r] {
           metamer_ = r;
           weights_->setRowCount(static_cast<int>(r.weights.size()));
@@ -312,14 +316,16 @@ int CalibrationWorkspace::recoverIlluminant() {
     illuminantInfo_->setText(tr("Detect the chart first."));
     return 0;
   }
-  IlluminantOptions o;
-  o.method = method_->currentData().toString().toStdString();
-  const std::vector<Vec3> rgb = chart_->rgb();
+  workflows::CalibrateIlluminantOptions o;
+  o.chart = photo_->text().trimmed().toStdString();
+  o.sample = chart_;
+  o.illuminant.method = method_->currentData().toString().toStdString();
+  const auto rig = session_.rig();
   illuminantInfo_->setText(tr("Recovering the light…"));
   return jobs_.submit(
-      tr("Recover the chart's light (%1)").arg(QString::fromStdString(o.method)),
-      [this, rgb, o](const JobContext& ctx) -> std::function<void()> {
-        IlluminantResult r = skin::recoverIlluminant(rgb, o, ctx);
+      tr("Recover the chart's light (%1)").arg(QString::fromStdString(o.illuminant.method)),
+      [this, rig, o](const JobContext& ctx) -> std::function<void()> {
+        IlluminantResult r = workflows::calibrateIlluminant(*rig, o, ctx).result;
         return [this, r] {
           illuminant_ = r;
           illuminantInfo_->setText(

@@ -1,21 +1,15 @@
 // skinstudio chart detect | calibrate response|metamer|illuminant: the rig calibrations of the
 // paper's Appendix A and C (docs/calibration.md, docs/cli.md).
-#include <chrono>
-#include <cmath>
 #include <sstream>
 
 #include "app/cli/command.h"
 #include "app/cli/progress.h"
-#include "core/calib/calibration.h"
 #include "core/calib/chart.h"
-#include "core/calib/illuminant.h"
-#include "core/calib/metamer.h"
-#include "core/calib/response.h"
-#include "core/color/colorimetry.h"
 #include "core/util/atomic_file.h"
 #include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
+#include "core/workflows/calibrate_workflow.h"
 
 namespace skin::cli {
 namespace {
@@ -23,7 +17,7 @@ namespace {
 const Option kCorners{"corners", "x1,y1,...,x4,y4",
                       "chart placement by hand: centres of patches 1, 6, 24 and 19 (pixels)", ""};
 const Option kSaturation{"saturation", "LEVEL", "a value at or above this marks a patch saturated",
-                         "1"};
+                         formatNumber(ChartOptions{}.saturationLevel)};
 const Option kRigOut{"output", "FILE", "the rig profile to write (may be the --rig file)", "", 'o'};
 
 ChartOptions chartOptions(const Args& a) {
@@ -47,6 +41,22 @@ ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
   const auto corners = cornersOf(a);
   return corners ? sampleChart(image, *corners, chartOptions(a), file.string())
                  : detectChart(image, chartOptions(a), file.string());
+}
+
+// "W27,W40,..." for --help.
+std::string joined(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& i : items) out += (out.empty() ? "" : ",") + i;
+  return out;
+}
+
+// A list of numbers on the command line; a bad one is a usage error naming the option.
+std::vector<double> numberList(const std::string& text, std::size_t count, const char* what) {
+  try {
+    return parseNumberList(text, ',', count, what);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
 }
 
 // --- chart detect ----------------------------------------------------------------------------
@@ -91,40 +101,21 @@ std::string warningsText(const nlohmann::json& r) {
 
 nlohmann::json runResponse(const Args& a) {
   a.requireSafeOutput({"chart", "shots", "truth"});
-  RigProfile rig = rigProfileOf(a);
-  ResponseOptions o;
-  o.blackLevel = a.number("black-level");
-  o.fullScale = chartOptions(a).saturationLevel;
-  o.minSignal = a.number("min-signal");
-  o.maxSignal = a.number("max-signal");
-  if (!(o.minSignal > 0 && o.minSignal < o.maxSignal && o.maxSignal <= 1))
+  const RigProfile rig = rigProfileOf(a);
+  workflows::CalibrateResponseOptions o;
+  o.response.blackLevel = a.number("black-level");
+  o.response.minSignal = a.number("min-signal");
+  o.response.maxSignal = a.number("max-signal");
+  if (!(o.response.minSignal > 0 && o.response.minSignal < o.response.maxSignal &&
+        o.response.maxSignal <= 1))
     throw UsageError("--min-signal, --max-signal: expected 0 < min < max <= 1");
-  std::vector<std::filesystem::path> inputs;
-  const auto shots = readChartSeries(a.value("shots"), cornersOf(a), chartOptions(a), &inputs);
-  const ResponseFit fit = fitResponse(shots, rig, o);
-  rig.gamma = fit.gamma;
-  // LED intensities share one reference (W57 = 1): a series without W57 joins the profile's
-  // earlier values through its own reference LED, or is refused.
-  double scale = 1;
-  if (fit.reference != "W57") {
-    const auto known = rig.ledIntensities.find(fit.reference);
-    if (known == rig.ledIntensities.end())
-      fail(a.value("shots"), ": the series has no W57 shots and the rig profile no intensity for ",
-           fit.reference, " to relate its LEDs to W57; include W57 in the series");
-    scale = known->second;
-  }
-  for (const auto& [led, alpha] : fit.alpha) rig.ledIntensities[led] = alpha * scale;
-  if (a.get("rig")) inputs.push_back(*a.get("rig"));
-  rig.provenance.push_back(provenanceEntry("response", inputs,
-                                           {{"black_level", o.blackLevel},
-                                            {"signal_range", {o.minSignal, o.maxSignal}},
-                                            {"reference", fit.reference}},
-                                           fit.toJson(), fit.warnings));
-  rig.save(a.value("output"));
-  nlohmann::json out = fit.toJson();
-  out["output"] = a.value("output");
-  out["rig_sha256"] = rig.hash();
-  return out;
+  o.chart = chartOptions(a);
+  o.corners = cornersOf(a);
+  o.shots = a.value("shots");
+  o.rigFile = a.get("rig");
+  o.output = a.value("output");
+  CliJob job("calibrating the response");
+  return workflows::calibrateResponse(rig, o, job.ctx).toJson();
 }
 
 std::string responseText(const nlohmann::json& r) {
@@ -147,48 +138,19 @@ std::string responseText(const nlohmann::json& r) {
 
 nlohmann::json runMetamer(const Args& a) {
   a.requireSafeOutput({"chart", "shots", "truth"});
-  RigProfile rig = rigProfileOf(a);
-  MetamerOptions o;
-  o.leds = splitList(a.value("leds"));
-  const std::vector<double> w = parseNumberList(a.value("weights"), ',', 2, "--weights");
-  o.cameraWeight = w[0];
-  o.perceptualWeight = w[1];
-  const double starts = a.number("starts");
-  if (!(starts >= 0 && starts <= 1000 && starts == std::floor(starts)))
-    throw UsageError("--starts: expected a whole number 0..1000");
-  o.starts = static_cast<int>(starts);
-  o.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
-  o.whiteLevel = a.number("white-level");
-  o.check();  // LEDs listed twice, weights out of range: before any fit
-  const MetamerResult m = fitMetamer(rig, o);
-  const std::vector<MetamerResult> ranked = rankMetamerSubsets(rig, o);
-  rig.metamerWeights = m.weights;
-  rig.broadband = "d65-metamer";
-  rig.blueMixDelta = m.recommendedDelta;
-  std::vector<std::filesystem::path> inputs;
-  if (a.get("rig")) inputs.push_back(*a.get("rig"));
-  nlohmann::json residuals = {{"delta_e00_mean", m.meanDeltaE00},
-                              {"delta_e00_max", m.maxDeltaE00},
-                              {"camera_rms", m.cameraRms},
-                              {"objective", m.objective}};
-  rig.provenance.push_back(provenanceEntry("metamer", inputs,
-                                           {{"leds", o.leds},
-                                            {"weights", {o.cameraWeight, o.perceptualWeight}},
-                                            {"starts", o.starts},
-                                            {"seed", o.seed}},
-                                           residuals, m.warnings));
-  rig.save(a.value("output"));
-  nlohmann::json out = m.toJson();
-  nlohmann::json ranking = nlohmann::json::array();
-  for (const auto& r : ranked)
-    ranking.push_back({{"leds", r.leds},
-                       {"delta_e00_mean", r.meanDeltaE00},
-                       {"delta_e00_max", r.maxDeltaE00},
-                       {"camera_rms", r.cameraRms}});
-  out["ranking"] = ranking;
-  out["output"] = a.value("output");
-  out["rig_sha256"] = rig.hash();
-  return out;
+  const RigProfile rig = rigProfileOf(a);
+  workflows::CalibrateMetamerOptions o;
+  o.metamer.leds = splitList(a.value("leds"));
+  const std::vector<double> w = numberList(a.value("weights"), 2, "--weights");
+  o.metamer.cameraWeight = w[0];
+  o.metamer.perceptualWeight = w[1];
+  o.metamer.starts = static_cast<int>(a.wholeNumber("starts", 0, MetamerOptions::kMaxStarts));
+  o.metamer.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
+  o.metamer.whiteLevel = a.number("white-level");
+  o.rigFile = a.get("rig");
+  o.output = a.value("output");
+  CliJob job("fitting the D65 metamer");
+  return workflows::calibrateMetamer(rig, o, job.ctx).toJson();
 }
 
 std::string metamerText(const nlohmann::json& r) {
@@ -223,86 +185,32 @@ std::string metamerText(const nlohmann::json& r) {
 nlohmann::json runIlluminant(const Args& a) {
   a.requireSafeOutput({"chart", "shots", "truth"});
   a.requireSafeOutput({"chart", "shots", "truth"}, "write-rig");
-  const std::filesystem::path chart = a.value("chart");
-  IlluminantOptions o;
-  o.method = a.value("method");
-  if (o.method != "ga" && o.method != "basis") throw UsageError("--method: expected ga or basis");
-  o.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
-  o.generations = static_cast<int>(a.wholeNumber("generations", 1, 1e6));
-  o.basisSize = static_cast<int>(a.wholeNumber("basis-size", 4, 41));
-  o.smoothness = a.number("smoothness");
-  if (!(o.smoothness >= 0)) throw UsageError("--smoothness: expected a number >= 0");
-  const ChartSample patches =
-      chart.extension() == ".csv" ? readChartCsv(chart) : sampleImage(chart, a);
-  if (patches.saturatedCount() > 0)
-    fail(chart.string(), ": ", patches.saturatedCount(),
-         " chart patches are saturated; recovery needs an unclipped chart (lower the exposure)");
-  const std::vector<Vec3> rgb = patches.rgb();
-  const nlohmann::json sample = {{"method", patches.method}, {"corners", patches.corners}};
+  workflows::CalibrateIlluminantOptions o;
+  o.chart = a.value("chart");
+  IlluminantOptions& io = o.illuminant;
+  io.method = a.value("method");
+  if (io.method != "ga" && io.method != "basis") throw UsageError("--method: expected ga or basis");
+  io.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
+  io.generations = static_cast<int>(a.wholeNumber("generations", 1, 1e6));
+  io.basisSize = static_cast<int>(a.wholeNumber("basis-size", 4, 41));
+  io.smoothness = a.number("smoothness");
+  if (!(io.smoothness >= 0)) throw UsageError("--smoothness: expected a number >= 0");
+  o.chartOptions = chartOptions(a);
+  o.corners = cornersOf(a);
   const RigProfile rig = rigProfileOf(a);
-  // Luther unless told: the Antera's camera is colorimetric and its sensitivities unknown.
-  // "rig" is the rig profile's camera, with its response γ; any other camera is taken as linear.
-  const std::string camera = a.get("camera").value_or("luther");
-  o.camera = camera == "rig" ? rig.camera : camera;
-  o.gamma = camera == "rig" ? rig.gamma : Vec3(1, 1, 1);
+  o.camera = a.get("camera").value_or("luther");
   if (a.has("gamma")) {
-    const auto g = parseNumberList(a.value("gamma"), ',', 3, "--gamma");
+    const auto g = numberList(a.value("gamma"), 3, "--gamma");
     for (double v : g)
       if (!(v > 0)) throw UsageError("--gamma: expected three positive numbers");
     o.gamma = Vec3(g[0], g[1], g[2]);
   }
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.stage = "recovering the illuminant (" + o.method + ")";
-  const auto t0 = std::chrono::steady_clock::now();
-  const IlluminantResult r = recoverIlluminant(rgb, o, ctx);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::ostringstream csv;
-  csv.precision(9);
-  csv << "wavelength_nm,recovered\n";
-  for (std::size_t i = 0; i < r.spectrum.values.size(); ++i)
-    csv << r.spectrum.grid.at(i) << "," << r.spectrum.values[i] << "\n";
-  const std::filesystem::path output = a.value("output");
-  writeFileAtomic(output, csv.str());
-  nlohmann::json out = r.toJson();
-  out["seconds"] = seconds;
-  out["chart"] = chart.string();
-  out["chart_sample"] = sample;
-  out["output"] = output.string();
-  if (auto truth = a.get("truth")) {
-    const Spectrum known = *truth == "broadband"
-                               ? rig.broadbandSpectrum(r.spectrum.grid)
-                               : loadIlluminant(*truth, r.spectrum.grid, OutsideRange::Zero);
-    const IlluminantScore s = scoreIlluminant(r.spectrum, known);
-    out["score"] = {{"truth", *truth},
-                    {"spectral_rmse", s.spectralRmse},
-                    {"xy_error", s.chromaticityError},
-                    {"chart_delta_e00_mean", s.meanDeltaE00},
-                    {"chart_delta_e00_max", s.maxDeltaE00}};
-  }
-  if (auto rigOut = a.get("write-rig")) {
-    RigProfile updated = rig;
-    updated.anteraIlluminant = std::filesystem::absolute(output).string();
-    std::vector<std::filesystem::path> inputs = {chart};
-    if (a.get("rig")) inputs.push_back(*a.get("rig"));
-    updated.provenance.push_back(
-        provenanceEntry("illuminant", inputs,
-                        {{"method", o.method},
-                         {"camera", o.camera},
-                         {"seed", o.seed},
-                         {"output", output.string()},
-                         {"output_sha256", sha256File(output)}},
-                        {{"rms_residual", r.rmsResidual},
-                         {"determinable_at_1_percent", r.determinableAt1Percent},
-                         {"negative_values_clamped", r.negativeValuesClamped}},
-                        r.warnings));
-    updated.save(*rigOut);
-    out["rig"] = *rigOut;
-    out["rig_sha256"] = updated.hash();
-  }
-  return out;
+  o.truth = a.get("truth");
+  o.writeRig = a.get("write-rig");
+  o.rigFile = a.get("rig");
+  o.output = a.value("output");
+  CliJob job("recovering the illuminant (" + io.method + ")");
+  return workflows::calibrateIlluminant(rig, o, job.ctx).toJson();
 }
 
 std::string illuminantText(const nlohmann::json& r) {
@@ -324,6 +232,11 @@ std::string illuminantText(const nlohmann::json& r) {
 }  // namespace
 
 std::vector<Command> calibCommands() {
+  // The defaults shown in --help are the option structs' own.
+  const ResponseOptions kResponse;
+  const MetamerOptions kMetamer;
+  const IlluminantOptions kIlluminant;
+  const auto num = [](double v) { return formatNumber(v); };
   std::vector<Command> out;
   out.push_back({{"chart", "detect"},
                  "find a ColorChecker Classic in a photograph and sample its 24 patches",
@@ -348,9 +261,9 @@ std::vector<Command> calibCommands() {
                  {{"shots", "DIR|MANIFEST", "the chart series", ""},
                   kCorners,
                   kSaturation,
-                  {"black-level", "V", "subtracted from every value", "0"},
-                  {"min-signal", "V", "values below are left out", "0.02"},
-                  {"max-signal", "V", "values above are left out", "0.9"},
+                  {"black-level", "V", "subtracted from every value", num(kResponse.blackLevel)},
+                  {"min-signal", "V", "values below are left out", num(kResponse.minSignal)},
+                  {"max-signal", "V", "values above are left out", num(kResponse.maxSignal)},
                   kRig,
                   kRigOut},
                  0,
@@ -364,11 +277,13 @@ std::vector<Command> calibCommands() {
        "Solves Eq. 4-6 for non-negative LED weights (exact NNLS start over every LED subset, "
        "bounded Levenberg-Marquardt, confirmed by random restarts), ranks the RGBW subsets of "
        "Fig. 19, recommends the blue-mix delta, and writes the weights into the rig profile.",
-       {{"leds", "LIST", "LEDs to mix", "W27,W40,W57,Red,Green,Blue"},
-        {"weights", "wc,wh", "camera and perceptual weights", "100,1"},
-        {"starts", "N", "random restarts", "20"},
-        {"seed", "N", "restart seed", "1"},
-        {"white-level", "V", "the broadband shot's white green, for the blue-mix advice", "0.8"},
+       {{"leds", "LIST", "LEDs to mix", joined(kMetamer.leds)},
+        {"weights", "wc,wh", "camera and perceptual weights",
+         num(kMetamer.cameraWeight) + "," + num(kMetamer.perceptualWeight)},
+        {"starts", "N", "random restarts", num(kMetamer.starts)},
+        {"seed", "N", "restart seed", num(static_cast<double>(kMetamer.seed))},
+        {"white-level", "V", "the broadband shot's white green, for the blue-mix advice",
+         num(kMetamer.whiteLevel)},
         kRig,
         kRigOut},
        0,
@@ -388,14 +303,14 @@ std::vector<Command> calibCommands() {
         kCorners,
         kSaturation,
         {"camera", "luther|rig|NAME|FILE", "the camera: colorimetric, the rig's, or sensitivities",
-         "luther"},
+         workflows::CalibrateIlluminantOptions{}.camera},
         {"gamma", "R,G,B", "the camera response (default: the rig's with --camera rig, else 1)",
          ""},
-        {"method", "ga|basis", "recovery method", "basis"},
-        {"seed", "N", "GA seed", "1"},
-        {"generations", "N", "GA generations", "400"},
-        {"basis-size", "K", "B-spline basis functions", "20"},
-        {"smoothness", "L", "basis smoothness weight", "0.001"},
+        {"method", "ga|basis", "recovery method", kIlluminant.method},
+        {"seed", "N", "GA seed", num(static_cast<double>(kIlluminant.seed))},
+        {"generations", "N", "GA generations", num(kIlluminant.generations)},
+        {"basis-size", "K", "B-spline basis functions", num(kIlluminant.basisSize)},
+        {"smoothness", "L", "basis smoothness weight", num(kIlluminant.smoothness)},
         {"truth", "SPECTRUM|broadband",
          "score against this spectrum (name, file, or the rig's broadband light)", ""},
         {"write-rig", "FILE", "write the rig profile with this light as the Antera illuminant", ""},

@@ -1,53 +1,42 @@
 // skinstudio nn train | nn info: the neural cascade of the paper's §6 (docs/nn.md).
-#include <chrono>
 #include <cmath>
 #include <sstream>
 
 #include "app/cli/command.h"
 #include "app/cli/progress.h"
-#include "core/calib/chart.h"
 #include "core/nn/cascade.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
+#include "core/workflows/nn_workflow.h"
 
 namespace skin::cli {
 namespace {
 
-nlohmann::json summary(const NnCascade& c) {
-  nlohmann::json nets = nlohmann::json::array();
-  for (const auto& r : c.training.value("networks", nlohmann::json::array()))
-    nets.push_back({{"target", r.value("target", "")},
-                    {"sizes", r.value("sizes", nlohmann::json::array())},
-                    {"epochs", r.value("epochs", 0)},
-                    {"effective_parameters", r.value("effective_parameters", nlohmann::json())},
-                    {"parameters", r.value("parameters", 0)},
-                    {"validation_rmse", r.value("validation_rmse", 0.0)},
-                    {"seconds", r.value("seconds", 0.0)},
-                    {"stop", r.value("stop", "")}});
-  return {{"input", nnInputName(c.input)},
-          {"condition", c.condition},
-          {"features", c.features},
-          {"targets", c.targets},
-          {"networks", nets},
-          {"samples", c.training.value("samples", 0)},
-          {"noise", c.training.value("noise", nlohmann::json::object())},
-          {"hashes", c.hashes}};
+// A list of numbers on the command line; a bad one is a usage error naming the option.
+std::vector<double> numberList(const std::string& text, const char* what) {
+  try {
+    return parseNumberList(text, ',', 2, what);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
 }
 
 nlohmann::json runTrain(const Args& a) {
   a.requireSafeOutput({"rig", "config", "lut", "noise-chart"});
   const SkinModel model = modelOf(a);
   const RigProfile rig = rigProfileOf(a);
-  NnTrainOptions o;
+  workflows::NnTrainWorkflowOptions w;
+  NnTrainOptions& o = w.train;
   o.input = parseNnInput(a.value("input"));
-  std::optional<std::string> illuminant;
-  if (auto il = a.get("illuminant")) illuminant = *il;
-  o.samples = static_cast<std::size_t>(a.wholeNumber("samples", 50, 1e7));
+  w.illuminant = a.get("illuminant");
+  o.samples = static_cast<std::size_t>(
+      a.wholeNumber("samples", static_cast<double>(NnTrainOptions::kMinSamples), 1e7));
   o.hiddenDivisor = a.number("k");
   if (!(o.hiddenDivisor > 0)) throw UsageError("--k: expected a positive number");
   if (auto h = a.get("hidden")) {
-    const auto v = parseNumberList(*h, ',', 2, "--hidden");
-    if (!(v[0] >= 1 && v[1] >= 1 && v[0] == std::floor(v[0]) && v[1] == std::floor(v[1])))
+    const auto v = numberList(*h, "--hidden");
+    if (!(v[0] >= 1 && v[1] >= 1 && v[0] == std::floor(v[0]) && v[1] == std::floor(v[1])) ||
+        v[0] > 1e6 || v[1] > 1e6)
       throw UsageError("--hidden: expected two whole numbers >= 1");
     o.hidden = std::pair<int, int>(static_cast<int>(v[0]), static_cast<int>(v[1]));
   }
@@ -56,39 +45,25 @@ nlohmann::json runTrain(const Args& a) {
     throw UsageError("--trainer: expected lm-br or adamw");
   o.train.epochs = static_cast<int>(a.wholeNumber("epochs", 1, 1e6));
   o.train.seed = static_cast<std::uint64_t>(a.wholeNumber("seed", 0, 9e15));
-  nlohmann::json noiseSource = "default camera";
-  if (auto chart = a.get("noise-chart")) {
-    o.noise = estimateNoise(detectChart(readImage(*chart), {}, *chart), *chart);
-    noiseSource = {{"chart", *chart}, {"sha256", sha256File(*chart)}};
-  } else if (auto n = a.get("noise")) {
-    const auto v = parseNumberList(*n, ',', 2, "--noise");
-    if (!(v[0] >= 0 && v[1] >= 0)) throw UsageError("--noise: expected a,b >= 0");
-    o.noise = {v[0], v[1]};
-    noiseSource = "given";
-  }
-  nlohmann::json lutInfo;
-  const Lut lut = lutFor(a, model, rig, nnLutCondition(o.input, illuminant, rig), lutInfo);
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  const auto t0 = std::chrono::steady_clock::now();
-  NnCascade c = trainCascade(model, rig, lut, o, ctx);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  c.training["noise_source"] = noiseSource;
-  c.training["lut_source"] = lutInfo;
-  c.training["seconds"] = seconds;
-  c.save(a.value("output"));
-  nlohmann::json out = summary(c);
-  out["seconds"] = seconds;
-  out["output"] = a.value("output");
-  out["sha256"] = sha256File(a.value("output"));
-  return out;
+  w.noiseChart = a.get("noise-chart");
+  if (!w.noiseChart)
+    if (auto n = a.get("noise")) {
+      const auto v = numberList(*n, "--noise");
+      if (!(v[0] >= 0 && v[1] >= 0)) throw UsageError("--noise: expected a,b >= 0");
+      o.noise = {v[0], v[1]};
+      w.noiseGiven = true;
+    }
+  w.output = a.value("output");
+  CliJob job;
+  const workflows::LutSource lut = [&](const std::string& condition, nlohmann::json& info) {
+    return lutFor(a, model, rig, condition, info);
+  };
+  return workflows::trainNn(model, rig, lut, w, job.ctx).toJson();
 }
 
 nlohmann::json runInfo(const Args& a) {
   const std::string file = a.positional().at(0);
-  nlohmann::json out = summary(NnCascade::load(file));
+  nlohmann::json out = workflows::nnSummary(NnCascade::load(file));
   out["file"] = file;
   out["sha256"] = sha256File(file);
   return out;
@@ -122,6 +97,8 @@ std::string text(const nlohmann::json& r) {
 }  // namespace
 
 std::vector<Command> nnCommands() {
+  const NnTrainOptions kTrain;  // the defaults shown in --help
+  const auto num = [](double v) { return formatNumber(v); };
   std::vector<Command> out;
   out.push_back(
       {{"nn", "train"},
@@ -132,19 +109,21 @@ std::vector<Command> nnCommands() {
        "divided by --k; Levenberg-Marquardt with Bayesian regularisation (lm-br) or AdamW, "
        "stopping early on a validation split. Samples are interpolated from the LUT with "
        "Poisson-Gaussian noise in linear camera space (--noise a,b or from a chart photo).",
-       {{"input", "broadband|broadband+blue|antera", "what the network sees", "broadband+blue"},
+       {{"input", "broadband|broadband+blue|antera", "what the network sees",
+         std::string(nnInputName(kTrain.input))},
         {"illuminant", "NAME|FILE", "broadband input: photographs or albedo under this light", ""},
-        {"samples", "N", "training samples", "20000"},
-        {"k", "K", "hidden-size divisor of Huang's bounds", "100"},
+        {"samples", "N", "training samples", num(static_cast<double>(kTrain.samples))},
+        {"k", "K", "hidden-size divisor of Huang's bounds", num(kTrain.hiddenDivisor)},
         {"hidden", "H1,H2", "explicit hidden sizes instead of Huang / k", ""},
-        {"trainer", "lm-br|adamw", "training method", "lm-br"},
-        {"epochs", "N", "most epochs per network", "300"},
+        {"trainer", "lm-br|adamw", "training method", kTrain.train.method},
+        {"epochs", "N", "most epochs per network", num(kTrain.train.epochs)},
         {"noise", "a,b",
-         "noise variance a*mu + b, mu relative to the white (default: the simulator camera, "
-         "6.25e-5,3.5e-8)",
+         "noise variance a*mu + b, mu relative to the white (default: the simulator camera, " +
+             formatNumber(kTrain.noise.a, 3) + "," + formatNumber(kTrain.noise.b, 2) + ")",
          ""},
         {"noise-chart", "IMG", "estimate the noise from a linear chart photograph (EXR, RAW)", ""},
-        {"seed", "N", "sampling, split and initial weights", "1"},
+        {"seed", "N", "sampling, split and initial weights",
+         num(static_cast<double>(kTrain.train.seed))},
         {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
         kRig,
         kConfig,

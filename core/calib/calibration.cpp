@@ -190,12 +190,10 @@ LmResult boundedLevenbergMarquardt(const std::function<Eigen::VectorXd(const Eig
   return out;
 }
 
-nlohmann::json provenanceEntry(const std::string& kind,
-                               const std::vector<std::filesystem::path>& inputs,
+nlohmann::json provenanceEntry(const std::string& kind, const nlohmann::json& inputs,
                                const nlohmann::json& settings, const nlohmann::json& residuals,
                                const std::vector<std::string>& warnings) {
-  nlohmann::json files = nlohmann::json::array();
-  for (const auto& p : inputs) files.push_back({{"file", p.string()}, {"sha256", sha256File(p)}});
+  const nlohmann::json files = inputs.is_null() ? nlohmann::json::array() : inputs;
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm utc{};
   gmtime_r(&now, &utc);

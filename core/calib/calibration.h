@@ -42,10 +42,10 @@ LmResult boundedLevenbergMarquardt(const std::function<Eigen::VectorXd(const Eig
                                    int maxIterations = 200, double tolerance = 1e-12);
 
 // A provenance record for the rig profile: what ran, when, with which software, on which inputs
-// (file names with SHA-256), its settings, residuals and warnings (an empty list when none: a
-// doubtful calibration is never recorded as a clean one).
-nlohmann::json provenanceEntry(const std::string& kind,
-                               const std::vector<std::filesystem::path>& inputs,
+// (`inputs`: [{"file", "sha256"}], hashed by the workflow that read them; null: none), its
+// settings, residuals and warnings (an empty list when none: a doubtful calibration is never
+// recorded as a clean one).
+nlohmann::json provenanceEntry(const std::string& kind, const nlohmann::json& inputs,
                                const nlohmann::json& settings, const nlohmann::json& residuals,
                                const std::vector<std::string>& warnings = {});
 

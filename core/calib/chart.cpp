@@ -31,12 +31,11 @@ void requireRgb(const Image& image, const std::string& source) {
 }
 
 void validate(const ChartOptions& o, const std::string& source) {
-  if (!(o.innerFraction > 0 && o.innerFraction <= 0.9))
-    fail(source, ": the sampled fraction of a patch must be in (0, 0.9], got ", o.innerFraction);
-  if (!(o.trimFraction >= 0 && o.trimFraction < 0.5))
-    fail(source, ": the trimmed fraction must be in [0, 0.5), got ", o.trimFraction);
-  if (!(o.saturationLevel > 0))
-    fail(source, ": the saturation level must be positive, got ", o.saturationLevel);
+  try {
+    o.check();
+  } catch (const Error& e) {
+    fail(source, ": ", e.what());
+  }
 }
 
 double trimmedMean(std::vector<float>& v, double trim) {
@@ -129,6 +128,18 @@ double neutralRowScore(const ChartSample& s) {
 }
 
 }  // namespace
+
+void ChartOptions::check() const {
+  if (!(innerFraction > 0 && innerFraction <= 0.9))
+    fail("chart options: the sampled fraction of a patch (innerFraction) must be in (0, 0.9], got ",
+         innerFraction);
+  if (!(trimFraction >= 0 && trimFraction < 0.5))
+    fail("chart options: the trimmed fraction (trimFraction) must be in [0, 0.5), got ",
+         trimFraction);
+  if (!(saturationLevel > 0) || !std::isfinite(saturationLevel))
+    fail("chart options: the saturation level (saturationLevel) must be finite and positive, got ",
+         saturationLevel);
+}
 
 std::array<double, 8> parseChartCorners(std::string_view text) {
   const std::vector<double> v = parseNumberList(text, ',', 8, "chart corners");

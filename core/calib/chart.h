@@ -34,6 +34,9 @@ struct ChartOptions {
   double innerFraction = 0.5;    // side of the sampled square, as a fraction of the patch pitch
   double trimFraction = 0.1;     // dropped from each end per channel before averaging
   double saturationLevel = 1.0;  // a value at or above 0.999 × this marks the patch saturated
+  // Throws skin::Error naming the field and its value: an inner fraction outside (0, 0.9], a
+  // trim outside [0, 0.5), a saturation level that is not positive. Sampling checks.
+  void check() const;
 };
 
 // "x1,y1,x2,y2,x3,y3,x4,y4": the centres of patches 1 (dark skin), 6 (bluish green), 24 (black)

@@ -162,22 +162,36 @@ nlohmann::json IlluminantResult::toJson() const {
           {"warnings", warnings}};
 }
 
+void IlluminantOptions::check() const {
+  if (method != "basis" && method != "ga")
+    fail("illuminant recovery: method '", method, "' is not basis or ga");
+  if (camera.empty()) fail("illuminant recovery: the camera is empty (luther, a name or a file)");
+  grid.validate();
+  const int N = static_cast<int>(grid.size());
+  if (method == "basis" && (basisSize < 4 || basisSize > N))
+    fail("illuminant recovery: the basis size (basisSize) must be 4..", N, ", got ", basisSize);
+  if (method == "basis" && alternations < 1)
+    fail("illuminant recovery: alternations = ", alternations, ": expected at least 1");
+  if (method == "ga" && (population < 8 || generations < 1))
+    fail("illuminant recovery: the GA needs a population of at least 8 and one generation, got ",
+         "population = ", population, ", generations = ", generations);
+  for (int c = 0; c < 3; ++c)
+    if (!(gamma[c] > 0) || !std::isfinite(gamma[c]))
+      fail("illuminant recovery: the response gamma must be finite and positive, got ", gamma[c]);
+  if (!std::isfinite(blackLevel))
+    fail("illuminant recovery: blackLevel = ", blackLevel, ": expected a finite level");
+  if (!(smoothness >= 0) || !std::isfinite(smoothness))
+    fail("illuminant recovery: smoothness must be finite and >= 0, got ", smoothness);
+  if (!(roughnessScale > 0) || !std::isfinite(roughnessScale))
+    fail("illuminant recovery: the roughness scale (roughnessScale) must be > 0, got ",
+         roughnessScale);
+}
+
 IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
                                    const JobContext& ctx) {
   if (rgb.size() != 24) fail("illuminant recovery needs 24 chart patches, got ", rgb.size());
-  if (o.method != "basis" && o.method != "ga")
-    fail("illuminant recovery: method '", o.method, "' is not basis or ga");
-  o.grid.validate();
+  o.check();
   const int N = static_cast<int>(o.grid.size());
-  if (o.method == "basis" && (o.basisSize < 4 || o.basisSize > N))
-    fail("illuminant recovery: the basis size must be 4..", N, ", got ", o.basisSize);
-  if (o.method == "ga" && (o.population < 8 || o.generations < 1))
-    fail("illuminant recovery: the GA needs a population of at least 8 and one generation");
-  for (int c = 0; c < 3; ++c)
-    if (!(o.gamma[c] > 0) || !std::isfinite(o.gamma[c]))
-      fail("illuminant recovery: the response gamma must be finite and positive, got ", o.gamma[c]);
-  if (!(o.smoothness >= 0) || !(o.roughnessScale > 0))
-    fail("illuminant recovery: smoothness must be >= 0 and the roughness scale > 0");
   const Eigen::MatrixXd R = chartReflectances(o.grid);
   ChartModel model;
   model.luther = o.camera == "luther";

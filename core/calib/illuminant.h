@@ -1,6 +1,6 @@
 #pragma once
 // The unknown light of a device recovered from one photograph of a ColorChecker (paper Appendix
-// C, Eq. 10–11; numerics.md §4). The camera is either known (its sensitivities) or colorimetric:
+// C, Eq. 10–11; docs/calibration.md). The camera is known (its sensitivities) or colorimetric:
 // CSS = M · CMF (the Luther condition) with M unknown. Two methods:
 //  - "ga": the paper's genetic algorithm over the spectrum's samples, fitness Eq. 10 times the
 //    roughness factor of Eq. 11 (M or the exposure solved in closed form for each candidate);
@@ -37,6 +37,11 @@ struct IlluminantOptions {
   int population = 160, generations = 400;
   double roughnessScale = 0.05;  // Eq. 11's k: f' = f · (1 + std(ΔS)/k), S scaled to peak 1
   std::uint64_t seed = 1;
+  // Throws skin::Error naming the field and its value: an unknown method, an empty camera, a
+  // bad grid, a basis size outside 4..grid size, a GA population below 8 or no generation, a
+  // response γ that is not finite and positive, a negative smoothness or non-positive roughness
+  // scale, no alternation. recoverIlluminant checks.
+  void check() const;
 };
 
 struct IlluminantResult {

@@ -46,15 +46,23 @@ nlohmann::json ResponseFit::toJson() const {
           {"warnings", warnings}};
 }
 
+void ResponseOptions::check() const {
+  if (!std::isfinite(blackLevel) || !std::isfinite(fullScale))
+    fail("response calibration: blackLevel = ", blackLevel, ", fullScale = ", fullScale,
+         ": expected finite levels");
+  if (!(fullScale > blackLevel))
+    fail("response calibration: full scale (fullScale) ", fullScale,
+         " must exceed the black level (blackLevel) ", blackLevel);
+  if (!(minSignal > 0 && minSignal < maxSignal) || !std::isfinite(maxSignal))
+    fail("response calibration: the usable signal range [minSignal, maxSignal] = [", minSignal,
+         ", ", maxSignal, "] is empty");
+  if (reference.empty()) fail("response calibration: the reference LED (reference) is empty");
+}
+
 ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
                         const ResponseOptions& o) {
+  o.check();
   if (shots.empty()) fail("response calibration: no chart shots");
-  if (!(o.fullScale > o.blackLevel))
-    fail("response calibration: full scale ", o.fullScale, " must exceed the black level ",
-         o.blackLevel);
-  if (!(o.minSignal > 0 && o.minSignal < o.maxSignal))
-    fail("response calibration: the usable signal range [", o.minSignal, ", ", o.maxSignal,
-         "] is empty");
   const WavelengthGrid grid;
   const CameraModel camera = CameraModel::load(rig.camera, grid);
   const auto C = cameraSensitivities(camera);
@@ -123,7 +131,7 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
            leds[static_cast<std::size_t>(k)], " (every patch saturated or outside [", o.minSignal,
            ", ", o.maxSignal, "])");
 
-  // Linear start, per channel: log DG = γ (log t + log s) + c_k (numerics.md §7, step 1).
+  // Linear start, per channel: log DG = γ (log t + log s) + c_k (docs/calibration.md, step 2).
   Vec3 gamma;
   Eigen::MatrixXd intercept = Eigen::MatrixXd::Constant(K, 3, std::nan(""));
   for (int c = 0; c < 3; ++c) {

@@ -1,6 +1,6 @@
 #pragma once
 // Camera response γ_ch and LED relative intensities α_k from chart shots under each LED at
-// several drive levels (paper Appendix A; numerics.md §7): DG = g_ch · (t · α_k · s_j,ch,k)^γ_ch
+// several drive levels (Appendix A; docs/calibration.md): DG = g_ch · (t · α_k · s_j,ch,k)^γ_ch
 // with s the chart patch's camera signal computed from the camera sensitivities, the LED
 // spectrum and the patch reflectance.
 #include <array>
@@ -31,6 +31,10 @@ struct ResponseOptions {
   double minSignal = 0.02;
   double maxSignal = 0.9;
   std::string reference = "W57";  // α_reference = 1 (the first LED present when it is absent)
+  // Throws skin::Error naming the field and its value: a non-finite level, a full scale not
+  // above the black level, an empty signal range [min, max] (min must be > 0), no reference
+  // name. fitResponse checks.
+  void check() const;
 };
 
 struct ResponseFit {

@@ -138,8 +138,21 @@ int NnCascade::fixedInputs() const {
   return static_cast<int>(features.size()) + (input == NnInput::Antera ? 2 : 0);
 }
 
+void NnTrainOptions::check() const {
+  if (samples < kMinSamples) fail("training needs at least 50 samples, got ", samples);
+  if (!(hiddenDivisor > 0) || !std::isfinite(hiddenDivisor))
+    fail("the hidden-size divisor (hiddenDivisor) must be finite and positive, got ",
+         hiddenDivisor);
+  if (hidden && (hidden->first < 1 || hidden->second < 1))
+    fail("the hidden sizes must be at least 1, got ", hidden->first, ",", hidden->second);
+  if (!(noise.a >= 0 && noise.b >= 0) || !std::isfinite(noise.a) || !std::isfinite(noise.b))
+    fail("noise parameters must be >= 0, got a = ", noise.a, ", b = ", noise.b);
+  train.check();
+}
+
 NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                        const NnTrainOptions& o, const JobContext& ctx) {
+  o.check();
   // broadband+blue needs the LED sphere's LUT, antera an albedo light's; broadband takes either.
   const bool fits = o.input == NnInput::BroadbandBlue ? lut.condition == "led-sphere"
                     : o.input == NnInput::Antera      ? lut.condition != "led-sphere"
@@ -149,9 +162,6 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
   if (lut.hashes.value("model_config", "") != model.config().hash())
     fail("the LUT was built for model configuration ", lut.hashes.value("model_config", "?"),
          ", this run uses ", model.config().hash());
-  if (o.samples < 50) fail("training needs at least 50 samples, got ", o.samples);
-  if (!(o.noise.a >= 0 && o.noise.b >= 0))
-    fail("noise parameters must be >= 0, got a = ", o.noise.a, ", b = ", o.noise.b);
   NnCascade net;
   net.input = o.input;
   net.condition = lut.condition;
@@ -239,7 +249,7 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
     r["target"] = net.targets[t];
     r["sizes"] = mlp.sizes();
     reports.push_back(r);
-    // The next networks see this one's predictions, as they will at inference (numerics.md §5).
+    // The next networks see this one's predictions, as they will at inference (docs/nn.md).
     Eigen::MatrixXd next(X.rows() + 1, n);
     next.topRows(X.rows()) = X;
     for (Eigen::Index i = 0; i < n; ++i) next(X.rows(), i) = mlp.forward(X.col(i))[0];

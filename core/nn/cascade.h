@@ -3,7 +3,7 @@
 // feeding βm, Che and Ch, βm feeding Che and Ch, Che feeding Ch; plus the RGBAlbedoNNET
 // (parameters → the measurement's colour features). Trained on samples interpolated from the
 // condition's 4D LUT with Poisson–Gaussian noise injected in linear camera space, so the noise
-// passes through the same non-linear CIELAB transform as real pixels (numerics.md §5, §7).
+// passes through the same non-linear CIELAB transform as real pixels (docs/nn.md).
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -45,6 +45,11 @@ struct NnTrainOptions {
   std::optional<std::pair<int, int>> hidden;  // explicit hidden sizes instead of Huang / k
   NoiseModel noise;
   TrainOptions train;
+  static constexpr std::size_t kMinSamples = 50;
+  // Throws skin::Error naming the field and its value: fewer than kMinSamples samples, a hidden
+  // divisor that is not finite and positive, hidden sizes below 1, negative noise, bad
+  // training options (TrainOptions::check). trainCascade checks.
+  void check() const;
 };
 
 class NnCascade {

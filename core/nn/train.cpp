@@ -92,6 +92,27 @@ void normalEquations(const Mlp& net, const Eigen::MatrixXd& X, const Eigen::Matr
 
 }  // namespace
 
+void TrainOptions::check() const {
+  if (method != "lm-br" && method != "adamw")
+    fail("training method '", method, "' is not lm-br or adamw");
+  if (!(validationFraction >= 0 && validationFraction < 0.9))
+    fail("the validation fraction must be in [0, 0.9), got ", validationFraction);
+  if (epochs < 1) fail("training needs at least one epoch, got epochs = ", epochs);
+  if (maxFail < 0) fail("training: maxFail = ", maxFail, ": expected 0 (never) or more");
+  if (method == "lm-br") {
+    if (!(mu > 0 && muIncrease > 1 && muDecrease > 0 && muDecrease < 1 && muMax > mu) ||
+        !std::isfinite(muMax) || !std::isfinite(muIncrease))
+      fail("lm-br: need mu > 0, mu increase > 1, 0 < mu decrease < 1 and mu max > mu, got mu = ",
+           mu, ", muIncrease = ", muIncrease, ", muDecrease = ", muDecrease, ", muMax = ", muMax);
+  } else {
+    if (batchSize < 1) fail("adamw: the batch size must be at least 1, got ", batchSize);
+    if (!(learningRate > 0) || !(weightDecay >= 0) || !std::isfinite(learningRate) ||
+        !std::isfinite(weightDecay))
+      fail("adamw: need a positive learning rate and a weight decay >= 0, got learningRate = ",
+           learningRate, ", weightDecay = ", weightDecay);
+  }
+}
+
 TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
                      const TrainOptions& o, const JobContext& ctx) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -99,24 +120,12 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
     fail("training data: ", X.rows(), "x", X.cols(), " inputs and ", T.rows(), "x", T.cols(),
          " targets do not fit a ", net.inputs(), "-input, ", net.outputs(), "-output network");
   if (!X.allFinite() || !T.allFinite()) fail("training data holds non-finite values");
-  if (o.method != "lm-br" && o.method != "adamw")
-    fail("training method '", o.method, "' is not lm-br or adamw");
-  if (!(o.validationFraction >= 0 && o.validationFraction < 0.9))
-    fail("the validation fraction must be in [0, 0.9), got ", o.validationFraction);
-  if (o.epochs < 1) fail("training needs at least one epoch");
-  if (o.method == "lm-br") {
-    if (!(o.mu > 0 && o.muIncrease > 1 && o.muDecrease > 0 && o.muDecrease < 1 && o.muMax > o.mu))
-      fail("lm-br: need mu > 0, mu increase > 1, 0 < mu decrease < 1 and mu max > mu");
-    // JᵀJ is N_w × N_w per chunk and inverted every epoch: beyond a few thousand weights AdamW
-    // is the method (the paper's networks have tens).
-    if (net.parameterCount() > 2000)
-      fail("lm-br: the network has ", net.parameterCount(),
-           " weights; beyond 2000 use the adamw trainer");
-  } else {
-    if (o.batchSize < 1) fail("adamw: the batch size must be at least 1, got ", o.batchSize);
-    if (!(o.learningRate > 0) || !(o.weightDecay >= 0))
-      fail("adamw: need a positive learning rate and a weight decay >= 0");
-  }
+  o.check();
+  // JᵀJ is N_w × N_w per chunk and inverted every epoch: beyond a few thousand weights AdamW
+  // is the method (the paper's networks have tens).
+  if (o.method == "lm-br" && net.parameterCount() > 2000)
+    fail("lm-br: the network has ", net.parameterCount(),
+         " weights; beyond 2000 use the adamw trainer");
   // Seeded split.
   std::vector<Eigen::Index> order(static_cast<std::size_t>(X.cols()));
   std::iota(order.begin(), order.end(), Eigen::Index(0));

@@ -1,6 +1,6 @@
 #pragma once
 // Training for the small networks of §6: Levenberg–Marquardt with Bayesian regularisation
-// (MacKay 1992; the trainbr updates of α, β and the effective parameter count γ, numerics.md §5),
+// (MacKay 1992; the trainbr updates of α, β and the effective parameter count γ, docs/nn.md),
 // or AdamW (decoupled weight decay) for larger networks; both stop early on a validation split
 // and are deterministic for a seed.
 #include <Eigen/Core>
@@ -24,6 +24,11 @@ struct TrainOptions {
   // AdamW
   double learningRate = 3e-3, weightDecay = 1e-5;
   int batchSize = 256;
+  // Throws skin::Error naming the field and its value: an unknown method, no epoch, a
+  // validation fraction outside [0, 0.9), a negative maxFail, and the chosen method's settings
+  // (lm-br: mu > 0, 0 < muDecrease < 1, muIncrease > 1, muMax > mu; adamw: batchSize >= 1,
+  // learningRate > 0, weightDecay >= 0). trainMlp checks.
+  void check() const;
 };
 
 struct TrainReport {
