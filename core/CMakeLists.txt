@@ -67,7 +67,8 @@ skin_core_module(render
     DEPENDS maps lut
     LIBS ${OpenCV_LIBS})
 skin_core_module(sim
-    SOURCES sim/capture.cpp sim/subject.cpp sim/scene.cpp sim/render.cpp
+    SOURCES sim/capture.cpp sim/subject.cpp sim/scene.cpp sim/simulate.cpp sim/effects.cpp
+            sim/sim_output.cpp
     DEPENDS render
     LIBS ${OpenCV_LIBS})
 
@@ -77,7 +78,7 @@ skin_core_module(workflows
     SOURCES workflows/inputs.cpp
     DEPENDS sim fit calib)
 target_sources(skin_workflows PRIVATE workflows/calibrate_workflow.cpp workflows/nn_workflow.cpp)
-target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp)
+target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp workflows/antera_workflow.cpp)
 
 # Every production module; front ends and tests link this.
 add_library(skin_core INTERFACE)

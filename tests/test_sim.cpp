@@ -8,7 +8,7 @@
 
 #include "core/fit/fit.h"
 #include "core/lut/lut.h"
-#include "core/sim/render.h"
+#include "core/sim/sim_output.h"
 #include "tests/test_support.h"
 
 using namespace skin;

@@ -30,7 +30,7 @@
 #include <QVBoxLayout>
 #include <mutex>
 
-#include "core/sim/render.h"
+#include "core/sim/sim_output.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
 #include "ui/about_dialog.h"

@@ -7,7 +7,7 @@
 
 #include "app/cli/command.h"
 #include "app/cli/progress.h"
-#include "core/sim/render.h"
+#include "core/sim/sim_output.h"
 #include "core/util/parse.h"
 
 namespace skin::cli {

@@ -12,7 +12,7 @@
 #include "core/calib/metamer.h"
 #include "core/calib/response.h"
 #include "core/color/colorimetry.h"
-#include "core/sim/render.h"
+#include "core/sim/simulate.h"
 
 namespace skin::bench {
 namespace {

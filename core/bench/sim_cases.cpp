@@ -9,7 +9,7 @@
 #include "core/fit/fit.h"
 #include "core/lut/lut.h"
 #include "core/maps/maps_ops.h"
-#include "core/sim/render.h"
+#include "core/sim/simulate.h"
 
 namespace skin::bench {
 namespace {

@@ -47,6 +47,10 @@ struct SceneCamera {
   double specularLeak = 0.02;  // fraction of the specular reflection the polarisers pass
   double aoStrength = 0.5;
   std::string format = "exr";  // exr | tiff | png | jpg
+
+  // Throws skin::Error naming the field (as its scene-file key) and its value when outside the
+  // ranges of docs/formats.md "Scene file".
+  void check() const;
 };
 
 struct Scene {
@@ -65,6 +69,9 @@ struct Scene {
   bool chartShot = false;
 
   bool has(Effect e) const { return effects.count(e) > 0; }
+  // The subject's and camera's checks, the render method and LUT bins, the noise seed, and a
+  // ColorChecker's minimum size; throws skin::Error naming the field and its value.
+  void check() const;
   nlohmann::json toJson() const;
   // Throws skin::Error naming `source` and the key at fault. Relative file names (rig, maps:,
   // a lighting spectrum) are taken relative to `base` when given.

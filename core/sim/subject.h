@@ -15,6 +15,10 @@ struct SubjectSpec {
   int skinType = 2;  // Fitzpatrick-like preset I..VI (1..6): melanin and blend ranges
   std::uint64_t seed = 1;
   bool vein = false, tattoo = false;  // patch only: regions the model cannot represent
+
+  // Throws skin::Error naming the field and its value: the kind, the size (1..16384 a side; a
+  // generated subject needs 8), the skin type (1..6), the seed (0..2^53).
+  void check() const;
 };
 
 // "face", "patch" or "maps:FILE"; throws skin::Error naming the value otherwise.

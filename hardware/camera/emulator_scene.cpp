@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/sim/render.h"
+#include "core/sim/simulate.h"
 #include "core/sim/subject.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
