@@ -10,7 +10,7 @@
 #include "core/calib/metamer.h"
 #include "core/calib/response.h"
 #include "core/color/colorimetry.h"
-#include "core/sim/render.h"
+#include "core/sim/sim_output.h"
 #include "core/util/atomic_file.h"
 #include "core/workflows/calibrate_workflow.h"
 #include "tests/test_support.h"
@@ -74,6 +74,74 @@ const std::map<std::string, double> kAlpha = {{"W27", 1.3}, {"W40", 0.8},   {"W5
 class CalibTest : public QObject {
   Q_OBJECT
  private slots:
+  // Every options struct names the field and the bad value (one bad value per field group).
+  void optionsCheckNamesTheFieldAndValue() {
+    auto message = [](auto options) { return errorOf([&] { options.check(); }); };
+    QVERIFY(message(ChartOptions{}).isEmpty());
+    ChartOptions chart;
+    chart.innerFraction = 1.5;
+    QVERIFY(message(chart).contains("innerFraction") && message(chart).contains("1.5"));
+    chart = {};
+    chart.trimFraction = 0.7;
+    QVERIFY(message(chart).contains("trimFraction") && message(chart).contains("0.7"));
+    chart = {};
+    chart.saturationLevel = -2;
+    QVERIFY(message(chart).contains("saturationLevel") && message(chart).contains("-2"));
+
+    QVERIFY(message(ResponseOptions{}).isEmpty());
+    ResponseOptions response;
+    response.blackLevel = 3;
+    QVERIFY(message(response).contains("blackLevel") && message(response).contains("3"));
+    response = {};
+    response.minSignal = 0.95;
+    QVERIFY(message(response).contains("minSignal") && message(response).contains("0.95"));
+    response = {};
+    response.reference = "";
+    QVERIFY(message(response).contains("reference"));
+
+    QVERIFY(message(IlluminantOptions{}).isEmpty());
+    IlluminantOptions il;
+    il.method = "pso";
+    QVERIFY(message(il).contains("pso"));
+    il = {};
+    il.basisSize = 99;
+    QVERIFY(message(il).contains("basisSize") && message(il).contains("99"));
+    il = {};
+    il.method = "ga";
+    il.population = 3;
+    QVERIFY(message(il).contains("population") && message(il).contains("3"));
+    il = {};
+    il.gamma = Vec3(1, -1, 1);
+    QVERIFY(message(il).contains("gamma") && message(il).contains("-1"));
+    il = {};
+    il.roughnessScale = 0;
+    QVERIFY(message(il).contains("roughnessScale"));
+
+    MetamerOptions metamer;
+    metamer.starts = -4;
+    QVERIFY(message(metamer).contains("starts") && message(metamer).contains("-4"));
+
+    workflows::CalibrateResponseOptions wr;
+    QVERIFY(message(wr).contains("shots"));
+    wr.shots = "series";
+    wr.response.maxSignal = 0.01;
+    QVERIFY(message(wr).contains("maxSignal") && message(wr).contains("0.01"));
+    workflows::CalibrateIlluminantOptions wi;
+    wi.chart = "chart.exr";
+    wi.gamma = Vec3(1, 0, 1);
+    QVERIFY(message(wi).contains("gamma"));
+    wi.gamma.reset();
+    wi.writeRig = "rig.json";
+    QVERIFY(message(wi).contains("writeRig"));
+    workflows::CalibrateMetamerOptions wm;
+    wm.metamer.whiteLevel = 2;
+    QVERIFY(message(wm).contains("white level") && message(wm).contains("2"));
+    // The fits check before they start.
+    ResponseOptions bad;
+    bad.fullScale = 0;
+    QVERIFY(errorOf([&] { fitResponse({}, RigProfile{}, bad); }).contains("fullScale"));
+  }
+
   // --- chart -------------------------------------------------------------------------------
   void chartDetectedAndSampled() {
     const SimResult r = chartShot(480, 320);

@@ -128,6 +128,21 @@ class HostileCliTest : public QObject {
     QVERIFY(doc.object().value("file").toString().contains(QChar(0xFFFD)));
     QVERIFY(std::filesystem::exists(dir.path().toStdString() + "/lut-\xff.skinlut"));
   }
+
+  // `gui --size 10xab` was an internal error (std::stoi); a bad number is a usage error naming
+  // the option, before any window opens.
+  void aBadNumberIsAUsageErrorNamingTheOption() {
+    const std::vector<std::pair<QStringList, QByteArray>> cases = {
+        {{"gui", "--size", "10xab"}, "--size"},
+        {{"gui", "--size", "0x10"}, "--size"},
+        {{"calibrate", "metamer", "--weights", "1,x", "-o", "rig.json"}, "--weights"}};
+    QTemporaryDir dir;
+    for (const auto& [args, option] : cases) {
+      const Run r = run(args, dir.path());
+      QCOMPARE(r.exitCode, 2);
+      QVERIFY2(r.err.contains(option) && !r.err.contains("internal"), r.err);
+    }
+  }
 };
 
 QTEST_GUILESS_MAIN(HostileCliTest)

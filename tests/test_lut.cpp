@@ -45,6 +45,19 @@ std::string savedSmallLut(const QTemporaryDir& dir) {
 class LutTest : public QObject {
   Q_OBJECT
  private slots:
+  void buildOptionsCheckNamesTheFieldAndValue() {
+    auto message = [](const LutBuildOptions& o) { return errorOf([&] { o.check(); }); };
+    QVERIFY(message(LutBuildOptions{}).isEmpty());
+    LutBuildOptions o;
+    o.bins = {256, 0, 256, 4};
+    QVERIFY(message(o).contains("bins") && message(o).contains("0"));
+    o.bins = {1, 10, 256, 4};
+    QVERIFY(message(o).contains("bins = 1,10,256,4"));
+    o = {};
+    o.epidermisTableSamples = -5;
+    QVERIFY(message(o).contains("epidermisTableSamples = -5"));
+  }
+
   void axesAreCubeRootUniform() {
     const SkinModelConfig c;
     const LutAxes a = LutAxes::uniform(c, kDefaultLutBins);

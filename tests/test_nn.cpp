@@ -49,6 +49,48 @@ void regression(std::size_t n, double sigma, Eigen::MatrixXd& X, Eigen::MatrixXd
 class NnTest : public QObject {
   Q_OBJECT
  private slots:
+  // Every options struct names the field and the bad value (one bad value per field group).
+  void optionsCheckNamesTheFieldAndValue() {
+    auto message = [](auto options) { return errorOf([&] { options.check(); }); };
+    QVERIFY(message(TrainOptions{}).isEmpty());
+    TrainOptions t;
+    t.method = "sgd";
+    QVERIFY(message(t).contains("sgd"));
+    t = {};
+    t.epochs = 0;
+    QVERIFY(message(t).contains("epochs") && message(t).contains("0"));
+    t = {};
+    t.validationFraction = 0.95;
+    QVERIFY(message(t).contains("validation fraction") && message(t).contains("0.95"));
+    t = {};
+    t.muDecrease = 2;
+    QVERIFY(message(t).contains("muDecrease = 2"));
+    t = {};
+    t.method = "adamw";
+    t.batchSize = 0;
+    QVERIFY(message(t).contains("batch size") && message(t).contains("0"));
+    t.batchSize = 8;
+    t.learningRate = -1;
+    QVERIFY(message(t).contains("learningRate = -1"));
+
+    QVERIFY(message(NnTrainOptions{}).isEmpty());
+    NnTrainOptions n;
+    n.samples = 10;
+    QVERIFY(message(n).contains("samples") && message(n).contains("10"));
+    n = {};
+    n.hiddenDivisor = 0;
+    QVERIFY(message(n).contains("hiddenDivisor"));
+    n = {};
+    n.hidden = std::pair<int, int>(0, 3);
+    QVERIFY(message(n).contains("hidden sizes") && message(n).contains("0,3"));
+    n = {};
+    n.noise.a = -1;
+    QVERIFY(message(n).contains("a = -1"));
+    n = {};
+    n.train.epochs = -3;
+    QVERIFY(message(n).contains("epochs = -3"));
+  }
+
   void jacobianMatchesFiniteDifferences() {
     std::mt19937_64 rng(1);
     const Mlp net({3, 5, 4, 2}, rng);
@@ -82,7 +124,7 @@ class NnTest : public QObject {
   }
 
   void huangSizes() {
-    // numerics.md O9: a 64×64×10×4 LUT (N = 163 840), k = 100.
+    // Huang (2003) bounds (paper §6, Eq. 2–3): a 64×64×10×4 LUT (N = 163 840), k = 100.
     QVERIFY((huangHiddenSizes(163840, 1, 100) == std::pair<int, int>(12, 3)));
     QVERIFY((huangHiddenSizes(163840, 3, 100) == std::pair<int, int>(13, 6)));
     QVERIFY((huangHiddenSizes(10000, 1, 100) == std::pair<int, int>(3, 2)));  // clamped to ≥ 2

@@ -1,7 +1,7 @@
 // Tests for core/skin: the diffusion solutions (dipole, multipole, their Hankel transforms), the
 // four-parameter spectral skin model, its tabulated fast path and its JSON configuration, against
-// shared/docs/skin-model.md (§2.1 coefficient table, §4 diffusion, §5 layer combination, §7 hard
-// cases, §8.1 Jensen et al. 2001 Table 1).
+// docs/model.md (§2 coefficients, §3 diffusion and layer combination, §4 hard cases) and Jensen
+// et al. 2001, Table 1.
 #include <QByteArray>
 #include <QObject>
 #include <QRegularExpression>
@@ -81,7 +81,7 @@ SkinModelConfig withCombination(LayerCombination c) {
 }
 
 // The two layer combinations explicitly (which one is the default is a configuration choice,
-// skin-model.md §11, so tests that depend on the form name it).
+// docs/model.md §6, so tests that depend on the form name it).
 const SkinModel& modelFor(LayerCombination c) {
   static const SkinModel directional(withCombination(LayerCombination::Directional),
                                      WavelengthGrid{});
@@ -161,7 +161,7 @@ double uniform(std::mt19937& rng, double lo, double hi) {
   return lo + (hi - lo) * ((static_cast<double>(rng()) + 0.5) / 4294967296.0);
 }
 
-// n values uniform in cube root between lo and hi (skin-model.md §3.1), end points exact.
+// n values uniform in cube root between lo and hi (docs/model.md §1), end points exact.
 std::vector<double> cubeRootSpaced(double lo, double hi, int n) {
   std::vector<double> out;
   const double a = std::cbrt(lo), b = std::cbrt(hi);
@@ -191,7 +191,7 @@ double boxAverage(const std::vector<double>& nodes, double start, double step, d
   return sum / (b - a);
 }
 
-// skin-model.md §2.1, convention A, mm⁻¹. The blood columns are point samples of Prahl's table;
+// docs/model.md §2, convention A, mm⁻¹. The blood columns are point samples of Prahl's table;
 // the default 5 nm grid box-averages it, which differs from the point value by the table's
 // curvature over ±2.5 nm: ≤ 0.4 % except 450 nm deoxy (+9.0 %, the steep flank of the 430 nm
 // Soret peak: 173 320 / 103 292 / 62 640 at 448 / 450 / 452 nm), 600 nm oxy (+7.4 %) and 600 nm
@@ -214,7 +214,7 @@ const std::array<CoefficientRow, 7> kCoefficients = {{
 }};
 // clang-format on
 
-// skin-model.md §8.1 (Jensen et al. 2001, Table 1) without Chicken1, mm⁻¹.
+// Jensen et al. 2001, Table 1, without Chicken1, mm⁻¹.
 struct Material {
   const char* name;
   std::array<double, 3> sigmaS, sigmaA, published;
@@ -256,6 +256,19 @@ class TestSkinModel : public QObject {
   Q_OBJECT
 
  private slots:
+  void poleOptionsCheckNamesTheFieldAndValue() {
+    auto message = [](const PoleOptions& o) { return errorOf([&] { o.check(); }); };
+    QVERIFY(message(PoleOptions{}).isEmpty());
+    PoleOptions o;
+    o.mode = PoleMode::Fixed;
+    o.pairs = -2;
+    QVERIFY(message(o).contains("pair count -2"));
+    o = {};
+    o.mode = PoleMode::Adaptive;
+    o.tolerance = 2;
+    QVERIFY(message(o).contains("tolerance 2"));
+  }
+
   void besselJ0MatchesTheLibrary() {
     // Across both branches of the approximation and far into the oscillating tail.
     double worst = 0;
@@ -351,7 +364,7 @@ void TestSkinModel::coefficientsTable() {
 }
 
 void TestSkinModel::fresnelAndBoundary() {
-  // skin-model.md §4.1 [C].
+  // docs/model.md §3 (Egan & Hilgeman's Fdr fits).
   CHECKED(near(skin::fresnelDiffuseReflectance(1.3), 0.4448, 1e-4, "Fdr(1.3)"));
   CHECKED(near(skin::boundaryA(1.3), 2.6021, 1e-4, "A(1.3)"));
   CHECKED(near(skin::fresnelDiffuseReflectance(1.4), 0.5295, 1e-4, "Fdr(1.4)"));
@@ -412,7 +425,7 @@ void TestSkinModel::jensenTable() {
 }
 
 void TestSkinModel::directionalExample() {
-  // skin-model.md §5.1 and §5.2 [C]: σa = 0.05, σs' = 3, d = 0.33.
+  // docs/model.md §3, directional combination: σa = 0.05, σs' = 3, d = 0.33.
   const Medium m{0.05, 3.0};
   const double d = 0.33;
   const SlabTotals down = skin::multipoleTotals(m, d, aSkin(), 1.0);

@@ -9,6 +9,7 @@
 
 #include "app/cli/command.h"
 #include "core/util/error.h"
+#include "core/util/parse.h"
 #include "ui/calibration_workspace.h"
 #include "ui/capture_workspace.h"
 #include "ui/compare_workspace.h"
@@ -33,7 +34,34 @@ void settle(ui::MainWindow& w, int timeoutMs) {
       fail(j.title.toStdString(), ": ", j.error.toStdString());
 }
 
+// One side of --size WxH: a whole number of pixels (a usage error naming the option otherwise).
+double sizePart(const std::string& text, const std::string& size) {
+  double v = 0;
+  try {
+    v = parseNumber(text, "--size '" + size + "'");
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return requireWholeNumber(v, 1, 65536, "--size '" + size + "'");
+}
+
+// --timeout S: seconds, as milliseconds in an int.
+double timeoutOf(const Args& a) {
+  const double s = a.number("timeout");
+  if (!(s > 0 && s <= 2e6)) throw UsageError("--timeout: expected seconds in (0, 2000000]");
+  return s;
+}
+
 nlohmann::json runGui(const Args& a) {
+  // The command line first: a wrong one is a usage error, with or without a display.
+  const int timeout = static_cast<int>(timeoutOf(a) * 1000);
+  std::optional<std::pair<int, int>> size;
+  if (auto text = a.get("size")) {
+    const auto x = text->find('x');
+    if (x == std::string::npos) throw UsageError("--size '" + *text + "': expected WxH");
+    size.emplace(static_cast<int>(sizePart(text->substr(0, x), *text)),
+                 static_cast<int>(sizePart(text->substr(x + 1), *text)));
+  }
   if (!haveDisplay())
     fail(
         "no display: set DISPLAY (or QT_QPA_PLATFORM=offscreen for --screenshot); the command "
@@ -49,13 +77,8 @@ nlohmann::json runGui(const Args& a) {
   QApplication::setDesktopFileName("org.skinstudio.skinstudio");
   QApplication::setWindowIcon(QIcon::fromTheme("org.skinstudio.skinstudio"));
   ui::MainWindow w;
-  if (auto size = a.get("size")) {
-    const auto x = size->find('x');
-    if (x == std::string::npos) throw UsageError("--size '" + *size + "': expected WxH");
-    w.resize(std::stoi(size->substr(0, x)), std::stoi(size->substr(x + 1)));
-  }
+  if (size) w.resize(size->first, size->second);
   w.show();
-  const int timeout = static_cast<int>(a.number("timeout") * 1000);
   if (a.has("demo")) {
     w.openDemo();
     settle(w, timeout);

@@ -199,12 +199,9 @@ nlohmann::json runGamut(const Args& args) {
   const SkinModel model = modelFrom(args);
   const Spectrum illuminant = loadIlluminant(args.value("illuminant"), model.grid());
   const auto references = loadReferenceColours(args.value("reference"), illuminant);
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.stage = "gamut";
+  CliJob job("gamut");
   const GamutReport report =
-      modelGamut(model, illuminant, references, ctx, {48, 10, 48, 4}, args.number("threshold"));
+      modelGamut(model, illuminant, references, job.ctx, {48, 10, 48, 4}, args.number("threshold"));
   nlohmann::json matches = nlohmann::json::array();
   for (const auto& m : report.matches)
     matches.push_back(
@@ -239,12 +236,15 @@ nlohmann::json runLutBuild(const Args& args) {
   const SkinModel model = modelFrom(args);
   const RigProfile rig = rigProfileOf(args);
   LutBuildOptions options;
-  options.bins = LutAxes::parseBins(args.value("bins"));
+  try {
+    options.bins = LutAxes::parseBins(args.value("bins"));
+  } catch (const Error& e) {
+    throw UsageError(std::string("--bins: ") + e.what());
+  }
   options.spectra = args.has("spectra");
   const LutCondition condition = makeLutCondition(args.value("condition"), rig, model.grid());
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
+  CliJob job;
+  const JobContext& ctx = job.ctx;
   if (args.get("output").has_value() == args.has("cache"))
     throw UsageError("give exactly one of -o FILE and --cache");
   const auto t0 = std::chrono::steady_clock::now();
@@ -290,6 +290,10 @@ std::string lutText(const nlohmann::json& r) {
 }  // namespace
 
 std::vector<Command> modelCommands() {
+  // The defaults shown in --help are the option structs' own.
+  const auto defaultBins = LutBuildOptions{}.bins;
+  std::string kBins;
+  for (int b : defaultBins) kBins += (kBins.empty() ? "" : ",") + std::to_string(b);
   std::vector<Command> out;
   out.push_back({{"model", "spectrum"},
                  "spectral reflectance of the skin model for one parameter set",
@@ -357,7 +361,8 @@ std::vector<Command> modelCommands() {
                        {"samples", "N", "radii from 0 to r-max", ""},
                        {"wavelength", "NM", "one grid wavelength", ""},
                        {"illuminant", "NAME|FILE", "linear sRGB profiles under this light", ""},
-                       {"q-samples", "N", "Hankel quadrature steps", "8192"},
+                       {"q-samples", "N", "Hankel quadrature steps",
+                        formatNumber(SkinModel::ProfileQuadrature{}.qSamples)},
                        {"cat", "NAME", "adaptation to D65 for the RGB profiles", "bianco-2010"}}),
        0,
        0,
@@ -386,7 +391,7 @@ std::vector<Command> modelCommands() {
                  "or an illuminant name or file (CIELAB under it).",
                  {{"condition", "led-sphere|antera|ILLUMINANT", "measurement condition", ""},
                   kRig,
-                  {"bins", "CM,BETAM,CH,CHE", "bins per axis", "256,10,256,4"},
+                  {"bins", "CM,BETAM,CH,CHE", "bins per axis", kBins},
                   {"spectra", "", "also store the full spectrum of every entry", ""},
                   {"config", "FILE", "model configuration JSON", ""},
                   {"grid", "START:END:STEP", "working wavelength grid in nm", "380:780:5"},

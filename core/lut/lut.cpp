@@ -372,8 +372,20 @@ Lut Lut::load(const std::filesystem::path& path) {
   return lut;
 }
 
+void LutBuildOptions::check() const {
+  for (int b : bins)
+    if (b < 1 || b > 4096) fail("LUT bins must be between 1 and 4096, got ", b);
+  if (bins[0] < 2 || bins[2] < 2)
+    fail("LUT needs at least 2 bins for Cm and Ch, got bins = ", bins[0], ",", bins[1], ",",
+         bins[2], ",", bins[3]);
+  if (epidermisTableSamples < 0 || epidermisTableSamples == 1)
+    fail("LUT epidermisTableSamples = ", epidermisTableSamples,
+         ": expected 0 (exact) or at least 2 samples per wavelength");
+}
+
 Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
              const JobContext& ctx) {
+  options.check();
   if (!condition.evaluate) fail("LUT condition '", condition.name, "' has no evaluator");
   Lut lut;
   lut.axes = LutAxes::uniform(model.config(), options.bins);
@@ -399,8 +411,7 @@ Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBui
     for (std::size_t i = 0; i < nl; ++i)
       dermis[k][i] = model.dermisTotal(model.dermisAbsorption(v * v * v, i), i);
   }
-  JobContext work = ctx;
-  if (work.stage.empty()) work.stage = "building LUT " + condition.name;
+  const JobContext work = ctx.sub(0, 1, ctx.stage.empty() ? "building LUT " + condition.name : "");
   // One task per (Cm, Ch) pair: every βm and Che of it share the dermis spectrum.
   parallelFor(
       s[0] * s[2],
@@ -449,6 +460,7 @@ std::string cacheSafeName(std::string_view condition) {
 Lut cachedLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,
               const JobContext& ctx, const std::function<void(const std::string&)>& log,
               std::filesystem::path* cacheFile) {
+  options.check();
   nlohmann::json key = {{"condition", condition.name},
                         {"hashes", condition.hashes},
                         {"model_config", model.config().hash()},

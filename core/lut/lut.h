@@ -99,6 +99,9 @@ struct LutBuildOptions {
   std::array<int, 4> bins = kDefaultLutBins;
   bool spectra = false;
   int epidermisTableSamples = 2048;  // 0: exact multipole at every entry (slow; for the bench)
+  // Throws skin::Error naming the field and its value: bins outside 1..4096 (Cm and Ch need
+  // 2), an epidermis table of 1 or fewer than 0 samples. buildLut and cachedLut check.
+  void check() const;
 };
 
 Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBuildOptions& options,

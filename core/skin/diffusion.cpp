@@ -7,6 +7,15 @@
 #include "core/util/error.h"
 
 namespace skin {
+void PoleOptions::check() const {
+  if (mode == PoleMode::Fixed) {
+    if (pairs < 0 || pairs > kMaxPolePairs)
+      fail("pole pair count ", pairs, " is outside [0, ", kMaxPolePairs, "]");
+  } else if (!(tolerance > 0 && tolerance < 1)) {
+    fail("adaptive pole tolerance ", tolerance, " must lie in (0, 1)");
+  }
+}
+
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -41,18 +50,15 @@ Poles placePoles(const Medium& m, double d, double aEntry, double aExit, const P
   const double D = m.diffusion();
   Poles p{m.meanFreePath(), 2.0 * aEntry * D, 2.0 * aExit * D, 0, 0};
   if (p.ell >= d) {
-    // The real source would lie outside the slab and R or T turn negative (skin-model §7.2).
+    // The real source would lie outside the slab and R or T turn negative (docs/model.md §4).
     p.ell = 0.5 * d;
     if (diag) diag->thinSlabClamped = true;
   }
   p.period = 2.0 * (d + p.zb0 + p.zbd);
+  opt.check();
   if (opt.mode == PoleMode::Fixed) {
-    if (opt.pairs < 0 || opt.pairs > kMaxPolePairs)
-      fail("pole pair count ", opt.pairs, " is outside [0, ", kMaxPolePairs, "]");
     p.pairs = opt.pairs;
   } else {
-    if (!(opt.tolerance > 0 && opt.tolerance < 1))
-      fail("adaptive pole tolerance ", opt.tolerance, " must lie in (0, 1)");
     // The first omitted pair is damped by e^(-σtr·P·n); the tail beyond it is smaller still.
     const double needed = std::ceil(std::log(1.0 / opt.tolerance) / (decay * p.period));
     if (!(needed <= opt.maxPairs)) {

@@ -2,7 +2,7 @@
 // Diffusion approximations for a homogeneous turbid layer (units: mm, mm⁻¹). The dipole for a
 // semi-infinite half-space (Jensen et al. 2001) and the multipole for a slab (Donner & Jensen
 // 2005), with closed-form totals, radial profiles and their Hankel transforms
-// (docs/model.md §2; shared skin-model.md §4).
+// (docs/model.md §3).
 #include <cstddef>
 #include <string>
 
@@ -56,6 +56,9 @@ struct PoleOptions {
   // Adaptive: a sum that would need more pairs (σa → 0) throws skin::Error instead of returning
   // a truncated series; the closed form (Infinite) holds there.
   int maxPairs = 200000;
+  // Throws skin::Error naming the field and its value: Fixed, pairs outside [0, kMaxPolePairs];
+  // otherwise a tolerance outside (0, 1). The slab functions check.
+  void check() const;
 };
 
 // How the slab was evaluated, for the hard cases the user should know about.
