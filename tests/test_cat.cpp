@@ -1,5 +1,6 @@
-// Tests for core/color/cat: von Kries chromatic adaptation with the published cone matrices of
-// shared/docs/numerics.md (ORACLES O1) and the white-maps-to-white property of §1.
+// Tests for core/color/cat: von Kries chromatic adaptation with the published cone matrices (as
+// tabulated in colour-science's colour/adaptation/datasets/cat.py) and the white-maps-to-white
+// property.
 #include <QByteArray>
 #include <QObject>
 #include <QString>

@@ -195,7 +195,7 @@ class CliTest : public QObject {
   }
 
   void colorConvert() {
-    // numerics.md O5: XYZ (Y = 1) to Lab against the xy-derived D65 white.
+    // colour-science's XYZ_to_Lab test value: XYZ (Y = 1) to Lab against the xy-derived D65 white.
     const auto o =
         runJson({"color", "convert", "--from", "xyz", "--to", "lab", "--scale", "1", "--white",
                  "0.95045593,1,1.08905775", "0.20654008", "0.12197225", "0.05136952"});

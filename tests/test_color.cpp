@@ -1,5 +1,6 @@
 // Tests for core/color/conversions: CIE colour spaces, sRGB and colour differences, against the
-// oracle values of shared/docs/numerics.md (section "ORACLES": O3, O4, O5, O6).
+// published values: Sharma, Wu & Dalal (2005) Table 1 for CIEDE2000, and colour-science's tests
+// and docstrings for the other differences, the conversions and the D65 white variants.
 #include <QByteArray>
 #include <QObject>
 #include <QTest>

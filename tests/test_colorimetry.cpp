@@ -25,7 +25,7 @@ class ColorimetryTest : public QObject {
  private slots:
   void d65WhiteOnTheWorkingGrid() {
     // Variant: CIE 1931 2°, CIE D65 (colord/CIE 015 table), rectangle sum 380-780 nm at 5 nm,
-    // scaled to Y = 100 (numerics.md O6 row "380-780 nm, 5 nm").
+    // scaled to Y = 100; o6 is the same sum computed independently with colour-science's tables.
     const WavelengthGrid g;
     const Colorimeter c(loadObserver("2", g), loadIlluminant("D65", g));
     const Vec3 w = c.white();
@@ -81,7 +81,7 @@ class ColorimetryTest : public QObject {
     QTest::addColumn<QString>("name");
     QTest::addColumn<double>("cct");
     QTest::addColumn<double>("tolerance");
-    // SOURCES.md checks (5 nm sums, Planckian search in CIE 1960 uv).
+    // The CCTs CIE 015:2018 tabulates (5 nm sums, Planckian search in CIE 1960 uv).
     QTest::newRow("D65") << "D65" << 6504.0 << 2.0;
     QTest::newRow("A") << "A" << 2856.0 << 2.0;
     QTest::newRow("LED-B1") << "LED-B1" << 2733.0 << 2.0;

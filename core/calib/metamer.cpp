@@ -126,8 +126,8 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
     return r;
   };
 
-  // Linearised start (numerics.md §3, step 1): camera rows in linear units and XYZ rows standing
-  // in for Lab, solved exactly over every LED subset.
+  // Linearised start (docs/calibration.md, "The D65 metamer"): camera rows in linear units and XYZ
+  // rows standing in for Lab, solved exactly over every LED subset.
   Eigen::MatrixXd A(144, K);
   Eigen::VectorXd b(144);
   A.topRows(72) = std::max(wc, 1e-3) * P;
@@ -144,7 +144,8 @@ MetamerResult fitMetamer(const RigProfile& rig, const MetamerOptions& o) {
   const Eigen::VectorXd lower = Eigen::VectorXd::Zero(K);
   LmResult best = boundedLevenbergMarquardt(residuals, start, lower);
 
-  // Multi-start (numerics.md §3, step 3): Dirichlet starts with the same total amplitude.
+  // Multi-start (docs/calibration.md, "The D65 metamer"): Dirichlet starts with the same total
+  // amplitude.
   std::mt19937_64 rng(o.seed);
   std::gamma_distribution<double> gammaDist(1.0, 1.0);
   std::vector<LmResult> runs;

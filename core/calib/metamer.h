@@ -1,6 +1,6 @@
 #pragma once
-// The D65 metamer of the LED sphere (paper Appendix A, Eq. 4–6; numerics.md §3): non-negative LED
-// amplitudes α minimising w_c·t_c + w_h·t_h, where t_c compares the camera's response to the
+// The D65 metamer of the LED sphere (paper Appendix A, Eq. 4–6; docs/calibration.md): non-negative
+// LED amplitudes α minimising w_c·t_c + w_h·t_h, where t_c compares the camera's response to the
 // chart under true D65 with its response under the LED mix (through the response γ) and t_h is
 // the mean squared CIEDE2000 difference of the chart under D65 and under the mix (CIELAB against
 // the D65 white, CIE 1931 2°).

@@ -60,7 +60,8 @@ CatMethod parseCatMethod(std::string_view name) {
   fail("chromatic adaptation transform '", name, "': expected one of ", list);
 }
 
-// Entries as published; sources in numerics.md ORACLES O1 (colour-science cat.py).
+// Entries as published (Bianco & Schettini 2010, Color Res. Appl. 35(3) for BS and BS-PC; the
+// others as tabulated in colour-science's colour/adaptation/datasets/cat.py).
 const Mat3& catConeMatrix(CatMethod m) {
   static const Mat3 identity = Mat3::Identity();
   static const Mat3 vonKries =

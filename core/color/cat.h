@@ -1,7 +1,7 @@
 #pragma once
-// Chromatic adaptation in von Kries form (paper Appendix B, Eq. 7-9, with the inverse on the
-// left as numerics.md §0.1 explains): A = M⁻¹ · diag(M·w_dst / M·w_src) · M, computed in double
-// at run time (never from a rounded published inverse). Full adaptation (D = 1).
+// Chromatic adaptation in von Kries form (paper Appendix B, Eq. 7-9; the von Kries form needs
+// the inverse on the left, which the printed Eq. 7 omits): A = M⁻¹ · diag(M·w_dst / M·w_src) · M,
+// computed in double at run time (never from a rounded published inverse). Full adaptation (D = 1).
 #include <span>
 #include <string_view>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Blue isolation (paper §4.2, Eq. 1, with δ explicit, numerics.md §0.2): the broadband shot A
+// Blue isolation (paper §4.2, Eq. 1, with δ explicit; docs/calibration.md): the broadband shot A
 // (broadband LEDs at weights w) and the mixed shot B (the same LEDs at δ·w plus the blue LED);
 // in linear camera RGB the response to the blue LED alone is B − δ·A.
 #include <functional>

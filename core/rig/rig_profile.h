@@ -60,8 +60,8 @@ struct RigProfile {
 // What the fit and the LED-sphere LUT share, so that photographs and LUT entries go through one
 // transform: the camera's linear RGB under the broadband light (perfect white's green = 1),
 // mapped to XYZ (Y = 100) by a least-squares matrix fitted on the 24 ColorChecker patches
-// (numerics.md §0.7), CIELAB against the mapped perfect white; and the camera-blue albedo under
-// the blue LED.
+// (the paper's Appendix B works in XYZ and leaves the camera's matrix open), CIELAB against the
+// mapped perfect white; and the camera-blue albedo under the blue LED.
 struct RigColorimetry {
   Spectrum broadband;
   Eigen::Matrix<double, 3, Eigen::Dynamic> camera;  // per-wavelength weights of linear camera RGB
@@ -78,7 +78,7 @@ RigColorimetry rigColorimetry(const RigProfile& rig, const WavelengthGrid& grid 
 std::map<std::string, double> parseLedWeights(std::string_view text);
 
 // Ohno (2005) single-LED model, S = (g + 2 g⁵)/3 with g = exp(-((λ-λ0)/w)²) and w = 1.0848·FWHM
-// so that the FWHM is the datasheet's (shared/data/SOURCES.md, "Parametric LED model").
+// so that the FWHM is the datasheet's (Ohno, Opt. Eng. 44(11), 2005).
 Spectrum ohnoLed(double peakNm, double fwhmNm, const WavelengthGrid& grid = {});
 
 // Non-negative least squares by enumerating every subset of columns (exact for few columns).

@@ -10,7 +10,7 @@
 namespace skin {
 
 enum class LayerCombination {
-  Directional,   // separate ↓ and ↑ slab terms (skin-model.md §5.1); physically consistent
+  Directional,   // separate ↓ and ↑ slab terms (docs/model.md §3); physically consistent
   SymmetricDj05  // R1 + T1·R2·T1 / (1 - R1·R2) with the ↓ terms, as printed in DJ05
 };
 
@@ -19,7 +19,7 @@ struct ParameterRange {
 };
 
 struct SkinModelConfig {
-  // Melanin power laws σa = K·λ^exponent (λ in nm, mm⁻¹); convention A (skin-model.md §2.1).
+  // Melanin power laws σa = K·λ^exponent (λ in nm, mm⁻¹); convention A (docs/model.md §2).
   double eumelaninK = 6.6e10, eumelaninExponent = -3.33;
   double pheomelaninK = 2.9e14, pheomelaninExponent = -4.75;
   // Baseline σa = a + b·exp(-(λ - c)/w) mm⁻¹ (DJ06).

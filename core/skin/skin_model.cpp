@@ -16,7 +16,7 @@ std::vector<double> powerLaw(const WavelengthGrid& g, double k, double e) {
   return out;
 }
 
-// Prahl's molar extinction (cm⁻¹/M) → whole-blood absorption in mm⁻¹ (skin-model.md §2.3).
+// Prahl's molar extinction (cm⁻¹/M) → whole-blood absorption in mm⁻¹ (docs/model.md §2).
 std::vector<double> bloodAbsorption(const char* name, const WavelengthGrid& g,
                                     const SkinModelConfig& c) {
   const Spectrum eps = resampleColumn(loadBuiltin(name), 0, g);
@@ -255,7 +255,7 @@ std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters
       out[c][ri] = scale * (top + sum * dq / (2.0 * std::numbers::pi));
     }
   }
-  // Truncation leaves round-off-sized negative tails at large r (skin-model.md §5.3); only
+  // Truncation leaves round-off-sized negative tails at large r (docs/model.md §4); only
   // non-negative weights (single wavelengths, XYZ) may be clamped.
   if (weights.minCoeff() >= 0)
     for (auto& row : out)
