@@ -12,7 +12,7 @@
 #include <QPushButton>
 #include <QVBoxLayout>
 
-#include "core/util/sha256.h"
+#include "core/workflows/antera_workflow.h"
 #include "ui/file_field.h"
 #include "ui/fit_workspace.h"
 
@@ -215,6 +215,7 @@ int AnteraWorkspace::startImport() {
     session_.setFolder(QFileInfo(QString::fromStdString(in.albedo)).absolutePath());
   const AnteraMode mode = parseAnteraMode(mode_->currentData().toString().toStdString());
   std::array<int, 4> bins{};
+  const std::string presetName = preset_->currentData().toString().toStdString();
   for (const FitPreset& p : fitPresets())
     if (p.name == preset_->currentData().toString()) bins = p.bins;
   const QString out = session_.newFileName("antera", "exr");
@@ -225,16 +226,18 @@ int AnteraWorkspace::startImport() {
   lastImport_ = jobs_.submit(
       tr("Import Antera %1").arg(QFileInfo(QString::fromStdString(in.albedo)).fileName()),
       [=, this](const JobContext& ctx) -> std::function<void()> {
-        const auto lut = session->lut(rig->anteraIlluminant, bins, ctx);
-        JobContext c = ctx;
-        c.stage = "importing";
-        AnteraResult r = importAntera(session->model(), *rig, *lut, in, mode, c);
-        nlohmann::json inputs = {{in.albedo, sha256File(in.albedo)},
-                                 {in.pigmentation.path, sha256File(in.pigmentation.path)},
-                                 {in.redness.path, sha256File(in.redness.path)}};
-        if (in.height) inputs[*in.height] = sha256File(*in.height);
-        r.maps.metadata["inputs_sha256"] = inputs;
-        writeMapBundle(out.toStdString(), r.maps);
+        workflows::AnteraImportOptions w;
+        w.inputs = in;
+        w.mode = mode;
+        w.output = out.toStdString();  // a new name: never replaces a file
+        w.model = &session->model();
+        w.rig = rig.get();
+        w.lutProvider = [session, bins, presetName](const std::string& condition,
+                                                    const JobContext& c) {
+          return workflows::LutWithSource{session->lut(condition, bins, c),
+                                          {{"cached", true}, {"preset", presetName}}};
+        };
+        AnteraResult r = workflows::importAnteraExport(w, ctx).result;
         auto maps = std::make_shared<const MapBundle>(std::move(r.maps));
         const LinearRemap cm = r.cm, ch = r.ch;
         const FitStats stats = r.stats;

@@ -17,7 +17,7 @@
 #include "core/nn/cascade.h"
 #include "core/sim/capture.h"
 #include "core/util/error.h"
-#include "core/util/sha256.h"
+#include "core/workflows/fit_workflow.h"
 #include "ui/file_field.h"
 
 namespace skin::ui {
@@ -295,35 +295,28 @@ int FitWorkspace::startFit(const QString& outputBase) {
   return lastFit_ = jobs_.submit(
              tr("Fit %1 (%2, %3)").arg(QFileInfo(bb).fileName(), preset.name, mode),
              [=, this](const JobContext& ctx) -> std::function<void()> {
-               FitOptions fo = o;
-               if (fo.method == FitMethod::Nn) {
-                 fo.network =
-                     std::make_shared<const NnCascade>(NnCascade::load(networkFile.toStdString()));
-                 requireNetworkFor(fo, session->model(), *rig);
-               }
-               const Image broadband = readImage(bb.toStdString());
-               std::unique_ptr<Image> blue;
-               if (o.mode == FitMode::Joint)
-                 blue = std::make_unique<Image>(readImage(mix.toStdString()));
-               std::unique_ptr<Image> mask;
-               if (!maskFile.isEmpty())
-                 mask = std::make_unique<Image>(readImage(maskFile.toStdString()));
-               const auto lut = session->lut(requiredLutCondition(o), preset.bins, ctx);
-               JobContext searchCtx = ctx;
-               searchCtx.stage = "search tree";
-               fo.prepared = session->lutSearch(lut, fo, searchCtx);
-               JobContext fitCtx = ctx;
-               fitCtx.stage = "fitting";
-               FitResult r = fitImages(session->model(), *rig, *lut, broadband, blue.get(),
-                                       mask.get(), fo, fitCtx);
-               nlohmann::json inputs = {{bb.toStdString(), sha256File(bb.toStdString())}};
-               if (fo.network)
-                 inputs[networkFile.toStdString()] = sha256File(networkFile.toStdString());
-               if (blue) inputs[mix.toStdString()] = sha256File(mix.toStdString());
-               if (mask) inputs[maskFile.toStdString()] = sha256File(maskFile.toStdString());
-               r.maps.metadata["inputs_sha256"] = inputs;
-               r.maps.metadata["preset"] = preset.name.toStdString();
-               writeMapBundle(out.toStdString(), r.maps);  // a new name: never replaces a file
+               workflows::FitPhotographsOptions w;
+               w.broadband = bb.toStdString();
+               if (!mix.isEmpty()) w.blueMix = mix.toStdString();
+               if (!maskFile.isEmpty()) w.mask = maskFile.toStdString();
+               if (!networkFile.isEmpty()) w.network = networkFile.toStdString();
+               if (o.method != FitMethod::Nn) w.network.reset();
+               w.fit = o;
+               w.output = out.toStdString();  // a new name: never replaces a file
+               w.model = &session->model();
+               w.rig = rig.get();
+               w.preset = preset.name.toStdString();
+               w.lutProvider = [session, preset](const std::string& condition,
+                                                 const JobContext& c) {
+                 return workflows::LutWithSource{
+                     session->lut(condition, preset.bins, c),
+                     {{"cached", true}, {"preset", preset.name.toStdString()}}};
+               };
+               w.searchProvider = [session](const std::shared_ptr<const Lut>& lut,
+                                            const FitOptions& fo, const JobContext& c) {
+                 return session->lutSearch(lut, fo, c);
+               };
+               workflows::FitPhotographsResult r = workflows::fitPhotographs(w, ctx);
                auto maps = std::make_shared<const MapBundle>(std::move(r.maps));
                const FitStats stats = r.stats;
                return [=, this] {

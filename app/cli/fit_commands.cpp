@@ -13,6 +13,8 @@
 #include "core/util/json_io.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
+#include "core/workflows/antera_workflow.h"
+#include "core/workflows/fit_workflow.h"
 
 namespace skin::cli {
 
@@ -25,24 +27,13 @@ SkinModel modelOf(const Args& a) {
 // The LUT for a condition: --lut FILE (checked against the model), or the cached default.
 Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
            const std::string& condition, nlohmann::json& provenance) {
-  if (auto f = a.get("lut")) {
-    Lut lut = Lut::load(*f);
-    if (lut.condition != condition)
-      fail(*f, ": LUT condition is '", lut.condition, "', this needs '", condition, "'");
-    if (lut.hashes.value("model_config", "") != model.config().hash())
-      fail(*f, ": the LUT was built for another model configuration");
-    provenance = {{"file", *f}, {"sha256", sha256File(*f)}};
-    return lut;
-  }
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  std::filesystem::path file;
-  Lut lut = cachedLut(
-      model, makeLutCondition(condition, rig, model.grid()), {}, ctx,
-      [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; }, &file);
-  provenance = {{"file", file.string()}, {"cached", true}};
-  return lut;
+  CliJob job("LUT");
+  workflows::LutWithSource lut = workflows::lutForCondition(
+      a.get("lut"), model, rig, condition, job.ctx,
+      [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; });
+  provenance = lut.source;
+  // lutForCondition made it non-const and holds the only reference: no copy of the table.
+  return std::move(*std::const_pointer_cast<Lut>(lut.lut));
 }
 
 namespace {
@@ -126,61 +117,53 @@ nlohmann::json runIsolate(const Args& a) {
 
 nlohmann::json runFit(const Args& a) {
   a.requireSafeOutput({"broadband", "blue-mix", "mask", "lut", "model", "config", "rig"});
-  const SkinModel model = modelOf(a);
-  const RigProfile rig = rigProfileOf(a);
-  FitOptions o;
+  workflows::FitPhotographsOptions w;
+  FitOptions& o = w.fit;
   o.mode = parseFitMode(a.value("mode"));
   o.method = parseFitMethod(a.value("method"));
   o.search = parseSearchMethod(a.value("search"));
   o.pixels = pixelOptions(a);
   o.blueWeight = a.number("blue-weight");
   if (auto il = a.get("illuminant")) o.illuminant = *il;
-  o.check();  // before images are read and a LUT is built for nothing
-  if (o.method == FitMethod::Nn) {
-    if (!a.get("model")) throw UsageError("--method nn needs --model F (skinstudio nn train)");
-    o.network = std::make_shared<const NnCascade>(NnCascade::load(*a.get("model")));
-    requireNetworkFor(o, model, rig);  // before a LUT is built for nothing
-  } else if (a.get("model")) {
-    throw UsageError("--model is for --method nn");
-  }
+  o.check();  // before the command line's own checks, as before the workflow existed
+  if (o.method == FitMethod::Nn && !a.get("model"))
+    throw UsageError("--method nn needs --model F (skinstudio nn train)");
+  if (o.method != FitMethod::Nn && a.get("model")) throw UsageError("--model is for --method nn");
   if (o.mode == FitMode::Joint && !a.get("blue-mix"))
     throw UsageError("--mode joint needs --blue-mix (or use --mode broadband)");
-  const Image broadband = readImage(a.value("broadband"));
-  const auto mix = o.mode == FitMode::Joint ? optionalImage(a, "blue-mix") : nullptr;
-  const auto mask = optionalImage(a, "mask");
-  nlohmann::json lutInfo;
-  const Lut lut = lutFor(a, model, rig, requiredLutCondition(o), lutInfo);
-  // The kd-tree from the LUT cache folder, or built and kept there for the next fit.
-  const auto treeStart = std::chrono::steady_clock::now();
-  o.prepared = cachedLutSearch(
-      lut, o, {}, [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; });
-  const double treeSeconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - treeStart).count();
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  FitResult r = fitImages(model, rig, lut, broadband, mix.get(), mask.get(), o, ctx);
-  nlohmann::json inputs = {{a.value("broadband"), sha256File(a.value("broadband"))}};
-  if (mix) inputs[a.value("blue-mix")] = sha256File(a.value("blue-mix"));
-  if (mask) inputs[a.value("mask")] = sha256File(a.value("mask"));
-  if (auto m = a.get("model")) inputs[*m] = sha256File(*m);
-  r.maps.metadata["inputs_sha256"] = inputs;
-  r.maps.metadata["lut"]["source"] = lutInfo;
-  writeMapBundle(a.value("output"), r.maps);
-  nlohmann::json out = statsJson(r.stats, broadband.pixelCount());
+  w.broadband = a.value("broadband");
+  w.blueMix = a.get("blue-mix");
+  w.mask = a.get("mask");
+  w.network = a.get("model");
+  w.rigFile = a.get("rig");
+  w.config = a.get("config");
+  w.lutFile = a.get("lut");
+  w.output = a.value("output");
+  w.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  CliJob job("fitting");
+  const workflows::FitPhotographsResult r = workflows::fitPhotographs(w, job.ctx);
+  nlohmann::json out = statsJson(r.stats, r.pixels);
   out["output"] = a.value("output");
   out["mode"] = a.value("mode");
-  if (o.prepared->search && o.search == SearchMethod::KdTree)
-    out["search_tree"] = {{"seconds", treeSeconds},
-                          {"source", o.prepared->treeFromCache ? "cache" : "built"}};
+  if (r.searchTree)
+    out["search_tree"] = {{"seconds", r.searchSeconds},
+                          {"source", r.searchTreeFromCache ? "cache" : "built"}};
   out["method"] = a.value("method");
   return out;
 }
 
+// An option's comma-separated numbers ("0,1", "X,Y,W,H"): a bad value is a usage error naming the
+// option.
+std::vector<double> numbersOf(const Args& a, const std::string& option, std::size_t count) {
+  try {
+    return parseNumberList(a.value(option), ',', count, "--" + option);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+}
+
 nlohmann::json runAntera(const Args& a) {
   a.requireSafeOutput({"albedo", "pigmentation", "redness", "height", "config", "rig"});
-  const SkinModel model = modelOf(a);
-  const RigProfile rig = rigProfileOf(a);
   AnteraInputs in;
   if (auto d = a.get("dir")) in = findAnteraFiles(*d);
   if (auto f = a.get("albedo")) in.albedo = *f;
@@ -192,37 +175,35 @@ nlohmann::json runAntera(const Args& a) {
   requireNotAnInput(a.value("output"),
                     {in.albedo, in.pigmentation.path, in.redness.path, in.height.value_or("")},
                     "--output");
-  auto range = [](const std::string& text, ScalarMapSpec& s) {
-    const auto comma = text.find(',');
-    if (comma == std::string::npos) throw UsageError("map range '" + text + "': expected MIN,MAX");
-    s.min = parseNumber(text.substr(0, comma), "map range '" + text + "' minimum");
-    s.max = parseNumber(text.substr(comma + 1), "map range '" + text + "' maximum");
-  };
-  in.pigmentation.colormap = a.value("pigmentation-colormap");
-  in.redness.colormap = a.value("redness-colormap");
-  range(a.value("pigmentation-range"), in.pigmentation);
-  range(a.value("redness-range"), in.redness);
+  for (auto [name, spec] :
+       {std::pair{"pigmentation", &in.pigmentation}, {"redness", &in.redness}}) {
+    spec->colormap = a.value(name + std::string("-colormap"));
+    const std::vector<double> range = numbersOf(a, name + std::string("-range"), 2);
+    spec->min = range[0];
+    spec->max = range[1];
+  }
   in.pitchMm = a.number("pitch");
   in.heightScale = a.number("height-scale");
   in.albedoEncoding = parseInputEncoding(a.value("albedo-encoding"));
-  // The model is checked before a LUT is built for it.
-  std::optional<NnCascade> network;
-  if (auto m = a.get("model")) {
-    network = NnCascade::load(*m);
-    if (network->input != NnInput::Antera)
-      fail(*m, ": trained for ", nnInputName(network->input), " input, not antera");
-    network->requireCompatible(model, rig, *m);
+  // X,Y,W,H in pixels, checked before the import.
+  std::optional<std::array<int, 4>> region;
+  if (a.get("region")) {
+    const std::vector<double> v = numbersOf(a, "region", 4);
+    region.emplace();
+    for (std::size_t i = 0; i < 4; ++i)
+      (*region)[i] = static_cast<int>(requireWholeNumber(v[i], -1e9, 1e9, "--region"));
   }
-  nlohmann::json lutInfo;
-  const Lut lut = lutFor(a, model, rig, rig.anteraIlluminant, lutInfo);
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  AnteraResult r = importAntera(model, rig, lut, in, parseAnteraMode(a.value("mode")), ctx,
-                                network ? &*network : nullptr);
-  r.maps.metadata["lut"]["source"] = lutInfo;
-  if (auto m = a.get("model")) r.maps.metadata["network"]["file_sha256"] = sha256File(*m);
-  writeMapBundle(a.value("output"), r.maps);
+  workflows::AnteraImportOptions request;
+  request.inputs = in;
+  request.mode = parseAnteraMode(a.value("mode"));
+  request.network = a.get("model");
+  request.rigFile = a.get("rig");
+  request.config = a.get("config");
+  request.lutFile = a.get("lut");
+  request.output = a.value("output");
+  request.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  CliJob job("importing");
+  const AnteraResult r = workflows::importAnteraExport(request, job.ctx).result;
   nlohmann::json out = statsJson(r.stats, static_cast<std::size_t>(r.maps.pixelCount()));
   out["output"] = a.value("output");
   out["mode"] = a.value("mode");
@@ -230,10 +211,8 @@ nlohmann::json runAntera(const Args& a) {
   if (a.value("mode") == "augmented")
     out["remap"] = {{"cm", {{"scale", r.cm.scale}, {"offset", r.cm.offset}}},
                     {"ch", {{"scale", r.ch.scale}, {"offset", r.ch.offset}}}};
-  if (auto region = a.get("region")) {
-    int x, y, w, h;
-    if (std::sscanf(region->c_str(), "%d,%d,%d,%d", &x, &y, &w, &h) != 4)
-      throw UsageError("--region: expected X,Y,W,H in pixels");
+  if (region) {
+    const int x = (*region)[0], y = (*region)[1], w = (*region)[2], h = (*region)[3];
     nlohmann::json stats = nlohmann::json::object();
     for (const char* ch : {"Cm", "Ch", "pigmentation", "redness"}) {
       if (!r.maps.channels.count(ch)) continue;

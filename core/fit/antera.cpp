@@ -120,10 +120,25 @@ AnteraMode parseAnteraMode(std::string_view s) {
   fail("Antera mode '", s, "': expected augmented or albedo-only");
 }
 
+void ScalarMapSpec::check() const {
+  requireFinite(min, "map range minimum");
+  requireFinite(max, "map range maximum");
+  if (!(max > min)) fail(path, ": the value range must have max > min, got ", min, ",", max);
+}
+
+void AnteraInputs::check() const {
+  if (albedo.empty()) fail("Antera import: no albedo file");
+  if (pigmentation.path.empty()) fail("Antera import: no pigmentation map file");
+  if (redness.path.empty()) fail("Antera import: no redness map file");
+  pigmentation.check();
+  redness.check();
+  requireFinite(pitchMm, "pixel pitch");
+  if (!(pitchMm > 0)) fail("pixel pitch must be positive, got ", pitchMm, " mm");
+  requireFinite(heightScale, "height scale");
+}
+
 std::vector<float> readScalarMap(const ScalarMapSpec& spec, int* width, int* height) {
-  requireFinite(spec.min, "map range minimum");
-  requireFinite(spec.max, "map range maximum");
-  if (!(spec.max > spec.min)) fail(spec.path, ": the value range must have max > min");
+  spec.check();
   const Image img = readImage(spec.path);
   if (width) *width = img.width;
   if (height) *height = img.height;
@@ -178,26 +193,249 @@ AnteraInputs findAnteraFiles(const std::filesystem::path& dir) {
   return in;
 }
 
+namespace {
+
+void requireAnteraNetwork(const NnCascade& network, AnteraMode mode, const Lut& lut,
+                          const SkinModel& model, const RigProfile& rig) {
+  if (mode != AnteraMode::Augmented)
+    fail("the antera network estimates βm and Che given Cm and Ch: use mode augmented");
+  if (network.input != NnInput::Antera)
+    fail(network.source, ": trained for ", nnInputName(network.input), " input, not antera");
+  if (network.condition != lut.condition)
+    fail(network.source, ": trained on condition '", network.condition, "', this import uses '",
+         lut.condition, "'");
+  network.requireCompatible(model, rig, network.source);
+}
+
+Image readAlbedo(const std::string& path) {
+  Image albedo = readImage(path);
+  if (albedo.channels < 3)
+    fail(path, ": the albedo has ", albedo.channels,
+         albedo.channels == 1 ? " channel (a grey image)" : " channels",
+         "; the Antera albedo export is an RGB image");
+  return albedo;
+}
+
+std::vector<float> readDeviceMap(const ScalarMapSpec& spec, const Image& albedo) {
+  int w = 0, h = 0;
+  std::vector<float> values = readScalarMap(spec, &w, &h);
+  if (w != albedo.width || h != albedo.height)
+    fail(spec.path, ": ", w, "x", h, " does not match the albedo (", albedo.width, "x",
+         albedo.height, ")");
+  return values;
+}
+
+// Linear remap of a device map to the mean and variance of the fitted values (paper §5.1).
+LinearRemap remapToFitted(const std::vector<float>& device, const std::vector<float>& fitted,
+                          const std::vector<float>& mask, const char* what) {
+  std::vector<double> a, b;
+  for (std::size_t p = 0; p < mask.size(); ++p)
+    if (mask[p] > 0.5f && std::isfinite(device[p])) {
+      a.push_back(device[p]);
+      b.push_back(fitted[p]);
+    }
+  if (a.size() < 2) fail("Antera import: too few usable pixels to remap the ", what, " map");
+  LinearRemap r;
+  std::tie(r.mapMean, r.mapStd) = meanStd(a);
+  std::tie(r.fittedMean, r.fittedStd) = meanStd(b);
+  // A constant map has a standard deviation of rounding noise (1e-12 of its mean), which
+  // would give a scale of 1e11: compare the spread with the values' own size.
+  const auto [lo, hi] = std::minmax_element(a.begin(), a.end());
+  if (!(*hi - *lo > 1e-6 * std::max(1.0, std::abs(r.mapMean))) || !(r.mapStd > 0))
+    fail("Antera import: the ", what, " map is constant (", *lo, " to ", *hi,
+         "); it cannot be remapped");
+  r.scale = r.fittedStd / r.mapStd;
+  r.offset = r.fittedMean - r.scale * r.mapMean;
+  return r;
+}
+
+// What the augmented stages share: the device maps, the albedo's decoding and the maps written.
+struct Augmented {
+  const SkinModel& model;
+  const RigProfile& rig;
+  const Lut& lut;
+  const NnCascade* network;
+  std::vector<float> pig, red;
+  DecodedImage decoded;
+  MapBundle& maps;
+  const LinearRemap &cm, &ch;
+
+  bool usable(std::size_t p, const std::vector<float>& mask) const {
+    // A device map without a value here (non-finite) leaves the pixel unfitted.
+    return !(mask[p] < 0.5f) && decoded.mask[p] && std::isfinite(pig[p]) && std::isfinite(red[p]);
+  }
+};
+
+// Cm and Ch from the remapped device maps; βm and Che searched among the LUT's bins at the
+// nearest Cm and Ch bins, or (network) the pixels' CIELAB kept for the cascade.
+std::vector<Vec3> searchWithCmChFixed(Augmented& g, const JobContext& ctx) {
+  MapBundle& maps = g.maps;
+  const Lut& lut = g.lut;
+  const auto& mask = maps.channel("mask");
+  const Colorimeter colorimeter(loadObserver("2", g.model.grid()),
+                                loadIlluminant(g.rig.anteraIlluminant, g.model.grid()));
+  const auto& cfg = g.model.config();
+  const auto s = lut.axes.sizes();
+  auto& cm = maps.channel("Cm");
+  auto& betam = maps.channel("betam");
+  auto& ch = maps.channel("Ch");
+  auto& che = maps.channel("Che");
+  auto& total = maps.channel("Che_total");
+  auto& residual = maps.channel("residual_dE");
+  const Vec3 white = colorimeter.white();
+  const Mat3 toXyz = displaySrgbToXyzUnder(white, g.rig.cat);
+  std::vector<Vec3> pixelLab(g.network ? mask.size() : 0);
+  parallelFor(
+      mask.size(),
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t p = begin; p < end; ++p) {
+          if (!g.usable(p, mask)) continue;
+          const double cmNew =
+              std::clamp(g.cm.scale * g.pig[p] + g.cm.offset, cfg.cm.min, cfg.cm.max);
+          const double chNew =
+              std::clamp(g.ch.scale * g.red[p] + g.ch.offset, cfg.ch.min, cfg.ch.max);
+          const Vec3 lab = xyzToLab(toXyz * g.decoded.rgb[p], white);
+          cm[p] = static_cast<float>(cmNew);
+          ch[p] = static_cast<float>(chNew);
+          if (g.network) {  // estimated by estimateWithNetwork, all pixels at once
+            pixelLab[p] = lab;
+            continue;
+          }
+          const std::size_t probe = lut.nearestEntry({cmNew, 0.5, chNew, 0.0});
+          const std::size_t i = probe / (s[1] * s[2] * s[3]), k = (probe / s[3]) % s[2];
+          double bestD = INFINITY;
+          std::size_t bestE = 0;
+          for (std::size_t j = 0; j < s[1]; ++j)
+            for (std::size_t l = 0; l < s[3]; ++l) {
+              const std::size_t e = lut.index(i, j, k, l);
+              const auto f2 = lut.featuresAt(e);
+              const double d = (Vec3(f2[0], f2[1], f2[2]) - lab).squaredNorm();
+              if (d < bestD) {
+                bestD = d;
+                bestE = e;
+              }
+            }
+          const SkinParameters hit = lut.parametersAt(bestE);
+          const auto f2 = lut.featuresAt(bestE);
+          betam[p] = static_cast<float>(hit.betam);
+          che[p] = static_cast<float>(hit.che);
+          total[p] = static_cast<float>(hit.che * chNew);
+          residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
+        }
+      },
+      ctx);
+  return pixelLab;
+}
+
+// βm and Che by the antera cascade from (L, a, b, Cm, Ch) per pixel (paper §6).
+void estimateWithNetwork(Augmented& g, const std::vector<Vec3>& pixelLab, const JobContext& ctx) {
+  MapBundle& maps = g.maps;
+  const auto& mask = maps.channel("mask");
+  auto& cm = maps.channel("Cm");
+  auto& betam = maps.channel("betam");
+  auto& ch = maps.channel("Ch");
+  auto& che = maps.channel("Che");
+  auto& total = maps.channel("Che_total");
+  auto& residual = maps.channel("residual_dE");
+  std::vector<std::size_t> pixels;
+  std::vector<double> features;
+  for (std::size_t p = 0; p < mask.size(); ++p) {
+    if (!g.usable(p, mask)) continue;
+    pixels.push_back(p);
+    features.insert(features.end(), {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
+  }
+  const auto est = g.network->predict(features, pixels.size(), ctx);
+  parallelFor(
+      pixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) {
+          const std::size_t p = pixels[k];
+          const Vec3& lab = pixelLab[p];
+          SkinParameters q = est[k];
+          q.cm = cm[p];
+          q.ch = ch[p];
+          betam[p] = static_cast<float>(q.betam);
+          che[p] = static_cast<float>(q.che);
+          total[p] = static_cast<float>(q.che * q.ch);
+          const auto f2 = g.lut.interpolate(q);
+          residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
+        }
+      },
+      ctx);
+  maps.metadata["network"] = {{"input", "antera"},
+                              {"condition", g.network->condition},
+                              {"sha256", sha256Hex(g.network->toJson().dump())},
+                              {"hashes", g.network->hashes}};
+}
+
+nlohmann::json remapJson(const LinearRemap& r) {
+  return {{"scale", r.scale},
+          {"offset", r.offset},
+          {"fitted_mean", r.fittedMean},
+          {"fitted_std", r.fittedStd}};
+}
+
+// The 2D fit of the albedo, the remap of the device maps onto it, then βm and Che with Cm and Ch
+// fixed.
+AnteraResult importAugmented(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                             const AnteraInputs& in, const Image& albedo, FitOptions o,
+                             const JobContext& ctx, const NnCascade* network) {
+  o.mode = FitMode::TwoD;
+  FitResult f = fitImages(model, rig, lut, albedo, nullptr, nullptr, o, ctx);
+  AnteraResult result;
+  MapBundle& maps = f.maps;
+  Augmented g{model,
+              rig,
+              lut,
+              network,
+              readDeviceMap(in.pigmentation, albedo),
+              readDeviceMap(in.redness, albedo),
+              {},
+              maps,
+              result.cm,
+              result.ch};
+  const auto& mask = maps.channel("mask");
+  result.cm = remapToFitted(g.pig, maps.channel("Cm"), mask, "pigmentation");
+  result.ch = remapToFitted(g.red, maps.channel("Ch"), mask, "redness");
+  // Pixel CIELAB is needed again: recompute it the same way fitImages does, from the albedo.
+  g.decoded = decodeImage(albedo, o.pixels, rig.gamma, nullptr, "albedo");
+  const std::vector<Vec3> pixelLab = searchWithCmChFixed(g, ctx);
+  if (network) estimateWithNetwork(g, pixelLab, ctx);
+  maps.metadata["antera_remap"] = {{"cm", remapJson(result.cm)}, {"ch", remapJson(result.ch)}};
+  maps.channels["pigmentation"] = std::move(g.pig);
+  maps.channels["redness"] = std::move(g.red);
+  result.maps = std::move(maps);
+  result.stats = f.stats;
+  return result;
+}
+
+// The height map (an image or an OBJ mesh), in millimetres, at the albedo's size.
+std::vector<float> readHeight(const std::string& path, double scale, const Image& albedo) {
+  std::vector<float> height;
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".obj") {
+    height = rasteriseObjHeight(path, albedo.width, albedo.height);
+    for (float& v : height) v = static_cast<float>(v * scale);
+  } else {
+    const Image h = readImage(path);
+    if (h.width != albedo.width || h.height != albedo.height)
+      fail(path, ": size does not match the albedo");
+    height.resize(h.pixelCount());
+    for (std::size_t p = 0; p < height.size(); ++p)
+      height[p] = static_cast<float>(h.at(p, 0) * scale);
+  }
+  return height;
+}
+
+}  // namespace
+
 AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const Lut& lut,
                           const AnteraInputs& in, AnteraMode mode, const JobContext& ctx,
                           const NnCascade* network) {
-  if (network) {
-    if (mode != AnteraMode::Augmented)
-      fail("the antera network estimates βm and Che given Cm and Ch: use mode augmented");
-    if (network->input != NnInput::Antera)
-      fail(network->source, ": trained for ", nnInputName(network->input), " input, not antera");
-    if (network->condition != lut.condition)
-      fail(network->source, ": trained on condition '", network->condition, "', this import uses '",
-           lut.condition, "'");
-    network->requireCompatible(model, rig, network->source);
-  }
-  requireFinite(in.pitchMm, "pixel pitch");
-  if (!(in.pitchMm > 0)) fail("pixel pitch must be positive, got ", in.pitchMm, " mm");
-  const Image albedo = readImage(in.albedo);
-  if (albedo.channels < 3)
-    fail(in.albedo, ": the albedo has ", albedo.channels,
-         albedo.channels == 1 ? " channel (a grey image)" : " channels",
-         "; the Antera albedo export is an RGB image");
+  if (network) requireAnteraNetwork(*network, mode, lut, model, rig);
+  in.check();
+  const Image albedo = readAlbedo(in.albedo);
   FitOptions o;
   o.illuminant = rig.anteraIlluminant;
   o.pixels.encoding = in.albedoEncoding;
@@ -209,172 +447,9 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
     result.maps = std::move(f.maps);
     result.stats = f.stats;
   } else {
-    o.mode = FitMode::TwoD;
-    FitResult f = fitImages(model, rig, lut, albedo, nullptr, nullptr, o, ctx);
-    int w = 0, h = 0;
-    const std::vector<float> pig = readScalarMap(in.pigmentation, &w, &h);
-    if (w != albedo.width || h != albedo.height)
-      fail(in.pigmentation.path, ": ", w, "x", h, " does not match the albedo (", albedo.width, "x",
-           albedo.height, ")");
-    const std::vector<float> red = readScalarMap(in.redness, &w, &h);
-    if (w != albedo.width || h != albedo.height)
-      fail(in.redness.path, ": ", w, "x", h, " does not match the albedo (", albedo.width, "x",
-           albedo.height, ")");
-    MapBundle& maps = f.maps;
-    const auto& mask = maps.channel("mask");
-    // Linear remap of the device maps to the mean and variance of the fitted Cm and Ch.
-    auto remap = [&](const std::vector<float>& device, const std::vector<float>& fitted,
-                     const char* what) {
-      std::vector<double> a, b;
-      for (std::size_t p = 0; p < mask.size(); ++p)
-        if (mask[p] > 0.5f && std::isfinite(device[p])) {
-          a.push_back(device[p]);
-          b.push_back(fitted[p]);
-        }
-      if (a.size() < 2) fail("Antera import: too few usable pixels to remap the ", what, " map");
-      LinearRemap r;
-      std::tie(r.mapMean, r.mapStd) = meanStd(a);
-      std::tie(r.fittedMean, r.fittedStd) = meanStd(b);
-      // A constant map has a standard deviation of rounding noise (1e-12 of its mean), which
-      // would give a scale of 1e11: compare the spread with the values' own size.
-      const auto [lo, hi] = std::minmax_element(a.begin(), a.end());
-      if (!(*hi - *lo > 1e-6 * std::max(1.0, std::abs(r.mapMean))) || !(r.mapStd > 0))
-        fail("Antera import: the ", what, " map is constant (", *lo, " to ", *hi,
-             "); it cannot be remapped");
-      r.scale = r.fittedStd / r.mapStd;
-      r.offset = r.fittedMean - r.scale * r.mapMean;
-      return r;
-    };
-    result.cm = remap(pig, maps.channel("Cm"), "pigmentation");
-    result.ch = remap(red, maps.channel("Ch"), "redness");
-    // With Cm and Ch fixed, search βm and Che among the LUT's bins (nearest Cm and Ch bins).
-    const Colorimeter colorimeter(loadObserver("2", model.grid()),
-                                  loadIlluminant(rig.anteraIlluminant, model.grid()));
-    const auto& cfg = model.config();
-    const auto s = lut.axes.sizes();
-    auto& cm = maps.channel("Cm");
-    auto& betam = maps.channel("betam");
-    auto& ch = maps.channel("Ch");
-    auto& che = maps.channel("Che");
-    auto& total = maps.channel("Che_total");
-    auto& residual = maps.channel("residual_dE");
-    // Pixel CIELAB is needed again: recompute it the same way fitImages does, from the albedo.
-    const DecodedImage decoded = decodeImage(albedo, o.pixels, rig.gamma, nullptr, "albedo");
-    const Vec3 white = colorimeter.white();
-    const Mat3 toXyz = displaySrgbToXyzUnder(white, rig.cat);
-    std::vector<Vec3> pixelLab(network ? mask.size() : 0);
-    parallelFor(
-        mask.size(),
-        [&](std::size_t begin, std::size_t end) {
-          for (std::size_t p = begin; p < end; ++p) {
-            // A device map without a value here (non-finite) leaves the pixel unfitted.
-            if (mask[p] < 0.5f || !decoded.mask[p] || !std::isfinite(pig[p]) ||
-                !std::isfinite(red[p]))
-              continue;
-            const double cmNew =
-                std::clamp(result.cm.scale * pig[p] + result.cm.offset, cfg.cm.min, cfg.cm.max);
-            const double chNew =
-                std::clamp(result.ch.scale * red[p] + result.ch.offset, cfg.ch.min, cfg.ch.max);
-            const Vec3 lab = xyzToLab(toXyz * decoded.rgb[p], white);
-            cm[p] = static_cast<float>(cmNew);
-            ch[p] = static_cast<float>(chNew);
-            if (network) {  // estimated below, all pixels at once
-              pixelLab[p] = lab;
-              continue;
-            }
-            const std::size_t probe = lut.nearestEntry({cmNew, 0.5, chNew, 0.0});
-            const std::size_t i = probe / (s[1] * s[2] * s[3]), k = (probe / s[3]) % s[2];
-            double bestD = INFINITY;
-            std::size_t bestE = 0;
-            for (std::size_t j = 0; j < s[1]; ++j)
-              for (std::size_t l = 0; l < s[3]; ++l) {
-                const std::size_t e = lut.index(i, j, k, l);
-                const auto f2 = lut.featuresAt(e);
-                const double d = (Vec3(f2[0], f2[1], f2[2]) - lab).squaredNorm();
-                if (d < bestD) {
-                  bestD = d;
-                  bestE = e;
-                }
-              }
-            const SkinParameters hit = lut.parametersAt(bestE);
-            const auto f2 = lut.featuresAt(bestE);
-            betam[p] = static_cast<float>(hit.betam);
-            che[p] = static_cast<float>(hit.che);
-            total[p] = static_cast<float>(hit.che * chNew);
-            residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
-          }
-        },
-        ctx);
-    if (network) {
-      // The cascade takes (L, a, b, Cm, Ch) per pixel.
-      std::vector<std::size_t> pixels;
-      std::vector<double> features;
-      for (std::size_t p = 0; p < mask.size(); ++p) {
-        if (mask[p] < 0.5f || !decoded.mask[p] || !std::isfinite(pig[p]) || !std::isfinite(red[p]))
-          continue;
-        pixels.push_back(p);
-        features.insert(features.end(),
-                        {pixelLab[p][0], pixelLab[p][1], pixelLab[p][2], cm[p], ch[p]});
-      }
-      const auto est = network->predict(features, pixels.size(), ctx);
-      parallelFor(
-          pixels.size(),
-          [&](std::size_t b, std::size_t e) {
-            for (std::size_t k = b; k < e; ++k) {
-              const std::size_t p = pixels[k];
-              const Vec3& lab = pixelLab[p];
-              SkinParameters q = est[k];
-              q.cm = cm[p];
-              q.ch = ch[p];
-              betam[p] = static_cast<float>(q.betam);
-              che[p] = static_cast<float>(q.che);
-              total[p] = static_cast<float>(q.che * q.ch);
-              const auto f2 = lut.interpolate(q);
-              residual[p] = static_cast<float>(deltaE2000(lab, Vec3(f2[0], f2[1], f2[2])));
-            }
-          },
-          ctx);
-      maps.metadata["network"] = {{"input", "antera"},
-                                  {"condition", network->condition},
-                                  {"sha256", sha256Hex(network->toJson().dump())},
-                                  {"hashes", network->hashes}};
-    }
-    maps.metadata["antera_remap"] = {{"cm",
-                                      {{"scale", result.cm.scale},
-                                       {"offset", result.cm.offset},
-                                       {"fitted_mean", result.cm.fittedMean},
-                                       {"fitted_std", result.cm.fittedStd}}},
-                                     {"ch",
-                                      {{"scale", result.ch.scale},
-                                       {"offset", result.ch.offset},
-                                       {"fitted_mean", result.ch.fittedMean},
-                                       {"fitted_std", result.ch.fittedStd}}}};
-    maps.channels["pigmentation"] = pig;
-    maps.channels["redness"] = red;
-    result.maps = std::move(maps);
-    result.stats = f.stats;
+    result = importAugmented(model, rig, lut, in, albedo, o, ctx, network);
   }
-  if (in.height) {
-    auto& height = result.maps.channels["height_mm"];
-    std::string ext = std::filesystem::path(*in.height).extension().string();
-    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext == ".obj") {
-      height = rasteriseObjHeight(*in.height, albedo.width, albedo.height);
-      for (float& v : height) v = static_cast<float>(v * in.heightScale);
-    } else {
-      const Image h = readImage(*in.height);
-      if (h.width != albedo.width || h.height != albedo.height)
-        fail(*in.height, ": size does not match the albedo");
-      height.resize(h.pixelCount());
-      for (std::size_t p = 0; p < height.size(); ++p)
-        height[p] = static_cast<float>(h.at(p, 0) * in.heightScale);
-    }
-  }
-  nlohmann::json inputs = {{in.albedo, sha256File(in.albedo)},
-                           {in.pigmentation.path, sha256File(in.pigmentation.path)},
-                           {in.redness.path, sha256File(in.redness.path)}};
-  if (in.height) inputs[*in.height] = sha256File(*in.height);
-  result.maps.metadata["inputs_sha256"] = inputs;
+  if (in.height) result.maps.channels["height_mm"] = readHeight(*in.height, in.heightScale, albedo);
   result.maps.metadata["source"] = "antera";
   result.maps.metadata["antera_mode"] = mode == AnteraMode::Augmented ? "augmented" : "albedo-only";
   result.maps.metadata["pixel_pitch_mm"] = in.pitchMm;

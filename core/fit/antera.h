@@ -19,6 +19,9 @@ struct ScalarMapSpec {
   std::string path;
   std::string colormap = "gray";
   double min = 0, max = 1;
+  // Throws skin::Error naming the map and the bad value: no file, a non-finite bound, or a
+  // range without max > min. readScalarMap checks.
+  void check() const;
 };
 std::vector<float> readScalarMap(const ScalarMapSpec& spec, int* width = nullptr,
                                  int* height = nullptr);
@@ -37,6 +40,10 @@ struct AnteraInputs {
   double heightScale = 1.0;
   double pitchMm = 0.1;  // 56 × 56 mm at 0.1 mm
   InputEncoding albedoEncoding = InputEncoding::Srgb;
+  // Throws skin::Error naming the field and its value: a missing albedo, pigmentation or redness
+  // file, a bad map range (ScalarMapSpec::check), a pixel pitch that is not a positive finite
+  // length, a height scale that is not finite. importAntera checks.
+  void check() const;
 };
 
 // "--dir D": the first files whose names contain albedo / pigment / redness / height (any case).
