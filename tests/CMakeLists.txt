@@ -36,7 +36,7 @@ skin_add_test(test_gui SOURCES test_gui.cpp LIBS skin_ui)
 # Three simulated demos, fits and LUT builds: several minutes under the sanitizers.
 set_tests_properties(test_gui PROPERTIES TIMEOUT 900)
 add_dependencies(test_gui skinstudio)
-skin_add_test(test_gui_capture SOURCES test_gui_capture.cpp LIBS skin_ui)
+skin_add_test(test_gui_capture SOURCES test_gui_capture.cpp LIBS skin_ui skin_emulators)
 set_tests_properties(test_gui_capture PROPERTIES TIMEOUT 900)
 add_dependencies(test_gui_capture skinstudio)
 skin_add_test(test_gui_render SOURCES test_gui_render.cpp LIBS skin_ui)
@@ -48,25 +48,25 @@ add_dependencies(test_hostile_cli skinstudio)
 skin_add_test(test_skin_model SOURCES test_skin_model.cpp LIBS skin_core)
 skin_add_test(test_fit SOURCES test_fit.cpp LIBS skin_core)
 skin_add_test(test_workflows_fit SOURCES test_workflows_fit.cpp LIBS skin_core)
-skin_add_test(test_led SOURCES test_led.cpp LIBS skin_hardware)
+skin_add_test(test_led SOURCES test_led.cpp LIBS skin_emulators)
 add_dependencies(test_led skinstudio)
 # The libusb path runs inside a umockdev testbed, which needs umockdev-wrapper's preload (the asan
 # test preset lets the preload come before the sanitizer runtime).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
-skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
+skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_emulators PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)
 skin_add_test(test_render SOURCES test_render.cpp LIBS skin_core)
 skin_add_test(test_render_mesh SOURCES test_render_mesh.cpp LIBS skin_core)
 skin_add_test(test_calib SOURCES test_calib.cpp LIBS skin_core)
 skin_add_test(test_nn SOURCES test_nn.cpp LIBS skin_core)
-skin_add_test(test_camera SOURCES test_camera.cpp LIBS skin_hardware)
+skin_add_test(test_camera SOURCES test_camera.cpp LIBS skin_emulators)
 add_dependencies(test_camera skinstudio)
-skin_add_test(test_capture SOURCES test_capture.cpp LIBS skin_hardware)
+skin_add_test(test_capture SOURCES test_capture.cpp LIBS skin_emulators)
 add_dependencies(test_capture skinstudio)
-skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_hardware PkgConfig::UMOCKDEV
+skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_emulators PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 
 # The libFuzzer targets and their corpus replays (the asan preset).

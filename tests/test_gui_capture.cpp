@@ -12,6 +12,7 @@
 #include <QtTest>
 #include <fstream>
 
+#include "hardware/camera/emulator_rig.h"
 #include "hardware/capture/capture_session.h"
 #include "tests/gui_support.h"
 #include "ui/capture_workspace.h"
@@ -55,6 +56,7 @@ class TestGuiCapture : public QObject {
     QDir().mkpath(home_.filePath("XDG_RUNTIME_DIR"));
     qunsetenv("SKINSTUDIO_CAMERA_PORTS");
     QSettings().clear();
+    camera::registerEmulatorRig();  // as the executable does
   }
 
   void captureWalkThrough() {
@@ -71,7 +73,9 @@ class TestGuiCapture : public QObject {
     connect(&ticker, &QTimer::timeout, [&] { ++ticks; });
     ticker.start(5);
 
-    const int connectJob = c->connectRig();
+    // The operator's explicit choice ("Use the emulated rig"); the reconnect below finds no
+    // camera and falls back to the same rig, saying so.
+    const int connectJob = c->useEmulatedRig();
     QVERIFY(w.jobs().waitForIdle(120000));
     QVERIFY(finishedOk(w.jobs(), connectJob));
     QCOMPARE(c->cameraCount(), 9);

@@ -13,6 +13,8 @@ add_library(skin_ui STATIC
     antera_workspace.cpp
     calibration_workspace.cpp
     capture_workspace.cpp
+    capture_sessions.cpp
+    capture_tiles.cpp
     render_workspace.cpp
     main_window.cpp
     thumbnail_model.cpp

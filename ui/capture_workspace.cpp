@@ -2,9 +2,7 @@
 
 #include <QCheckBox>
 #include <QComboBox>
-#include <QDateTime>
 #include <QDir>
-#include <QFileInfo>
 #include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
@@ -12,115 +10,28 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QListWidget>
-#include <QLoggingCategory>
 #include <QProgressBar>
 #include <QPushButton>
-#include <QRegularExpression>
 #include <QSignalBlocker>
 #include <QStandardPaths>
 #include <QTimer>
 #include <QVBoxLayout>
-#include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <functional>
-#include <map>
-#include <mutex>
-#include <sstream>
 #include <thread>
 
-#include "core/color/conversions.h"
-#include "core/io/image_io.h"
 #include "core/util/error.h"
-#include "core/util/json_io.h"
-#include "hardware/capture/capture_session.h"
-#include "hardware/capture/journal.h"
+#include "hardware/capture/capture_preset.h"
 #include "hardware/capture/rig_connection.h"
 #include "hardware/capture/sphere_lights.h"
+#include "ui/capture_display.h"
 #include "ui/file_field.h"
 #include "ui/fit_workspace.h"
 
-Q_LOGGING_CATEGORY(lcCapture, "skinstudio.capture")
-
 namespace skin::ui {
 
-// The rig, used only from jobs (the queue runs one at a time); the mutex guards the handover.
-struct RigHolder {
-  std::mutex mutex;
-  std::unique_ptr<capture::RigConnection> connection;
-  RigProfile profile;
-};
-
 namespace {
-
-constexpr int kTileFrame = 220;  // the longest side of a tile's frame, in pixels
-constexpr int kStripIcon = 96;
-
-// A frame for the screen: reduced to `maxSide`, optionally scaled so that its 99th percentile is
-// near white (emulated and raw shots are dark), sRGB-encoded when the data are linear. Linear
-// data are camera RGB without white balance: each channel gets its own gain then.
-QImage toDisplay(int width, int height, const std::function<void(int, int, float*)>& pixel,
-                 bool linear, bool normalise, int maxSide) {
-  if (width <= 0 || height <= 0) return {};
-  const int step = std::max(1, (std::max(width, height) + maxSide - 1) / maxSide);
-  const int w = width / step, h = height / step;
-  std::vector<float> rgb(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
-  std::array<std::vector<float>, 4> samples;  // R, G, B, and the brightest channel
-  for (auto& s : samples) s.reserve(rgb.size() / 3);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      float* p = &rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
-                       static_cast<std::size_t>(x)) *
-                      3];
-      pixel(x * step, y * step, p);
-      for (int c = 0; c < 3; ++c) samples[static_cast<std::size_t>(c)].push_back(p[c]);
-      samples[3].push_back(std::max({p[0], p[1], p[2]}));
-    }
-  std::array<float, 3> gain{1, 1, 1};
-  if (normalise && !samples[3].empty())
-    for (int c = 0; c < 3; ++c) {
-      const float top =
-          capture::percentile(samples[linear ? static_cast<std::size_t>(c) : 3], 0.99);
-      if (top > 1e-4f) gain[static_cast<std::size_t>(c)] = 0.95f / top;
-    }
-  QImage out(w, h, QImage::Format_RGB888);
-  for (int y = 0; y < h; ++y) {
-    uchar* line = out.scanLine(y);
-    for (int x = 0; x < w * 3; ++x) {
-      const float v = rgb[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) * 3 +
-                          static_cast<std::size_t>(x)] *
-                      gain[static_cast<std::size_t>(x % 3)];
-      line[x] = static_cast<uchar>(
-          std::lround(255 * (linear ? srgbEncode(std::clamp(static_cast<double>(v), 0.0, 1.0))
-                                    : std::clamp(v, 0.0f, 1.0f))));
-    }
-  }
-  return out;
-}
-
-QImage displayOf(const QImage& decoded, bool linear, bool normalise, int maxSide) {
-  const QImage rgb = decoded.convertToFormat(QImage::Format_RGB888);
-  return toDisplay(
-      rgb.width(), rgb.height(),
-      [&](int x, int y, float* p) {
-        const uchar* s = rgb.constScanLine(y) + 3 * x;
-        for (int c = 0; c < 3; ++c) p[c] = s[c] / 255.0f;
-      },
-      linear, normalise, maxSide);
-}
-
-QImage displayOf(const Image& image, bool linear, bool normalise, int maxSide) {
-  return toDisplay(
-      image.width, image.height,
-      [&](int x, int y, float* p) {
-        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(image.width) +
-                              static_cast<std::size_t>(x);
-        for (int c = 0; c < 3; ++c) p[c] = image.at(i, std::min(c, image.channels - 1));
-      },
-      linear, normalise, maxSide);
-}
 
 capture::LightSetting lightNamed(const QString& preset) {
   capture::LightSetting l;
@@ -129,79 +40,6 @@ capture::LightSetting lightNamed(const QString& preset) {
 }
 
 }  // namespace
-
-// ---- CameraTile -----------------------------------------------------------------------------
-
-CameraTile::CameraTile(QWidget* parent) : QFrame(parent) {
-  setFrameShape(QFrame::StyledPanel);
-  name_ = new QLabel(tr("—"), this);
-  QFont bold = name_->font();
-  bold.setBold(true);
-  name_->setFont(bold);
-  state_ = new QLabel(this);
-  battery_ = new QLabel(this);
-  image_ = new QLabel(this);
-  image_->setMinimumSize(kTileFrame / 2, kTileFrame / 3);
-  image_->setAlignment(Qt::AlignCenter);
-  image_->setText(tr("no frame"));
-  image_->setStyleSheet("background: #202020; color: #a0a0a0;");
-  warningLabel_ = new QLabel(this);
-  warningLabel_->setWordWrap(true);
-  progress_ = new QProgressBar(this);
-  progress_->setMaximumHeight(10);
-  progress_->setTextVisible(false);
-  progress_->setValue(0);
-  auto* top = new QHBoxLayout;
-  top->addWidget(name_);
-  top->addStretch();
-  top->addWidget(battery_);
-  top->addWidget(state_);
-  auto* v = new QVBoxLayout(this);
-  v->setContentsMargins(4, 4, 4, 4);
-  v->addLayout(top);
-  v->addWidget(image_, 1);
-  v->addWidget(progress_);
-  v->addWidget(warningLabel_);
-}
-
-void CameraTile::setCamera(const QString& name, const QString& detail) {
-  name_->setText(name);
-  setToolTip(detail);
-}
-
-void CameraTile::setState(const QString& state, bool ok) {
-  state_->setText(state);
-  state_->setStyleSheet(ok ? "color: #2e7d32;" : "color: #c62828; font-weight: bold;");
-}
-
-void CameraTile::setBattery(const QString& battery) {
-  battery_->setText(battery.isEmpty() ? QString() : tr("battery %1").arg(battery));
-}
-
-void CameraTile::setFrame(const QImage& frame) {
-  if (frame.isNull()) return;
-  image_->setPixmap(QPixmap::fromImage(frame));
-  hasFrame_ = true;
-}
-
-void CameraTile::setWarning(const QString& warning) {
-  warning_ = warning;
-  warningLabel_->setText(warning);
-  flash(false);
-}
-
-void CameraTile::flash(bool on) {
-  warningLabel_->setStyleSheet(warning_.isEmpty() ? QString()
-                               : on               ? "background: #c62828; color: white;"
-                                                  : "color: #c62828;");
-}
-
-void CameraTile::setProgress(int done, int total) {
-  progress_->setRange(0, std::max(1, total));
-  progress_->setValue(std::min(done, std::max(1, total)));
-}
-
-// ---- CaptureWorkspace -----------------------------------------------------------------------
 
 CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspace* fit,
                                    QWidget* parent)
@@ -214,6 +52,10 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   connect_->setToolTip(
       tr("find the cameras and the LED controller (the built-in emulated rig "
          "when none is found)"));
+  emulatedRig_ = new QPushButton(tr("Use the emulated rig"), this);
+  emulatedRig_->setToolTip(
+      tr("connect the built-in emulated rig (Canon EOS emulators and the LED "
+         "controller emulator) without looking for cameras"));
   rigStatus_ = new QLabel(tr("Not connected."), this);
   rigStatus_->setWordWrap(true);
   live_ = new QCheckBox(tr("Live view"), this);
@@ -237,7 +79,42 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
     grid->addWidget(t, i / 3, i % 3);
   }
 
-  // The LED panel.
+  QWidget* ledBox = buildLedPanel();
+  QWidget* sessionBox = buildSessionPanel();
+  auto* top = new QHBoxLayout;
+  top->addWidget(connect_);
+  top->addWidget(emulatedRig_);
+  top->addWidget(live_);
+  top->addWidget(normalise_);
+  top->addWidget(rigStatus_, 1);
+  auto* side = new QVBoxLayout;
+  side->addWidget(ledBox);
+  side->addWidget(sessionBox);
+  side->addStretch();
+  auto* middle = new QHBoxLayout;
+  middle->addLayout(grid, 3);
+  middle->addLayout(side, 1);
+  auto* v = new QVBoxLayout(this);
+  auto* title = new QLabel(tr("<h2>Capture</h2>Check the rig, preview both lights, capture the "
+                              "pair from every camera and hand the session to fitting."),
+                           this);
+  title->setWordWrap(true);
+  v->addWidget(title);
+  v->addLayout(top);
+  v->addLayout(middle, 1);
+  auto* stripBar = new QHBoxLayout;
+  stripBar->addWidget(new QLabel(tr("Session captures"), this));
+  stripBar->addWidget(sessions_);
+  stripBar->addStretch();
+  v->addLayout(stripBar);
+  v->addWidget(strip_);
+
+  wireSignals();
+  refreshInterrupted();
+}
+
+// The LED panel: the light live view is shown under, levels, temperatures, faults, blue dose.
+QWidget* CaptureWorkspace::buildLedPanel() {
   ledText_ = new QLabel(tr("LED controller: not connected"), this);
   ledText_->setWordWrap(true);
   ledText_->setTextFormat(Qt::RichText);
@@ -250,7 +127,11 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   ledLayout->addWidget(ledText_);
   ledLayout->addWidget(blueBudget_);
 
-  // The session.
+  return ledBox;
+}
+
+// The session panel: folder, subject, protocol, capture, verify, fit, recovery, status.
+QWidget* CaptureWorkspace::buildSessionPanel() {
   folder_ = new QLineEdit(this);
   folder_->setText(QDir(QStandardPaths::writableLocation(QStandardPaths::DocumentsLocation))
                        .filePath("skinstudio-sessions"));
@@ -311,33 +192,10 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   sessionLayout->addLayout(recovery);
   sessionLayout->addWidget(status_);
 
-  auto* top = new QHBoxLayout;
-  top->addWidget(connect_);
-  top->addWidget(live_);
-  top->addWidget(normalise_);
-  top->addWidget(rigStatus_, 1);
-  auto* side = new QVBoxLayout;
-  side->addWidget(ledBox);
-  side->addWidget(sessionBox);
-  side->addStretch();
-  auto* middle = new QHBoxLayout;
-  middle->addLayout(grid, 3);
-  middle->addLayout(side, 1);
-  auto* v = new QVBoxLayout(this);
-  auto* title = new QLabel(tr("<h2>Capture</h2>Check the rig, preview both lights, capture the "
-                              "pair from every camera and hand the session to fitting."),
-                           this);
-  title->setWordWrap(true);
-  v->addWidget(title);
-  v->addLayout(top);
-  v->addLayout(middle, 1);
-  auto* stripBar = new QHBoxLayout;
-  stripBar->addWidget(new QLabel(tr("Session captures"), this));
-  stripBar->addWidget(sessions_);
-  stripBar->addStretch();
-  v->addLayout(stripBar);
-  v->addWidget(strip_);
+  return sessionBox;
+}
 
+void CaptureWorkspace::wireSignals() {
   flash_ = new QTimer(this);
   flash_->setInterval(500);
   connect(flash_, &QTimer::timeout, this, [this] {
@@ -350,6 +208,7 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
   connect(poll_, &QTimer::timeout, this, [this] { pollJournal(); });
 
   connect(connect_, &QPushButton::clicked, this, [this] { connectRig(); });
+  connect(emulatedRig_, &QPushButton::clicked, this, [this] { useEmulatedRig(); });
   connect(live_, &QCheckBox::toggled, this, [this](bool on) { setLiveView(on); });
   connect(light_, &QComboBox::currentIndexChanged, this, [this] {
     if (liveJob_) {
@@ -373,7 +232,6 @@ CaptureWorkspace::CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspac
     session_.setFolder(lastSession_);
     fit_->setBroadband(item->data(Qt::UserRole).toString());
   });
-  refreshInterrupted();
 }
 
 CaptureWorkspace::~CaptureWorkspace() = default;
@@ -402,58 +260,24 @@ QStringList CaptureWorkspace::filmStrip() const {
   return out;
 }
 
-// "Detected on start": the sessions folder's interrupted sessions, offered for resume or close.
-void CaptureWorkspace::refreshInterrupted() {
-  interrupted_.clear();
-  for (const auto& p : capture::session::interrupted(sessionsFolder().toStdString()))
-    interrupted_ << QString::fromStdString(p.string());
-  const bool any = !interrupted_.isEmpty();
-  interruptedText_->setText(
-      any ? tr("Interrupted session: %1%2 — resume it (the rest is captured again) or close it "
-               "as it is; nothing captured is lost either way.")
-                .arg(QFileInfo(interrupted_.front()).fileName(),
-                     interrupted_.size() > 1 ? tr(" (and %1 more)").arg(interrupted_.size() - 1)
-                                             : QString())
-          : QString());
-  resume_->setVisible(any);
-  close_->setVisible(any);
-  resume_->setEnabled(any && connected());
-  const QSignalBlocker block(sessions_);
-  sessions_->clear();
-  for (const QString& s : sessions())
-    sessions_->addItem(
-        QFileInfo(s).fileName() + (interrupted_.contains(s) ? tr(" (interrupted)") : QString()), s);
-  sessions_->setCurrentIndex(std::max(0, sessions_->findData(lastSession_)));
-}
-
-QStringList CaptureWorkspace::sessions() const {
-  QStringList out;
-  const QDir root(sessionsFolder());
-  for (const QFileInfo& f : root.entryInfoList(QDir::Dirs | QDir::NoDotAndDotDot, QDir::Time))
-    if (QFileInfo::exists(QDir(f.filePath()).filePath("session.json"))) out << f.filePath();
-  return out;
-}
-
-void CaptureWorkspace::openSession(const QString& dir) {
-  if (dir.isEmpty()) return;
-  try {
-    lastState_ = QString::fromStdString(capture::session::stateOf(dir.toStdString()));
-  } catch (const std::exception& e) {
-    status_->setText(QString::fromUtf8(e.what()));
-    return;
-  }
-  status_->setText(tr("%1: %2").arg(dir, lastState_));
-  showSession(dir);
-}
-
 int CaptureWorkspace::connectRig() {
+  return startConnect(false);
+}
+
+int CaptureWorkspace::useEmulatedRig() {
+  return startConnect(true);
+}
+
+int CaptureWorkspace::startConnect(bool emulatedOnly) {
   std::shared_ptr<RigHolder> holder = rig_;
   const std::shared_ptr<const RigProfile> profile = session_.rig();
   setLiveView(false);
-  return jobs_.submit(tr("Connect the rig"), [holder, profile, this](const JobContext&) {
+  const QString title = emulatedOnly ? tr("Connect the emulated rig") : tr("Connect the rig");
+  return jobs_.submit(title, [holder, profile, emulatedOnly, this](const JobContext&) {
     std::lock_guard lock(holder->mutex);
     holder->connection.reset();  // a reconnect closes the cameras first
     capture::RigConnectionOptions o;
+    if (emulatedOnly) o.source = capture::RigSource::Emulated;
     o.rig.log = [](const std::string& m) {
       qCInfo(lcCapture).noquote() << QString::fromStdString(m);
     };
@@ -486,6 +310,7 @@ int CaptureWorkspace::connectRig() {
     }
     const nlohmann::json r = {{"cameras", cameras},
                               {"emulated", holder->connection->emulated},
+                              {"notice", holder->connection->notice},
                               {"led_port", holder->connection->ledPort},
                               {"advice", rig.advice()},
                               {"led", led}};
@@ -511,7 +336,10 @@ void CaptureWorkspace::showRig(const nlohmann::json& r) {
     t->setBattery(QString::fromStdString(c["battery"].get<std::string>()));
   }
   QString text = tr("%n camera(s)", nullptr, cameraCount_);
-  if (emulated_) text += tr(" — the built-in emulated rig (no camera found)");
+  if (emulated_)
+    text += r["notice"].get<std::string>().empty()
+                ? tr(" — the built-in emulated rig")
+                : tr(" — the built-in emulated rig (no camera found)");
   const std::string led = r["led_port"].get<std::string>();
   text += led.empty() ? tr("; no LED controller")
                       : tr("; LED controller on %1").arg(QString::fromStdString(led));
@@ -621,241 +449,6 @@ void CaptureWorkspace::showFrames(const std::vector<QImage>& frames,
   }
   ++framesShown_;
   showLed(led);
-}
-
-int CaptureWorkspace::captureSession() {
-  if (!connected()) {
-    status_->setText(tr("Connect the rig first."));
-    return 0;
-  }
-  capture::CapturePreset preset;
-  try {
-    preset = capture::CapturePreset::load(preset_->currentText().trimmed().toStdString());
-  } catch (const std::exception& e) {
-    status_->setText(QString::fromUtf8(e.what()));
-    return 0;
-  }
-  setLiveView(false);
-  const QString subject = subject_->text().trimmed();
-  QString base = subject.isEmpty() ? QString("session") : subject;
-  base.replace(QRegularExpression("[^A-Za-z0-9._-]"), "_");
-  const QDir root(sessionsFolder());
-  QString dir =
-      root.filePath(base + "-" + QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss"));
-  for (int n = 2; QFileInfo::exists(dir); ++n)
-    dir = root.filePath(QString("%1-%2-%3")
-                            .arg(base, QDateTime::currentDateTime().toString("yyyyMMdd-HHmmss"))
-                            .arg(n));
-  capture::SessionInfo info;
-  info.subject = subject.toStdString();
-  info.rigSource =
-      session_.rigFile().isEmpty() ? "built-in default" : session_.rigFile().toStdString();
-  std::shared_ptr<RigHolder> holder = rig_;
-  for (auto* t : tiles_) {
-    t->setWarning(QString());
-    t->setProgress(0, 1);
-  }
-  capturing_ = dir;
-  poll_->start();
-  status_->setText(tr("Capturing %1…").arg(dir));
-  return jobs_.submit(
-      tr("Capture %1").arg(QFileInfo(dir).fileName()),
-      [holder, preset, info, dir, this](const JobContext& ctx) {
-        std::lock_guard lock(holder->mutex);
-        if (!holder->connection) fail("the rig is not connected");
-        capture::SessionInfo i = info;
-        i.fitHint = holder->connection->fitHint;
-        capture::SphereLights lights(holder->connection->ledPort, holder->profile);
-        const auto r = capture::session::run(
-            dir.toStdString(), preset, i, holder->profile, *holder->connection->rig, lights, ctx,
-            [](const std::string& m) { qCInfo(lcCapture).noquote() << QString::fromStdString(m); });
-        const nlohmann::json led = lights.status();
-        return std::function<void()>([this, r, dir, led] {
-          poll_->stop();
-          pollJournal();
-          capturing_.clear();
-          showLed(led);
-          lastState_ = QString::fromStdString(r.state);
-          status_->setText(r.state == "complete"
-                               ? tr("%1: complete.").arg(dir)
-                               : tr("%1: interrupted at %2. Resume captures the rest.")
-                                     .arg(dir, QString::fromStdString(r.interruption)));
-          showSession(dir);
-          refreshInterrupted();
-          emit sessionFinished(dir, lastState_);
-        });
-      });
-}
-
-// kind: 0 resume, 1 close, 2 verify.
-int CaptureWorkspace::sessionJob(const QString& title, const QString& dir, int kind) {
-  std::shared_ptr<RigHolder> holder = rig_;
-  if (kind == 0) {
-    if (!connected()) {
-      status_->setText(tr("Connect the rig first."));
-      return 0;
-    }
-    setLiveView(false);
-    capturing_ = dir;
-    poll_->start();
-  }
-  return jobs_.submit(title, [holder, dir, kind, this](const JobContext& ctx) {
-    const std::filesystem::path path = dir.toStdString();
-    auto log = [](const std::string& m) {
-      qCInfo(lcCapture).noquote() << QString::fromStdString(m);
-    };
-    QString text, state;
-    if (kind == 2) {
-      const capture::VerifyReport v = capture::session::verify(path, ctx);
-      text = tr("%1: %2, %3 file(s) checked, %4")
-                 .arg(dir, QString::fromStdString(v.state))
-                 .arg(v.files)
-                 .arg(v.ok() ? tr("ok") : tr("NOT OK"));
-      for (const auto& p : v.problems)
-        text += "\n" + QString::fromStdString(p.severity + ": " +
-                                              (p.path.empty() ? "" : p.path + ": ") + p.message);
-      state = QString::fromStdString(v.state);
-    } else {
-      capture::SessionResult r;
-      if (kind == 1) {
-        r = capture::session::close(path, log);
-      } else {
-        std::lock_guard lock(holder->mutex);
-        if (!holder->connection) fail("the rig is not connected");
-        capture::SphereLights lights(holder->connection->ledPort,
-                                     capture::session::rigProfileOf(path));
-        r = capture::session::resume(path, *holder->connection->rig, lights, ctx, log);
-      }
-      state = QString::fromStdString(r.state);
-      text = tr("%1: %2 (%3 file(s) recovered, %4 partial download(s) removed)")
-                 .arg(dir, state)
-                 .arg(r.recovered.size())
-                 .arg(r.removedPartials.size());
-      if (!r.interruption.empty())
-        text += tr("; interrupted at %1").arg(QString::fromStdString(r.interruption));
-    }
-    return std::function<void()>([this, dir, text, state, kind] {
-      if (kind == 0) {
-        poll_->stop();
-        pollJournal();
-        capturing_.clear();
-      }
-      status_->setText(text);
-      if (kind != 2) {
-        lastState_ = state;
-        showSession(dir);
-        refreshInterrupted();
-        emit sessionFinished(dir, state);
-      }
-    });
-  });
-}
-
-int CaptureWorkspace::resumeSession(const QString& dir) {
-  return sessionJob(tr("Resume %1").arg(QFileInfo(dir).fileName()), dir, 0);
-}
-int CaptureWorkspace::closeSession(const QString& dir) {
-  return sessionJob(tr("Close %1").arg(QFileInfo(dir).fileName()), dir, 1);
-}
-int CaptureWorkspace::verifySession(const QString& dir) {
-  if (dir.isEmpty()) return 0;
-  return sessionJob(tr("Verify %1").arg(QFileInfo(dir).fileName()), dir, 2);
-}
-
-// Per-camera progress and warnings from the journal the capture is writing.
-void CaptureWorkspace::pollJournal() {
-  if (capturing_.isEmpty()) return;
-  const capture::CaptureProgress p = capture::readProgress(capturing_.toStdString());
-  if (!p.started) return;  // not created yet
-  for (int i = 0; i < cameraNames_.size() && i < static_cast<int>(tiles_.size()); ++i) {
-    const auto it = p.cameras.find(cameraNames_[i].toStdString());
-    CameraTile* tile = tiles_[static_cast<std::size_t>(i)];
-    tile->setProgress(it == p.cameras.end() ? 0 : it->second.files, p.filesPerCamera);
-    if (it != p.cameras.end() && !it->second.warning.empty())
-      tile->setWarning(QString::fromStdString(it->second.warning));
-  }
-}
-
-// The film strip of a session: every journaled file, thumbnails made in a job.
-void CaptureWorkspace::showSession(const QString& dir) {
-  lastSession_ = dir;
-  session_.setFolder(dir);  // the Session panel lists its cameras' folders and, later, the maps
-  verify_->setEnabled(true);
-  strip_->clear();
-  QStringList paths;
-  for (const std::string& rel : capture::readProgress(dir.toStdString()).files)
-    paths << QDir(dir).filePath(QString::fromStdString(rel));
-  // By camera, then shot (the journal has them in download order): <camera>_<light>_<shot>.ext.
-  auto key = [](const QString& p) {
-    const QString stem = QFileInfo(p).completeBaseName();
-    return QFileInfo(p).dir().dirName() + "/" + stem.section('_', -1) + stem;
-  };
-  std::sort(paths.begin(), paths.end(),
-            [&](const QString& a, const QString& b) { return key(a) < key(b); });
-  for (const QString& p : paths) {
-    auto* item = new QListWidgetItem(QFileInfo(p).fileName(), strip_);
-    item->setData(Qt::UserRole, p);
-    item->setToolTip(p);
-  }
-  bool pairs = false;
-  try {
-    pairs = !capture::session::viewPairs(dir.toStdString()).empty();
-  } catch (const Error&) {
-  }
-  fitAll_->setEnabled(pairs);
-  const bool linear = emulated_, normalise = normalise_->isChecked();
-  jobs_.submit(
-      tr("Thumbnails of %1").arg(QFileInfo(dir).fileName()),
-      [paths, linear, normalise, this](const JobContext& ctx) {
-        std::vector<QImage> icons(static_cast<std::size_t>(paths.size()));
-        parallelFor(
-            icons.size(),
-            [&](std::size_t b, std::size_t e) {
-              for (std::size_t i = b; i < e; ++i) {
-                try {
-                  icons[i] = displayOf(readImage(paths[static_cast<int>(i)].toStdString()), linear,
-                                       normalise, kStripIcon);
-                } catch (const Error&) {
-                  // left without an icon; verify names unreadable files
-                }
-              }
-            },
-            ctx, 1);
-        return std::function<void()>([this, paths, icons] {
-          for (int i = 0; i < strip_->count() && i < paths.size(); ++i)
-            if (strip_->item(i)->data(Qt::UserRole).toString() == paths[i] &&
-                !icons[static_cast<std::size_t>(i)].isNull())
-              strip_->item(i)->setIcon(QPixmap::fromImage(icons[static_cast<std::size_t>(i)]));
-        });
-      });
-}
-
-int CaptureWorkspace::fitAllViews() {
-  if (lastSession_.isEmpty()) return 0;
-  std::vector<capture::ViewPair> pairs;
-  nlohmann::json info;
-  try {
-    pairs = capture::session::viewPairs(lastSession_.toStdString());
-    info = capture::session::readInfo(lastSession_.toStdString());
-  } catch (const std::exception& e) {
-    status_->setText(QString::fromUtf8(e.what()));
-    return 0;
-  }
-  session_.setFolder(lastSession_);  // the maps go next to the captures
-  if (info.contains("fit_hint")) {
-    fit_->setEncoding(QString::fromStdString(info["fit_hint"].value("input_encoding", "linear")));
-    fit_->setWhiteLevel(info["fit_hint"].value("white_level", 1.0));
-  }
-  int last = 0;
-  for (const auto& p : pairs) {
-    fit_->setBroadband(QString::fromStdString(p.broadband.string()));
-    fit_->setBlueMix(QString::fromStdString(p.blueMix.string()));
-    if (const int id = fit_->startFit("maps-" + QString::fromStdString(p.camera))) last = id;
-  }
-  status_->setText(tr("Queued %n fit(s) of %1; the maps appear in the Session panel.", nullptr,
-                      static_cast<int>(pairs.size()))
-                       .arg(QFileInfo(lastSession_).fileName()));
-  return last;
 }
 
 }  // namespace skin::ui

@@ -5,7 +5,10 @@
 // faults, the blue-light exposure budget), the capture of a session with progress per camera,
 // the session's film strip, verification, resume or close of an interrupted session, and one
 // action that queues a fit of every camera's pair. All hardware work runs as jobs, off the UI
-// thread; with no camera found the built-in emulated rig is used.
+// thread. "Use the emulated rig" connects the built-in emulated rig; Connect uses it too when no
+// camera answers, and says so. capture_workspace.cpp: the layout, the rig and live view;
+// capture_sessions.cpp: sessions, their journal and film strip, the fits; capture_tiles.cpp:
+// the camera tiles and frames for the screen.
 #include <QFrame>
 #include <QImage>
 #include <QPointer>
@@ -59,7 +62,11 @@ class CaptureWorkspace : public QWidget {
   CaptureWorkspace(Session& session, JobQueue& jobs, FitWorkspace* fit, QWidget* parent = nullptr);
   ~CaptureWorkspace() override;
 
-  int connectRig();  // the job's id; the tiles fill when it finishes
+  // The detected cameras, or the built-in emulated rig when none answers (the rig status says
+  // so); the job's id, the tiles fill when it finishes.
+  int connectRig();
+  // The built-in emulated rig, without looking for cameras ("Use the emulated rig").
+  int useEmulatedRig();
   bool connected() const { return cameraCount_ > 0; }
   int cameraCount() const { return cameraCount_; }
   bool emulated() const { return emulated_; }
@@ -103,7 +110,12 @@ class CaptureWorkspace : public QWidget {
   void pollJournal();
   void refreshInterrupted();
   int startLiveJob(bool loop);
-  int sessionJob(const QString& title, const QString& dir, int kind);
+  int startConnect(bool emulatedOnly);
+  enum class SessionAction { Resume, Close, Verify };
+  int sessionJob(const QString& title, const QString& dir, SessionAction action);
+  QWidget* buildLedPanel();
+  QWidget* buildSessionPanel();
+  void wireSignals();
 
   Session& session_;
   JobQueue& jobs_;
@@ -115,7 +127,7 @@ class CaptureWorkspace : public QWidget {
   QComboBox *light_, *preset_, *sessions_;
   QCheckBox *live_, *normalise_;
   QLineEdit *folder_, *subject_;
-  QPushButton *connect_, *capture_, *verify_, *resume_, *close_, *fitAll_;
+  QPushButton *connect_, *emulatedRig_, *capture_, *verify_, *resume_, *close_, *fitAll_;
   QListWidget* strip_;
   QTimer *flash_, *poll_;
   int cameraCount_ = 0;

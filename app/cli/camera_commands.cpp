@@ -1,5 +1,5 @@
 // skinstudio camera emulate|list|name|config|capture|liveview: the nine-camera rig through
-// libgphoto2 (docs/cameras.md). With no camera found and none configured, the commands start the
+// libgphoto2 (docs/hardware.md). With no camera found and none configured, the commands start the
 // built-in emulated rig (nine Canon EOS emulators and the LED controller emulator) in-process and
 // drive it through the same libgphoto2 path.
 #include <signal.h>
@@ -46,16 +46,26 @@ const Option kCameraPorts{
     "default: $SKINSTUDIO_CAMERA_PORTS, else running `camera emulate`",
     ""};
 const Option kCaptureTarget{"capture-target", "card|sdram",
-                            "where shots are stored before the download (process-wide)", "card"};
+                            "where shots are stored before the download (process-wide)",
+                            camera::RigOptions{}.captureTarget};
 const Option kCallTimeout{"call-timeout", "S", "watchdog: a camera call longer than this is hung",
-                          "20"};
+                          formatNumber(camera::RigOptions{}.callTimeoutS, 6)};
+const Option kEmulated{"emulated", "",
+                       "use the built-in emulated rig (Canon EOS emulators and the LED controller "
+                       "emulator) without looking for cameras",
+                       ""};
 
 const Option kLedPort{"led-port", "PATH",
                       "the LED controller (default: the announced or built-in one)", ""};
 
-// The rig a command drives: the configured or found cameras, else the built-in emulated rig.
+// The rig a command drives: the emulated one with --emulated; else the configured or found
+// cameras, or the built-in emulated rig when there are none (connectRig's notice, on stderr).
 capture::RigConnection openRig(const Args& a) {
   capture::RigConnectionOptions o;
+  if (a.has("emulated")) {
+    if (a.has("port")) throw UsageError("--emulated and --port exclude each other");
+    o.source = capture::RigSource::Emulated;
+  }
   if (auto p = a.get("port"); p && !p->empty()) o.ptpipPorts = splitList(*p);
   if (auto led = a.get("led-port"); led && !led->empty()) o.ledPort = *led;
   o.rig.captureTarget = a.value("capture-target");
@@ -216,11 +226,8 @@ nlohmann::json runCapture(const Args& a) {
     };
   }
   std::filesystem::create_directories(dir);
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.stage = "downloading";
-  const CaptureReport report = s.rig->capture(dir, o, ctx);
+  CliJob job("downloading");
+  const CaptureReport report = s.rig->capture(dir, o, job.ctx);
   nlohmann::json r = report.toJson();
   r["output"] = dir.string();
   r["emulated"] = s.emulated;
@@ -264,11 +271,8 @@ nlohmann::json runLiveView(const Args& a) {
   const int camera = s.rig->indexOf(a.value("camera"));
   std::filesystem::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.stage = "live view";
-  const auto files = s.rig->liveView(camera, frames, fps, dir, ctx);
+  CliJob job("live view");
+  const auto files = s.rig->liveView(camera, frames, fps, dir, job.ctx);
   // The rate between the first frame and the last (the first is taken at once).
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -336,6 +340,8 @@ nlohmann::json runEmulate(const Args& a) {
 }  // namespace
 
 std::vector<Command> cameraCommands() {
+  // The executable links the emulators: the rig connection may start the emulated rig.
+  camera::registerEmulatorRig();
   std::vector<Command> out;
   out.push_back(
       {{"camera", "emulate"},
@@ -363,7 +369,7 @@ std::vector<Command> cameraCommands() {
                  "the cameras found (USB and PTP/IP), with serial numbers and names",
                  "",
                  "",
-                 {kCameraPorts, kCaptureTarget, kCallTimeout},
+                 {kCameraPorts, kEmulated, kCaptureTarget, kCallTimeout},
                  0,
                  0,
                  runList,
@@ -391,6 +397,7 @@ std::vector<Command> cameraCommands() {
                   {"get", "KEY,...", "settings to print per camera", ""},
                   {"list", "", "the first camera's setting names", ""},
                   kCameraPorts,
+                  kEmulated,
                   kCaptureTarget,
                   kCallTimeout},
                  0,
@@ -415,6 +422,7 @@ std::vector<Command> cameraCommands() {
         kLedPort,
         kRig,
         kCameraPorts,
+        kEmulated,
         kCaptureTarget,
         kCallTimeout},
        0,
@@ -430,6 +438,7 @@ std::vector<Command> cameraCommands() {
                   {"fps", "F", "at most this many frames per second", "10"},
                   {"output", "DIR", "a new or empty folder", "", 'o'},
                   kCameraPorts,
+                  kEmulated,
                   kCaptureTarget,
                   kCallTimeout},
                  0,

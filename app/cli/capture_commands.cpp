@@ -40,8 +40,9 @@ struct InterruptGuard {
 };
 
 const Option kEmulateCount{"emulate-count", "N",
-                           "cameras of the built-in emulated rig (used when no camera is found)",
-                           "9"};
+                           "cameras of the built-in emulated rig (--emulated, or when no camera is "
+                           "found)",
+                           std::to_string(capture::RigConnectionOptions{}.builtInCount)};
 const Option kEmulateSize{"emulate-size", "WxH", "the built-in emulated rig's frame size",
                           "600x400"};
 
@@ -57,11 +58,9 @@ capture::SessionResult withRig(const Args& a, const RigProfile& rig, Work work) 
     fail("no LED controller: give --led-port (the capture protocol needs the sphere's lights)");
   capture::SphereLights lights(connection.ledPort, rig);
   InterruptGuard guard;
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.cancel = &gCancel;
-  return work(connection, lights, ctx);
+  CliJob job;
+  job.ctx.cancel = &gCancel;
+  return work(connection, lights, job.ctx);
 }
 
 nlohmann::json finish(const capture::SessionResult& r) {
@@ -183,8 +182,9 @@ std::string presetText(const nlohmann::json& r) {
 }  // namespace
 
 std::vector<Command> captureCommands() {
-  const std::vector<Option> rigOptions = {kRig,         kCameraPorts,  kLedPort,    kCaptureTarget,
-                                          kCallTimeout, kEmulateCount, kEmulateSize};
+  const std::vector<Option> rigOptions = {kRig,          kCameraPorts,   kEmulated,
+                                          kLedPort,      kCaptureTarget, kCallTimeout,
+                                          kEmulateCount, kEmulateSize};
   auto with = [&](std::vector<Option> own) {
     own.insert(own.end(), rigOptions.begin(), rigOptions.end());
     return own;
@@ -199,8 +199,8 @@ std::vector<Command> captureCommands() {
        "step or on any failure; every file downloaded with its SHA-256 into "
        "<camera>/<camera>_<light>_<shot>.<ext>, journaled and checked for clipping and "
        "underexposure. A step that not every camera completed stops the session (exit 1, files "
-       "kept); `capture resume` redoes it. Ctrl-C stops cleanly. With no camera found the "
-       "built-in emulated rig is used.",
+       "kept); `capture resume` redoes it. Ctrl-C stops cleanly. --emulated uses the built-in "
+       "emulated rig; with no camera found it is used too, and said so on stderr.",
        with({{"output", "DIR", "the new session folder", "", 'o'},
              {"preset", "NAME|FILE", "the protocol (see `capture preset`)", "two-light"},
              {"subject", "ID", "the subject's id, recorded in session.json", ""},

@@ -1,769 +1,20 @@
 #include "hardware/camera/camera_rig.h"
 
-#include <dlfcn.h>
-#include <fcntl.h>
-#include <gphoto2/gphoto2-port-version.h>
-#include <gphoto2/gphoto2-version.h>
-#include <gphoto2/gphoto2.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
-#include <chrono>
-#include <cmath>
-#include <condition_variable>
 #include <csignal>
-#include <cstdlib>
-#include <cstring>
-#include <deque>
 #include <fstream>
-#include <future>
-#include <mutex>
-#include <optional>
+#include <map>
 #include <set>
-#include <sstream>
 #include <thread>
 #include <tuple>
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
-#include "core/util/json_io.h"
-#include "core/util/sha256.h"
+#include "hardware/camera/camera_worker.h"
 
 namespace skin::camera {
-namespace {
 
-using Clock = std::chrono::steady_clock;
-
-// libltdl (camlib loading), camera init/exit and gp_settings are not thread-safe in 2.5.30
-// (docs/hardware.md §1.2): everything that touches them holds this lock.
-std::mutex& gphotoLock() {
-  static std::mutex m;
-  return m;
-}
-
-// The modules the rig uses stay loaded for the life of the process: ltdl otherwise loads and
-// unloads ptp2 and the I/O module at every camera init and exit (more ltdl churn, and leak
-// reports from sanitizers that cannot name an unloaded module).
-void pinModules() {
-  Dl_info self{};
-  if (!::dladdr(reinterpret_cast<void*>(&gp_port_new), &self) || !self.dli_fname) return;
-  const std::filesystem::path libdir = std::filesystem::path(self.dli_fname).parent_path();
-  const char** port = gp_port_library_version(GP_VERSION_SHORT);
-  const char** lib = gp_library_version(GP_VERSION_SHORT);
-  if (!port || !port[0] || !lib || !lib[0]) return;
-  for (const auto& module : {libdir / "libgphoto2_port" / port[0] / "usb1.so",
-                             libdir / "libgphoto2_port" / port[0] / "ptpip.so",
-                             libdir / "libgphoto2" / lib[0] / "ptp2.so"})
-    ::dlopen(module.c_str(), RTLD_NOW | RTLD_NODELETE);
-}
-
-// The abilities and port lists, loaded once (under the lock).
-struct Lists {
-  CameraAbilitiesList* abilities = nullptr;
-  GPPortInfoList* ports = nullptr;
-};
-Lists& lists() {
-  static Lists l;
-  if (!l.abilities) {
-    pinModules();
-    GPContext* ctx = gp_context_new();
-    gp_abilities_list_new(&l.abilities);
-    gp_abilities_list_load(l.abilities, ctx);
-    gp_port_info_list_new(&l.ports);
-    gp_port_info_list_load(l.ports);
-    gp_context_unref(ctx);
-  }
-  return l;
-}
-
-// A fresh port list (a replugged USB camera has a new path). The old list is kept: cameras
-// opened from it may still refer to its entries.
-void reloadPorts() {
-  Lists& l = lists();
-  GPPortInfoList* fresh = nullptr;
-  gp_port_info_list_new(&fresh);
-  gp_port_info_list_load(fresh);
-  l.ports = fresh;
-}
-
-std::string gpError(int code) {
-  return gp_result_as_string(code);
-}
-
-// libgphoto2 2.5.30's PTP/IP exit closes descriptor 0, a field it never opened (seen here: one
-// camera's gp_camera_exit per process). Descriptor 0 then goes to the next socket or file the
-// process opens, and a later exit closes that. So 0 is kept on /dev/null, restored right after
-// every init/exit/unref (under the global lock): the stray close only ever hits it.
-void restoreStandardInput() {
-  if (::fcntl(0, F_GETFD) != -1) return;
-  const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
-  if (fd > 0) ::close(fd);  // another thread took 0 meanwhile: it is theirs
-}
-
-// A failure of the link rather than of the request: the camera is reconnected after it.
-class LinkError : public Error {
- public:
-  using Error::Error;
-};
-
-bool linkFailure(int code, bool unspecifiedIsLink) {
-  return (unspecifiedIsLink && code == GP_ERROR) || code == GP_ERROR_IO ||
-         code == GP_ERROR_TIMEOUT ||
-         (code <= GP_ERROR_IO_SUPPORTED_SERIAL && code >= GP_ERROR_IO_USB_CLAIM) ||
-         code == GP_ERROR_CAMERA_ERROR;
-}
-
-// `unspecifiedIsLink`: ptp2 reports a lost PTP/IP link while polling events as GP_ERROR, but
-// also ordinary PTP refusals (a full card at the trigger): only the event polls count it.
-void check(int code, const std::string& what, bool unspecifiedIsLink = false) {
-  if (code >= GP_OK) return;
-  if (linkFailure(code, unspecifiedIsLink)) throw LinkError(concat(what, ": ", gpError(code)));
-  fail(what, ": ", gpError(code));
-}
-
-double secondsSince(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-std::string serialFromSummary(const std::string& summary) {
-  std::istringstream in(summary);
-  for (std::string line; std::getline(in, line);) {
-    const auto at = line.find("Serial Number:");
-    if (at == std::string::npos) continue;
-    std::string s = line.substr(at + 14);
-    s.erase(0, s.find_first_not_of(" \t"));
-    s.erase(s.find_last_not_of(" \t\r") + 1);
-    return s;
-  }
-  return {};
-}
-
-std::string widgetText(CameraWidget* w) {
-  CameraWidgetType type;
-  gp_widget_get_type(w, &type);
-  switch (type) {
-    case GP_WIDGET_TEXT:
-    case GP_WIDGET_RADIO:
-    case GP_WIDGET_MENU: {
-      const char* v = nullptr;
-      gp_widget_get_value(w, &v);
-      return v ? v : "";
-    }
-    case GP_WIDGET_TOGGLE:
-    case GP_WIDGET_DATE: {
-      int v = 0;
-      gp_widget_get_value(w, &v);
-      return std::to_string(v);
-    }
-    case GP_WIDGET_RANGE: {
-      float v = 0;
-      gp_widget_get_value(w, &v);
-      std::ostringstream o;
-      o << v;
-      return o.str();
-    }
-    default:
-      return {};
-  }
-}
-
-void collectNames(CameraWidget* w, const std::string& prefix, std::vector<std::string>& out) {
-  const char* name = nullptr;
-  gp_widget_get_name(w, &name);
-  const std::string path = prefix + "/" + (name ? name : "");
-  const int n = gp_widget_count_children(w);
-  if (n <= 0) {
-    out.push_back(path);
-    return;
-  }
-  for (int i = 0; i < n; ++i) {
-    CameraWidget* child = nullptr;
-    if (gp_widget_get_child(w, i, &child) == GP_OK) collectNames(child, path, out);
-  }
-}
-
-// "1/125" and "0.0080s", "f/5.6" and "5.6": the same setting written two ways.
-std::optional<double> settingNumber(std::string v) {
-  if (v.rfind("f/", 0) == 0) v = v.substr(2);
-  if (!v.empty() && v.back() == 's') v.pop_back();
-  try {
-    std::size_t used = 0;
-    const double a = std::stod(v, &used);
-    if (used == v.size()) return a;
-    if (v[used] == '/') {
-      const std::string rest = v.substr(used + 1);
-      std::size_t used2 = 0;
-      const double b = std::stod(rest, &used2);
-      if (used2 == rest.size() && b != 0) return a / b;
-    }
-  } catch (const std::exception&) {
-  }
-  return std::nullopt;
-}
-
-}  // namespace
-
-// Where the open cameras are, so that a USB camera found again after a replug (at a new bus
-// address) is not confused with another camera's port.
-struct PortRegistry {
-  std::mutex mutex;
-  std::set<std::string> ports;
-  bool move(const std::string& from, const std::string& to) {
-    std::lock_guard lock(mutex);
-    if (ports.count(to)) return false;
-    ports.erase(from);
-    ports.insert(to);
-    return true;
-  }
-};
-
-bool settingsMatch(const std::string& wanted, const std::string& readBack) {
-  if (wanted == readBack) return true;
-  const auto a = settingNumber(wanted), b = settingNumber(readBack);
-  return a && b && std::abs(*a - *b) <= 1e-3 * std::max(std::abs(*a), std::abs(*b));
-}
-
-// ---- camera names ----
-
-std::filesystem::path CameraNames::defaultPath() {
-  if (const char* x = std::getenv("XDG_CONFIG_HOME"); x && *x)
-    return std::filesystem::path(x) / "skinstudio" / "cameras.json";
-  const char* home = std::getenv("HOME");
-  return std::filesystem::path(home ? home : ".") / ".config" / "skinstudio" / "cameras.json";
-}
-
-CameraNames CameraNames::load(const std::filesystem::path& path) {
-  CameraNames n;
-  n.path_ = path;
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return n;
-  const nlohmann::json j = readJsonFile(path);
-  interpretJson(path.string(), [&] {
-    if (!j.is_object() || j.value("format", "") != "skinstudio-camera-names")
-      fail("not a skinstudio camera-names file (format)");
-    // Through set(): a name becomes a folder in every session, so it is checked as when it is set.
-    for (const auto& [serial, name] : j.at("names").items()) n.set(serial, name.get<std::string>());
-  });
-  return n;
-}
-
-std::string CameraNames::nameOf(const std::string& serial) const {
-  auto it = names_.find(serial);
-  return it == names_.end() ? serial : it->second;
-}
-
-void CameraNames::set(const std::string& serial, const std::string& name) {
-  if (serial.empty()) fail("camera name: the serial number is empty");
-  if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
-    fail("camera name '", name, "': must be a non-empty file-name part");
-  for (const auto& [s, n] : names_)
-    if (n == name && s != serial) fail("camera name '", name, "' is already camera ", s);
-  names_[serial] = name;
-}
-
-void CameraNames::save() const {
-  nlohmann::json j = {{"format", "skinstudio-camera-names"}, {"version", 1}, {"names", names_}};
-  std::filesystem::create_directories(path_.parent_path());
-  writeFileAtomic(path_, jsonText(j, 2) + "\n");
-}
-
-nlohmann::json CameraInfo::toJson() const {
-  return {
-      {"model", model}, {"product", product}, {"port", port}, {"serial", serial}, {"name", name}};
-}
-
-std::vector<CameraInfo> detectCameras(const std::vector<std::string>& ptpipPorts) {
-  std::vector<CameraInfo> out;
-  {
-    std::lock_guard lock(gphotoLock());
-    lists();
-    GPContext* ctx = gp_context_new();
-    CameraList* found = nullptr;
-    gp_list_new(&found);
-    const int n = gp_camera_autodetect(found, ctx);
-    for (int i = 0; i < n; ++i) {
-      const char *model = nullptr, *port = nullptr;
-      gp_list_get_name(found, i, &model);
-      gp_list_get_value(found, i, &port);
-      if (model && port && std::string(port).rfind("usb:", 0) == 0)
-        out.push_back({model, port, {}, {}, {}});
-    }
-    gp_list_free(found);
-    gp_context_unref(ctx);
-  }
-  for (const auto& port : ptpipPorts) {
-    if (port.rfind("ptpip:", 0) != 0)
-      fail("camera port '", port, "': expected ptpip:HOST:PORT:PORT");
-    out.push_back({"PTP/IP Camera", port, {}, {}, {}});
-  }
-  return out;
-}
-
-// ---- the per-camera worker ----
-
-class CameraRig::Worker {
- public:
-  Worker(CameraInfo info, const RigOptions& options, PortRegistry& ports)
-      : info_(std::move(info)), options_(options), ports_(ports) {
-    context_ = gp_context_new();
-    gp_context_set_cancel_func(
-        context_,
-        [](GPContext*, void* self) {
-          return static_cast<Worker*>(self)->cancel_.load() ? GP_CONTEXT_FEEDBACK_CANCEL
-                                                            : GP_CONTEXT_FEEDBACK_OK;
-        },
-        this);
-    thread_ = std::thread([this] { loop(); });
-  }
-  // Drops queued work (reconnects included) and queues the camera's exit; the destructor then
-  // waits for it. A hung call is waited for: libgphoto2's own I/O timeouts end it.
-  void beginShutdown() {
-    cancel_ = true;
-    {
-      std::lock_guard lock(mutex_);
-      jobs_.clear();
-      jobs_.push_back([this] { closeCamera(); });
-      stopping_ = true;
-    }
-    wake_.notify_all();
-  }
-  ~Worker() {
-    beginShutdown();
-    thread_.join();
-    gp_context_unref(context_);
-  }
-
-  CameraInfo& info() { return info_; }
-  CameraHealth health() const {
-    std::lock_guard lock(mutex_);
-    return {info_.name, info_.serial, info_.port, state_, reconnects_, lastError_};
-  }
-
-  // Runs fn on the camera's thread.
-  template <class F>
-  auto submit(F fn) -> std::future<decltype(fn())> {
-    using R = decltype(fn());
-    auto task = std::make_shared<std::packaged_task<R()>>(std::move(fn));
-    auto future = task->get_future();
-    {
-      std::lock_guard lock(mutex_);
-      jobs_.push_back([task] { (*task)(); });
-    }
-    wake_.notify_all();
-    return future;
-  }
-
-  // Waits for a submitted call with the watchdog: too long, and the camera is marked hung, the
-  // operator is told, and a reconnect is queued behind the hung call.
-  template <class R>
-  R await(std::future<R>& f, double timeoutS, const std::string& what) {
-    if (f.wait_for(std::chrono::duration<double>(timeoutS)) != std::future_status::ready) {
-      const std::string message =
-          concat("camera ", info_.name, " (", info_.port, "): no answer to ", what, " within ",
-                 timeoutS, " s (watchdog); reconnecting");
-      markFailed(message, "hung");
-      cancel_ = true;  // the hung call gives up when it can; a download removes its temporary
-      submit([this] { reconnect(); });
-      fail(message);
-    }
-    try {
-      return f.get();
-    } catch (const LinkError& e) {
-      markFailed(e.what(), "failed");
-      submit([this] { reconnect(); });
-      throw;
-    }
-  }
-
-  // Calls on the worker thread.
-  void openCamera() {
-    std::lock_guard global(gphotoLock());
-    Lists& l = lists();
-    CameraAbilities abilities;
-    const int m = gp_abilities_list_lookup_model(l.abilities, info_.model.c_str());
-    if (m < GP_OK) fail(label("open"), ": libgphoto2 does not know the model '", info_.model, "'");
-    gp_abilities_list_get_abilities(l.abilities, m, &abilities);
-    // For PTP/IP the lookup creates the port entry (the list has only a ^ptpip: pattern).
-    const int p = gp_port_info_list_lookup_path(l.ports, info_.port.c_str());
-    if (p < GP_OK) fail(label("open"), ": no such port (a USB camera gets a new one on replug)");
-    GPPortInfo portInfo;
-    gp_port_info_list_get_info(l.ports, p, &portInfo);
-    Camera* camera = nullptr;
-    check(gp_camera_new(&camera), label("gp_camera_new"));
-    gp_camera_set_abilities(camera, abilities);
-    gp_camera_set_port_info(camera, portInfo);  // both before init: else it takes the first
-    const int r = gp_camera_init(camera, context_);
-    restoreStandardInput();
-    if (r < GP_OK) {
-      gp_camera_unref(camera);
-      restoreStandardInput();
-      fail(label("open"), ": ", gpError(r));
-    }
-    camera_ = camera;  // only a camera that is open
-  }
-  void closeCamera() {
-    if (!camera_) return;
-    std::lock_guard global(gphotoLock());
-    gp_camera_exit(camera_, context_);
-    gp_camera_unref(camera_);
-    restoreStandardInput();
-    camera_ = nullptr;
-  }
-  // A USB camera comes back at a new bus address after a replug: found again by its serial.
-  bool refindUsb() {
-    if (info_.port.rfind("usb:", 0) != 0 || info_.serial.empty()) return false;
-    std::vector<std::string> candidates;
-    {
-      std::lock_guard global(gphotoLock());
-      reloadPorts();
-      CameraList* found = nullptr;
-      gp_list_new(&found);
-      const int n = gp_camera_autodetect(found, context_);
-      for (int i = 0; i < n; ++i) {
-        const char *model = nullptr, *port = nullptr;
-        gp_list_get_name(found, i, &model);
-        gp_list_get_value(found, i, &port);
-        if (model && port && info_.model == model && info_.port != port) candidates.push_back(port);
-      }
-      gp_list_free(found);
-    }
-    const std::string old = info_.port;
-    for (const std::string& port : candidates) {
-      if (!ports_.move(old, port)) continue;  // another camera of the rig is there
-      setPort(port);
-      try {
-        openCamera();
-        if (readSerial() == info_.serial) {
-          note(concat("camera ", info_.name, ": found again at ", port));
-          return true;
-        }
-      } catch (const Error&) {
-      }
-      closeCamera();
-      ports_.move(port, old);
-      setPort(old);
-    }
-    return false;
-  }
-  void setPort(const std::string& port) {
-    std::lock_guard lock(mutex_);
-    info_.port = port;
-  }
-
-  void reconnect() {
-    closeCamera();
-    cancel_ = false;  // a watchdog's cancel was for the hung call, not for this
-    try {
-      try {
-        openCamera();
-      } catch (const Error&) {
-        if (!refindUsb()) throw;
-      }
-      {
-        std::lock_guard lock(mutex_);
-        ++reconnects_;
-        state_ = "reconnected";
-      }
-      note(concat("camera ", info_.name, ": reconnected"));
-    } catch (const Error& e) {
-      {
-        std::lock_guard lock(mutex_);
-        state_ = "failed";
-        lastError_ = e.what();
-      }
-      note(concat("camera ", info_.name, ": reconnect failed: ", e.what()));
-    }
-  }
-  std::string readProduct() {
-    CameraWidget* w = nullptr;
-    if (gp_camera_get_single_config(camera_, "cameramodel", &w, context_) < GP_OK) return {};
-    std::string v = widgetText(w);
-    gp_widget_free(w);
-    return v;
-  }
-  std::string readSerial() {
-    requireOpen();
-    // The config's serial number is DeviceInfo's, cached by ptp2: no I/O for a generic camera.
-    for (const char* key : {"serialnumber", "eosserialnumber"}) {
-      CameraWidget* w = nullptr;
-      if (gp_camera_get_single_config(camera_, key, &w, context_) < GP_OK) continue;
-      std::string v = widgetText(w);
-      gp_widget_free(w);
-      if (!v.empty() && v != "None") return v;
-    }
-    CameraText text;
-    check(gp_camera_get_summary(camera_, &text, context_), label("summary"));
-    return serialFromSummary(text.text);
-  }
-
-  std::string getSetting(const std::string& key) {
-    requireOpen();
-    CameraWidget* w = nullptr;
-    check(gp_camera_get_single_config(camera_, key.c_str(), &w, context_),
-          label(concat("setting '", key, "'")));
-    std::string v = widgetText(w);
-    gp_widget_free(w);
-    return v;
-  }
-  void putSetting(const std::string& key, const std::string& value) {
-    requireOpen();
-    CameraWidget* w = nullptr;
-    check(gp_camera_get_single_config(camera_, key.c_str(), &w, context_),
-          label(concat("setting '", key, "'")));
-    CameraWidgetType type;
-    gp_widget_get_type(w, &type);
-    int r = GP_OK;
-    try {
-      switch (type) {
-        case GP_WIDGET_TEXT:
-        case GP_WIDGET_RADIO:
-        case GP_WIDGET_MENU: {
-          if (type != GP_WIDGET_TEXT) {
-            bool listed = false;
-            std::string choices;
-            for (int i = 0; i < gp_widget_count_choices(w); ++i) {
-              const char* c = nullptr;
-              gp_widget_get_choice(w, i, &c);
-              listed = listed || (c && value == c);
-              choices += concat(i ? ", " : "", c ? c : "");
-            }
-            if (!listed)
-              fail(label(concat("setting '", key, "'")), ": '", value, "' is not one of ", choices);
-          }
-          r = gp_widget_set_value(w, value.c_str());
-          break;
-        }
-        case GP_WIDGET_TOGGLE:
-        case GP_WIDGET_DATE: {
-          int v = std::stoi(value);
-          r = gp_widget_set_value(w, &v);
-          break;
-        }
-        case GP_WIDGET_RANGE: {
-          float v = std::stof(value);
-          r = gp_widget_set_value(w, &v);
-          break;
-        }
-        default:
-          fail(label(concat("setting '", key, "'")), ": not a value widget");
-      }
-    } catch (const std::logic_error&) {
-      gp_widget_free(w);
-      fail(label(concat("setting '", key, "'")), ": '", value, "' is not a number");
-    } catch (...) {
-      gp_widget_free(w);
-      throw;
-    }
-    if (r >= GP_OK) {
-      // capturetarget writes the process-global gp_settings file (§1.4): under the lock.
-      std::unique_lock global(gphotoLock(), std::defer_lock);
-      if (key == "capturetarget") global.lock();
-      r = gp_camera_set_single_config(camera_, key.c_str(), w, context_);
-    }
-    gp_widget_free(w);
-    check(r, label(concat("setting '", key, "' to '", value, "'")));
-  }
-  std::vector<std::string> listSettings() {
-    requireOpen();
-    CameraWidget* root = nullptr;
-    check(gp_camera_get_config(camera_, &root, context_), label("config"));
-    std::vector<std::string> out;
-    collectNames(root, "", out);
-    gp_widget_free(root);
-    return out;
-  }
-
-  // Drains pending events so that a shot's FILE_ADDED is its own.
-  void drainEvents() {
-    requireOpen();
-    for (int i = 0; i < 50; ++i) {
-      CameraEventType type;
-      void* data = nullptr;
-      check(gp_camera_wait_for_event(camera_, 10, &type, &data, context_), label("events"), true);
-      std::free(data);
-      if (type == GP_EVENT_TIMEOUT) return;
-    }
-  }
-  void trigger() {
-    requireOpen();
-    check(gp_camera_trigger_capture(camera_, context_), label("trigger"));
-  }
-  // The files a shot adds, waited for by events.
-  std::vector<CameraFilePath> waitForFiles(int count, double timeoutS) {
-    requireOpen();
-    std::vector<CameraFilePath> files;
-    const auto t0 = Clock::now();
-    while (static_cast<int>(files.size()) < count) {
-      if (secondsSince(t0) > timeoutS)
-        fail(label("waiting for files"), ": ", files.size(), " of ", count, " arrived within ",
-             timeoutS, " s");
-      if (cancel_) throw Cancelled();
-      CameraEventType type;
-      void* data = nullptr;
-      check(gp_camera_wait_for_event(camera_, 100, &type, &data, context_), label("events"), true);
-      if (type == GP_EVENT_FILE_ADDED && data) files.push_back(*static_cast<CameraFilePath*>(data));
-      std::free(data);
-    }
-    return files;
-  }
-  DownloadedFile download(const CameraFilePath& file, const std::filesystem::path& target,
-                          bool keep, const std::function<void(std::size_t)>& progress) {
-    requireOpen();
-    const auto t0 = Clock::now();
-    const std::string folder = file.folder, name = file.name;
-    DownloadedFile out;
-    out.cameraPath = folder + (folder.size() > 1 ? "/" : "") + name;
-    out.path = target;
-    std::error_code ec;
-    if (std::filesystem::exists(target, ec))
-      fail(target.string(), ": exists (captures are never overwritten)");
-    const std::filesystem::path tmp = temporarySiblingPath(target);
-    Sha256 hash;
-    try {
-      std::ofstream f(tmp, std::ios::binary);
-      if (!f) fail(target.string(), ": cannot create a temporary file");
-      if (folder.rfind("/store_", 0) == 0) {
-        // On the card: chunked reads, progress and cancel between chunks (§1.3).
-        CameraFileInfo info;
-        check(gp_camera_file_get_info(camera_, folder.c_str(), name.c_str(), &info, context_),
-              label(concat("file info ", out.cameraPath)));
-        const std::uint64_t size = (info.file.fields & GP_FILE_INFO_SIZE) ? info.file.size : 0;
-        std::vector<char> buffer(options_.chunkBytes);
-        std::uint64_t offset = 0;
-        for (;;) {
-          if (cancel_) throw Cancelled();
-          std::uint64_t n = buffer.size();
-          check(gp_camera_file_read(camera_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL,
-                                    offset, buffer.data(), &n, context_),
-                label(concat("reading ", out.cameraPath, " at ", offset)));
-          if (n == 0) break;
-          f.write(buffer.data(), static_cast<std::streamsize>(n));
-          hash.update(buffer.data(), n);
-          offset += n;
-          if (progress) progress(n);
-          if (size > 0 && offset >= size) break;
-        }
-        if (size > 0 && offset != size)
-          fail(label(concat("download ", out.cameraPath)), ": ", offset, " of ", size, " bytes");
-        out.bytes = offset;
-      } else {
-        // Canon capture to the PC (SDRAM): libgphoto2 already fetched it into its cache.
-        CameraFile* cf = nullptr;
-        gp_file_new(&cf);
-        const int r = gp_camera_file_get(camera_, folder.c_str(), name.c_str(), GP_FILE_TYPE_NORMAL,
-                                         cf, context_);
-        if (r < GP_OK) {
-          gp_file_unref(cf);
-          check(r, label(concat("download ", out.cameraPath)));
-        }
-        const char* data = nullptr;
-        unsigned long size = 0;
-        gp_file_get_data_and_size(cf, &data, &size);
-        f.write(data, static_cast<std::streamsize>(size));
-        hash.update(data, size);
-        out.bytes = size;
-        if (progress) progress(size);
-        gp_file_unref(cf);
-      }
-      f.flush();
-      if (!f) fail(target.string(), ": write failed");
-      f.close();
-      // On the disk before it has its name; the name never replaces an existing file.
-      if (const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC); fd >= 0) {
-        ::fsync(fd);
-        ::close(fd);
-      }
-      if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(), RENAME_NOREPLACE) != 0)
-        fail(target.string(), ": ",
-             errno == EEXIST ? "exists (captures are never overwritten)" : std::strerror(errno));
-    } catch (...) {
-      std::filesystem::remove(tmp, ec);
-      throw;
-    }
-    out.sha256 = hash.hexDigest();
-    out.seconds = secondsSince(t0);
-    // The file is safe on disk: a failed delete from the card is only a warning.
-    if (!keep && folder.rfind("/store_", 0) == 0) {
-      const int r = gp_camera_file_delete(camera_, folder.c_str(), name.c_str(), context_);
-      if (r < GP_OK)
-        note(label(concat("could not delete ", out.cameraPath, " from the card: ", gpError(r))));
-    }
-    return out;
-  }
-  std::string preview() {
-    requireOpen();
-    CameraFile* cf = nullptr;
-    gp_file_new(&cf);
-    const int r = gp_camera_capture_preview(camera_, cf, context_);
-    if (r < GP_OK) {
-      gp_file_unref(cf);
-      check(r, label("live view"));
-    }
-    const char* data = nullptr;
-    unsigned long size = 0;
-    gp_file_get_data_and_size(cf, &data, &size);
-    std::string bytes(data, size);
-    gp_file_unref(cf);
-    return bytes;
-  }
-
-  void setCancel(bool on) { cancel_ = on; }
-  void markOk() {
-    std::lock_guard lock(mutex_);
-    if (state_ != "hung") state_ = "ok";
-  }
-
- private:
-  std::string label(const std::string& what) const {
-    return concat("camera ", info_.name.empty() ? info_.port : info_.name, ": ", what);
-  }
-  // A camera lost earlier (unplugged, hung) is reconnected on its next use.
-  void requireOpen() {
-    if (camera_) return;
-    reconnect();
-    if (!camera_) throw LinkError(label(concat("not connected (", health().lastError, ")")));
-  }
-  void note(const std::string& s) const {
-    if (options_.log) options_.log(s);
-  }
-  void markFailed(const std::string& message, const char* state) {
-    {
-      std::lock_guard lock(mutex_);
-      state_ = state;
-      lastError_ = message;
-    }
-    note(message);
-  }
-  void loop() {
-    std::unique_lock lock(mutex_);
-    for (;;) {
-      wake_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
-      if (jobs_.empty()) return;
-      auto job = std::move(jobs_.front());
-      jobs_.pop_front();
-      lock.unlock();
-      job();
-      lock.lock();
-    }
-  }
-
-  CameraInfo info_;  // port: written on this worker's thread under mutex_ (refindUsb)
-  const RigOptions& options_;
-  PortRegistry& ports_;
-  Camera* camera_ = nullptr;
-  GPContext* context_ = nullptr;
-  std::atomic<bool> cancel_{false};
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;
-  std::deque<std::function<void()>> jobs_;
-  bool stopping_ = false;
-  std::string state_ = "ok", lastError_;
-  int reconnects_ = 0;
-  std::thread thread_;
-};
-
-// ---- the rig ----
+using namespace gphoto;
 
 bool CaptureReport::complete() const {
   return std::all_of(cameras.begin(), cameras.end(),
@@ -797,9 +48,26 @@ nlohmann::json CaptureReport::toJson() const {
           {"complete", complete()}};
 }
 
+void RigOptions::check() const {
+  if (captureTarget != "card" && captureTarget != "sdram")
+    fail("capture target '", captureTarget, "': expected card or sdram");
+  if (!(callTimeoutS > 0 && callTimeoutS <= 3600))
+    fail("rig options: callTimeoutS = ", callTimeoutS, " is not in (0, 3600] s");
+  if (!(fileTimeoutS > 0 && fileTimeoutS <= 3600))
+    fail("rig options: fileTimeoutS = ", fileTimeoutS, " is not in (0, 3600] s");
+  if (chunkBytes < 1024 || chunkBytes > (std::size_t{1} << 30))
+    fail("rig options: chunkBytes = ", chunkBytes, " is not in 1 KiB..1 GiB");
+}
+
+void CaptureOptions::check() const {
+  if (filesPerCamera < 1 || filesPerCamera > 16)
+    fail("capture options: filesPerCamera = ", filesPerCamera, " is not in 1..16");
+  if (prefix.find('/') != std::string::npos)
+    fail("capture options: prefix '", prefix, "' names a folder (a file-name prefix has no '/')");
+}
+
 CameraRig::CameraRig(RigOptions options) : options_(std::move(options)) {
-  if (options_.captureTarget != "card" && options_.captureTarget != "sdram")
-    fail("capture target '", options_.captureTarget, "': expected card or sdram");
+  options_.check();
 }
 
 CameraRig::~CameraRig() {
@@ -931,10 +199,123 @@ std::vector<std::string> CameraRig::settingNames(int camera) {
   return w.await(f, options_.callTimeoutS, "config");
 }
 
+namespace {
+
+using Workers = std::vector<std::unique_ptr<CameraRig::Worker>>;
+using Shot = std::future<std::vector<CameraFilePath>>;
+using Downloads = std::future<std::pair<std::vector<DownloadedFile>, std::string>>;
+
+// Arms every camera (drains stale events); a camera that fails is not ready.
+std::vector<bool> armAll(Workers& workers, CaptureReport& report, double timeoutS) {
+  std::vector<std::future<void>> armed;
+  for (auto& w : workers) armed.push_back(w->submit([wp = w.get()] { wp->drainEvents(); }));
+  std::vector<bool> ready(workers.size(), true);
+  for (std::size_t i = 0; i < workers.size(); ++i) {
+    try {
+      workers[i]->await(armed[i], timeoutS, "arming");
+    } catch (const Error& e) {
+      report.cameras[i].error = e.what();
+      ready[i] = false;
+    }
+  }
+  return ready;
+}
+
+// Software trigger: every camera's trigger at one instant, on its own thread. The timestamps go
+// back through shared pairs: a job may outlive the capture (watchdog).
+std::vector<Shot> triggerSoftware(Workers& workers, const std::vector<bool>& ready,
+                                  Clock::time_point t0, int count, double timeoutS,
+                                  std::vector<std::shared_ptr<std::pair<double, double>>>& times) {
+  std::vector<Shot> shots(workers.size());
+  const auto go = Clock::now() + std::chrono::milliseconds(30);
+  for (std::size_t i = 0; i < workers.size(); ++i) {
+    if (!ready[i]) continue;
+    auto stamps = std::make_shared<std::pair<double, double>>(0.0, 0.0);
+    times[i] = stamps;
+    shots[i] = workers[i]->submit([wp = workers[i].get(), stamps, go, t0, count, timeoutS] {
+      std::this_thread::sleep_until(go);
+      stamps->first = secondsSince(t0);
+      wp->trigger();
+      stamps->second = secondsSince(t0);
+      return wp->waitForFiles(count, timeoutS);
+    });
+  }
+  return shots;
+}
+
+// Hardware trigger: every ready camera waits for its files, then `fire` opens the shutters.
+std::vector<Shot> triggerHardware(Workers& workers, std::vector<bool>& ready,
+                                  const CaptureOptions& options, int count, double timeoutS,
+                                  double callTimeoutS, CaptureReport& report) {
+  const std::size_t n = workers.size();
+  std::vector<Shot> shots(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (ready[i])
+      shots[i] = workers[i]->submit(
+          [wp = workers[i].get(), count, timeoutS] { return wp->waitForFiles(count, timeoutS); });
+  std::vector<double> xsync;
+  try {
+    xsync = options.fire();
+  } catch (const Error& e) {
+    // Nothing fired: the waits are cancelled and every camera reports why.
+    for (auto& w : workers) w->setCancel(true);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!ready[i]) continue;
+      shots[i].wait_for(std::chrono::duration<double>(callTimeoutS));
+      report.cameras[i].error = concat("hardware trigger: ", e.what());
+      ready[i] = false;
+    }
+    for (auto& w : workers) w->setCancel(false);
+  }
+  for (std::size_t i = 0; i < n && i < xsync.size(); ++i) report.cameras[i].shutterS = xsync[i];
+  return shots;
+}
+
+// Queues one camera's downloads on its worker; the files already on disk are reported even when
+// a later one fails.
+Downloads startDownload(CameraRig::Worker& w, int camera, std::vector<CameraFilePath> files,
+                        const std::filesystem::path& dir, const std::filesystem::path& stem,
+                        const CaptureOptions& options) {
+  return w.submit([wp = &w, files = std::move(files), stem, keep = options.keepOnCard, dir, camera,
+                   fileName = options.fileName, onFile = options.onFile] {
+    std::pair<std::vector<DownloadedFile>, std::string> got;
+    for (const auto& f : files) {
+      try {
+        const std::filesystem::path target = fileName
+                                                 ? dir / fileName(camera, f.name)
+                                                 : std::filesystem::path(stem.string() + f.name);
+        got.first.push_back(wp->download(f, target, keep, {}));
+        if (onFile) onFile(camera, got.first.back());
+      } catch (const LinkError&) {
+        throw;
+      } catch (const Error& e) {
+        got.second = e.what();
+        break;
+      }
+    }
+    return got;
+  });
+}
+
+// The spread of the trigger returns (software) or X-syncs (hardware) of the cameras that worked.
+double spreadOf(const CaptureReport& report) {
+  double lo = 1e300, hi = -1e300;
+  for (const auto& c : report.cameras) {
+    const double t = report.trigger == "software" ? c.triggerEndS : c.shutterS;
+    if (!c.error.empty() || (report.trigger == "hardware" && t < 0)) continue;
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  return hi >= lo ? hi - lo : 0;
+}
+
+}  // namespace
+
 CaptureReport CameraRig::capture(const std::filesystem::path& dir, const CaptureOptions& options,
                                  const JobContext& ctx) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) fail(dir.string(), ": not a folder");
+  options.check();
   CaptureReport report;
   report.trigger = options.fire ? "hardware" : "software";
   const std::size_t n = workers_.size();
@@ -944,64 +325,18 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
     report.cameras[i].serial = info_[i].serial;
     workers_[i]->setCancel(false);
   }
-  // Arm: drain stale events on every camera.
-  std::vector<std::future<void>> armed;
-  for (auto& w : workers_) armed.push_back(w->submit([wp = w.get()] { wp->drainEvents(); }));
-  std::vector<bool> ready(n, true);
-  for (std::size_t i = 0; i < n; ++i) {
-    try {
-      workers_[i]->await(armed[i], options_.callTimeoutS, "arming");
-    } catch (const Error& e) {
-      report.cameras[i].error = e.what();
-      ready[i] = false;
-    }
-  }
+  std::vector<bool> ready = armAll(workers_, report, options_.callTimeoutS);
 
   const auto t0 = Clock::now();
-  const int count = options.filesPerCamera;
-  const double timeout = options_.fileTimeoutS;
-  std::vector<std::future<std::vector<CameraFilePath>>> shots(n);
   std::vector<std::shared_ptr<std::pair<double, double>>> triggerTimes(n);
-  if (!options.fire) {
-    // Software trigger: every camera's trigger at one instant, on its own thread.
-    const auto go = Clock::now() + std::chrono::milliseconds(30);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!ready[i]) continue;
-      // The timestamps go back through the future: a job may outlive this call (watchdog).
-      auto stamps = std::make_shared<std::pair<double, double>>(0.0, 0.0);
-      triggerTimes[i] = stamps;
-      shots[i] = workers_[i]->submit([wp = workers_[i].get(), stamps, go, t0, count, timeout] {
-        std::this_thread::sleep_until(go);
-        stamps->first = secondsSince(t0);
-        wp->trigger();
-        stamps->second = secondsSince(t0);
-        return wp->waitForFiles(count, timeout);
-      });
-    }
-  } else {
-    for (std::size_t i = 0; i < n; ++i)
-      if (ready[i])
-        shots[i] = workers_[i]->submit(
-            [wp = workers_[i].get(), count, timeout] { return wp->waitForFiles(count, timeout); });
-    std::vector<double> xsync;
-    try {
-      xsync = options.fire();
-    } catch (const Error& e) {
-      // Nothing fired: the waits are cancelled and every camera reports why.
-      for (auto& w : workers_) w->setCancel(true);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!ready[i]) continue;
-        shots[i].wait_for(std::chrono::duration<double>(options_.callTimeoutS));
-        report.cameras[i].error = concat("hardware trigger: ", e.what());
-        ready[i] = false;
-      }
-      for (auto& w : workers_) w->setCancel(false);
-    }
-    for (std::size_t i = 0; i < n && i < xsync.size(); ++i) report.cameras[i].shutterS = xsync[i];
-  }
+  std::vector<Shot> shots =
+      options.fire ? triggerHardware(workers_, ready, options, options.filesPerCamera,
+                                     options_.fileTimeoutS, options_.callTimeoutS, report)
+                   : triggerSoftware(workers_, ready, t0, options.filesPerCamera,
+                                     options_.fileTimeoutS, triggerTimes);
 
   // Download on each camera's worker as soon as its files are there.
-  std::vector<std::future<std::pair<std::vector<DownloadedFile>, std::string>>> downloads(n);
+  std::vector<Downloads> downloads(n);
   const double waitTimeout = options_.fileTimeoutS + options_.callTimeoutS;
   for (std::size_t i = 0; i < n; ++i) {
     if (!ready[i]) continue;
@@ -1011,29 +346,8 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
         report.cameras[i].triggerStartS = triggerTimes[i]->first;
         report.cameras[i].triggerEndS = triggerTimes[i]->second;
       }
-      const std::filesystem::path stem = dir / (options.prefix + info_[i].name + "-");
-      const bool keep = options.keepOnCard;
-      const int camera = static_cast<int>(i);
-      downloads[i] = workers_[i]->submit([wp = workers_[i].get(), files, stem, keep, dir, camera,
-                                          fileName = options.fileName, onFile = options.onFile] {
-        // The files already on disk are reported even when a later one fails.
-        std::pair<std::vector<DownloadedFile>, std::string> got;
-        for (const auto& f : files) {
-          try {
-            const std::filesystem::path target =
-                fileName ? dir / fileName(camera, f.name)
-                         : std::filesystem::path(stem.string() + f.name);
-            got.first.push_back(wp->download(f, target, keep, {}));
-            if (onFile) onFile(camera, got.first.back());
-          } catch (const LinkError&) {
-            throw;
-          } catch (const Error& e) {
-            got.second = e.what();
-            break;
-          }
-        }
-        return got;
-      });
+      downloads[i] = startDownload(*workers_[i], static_cast<int>(i), std::move(files), dir,
+                                   dir / (options.prefix + info_[i].name + "-"), options);
     } catch (const Cancelled&) {
       for (auto& w : workers_) w->setCancel(true);
       throw;
@@ -1061,14 +375,7 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
     }
   }
   report.seconds = secondsSince(t0);
-  double lo = 1e300, hi = -1e300;
-  for (const auto& c : report.cameras) {
-    const double t = report.trigger == "software" ? c.triggerEndS : c.shutterS;
-    if (!c.error.empty() || (report.trigger == "hardware" && t < 0)) continue;
-    lo = std::min(lo, t);
-    hi = std::max(hi, t);
-  }
-  report.spreadS = hi >= lo ? hi - lo : 0;
+  report.spreadS = spreadOf(report);
   if (ctx.cancelled()) throw Cancelled();
   return report;
 }

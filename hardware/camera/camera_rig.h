@@ -1,5 +1,5 @@
 #pragma once
-// The camera rig through libgphoto2 (docs/hardware.md §1, docs/cameras.md): detection, identity
+// The camera rig through libgphoto2 (docs/hardware.md): detection, identity
 // by serial number, one worker thread and GPContext per camera, one process-wide lock around
 // module loading, init/exit and the process-global capture target (Debian's 2.5.30 lacks the
 // upstream locking fix), configuration with read-back, software or hardware triggering with
@@ -56,6 +56,8 @@ struct RigOptions {
   double fileTimeoutS = 20;            // how long a shot's files may take to appear
   std::size_t chunkBytes = 1u << 20;   // download chunk (progress and cancel act between chunks)
   std::function<void(const std::string&)> log;  // warnings for the operator (any thread)
+  // Throws skin::Error naming the field and the value.
+  void check() const;
 };
 
 // A read-back value equals the wanted one, also when written differently ("1/125", "0.0080s").
@@ -105,6 +107,8 @@ struct CaptureOptions {
   // sequence) and returns each camera's X-sync time in seconds (negative: not reported), in the
   // rig's camera order. Empty: software triggering (Canon remote release or InitiateCapture).
   std::function<std::vector<double>()> fire;
+  // Throws skin::Error naming the field and the value.
+  void check() const;
 };
 
 struct CameraHealth {

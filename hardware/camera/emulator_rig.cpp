@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "core/util/error.h"
+#include "hardware/capture/rig_connection.h"
 #include "hardware/led/protocol.h"
 #include "hardware/led/sphere_presets.h"
 
@@ -93,6 +94,34 @@ LightWeights EmulatorRig::light() const {
   for (int c = 0; c < kLightChannels; ++c)
     w[static_cast<std::size_t>(c)] = levels[static_cast<std::size_t>(c)] / double(led::kMaxLevel);
   return w;
+}
+
+namespace {
+
+class BuiltInEmulatorRig : public capture::BuiltInRig {
+ public:
+  explicit BuiltInEmulatorRig(EmulatorRigSpec spec)
+      : whiteLevel_(spec.scene.camera.whiteLevel), rig_(std::move(spec)) {}
+  std::vector<std::string> ports() const override { return rig_.ports(); }
+  std::string ledDevice() const override { return rig_.ledDevice(); }
+  double whiteLevel() const override { return whiteLevel_; }
+
+ private:
+  double whiteLevel_;
+  EmulatorRig rig_;
+};
+
+}  // namespace
+
+void registerEmulatorRig() {
+  capture::setBuiltInRigFactory([](const capture::BuiltInRigRequest& r) {
+    EmulatorRigSpec spec;
+    spec.count = r.count;
+    spec.scene = r.scene ? *r.scene : defaultEmulatorScene();
+    spec.led = true;
+    spec.log = r.log;
+    return std::unique_ptr<capture::BuiltInRig>(new BuiltInEmulatorRig(std::move(spec)));
+  });
 }
 
 }  // namespace skin::camera

@@ -35,6 +35,10 @@ struct EmulatorRigSpec {
 // The scene the emulators use unless told otherwise: a face, 600×400, noise and clipping.
 Scene defaultEmulatorScene();
 
+// Registers the emulated rig (with the LED emulator) as the rig connection's built-in rig
+// (capture::setBuiltInRigFactory). The executable and the tests call it once.
+void registerEmulatorRig();
+
 class EmulatorRig {
  public:
   explicit EmulatorRig(EmulatorRigSpec spec);

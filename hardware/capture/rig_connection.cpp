@@ -46,37 +46,74 @@ std::vector<std::string> splitPorts(const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+BuiltInRigFactory& builtInFactory() {
+  static BuiltInRigFactory factory;
+  return factory;
+}
+
+// The built-in emulated rig, through the real libgphoto2 path.
+std::vector<camera::CameraInfo> startBuiltIn(const RigConnectionOptions& options,
+                                             RigConnection& c) {
+  if (!builtInFactory())
+    fail(
+        "the built-in emulated rig is not available in this program (skin_emulators not "
+        "registered)");
+  BuiltInRigRequest request;
+  request.count = options.builtInCount;
+  request.scene = options.builtInScene;
+  request.log = options.rig.log;
+  c.builtIn = builtInFactory()(request);
+  c.ledPort = c.builtIn->ledDevice();
+  c.emulated = true;
+  c.fitHint = {{"input_encoding", "linear"}, {"white_level", c.builtIn->whiteLevel()}};
+  return camera::detectCameras(c.builtIn->ports());
+}
+
+}  // namespace
+
+void setBuiltInRigFactory(BuiltInRigFactory factory) {
+  builtInFactory() = std::move(factory);
+}
+
+bool builtInRigAvailable() {
+  return static_cast<bool>(builtInFactory());
+}
+
+void RigConnectionOptions::check() const {
+  if (builtInCount < 1 || builtInCount > 9)
+    fail("rig connection: builtInCount = ", builtInCount, " is not in 1..9");
+  rig.check();
+}
+
 RigConnection connectRig(RigConnectionOptions options) {
+  options.check();
   RigConnection c;
-  std::vector<std::string> ports = options.ptpipPorts;
-  if (ports.empty()) {
-    if (const char* env = std::getenv("SKINSTUDIO_CAMERA_PORTS"); env && *env)
-      ports = splitPorts(env);
-    else if (auto running = runningEmulators()) {
-      ports = running->ports;
-      c.ledPort = running->led;
+  std::vector<camera::CameraInfo> cameras;
+  if (options.source == RigSource::Emulated) {
+    cameras = startBuiltIn(options, c);
+  } else {
+    std::vector<std::string> ports = options.ptpipPorts;
+    if (ports.empty()) {
+      if (const char* env = std::getenv("SKINSTUDIO_CAMERA_PORTS"); env && *env)
+        ports = splitPorts(env);
+      else if (auto running = runningEmulators()) {
+        ports = running->ports;
+        c.ledPort = running->led;
+      }
     }
-  }
-  if (!options.ledPort.empty()) c.ledPort = options.ledPort;
-  std::vector<camera::CameraInfo> cameras = camera::detectCameras(ports);
-  if (cameras.empty()) {
-    if (!options.builtIn)
-      fail("no camera found (USB) or configured (PTP/IP ports, $SKINSTUDIO_CAMERA_PORTS)");
-    // No hardware configured: the embedded default rig, through the real libgphoto2 path.
-    camera::EmulatorRigSpec spec;
-    spec.count = options.builtInCount;
-    spec.scene = options.builtInScene ? *options.builtInScene : camera::defaultEmulatorScene();
-    spec.led = true;
-    spec.log = options.rig.log;
-    c.builtIn = std::make_unique<camera::EmulatorRig>(spec);
-    c.ledPort = c.builtIn->ledDevice();
-    c.emulated = true;
-    c.fitHint = {{"input_encoding", "linear"}, {"white_level", spec.scene.camera.whiteLevel}};
-    if (options.rig.log)
-      options.rig.log(concat("no camera found or configured: using the built-in emulated rig (",
-                             spec.count,
-                             " Canon EOS 800D emulators and the LED controller emulator)"));
-    cameras = camera::detectCameras(c.builtIn->ports());
+    if (!options.ledPort.empty()) c.ledPort = options.ledPort;
+    cameras = camera::detectCameras(ports);
+    if (cameras.empty()) {
+      if (options.source == RigSource::Detected || !builtInRigAvailable())
+        fail("no camera found (USB) or configured (PTP/IP ports, $SKINSTUDIO_CAMERA_PORTS)");
+      cameras = startBuiltIn(options, c);
+      c.notice = concat("no camera found or configured: using the built-in emulated rig (",
+                        options.builtInCount,
+                        " Canon EOS 800D emulators and the LED controller emulator)");
+      if (options.rig.log) options.rig.log(c.notice);
+    }
   }
   c.rig = std::make_unique<camera::CameraRig>(options.rig);
   c.rig->open(cameras, options.names);
