@@ -187,6 +187,162 @@ void IlluminantOptions::check() const {
          roughnessScale);
 }
 
+namespace {
+
+// "basis": the spectrum in the cubic B-spline basis with a second-difference penalty, by
+// alternating least squares (M in closed form, the coefficients by exact NNLS), from several
+// starts when the camera is Luther's.
+Eigen::VectorXd recoverByBasis(const ChartModel& model, const IlluminantOptions& o, int N,
+                               const JobContext& ctx, IlluminantResult& out) {
+  const Eigen::MatrixXd B = bsplineBasis(N, o.basisSize);
+  const Eigen::MatrixXd D = secondDifferences(o.basisSize);
+  auto solveSpectrum = [&](const Eigen::MatrixXd& map, double* objective) {
+    const Eigen::MatrixXd AB = map * B;
+    const double lambda = o.smoothness * AB.squaredNorm() / std::max(D.squaredNorm(), 1e-300);
+    Eigen::MatrixXd stacked(AB.rows() + D.rows(), o.basisSize);
+    stacked << AB, std::sqrt(lambda) * D;
+    Eigen::VectorXd target = Eigen::VectorXd::Zero(stacked.rows());
+    target.head(72) = model.y;
+    const Eigen::VectorXd c = lawsonHansonNnls(stacked, target);
+    if (objective) *objective = (stacked * c - target).squaredNorm();
+    return c;
+  };
+  // With a Luther camera the problem is bilinear (M and S) and alternation can stall in the
+  // valley of (M, S) pairs that explain the chart alike, so it starts from several lights
+  // (equal energy and blackbodies from 2500 K to 10000 K) and keeps the lowest objective.
+  std::vector<Eigen::VectorXd> starts;
+  starts.push_back(Eigen::VectorXd::Ones(N));
+  if (model.luther)
+    for (double kelvin : {2500.0, 4000.0, 6500.0, 10000.0}) {
+      Eigen::VectorXd p(N);
+      for (int i = 0; i < N; ++i)
+        p[i] = planckRadiance(o.grid.at(static_cast<std::size_t>(i)), kelvin);
+      starts.push_back(p / p.maxCoeff());
+    }
+  const int rounds = model.luther ? o.alternations : 1;
+  double bestObjective = 1e300;
+  Eigen::VectorXd bestC;
+  for (std::size_t st = 0; st < starts.size(); ++st) {
+    // Coefficients that reproduce the start spectrum (B has full column rank).
+    Eigen::VectorXd c = lawsonHansonNnls(B, starts[st]);
+    double objective = 1e300;
+    for (int it = 0; it < rounds; ++it) {
+      if (ctx.cancelled()) throw Cancelled();
+      const Mat3 M = model.luther ? model.fitM(B * c) : Mat3::Identity();
+      const Eigen::VectorXd next = solveSpectrum(model.linearMap(M), &objective);
+      const double top = (B * next).maxCoeff();
+      if (!(top > 0)) break;
+      const Eigen::VectorXd scaled = next / top;
+      const double change = (scaled - c).norm() / std::max(c.norm(), 1e-300);
+      c = scaled;
+      ++out.evaluations;
+      if (change < 1e-10) break;
+    }
+    // Objective for the peak-1 spectrum (the data term is invariant to the scale M absorbs).
+    if (objective < bestObjective && (B * c).maxCoeff() > 0) {
+      const Mat3 M = model.luther ? model.fitM(B * c) : Mat3::Identity();
+      solveSpectrum(model.linearMap(M), &objective);
+      if (objective < bestObjective) {
+        bestObjective = objective;
+        bestC = c;
+      }
+    }
+    ctx.report(static_cast<double>(st + 1) / static_cast<double>(starts.size()));
+  }
+  if (bestC.size() == 0)
+    fail("illuminant recovery: the fit found no light that explains the chart");
+  return B * bestC;
+}
+
+// "ga": the paper's genetic algorithm (Appendix C) over the spectrum's samples.
+Eigen::VectorXd recoverByGa(const ChartModel& model, const IlluminantOptions& o, int N,
+                            const JobContext& ctx, IlluminantResult& out) {
+  // Genetic algorithm (Appendix C): real-coded genomes of the samples in [0, 1]; tournament
+  // selection, blend or two-point crossover, per-gene and smooth-bump mutation, elitism.
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::normal_distribution<double> gauss(0, 1);
+  const int P = o.population;
+  std::vector<Eigen::VectorXd> pop(static_cast<std::size_t>(P), Eigen::VectorXd(N));
+  for (auto& g : pop)
+    for (int i = 0; i < N; ++i) g[i] = u01(rng);
+  std::vector<double> fitness(static_cast<std::size_t>(P));
+  auto evaluate = [&](std::vector<Eigen::VectorXd>& genomes, std::vector<double>& f) {
+    JobContext inner;
+    inner.cancel = ctx.cancel;
+    inner.threads = ctx.threads;
+    parallelFor(
+        genomes.size(),
+        [&](std::size_t begin, std::size_t end) {
+          for (std::size_t i = begin; i < end; ++i) {
+            const double top = genomes[i].maxCoeff();
+            if (!(top > 0)) {
+              f[i] = 1e300;
+              continue;
+            }
+            const Eigen::VectorXd s = genomes[i] / top;
+            f[i] = model.residual(s) * (1 + roughness(s) / o.roughnessScale);  // Eq. 10, 11
+          }
+        },
+        inner, 16);
+    out.evaluations += genomes.size();
+  };
+  evaluate(pop, fitness);
+  const double width = std::max(1.0, 20.0 / o.grid.step);
+  for (int gen = 0; gen < o.generations; ++gen) {
+    if (ctx.cancelled()) throw Cancelled();
+    std::vector<int> order(static_cast<std::size_t>(P));
+    for (int i = 0; i < P; ++i) order[static_cast<std::size_t>(i)] = i;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      return fitness[static_cast<std::size_t>(a)] < fitness[static_cast<std::size_t>(b)];
+    });
+    auto pick = [&]() {
+      int best = static_cast<int>(u01(rng) * P) % P;
+      for (int t = 0; t < 2; ++t) {
+        const int c = static_cast<int>(u01(rng) * P) % P;
+        if (fitness[static_cast<std::size_t>(c)] < fitness[static_cast<std::size_t>(best)])
+          best = c;
+      }
+      return best;
+    };
+    const int elite = std::max(2, P / 40);
+    std::vector<Eigen::VectorXd> next;
+    for (int e = 0; e < elite; ++e)
+      next.push_back(pop[static_cast<std::size_t>(order[static_cast<std::size_t>(e)])]);
+    const double sigma = 0.15 * std::pow(0.02, static_cast<double>(gen) / o.generations);
+    while (static_cast<int>(next.size()) < P) {
+      const Eigen::VectorXd& a = pop[static_cast<std::size_t>(pick())];
+      const Eigen::VectorXd& b = pop[static_cast<std::size_t>(pick())];
+      Eigen::VectorXd child(N);
+      if (u01(rng) < 0.5) {
+        const double w = -0.25 + 1.5 * u01(rng);
+        child = w * a + (1 - w) * b;
+      } else {
+        int lo = static_cast<int>(u01(rng) * N) % N, hi = static_cast<int>(u01(rng) * N) % N;
+        if (lo > hi) std::swap(lo, hi);
+        child = a;
+        child.segment(lo, hi - lo + 1) = b.segment(lo, hi - lo + 1);
+      }
+      for (int i = 0; i < N; ++i)
+        if (u01(rng) < 2.0 / N) child[i] += sigma * gauss(rng);
+      if (u01(rng) < 0.5) {  // a smooth bump: moves a whole band, as a peak would move
+        const double centre = u01(rng) * (N - 1), w = width * (0.5 + 2 * u01(rng));
+        const double amp = 2 * sigma * gauss(rng);
+        for (int i = 0; i < N; ++i)
+          child[i] += amp * std::exp(-0.5 * std::pow((i - centre) / w, 2));
+      }
+      next.push_back(child.cwiseMax(0.0).cwiseMin(1.0));
+    }
+    pop = std::move(next);
+    evaluate(pop, fitness);
+    ctx.report(static_cast<double>(gen + 1) / o.generations);
+  }
+  const auto best = std::min_element(fitness.begin(), fitness.end()) - fitness.begin();
+  return pop[static_cast<std::size_t>(best)] / pop[static_cast<std::size_t>(best)].maxCoeff();
+}
+
+}  // namespace
+
 IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const IlluminantOptions& o,
                                    const JobContext& ctx) {
   if (rgb.size() != 24) fail("illuminant recovery needs 24 chart patches, got ", rgb.size());
@@ -210,151 +366,8 @@ IlluminantResult recoverIlluminant(const std::vector<Vec3>& rgb, const Illuminan
 
   out.method = o.method;
   out.camera = o.camera;
-  Eigen::VectorXd S;
-  if (o.method == "basis") {
-    const Eigen::MatrixXd B = bsplineBasis(N, o.basisSize);
-    const Eigen::MatrixXd D = secondDifferences(o.basisSize);
-    auto solveSpectrum = [&](const Eigen::MatrixXd& map, double* objective) {
-      const Eigen::MatrixXd AB = map * B;
-      const double lambda = o.smoothness * AB.squaredNorm() / std::max(D.squaredNorm(), 1e-300);
-      Eigen::MatrixXd stacked(AB.rows() + D.rows(), o.basisSize);
-      stacked << AB, std::sqrt(lambda) * D;
-      Eigen::VectorXd target = Eigen::VectorXd::Zero(stacked.rows());
-      target.head(72) = model.y;
-      const Eigen::VectorXd c = lawsonHansonNnls(stacked, target);
-      if (objective) *objective = (stacked * c - target).squaredNorm();
-      return c;
-    };
-    // With a Luther camera the problem is bilinear (M and S) and alternation can stall in the
-    // valley of (M, S) pairs that explain the chart alike, so it starts from several lights
-    // (equal energy and blackbodies from 2500 K to 10000 K) and keeps the lowest objective.
-    std::vector<Eigen::VectorXd> starts;
-    starts.push_back(Eigen::VectorXd::Ones(N));
-    if (model.luther)
-      for (double kelvin : {2500.0, 4000.0, 6500.0, 10000.0}) {
-        Eigen::VectorXd p(N);
-        for (int i = 0; i < N; ++i)
-          p[i] = planckRadiance(o.grid.at(static_cast<std::size_t>(i)), kelvin);
-        starts.push_back(p / p.maxCoeff());
-      }
-    const int rounds = model.luther ? o.alternations : 1;
-    double bestObjective = 1e300;
-    Eigen::VectorXd bestC;
-    for (std::size_t st = 0; st < starts.size(); ++st) {
-      // Coefficients that reproduce the start spectrum (B has full column rank).
-      Eigen::VectorXd c = lawsonHansonNnls(B, starts[st]);
-      double objective = 1e300;
-      for (int it = 0; it < rounds; ++it) {
-        if (ctx.cancelled()) throw Cancelled();
-        const Mat3 M = model.luther ? model.fitM(B * c) : Mat3::Identity();
-        const Eigen::VectorXd next = solveSpectrum(model.linearMap(M), &objective);
-        const double top = (B * next).maxCoeff();
-        if (!(top > 0)) break;
-        const Eigen::VectorXd scaled = next / top;
-        const double change = (scaled - c).norm() / std::max(c.norm(), 1e-300);
-        c = scaled;
-        ++out.evaluations;
-        if (change < 1e-10) break;
-      }
-      // Objective for the peak-1 spectrum (the data term is invariant to the scale M absorbs).
-      if (objective < bestObjective && (B * c).maxCoeff() > 0) {
-        const Mat3 M = model.luther ? model.fitM(B * c) : Mat3::Identity();
-        solveSpectrum(model.linearMap(M), &objective);
-        if (objective < bestObjective) {
-          bestObjective = objective;
-          bestC = c;
-        }
-      }
-      ctx.report(static_cast<double>(st + 1) / static_cast<double>(starts.size()));
-    }
-    if (bestC.size() == 0)
-      fail("illuminant recovery: the fit found no light that explains the chart");
-    const Eigen::VectorXd c = bestC;
-    S = B * c;
-  } else {
-    // Genetic algorithm (Appendix C): real-coded genomes of the samples in [0, 1]; tournament
-    // selection, blend or two-point crossover, per-gene and smooth-bump mutation, elitism.
-    std::mt19937_64 rng(o.seed);
-    std::uniform_real_distribution<double> u01(0, 1);
-    std::normal_distribution<double> gauss(0, 1);
-    const int P = o.population;
-    std::vector<Eigen::VectorXd> pop(static_cast<std::size_t>(P), Eigen::VectorXd(N));
-    for (auto& g : pop)
-      for (int i = 0; i < N; ++i) g[i] = u01(rng);
-    std::vector<double> fitness(static_cast<std::size_t>(P));
-    auto evaluate = [&](std::vector<Eigen::VectorXd>& genomes, std::vector<double>& f) {
-      JobContext inner;
-      inner.cancel = ctx.cancel;
-      inner.threads = ctx.threads;
-      parallelFor(
-          genomes.size(),
-          [&](std::size_t begin, std::size_t end) {
-            for (std::size_t i = begin; i < end; ++i) {
-              const double top = genomes[i].maxCoeff();
-              if (!(top > 0)) {
-                f[i] = 1e300;
-                continue;
-              }
-              const Eigen::VectorXd s = genomes[i] / top;
-              f[i] = model.residual(s) * (1 + roughness(s) / o.roughnessScale);  // Eq. 10, 11
-            }
-          },
-          inner, 16);
-      out.evaluations += genomes.size();
-    };
-    evaluate(pop, fitness);
-    const double width = std::max(1.0, 20.0 / o.grid.step);
-    for (int gen = 0; gen < o.generations; ++gen) {
-      if (ctx.cancelled()) throw Cancelled();
-      std::vector<int> order(static_cast<std::size_t>(P));
-      for (int i = 0; i < P; ++i) order[static_cast<std::size_t>(i)] = i;
-      std::sort(order.begin(), order.end(), [&](int a, int b) {
-        return fitness[static_cast<std::size_t>(a)] < fitness[static_cast<std::size_t>(b)];
-      });
-      auto pick = [&]() {
-        int best = static_cast<int>(u01(rng) * P) % P;
-        for (int t = 0; t < 2; ++t) {
-          const int c = static_cast<int>(u01(rng) * P) % P;
-          if (fitness[static_cast<std::size_t>(c)] < fitness[static_cast<std::size_t>(best)])
-            best = c;
-        }
-        return best;
-      };
-      const int elite = std::max(2, P / 40);
-      std::vector<Eigen::VectorXd> next;
-      for (int e = 0; e < elite; ++e)
-        next.push_back(pop[static_cast<std::size_t>(order[static_cast<std::size_t>(e)])]);
-      const double sigma = 0.15 * std::pow(0.02, static_cast<double>(gen) / o.generations);
-      while (static_cast<int>(next.size()) < P) {
-        const Eigen::VectorXd& a = pop[static_cast<std::size_t>(pick())];
-        const Eigen::VectorXd& b = pop[static_cast<std::size_t>(pick())];
-        Eigen::VectorXd child(N);
-        if (u01(rng) < 0.5) {
-          const double w = -0.25 + 1.5 * u01(rng);
-          child = w * a + (1 - w) * b;
-        } else {
-          int lo = static_cast<int>(u01(rng) * N) % N, hi = static_cast<int>(u01(rng) * N) % N;
-          if (lo > hi) std::swap(lo, hi);
-          child = a;
-          child.segment(lo, hi - lo + 1) = b.segment(lo, hi - lo + 1);
-        }
-        for (int i = 0; i < N; ++i)
-          if (u01(rng) < 2.0 / N) child[i] += sigma * gauss(rng);
-        if (u01(rng) < 0.5) {  // a smooth bump: moves a whole band, as a peak would move
-          const double centre = u01(rng) * (N - 1), w = width * (0.5 + 2 * u01(rng));
-          const double amp = 2 * sigma * gauss(rng);
-          for (int i = 0; i < N; ++i)
-            child[i] += amp * std::exp(-0.5 * std::pow((i - centre) / w, 2));
-        }
-        next.push_back(child.cwiseMax(0.0).cwiseMin(1.0));
-      }
-      pop = std::move(next);
-      evaluate(pop, fitness);
-      ctx.report(static_cast<double>(gen + 1) / o.generations);
-    }
-    const auto best = std::min_element(fitness.begin(), fitness.end()) - fitness.begin();
-    S = pop[static_cast<std::size_t>(best)] / pop[static_cast<std::size_t>(best)].maxCoeff();
-  }
+  Eigen::VectorXd S = o.method == "basis" ? recoverByBasis(model, o, N, ctx, out)
+                                          : recoverByGa(model, o, N, ctx, out);
   S /= S.maxCoeff();
   out.spectrum = {"recovered (" + o.method + ")", o.grid,
                   std::vector<double>(S.data(), S.data() + S.size())};

@@ -59,24 +59,17 @@ void ResponseOptions::check() const {
   if (reference.empty()) fail("response calibration: the reference LED (reference) is empty");
 }
 
-ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
-                        const ResponseOptions& o) {
-  o.check();
-  if (shots.empty()) fail("response calibration: no chart shots");
-  const WavelengthGrid grid;
-  const CameraModel camera = CameraModel::load(rig.camera, grid);
-  const auto C = cameraSensitivities(camera);
-  const Eigen::MatrixXd R = chartReflectances(grid);
+namespace {
 
-  // LEDs in the order first seen; the reference first if present.
+// The LEDs in the order first seen, the reference first if present; each shot checked.
+std::vector<std::string> seriesLeds(const std::vector<ResponseShot>& shots, const RigProfile& rig,
+                                    const ResponseOptions& o) {
   std::vector<std::string> leds;
-  auto ledIndex = [&](const std::string& name) {
-    for (std::size_t k = 0; k < leds.size(); ++k)
-      if (leds[k] == name) return static_cast<int>(k);
-    return -1;
+  auto known = [&](const std::string& name) {
+    return std::find(leds.begin(), leds.end(), name) != leds.end();
   };
   for (const auto& s : shots)
-    if (s.led == o.reference && ledIndex(s.led) < 0) leds.push_back(s.led);
+    if (s.led == o.reference && !known(s.led)) leds.push_back(s.led);
   for (const auto& s : shots) {
     const std::string shot = s.file.empty() ? concat("a shot of ", s.led) : s.file.string();
     if (!rig.leds.count(s.led))
@@ -85,14 +78,25 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
       fail("response calibration: ", shot, ": drive level ", s.intensity, " is not positive");
     if (s.rgb.size() != 24)
       fail("response calibration: ", shot, " has ", s.rgb.size(), " patches, not 24");
-    if (ledIndex(s.led) < 0) leds.push_back(s.led);
+    if (!known(s.led)) leds.push_back(s.led);
   }
-  ResponseFit fit;
-  fit.reference = leds.front();
+  return leds;
+}
 
-  // Patch signals s_j,ch,k in units of the reference LED's perfect-white green.
+int indexOf(const std::vector<std::string>& leds, const std::string& name) {
+  for (std::size_t k = 0; k < leds.size(); ++k)
+    if (leds[k] == name) return static_cast<int>(k);
+  return -1;
+}
+
+// Patch signals s_j,ch,k in units of the reference LED's perfect-white green.
+std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> patchSignals(
+    const std::vector<std::string>& leds, const RigProfile& rig, double& unit) {
+  const WavelengthGrid grid;
+  const auto C = cameraSensitivities(CameraModel::load(rig.camera, grid));
+  const Eigen::MatrixXd R = chartReflectances(grid);
   std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> signal;
-  double unit = 0;
+  unit = 0;
   for (const auto& led : leds) {
     const Spectrum S = rig.ledSpectrum(led, grid);
     const Eigen::Map<const Eigen::VectorXd> sv(S.values.data(),
@@ -101,11 +105,17 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
     if (signal.empty()) unit = weighted.row(1).sum();
     signal.push_back(weighted * R.transpose());
   }
-  if (!(unit > 0)) fail("response calibration: the camera sees nothing of ", fit.reference);
+  return signal;
+}
 
+// The usable chart values, in logs; saturated and out-of-range values counted in `fit`.
+std::vector<Point> usablePoints(const std::vector<ResponseShot>& shots,
+                                const std::vector<std::string>& leds,
+                                const std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>& signal,
+                                double unit, const ResponseOptions& o, ResponseFit& fit) {
   std::vector<Point> points;
   for (const auto& s : shots) {
-    const int k = ledIndex(s.led);
+    const int k = indexOf(leds, s.led);
     for (int j = 0; j < 24; ++j)
       for (int c = 0; c < 3; ++c) {
         if (!s.saturated.empty() && s.saturated[static_cast<std::size_t>(j)]) {
@@ -130,8 +140,13 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
       fail("response calibration: no usable chart value for LED ",
            leds[static_cast<std::size_t>(k)], " (every patch saturated or outside [", o.minSignal,
            ", ", o.maxSignal, "])");
+  return points;
+}
 
-  // Linear start, per channel: log DG = γ (log t + log s) + c_k (docs/calibration.md, step 2).
+// Linear start, per channel: log DG = γ (log t + log s) + c_k (numerics.md §7, step 1); then
+// c_k,ch = γ_ch log α_k + log g_ch with log α_reference = 0, jointly over channels (step 2).
+// Returns (γ, log g, log α of the LEDs after the reference).
+Eigen::VectorXd linearStart(const std::vector<Point>& points, int K) {
   Vec3 gamma;
   Eigen::MatrixXd intercept = Eigen::MatrixXd::Constant(K, 3, std::nan(""));
   for (int c = 0; c < 3; ++c) {
@@ -162,7 +177,6 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
     for (std::size_t q = 0; q < present.size(); ++q)
       intercept(present[q], c) = x[1 + static_cast<Eigen::Index>(q)];
   }
-  // Step 2: c_k,ch = γ_ch log α_k + log g_ch with log α_reference = 0, jointly over channels.
   std::vector<std::pair<int, int>> rows;
   for (int k = 0; k < K; ++k)
     for (int c = 0; c < 3; ++c)
@@ -176,11 +190,15 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
     b2[static_cast<Eigen::Index>(i)] = intercept(k, c);
   }
   const Eigen::VectorXd start2 = A2.colPivHouseholderQr().solve(b2);
-
-  // Step 3: all parameters together (bounded LM; γ ≥ kMinResponseGamma).
   Eigen::VectorXd x(6 + K - 1);
   x << gamma, start2;
-  constexpr double kLogFloor = -1e6;  // log g, log α: the bound only keeps the steps finite
+  return x;
+}
+
+constexpr double kLogFloor = -1e6;  // log g, log α: the bound only keeps the steps finite
+
+// Step 3: all parameters together (bounded LM; γ ≥ kMinResponseGamma).
+LmResult jointFit(const std::vector<Point>& points, const Eigen::VectorXd& x) {
   Eigen::VectorXd lower = Eigen::VectorXd::Constant(x.size(), kLogFloor);
   lower.head(3).setConstant(kMinResponseGamma);
   auto residuals = [&](const Eigen::VectorXd& p) {
@@ -195,7 +213,14 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
     }
     return r;
   };
-  const LmResult lm = boundedLevenbergMarquardt(residuals, x, lower, 100);
+  return boundedLevenbergMarquardt(residuals, x, lower, 100);
+}
+
+// The fit's values and its log residuals; refuses non-finite values and parameters held at a
+// bound (the data do not determine them).
+void reportFit(const std::vector<Point>& points, const std::vector<std::string>& leds,
+               const LmResult& lm, ResponseFit& fit) {
+  const int K = static_cast<int>(leds.size());
   Eigen::VectorXd r(static_cast<Eigen::Index>(points.size()));  // log residuals, for the report
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Point& q = points[i];
@@ -208,7 +233,6 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
   if (!lm.x.allFinite() || !r.allFinite())
     fail("response calibration: the fit did not reach finite values (", points.size(),
          " chart values used); check the drive levels and the black level");
-  // A parameter held at its bound is not a fit of it: the data do not determine it.
   for (int c = 0; c < 3; ++c)
     if (lm.x[c] <= kMinResponseGamma * (1 + 1e-6))
       fail("response calibration: channel ", kChannel[c], ": gamma = ", lm.x[c],
@@ -246,6 +270,23 @@ ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile
           count[c] > 0 ? std::sqrt(sum[c] / count[c]) : std::numeric_limits<double>::quiet_NaN();
     fit.rmsByLed[leds[static_cast<std::size_t>(k)]] = rms;
   }
+}
+
+}  // namespace
+
+ResponseFit fitResponse(const std::vector<ResponseShot>& shots, const RigProfile& rig,
+                        const ResponseOptions& o) {
+  o.check();
+  if (shots.empty()) fail("response calibration: no chart shots");
+  const std::vector<std::string> leds = seriesLeds(shots, rig, o);
+  ResponseFit fit;
+  fit.reference = leds.front();
+  double unit = 0;
+  const auto signal = patchSignals(leds, rig, unit);
+  if (!(unit > 0)) fail("response calibration: the camera sees nothing of ", fit.reference);
+  const std::vector<Point> points = usablePoints(shots, leds, signal, unit, o, fit);
+  const LmResult lm = jointFit(points, linearStart(points, static_cast<int>(leds.size())));
+  reportFit(points, leds, lm, fit);
   return fit;
 }
 
