@@ -78,7 +78,8 @@ skin_core_module(workflows
     SOURCES workflows/inputs.cpp
     DEPENDS sim fit calib)
 target_sources(skin_workflows PRIVATE workflows/calibrate_workflow.cpp workflows/nn_workflow.cpp)
-target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp workflows/antera_workflow.cpp)
+target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp workflows/antera_workflow.cpp workflows/maps_workflow.cpp)
+target_sources(skin_workflows PRIVATE workflows/render_workflow.cpp workflows/simulate_workflow.cpp)
 
 # Every production module; front ends and tests link this.
 add_library(skin_core INTERFACE)

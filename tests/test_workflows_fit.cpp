@@ -1,11 +1,14 @@
 // The fit family's workflows (core/workflows): fit photographs, Antera import, edit, reconstruct
 // and compare, each as the CLI and the GUI run them; their options check themselves.
+#include <QFile>
 #include <QTemporaryDir>
 #include <QtTest>
 
 #include "core/sim/capture.h"
 #include "core/util/sha256.h"
+#include "core/workflows/antera_workflow.h"
 #include "core/workflows/fit_workflow.h"
+#include "core/workflows/maps_workflow.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -110,6 +113,80 @@ class TestWorkflowsFit : public QObject {
     bad = o;
     bad.fit.blueWeight = kNaN;
     QVERIFY(errorOf([&] { workflows::fitPhotographs(bad); }).contains("blue-weight = nan"));
+  }
+
+  void mapsWorkflowsRecordTheirSources() {
+    QVERIFY(QFile::exists(QString::fromStdString(path("maps.exr"))));
+    workflows::EditMapsOptions e;
+    e.input = path("maps.exr");
+    e.output = path("edited.exr");
+    e.strengths.tan = 0.5;
+    const MapBundle edited = workflows::editMapBundle(e);
+    const MapBundle back = readMapBundle(path("edited.exr"));
+    QCOMPARE(back.metadata["edited_from"][path("maps.exr")].get<std::string>(),
+             sha256File(path("maps.exr")));
+    QCOMPARE(back.channel("Cm"), edited.channel("Cm"));
+
+    workflows::ReconstructOptions r;
+    r.mapsFile = path("maps.exr");
+    r.light = "W27";
+    const workflows::Reconstruction rec = workflows::reconstruct(r);
+    QCOMPARE(rec.metadata["maps_sha256"].get<std::string>(), sha256File(path("maps.exr")));
+    QCOMPARE(rec.linear.width, 12);
+    writeImage(path("rec.exr"), rec.linear);
+
+    workflows::CompareOptions c;
+    c.a = path("rec.exr");
+    c.b = path("rec.exr");
+    c.deltaEOutput = path("de.exr");
+    const workflows::Comparison same = workflows::compareFiles(c);
+    QCOMPARE(same.stats.pixels, std::size_t(96));
+    QCOMPARE(same.stats.max, 0.0);
+    QCOMPARE(readImage(path("de.exr")).width, 12);
+  }
+
+  void mapsAndAnteraOptionsCheckThemselves() {
+    EditStrengths s;
+    s.check();
+    s.drain = kNaN;
+    QVERIFY(errorOf([&] { s.check(); }).contains("drain = nan"));
+    workflows::EditMapsOptions e;
+    QVERIFY(errorOf([&] { e.check(); }).contains("no input"));
+    e.input = "a.exr";
+    QVERIFY(errorOf([&] { e.check(); }).contains("no output"));
+    workflows::ReconstructOptions r;
+    QVERIFY(errorOf([&] { r.check(); }).contains("no light"));
+    r.light = "W27";
+    QVERIFY(errorOf([&] { r.check(); }).contains("no map bundle"));
+    workflows::CompareOptions c;
+    c.a = "a.exr";
+    QVERIFY(errorOf([&] { c.check(); }).contains("two images"));
+
+    ScalarMapSpec m;
+    m.path = "pig.png";
+    m.check();
+    m.min = 2;
+    QVERIFY(errorOf([&] { m.check(); }).contains("pig.png: the value range must have max > min"));
+    m.min = kNaN;
+    QVERIFY(errorOf([&] { m.check(); }).contains("map range minimum is NaN"));
+    AnteraInputs in;
+    QVERIFY(errorOf([&] { in.check(); }).contains("no albedo"));
+    in.albedo = "albedo.png";
+    in.pigmentation.path = "pig.png";
+    in.redness.path = "red.png";
+    in.check();
+    in.pitchMm = 0;
+    QVERIFY(errorOf([&] { in.check(); }).contains("pixel pitch must be positive, got 0"));
+    in.pitchMm = 0.1;
+    in.heightScale = kNaN;
+    QVERIFY(errorOf([&] { in.check(); }).contains("height scale is NaN"));
+    workflows::AnteraImportOptions a;
+    a.inputs = in;
+    a.inputs.heightScale = 1;
+    a.check();
+    a.mode = AnteraMode::AlbedoOnly;
+    a.network = "antera.skinnn";
+    QVERIFY(errorOf([&] { a.check(); }).contains("use mode augmented"));
   }
 };
 

@@ -19,7 +19,7 @@
 
 #include "core/maps/maps_ops.h"
 #include "core/maps/pixels.h"
-#include "core/util/sha256.h"
+#include "core/workflows/maps_workflow.h"
 #include "ui/image_view.h"
 
 namespace skin::ui {
@@ -76,8 +76,8 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   recon_view_ = new ImageView(this);
   legend_ = new ColorLegend(this);
   light_ = new QComboBox(this);
-  for (const char* l : {"d65-metamer", "D65", "W57", "W40", "W27", "Red", "Green", "Blue"})
-    light_->addItem(QString(l), QString(l));
+  for (const char* l : {"d65-metamer", "D65"}) light_->addItem(QString(l), QString(l));
+  for (const char* l : kLedNames) light_->addItem(QString(l), QString(l));
   light_->addItem(tr("Spectrum file…"), QString());
   light_->setToolTip(
       tr("the light the reconstruction is rendered under (the six LEDs, the rig's "
@@ -259,10 +259,12 @@ int CompareWorkspace::setIlluminant(const QString& light) {
       tr("Reconstruct under %1").arg(QFileInfo(light).fileName()),
       [=, this](const JobContext& ctx) -> std::function<void()> {
         auto r = std::make_shared<Reconstruction>();
-        const Spectrum spectrum = resolveLight(light.toStdString(), *rig, model->grid());
-        JobContext c = ctx;
-        c.stage = "reconstructing";
-        r->linear = reconstructAlbedo(*model, *maps, spectrum, rig->cat, c);
+        workflows::ReconstructOptions request;
+        request.light = light.toStdString();
+        request.maps = maps.get();
+        request.rig = rig.get();
+        request.model = model;
+        r->linear = workflows::reconstruct(request, ctx.sub(0, 1, "reconstructing")).linear;
         // The photograph is read here too, off the UI thread, the first time it is needed.
         r->photo = loaded;
         if (!r->photo && !photos.broadband.isEmpty()) try {
@@ -407,11 +409,12 @@ void CompareWorkspace::previewEdits() {
         p->light = light;
         p->source = maps;
         p->edited = std::make_shared<const MapBundle>(editMaps(*maps, s, model->config()));
-        JobContext c = ctx;
-        c.stage = "reconstructing";
-        p->linear =
-            reconstructAlbedo(*model, *p->edited,
-                              resolveLight(light.toStdString(), *rig, model->grid()), rig->cat, c);
+        workflows::ReconstructOptions request;
+        request.light = light.toStdString();
+        request.maps = p->edited.get();
+        request.rig = rig.get();
+        request.model = model;
+        p->linear = workflows::reconstruct(request, ctx.sub(0, 1, "reconstructing")).linear;
         return [this, p] {
           preview_ = p;
           show();
@@ -439,21 +442,18 @@ int CompareWorkspace::saveEditedMaps() {
   if (undo_->count() > 0)
     if (const auto* first = dynamic_cast<const EditCommand*>(undo_->command(0)))
       source = first->beforePath();
-  return jobs_.submit(
-      tr("Save %1").arg(QFileInfo(out).fileName()),
-      [=, this](const JobContext&) -> std::function<void()> {
-        MapBundle copy = *maps;
-        if (QFileInfo(source).isFile())
-          copy.metadata["edited_from"] = {{source.toStdString(), sha256File(source.toStdString())}};
-        writeMapBundle(out.toStdString(), copy);  // a new name, atomic
-        return [=, this] {
-          if (session_.maps() != maps) return;
-          ownChange_ = true;
-          session_.setMaps(maps, out);
-          ownChange_ = false;
-          summary_->setText(tr("Saved the edited maps as %1.").arg(out));
-        };
-      });
+  return jobs_.submit(tr("Save %1").arg(QFileInfo(out).fileName()),
+                      [=, this](const JobContext&) -> std::function<void()> {
+                        // A new name, written atomically.
+                        workflows::writeEditedMaps(*maps, source.toStdString(), out.toStdString());
+                        return [=, this] {
+                          if (session_.maps() != maps) return;
+                          ownChange_ = true;
+                          session_.setMaps(maps, out);
+                          ownChange_ = false;
+                          summary_->setText(tr("Saved the edited maps as %1.").arg(out));
+                        };
+                      });
 }
 
 }  // namespace skin::ui

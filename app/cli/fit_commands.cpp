@@ -15,6 +15,7 @@
 #include "core/util/sha256.h"
 #include "core/workflows/antera_workflow.h"
 #include "core/workflows/fit_workflow.h"
+#include "core/workflows/maps_workflow.h"
 
 namespace skin::cli {
 
@@ -39,11 +40,6 @@ Lut lutFor(const Args& a, const SkinModel& model, const RigProfile& rig,
 namespace {
 
 const Option kOutput{"output", "FILE", "file to write", "", 'o'};
-
-std::unique_ptr<Image> optionalImage(const Args& a, const char* option) {
-  if (auto f = a.get(option)) return std::make_unique<Image>(readImage(*f));
-  return nullptr;
-}
 
 nlohmann::json statsJson(const FitStats& s, std::size_t pixels) {
   return {{"pixels", pixels},
@@ -227,23 +223,20 @@ nlohmann::json runAntera(const Args& a) {
 }
 
 nlohmann::json runEdit(const Args& a) {
-  const std::string in = a.positional()[0];
   a.requireSafeOutput({});
-  const MapBundle maps = readMapBundle(in);
-  const SkinModelConfig config = bundleModelConfig(maps, in);
-  const EditStrengths s{a.number("tan"), a.number("drain"), a.number("flush")};
-  MapBundle out = editMaps(maps, s, config);
-  out.metadata["edited_from"] = {{in, sha256File(in)}};
-  writeMapBundle(a.value("output"), out);
-  return {{"output", a.value("output")}, {"tan", s.tan}, {"drain", s.drain}, {"flush", s.flush}};
+  workflows::EditMapsOptions request;
+  request.input = a.positional()[0];
+  request.output = a.value("output");
+  request.strengths = {a.number("tan"), a.number("drain"), a.number("flush")};
+  const EditStrengths& s = request.strengths;
+  workflows::editMapBundle(request);
+  return {{"output", request.output}, {"tan", s.tan}, {"drain", s.drain}, {"flush", s.flush}};
 }
 
 }  // namespace
 
 SkinModelConfig bundleModelConfig(const MapBundle& maps, const std::string& path) {
-  return maps.metadata.contains("model_config")
-             ? SkinModelConfig::fromJson(maps.metadata["model_config"], path + " (model_config)")
-             : SkinModelConfig{};
+  return workflows::bundleModelConfig(maps, path);
 }
 
 std::string writeLinearOrDisplay(const std::filesystem::path& out, Image img,
@@ -277,48 +270,26 @@ namespace {
 
 nlohmann::json runReconstruct(const Args& a) {
   a.requireSafeOutput({"rig"});
-  const std::string in = a.positional()[0];
-  const MapBundle maps = readMapBundle(in);
-  const SkinModel model(bundleModelConfig(maps, in));
-  const RigProfile rig = rigProfileOf(a);
-  const Spectrum light = resolveLight(a.value("illuminant"), rig, model.grid());
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  Image img = reconstructAlbedo(model, maps, light, rig.cat, ctx);
+  workflows::ReconstructOptions request;
+  request.mapsFile = a.positional()[0];
+  request.light = a.value("illuminant");
+  request.rigFile = a.get("rig");
+  CliJob job("reconstructing");
+  const workflows::Reconstruction r = workflows::reconstruct(request, job.ctx);
   const std::filesystem::path out = a.value("output");
-  const std::string encoding = writeLinearOrDisplay(out, img,
-                                                    {{"format", "skinstudio-reconstruction"},
-                                                     {"version", 1},
-                                                     {"light", light.name},
-                                                     {"maps_sha256", sha256File(in)}});
-  return {{"output", out.string()}, {"light", light.name}, {"encoding", encoding}};
-}
-
-InputEncoding encodingFor(const Args& a, const char* option, const std::string& path) {
-  if (auto e = a.get(option)) return parseInputEncoding(*e);
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return ext == ".exr" ? InputEncoding::Linear : InputEncoding::Srgb;
+  const std::string encoding = writeLinearOrDisplay(out, r.linear, r.metadata);
+  return {{"output", out.string()}, {"light", r.light}, {"encoding", encoding}};
 }
 
 nlohmann::json runCompare(const Args& a) {
-  const std::string pa = a.positional()[0], pb = a.positional()[1];
-  const Image ia = readImage(pa), ib = readImage(pb);
-  const auto mask = optionalImage(a, "mask");
-  std::vector<float> map;
-  const CompareStats s =
-      compareImages(ia, encodingFor(a, "encoding-a", pa), ib, encodingFor(a, "encoding-b", pb),
-                    mask.get(), a.get("map") ? &map : nullptr);
-  if (auto m = a.get("map")) {
-    Image out;
-    out.width = ia.width;
-    out.height = ia.height;
-    out.channels = 1;
-    out.channelNames = {"dE00"};
-    out.pixels = map;
-    writeImage(*m, out);
-  }
+  workflows::CompareOptions request;
+  request.a = a.positional()[0];
+  request.b = a.positional()[1];
+  if (auto e = a.get("encoding-a")) request.encodingA = parseInputEncoding(*e);
+  if (auto e = a.get("encoding-b")) request.encodingB = parseInputEncoding(*e);
+  request.mask = a.get("mask");
+  request.deltaEOutput = a.get("map");
+  const CompareStats s = workflows::compareFiles(request).stats;
   return {{"delta_e00", {{"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"mean", s.mean}}},
           {"pixels", s.pixels}};
 }

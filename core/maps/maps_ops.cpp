@@ -10,6 +10,11 @@
 
 namespace skin {
 
+void EditStrengths::check() const {
+  for (const auto& [name, v] : {std::pair{"tan", tan}, {"drain", drain}, {"flush", flush}})
+    if (!std::isfinite(v)) fail("edit strength ", name, " = ", v, ": expected a number");
+}
+
 SkinParameters applyEdits(const SkinParameters& p, const EditStrengths& s,
                           const SkinModelConfig& c) {
   for (double v : {s.tan, s.drain, s.flush}) requireFinite(v, "edit strength");
@@ -24,6 +29,7 @@ SkinParameters applyEdits(const SkinParameters& p, const EditStrengths& s,
 }
 
 MapBundle editMaps(const MapBundle& maps, const EditStrengths& s, const SkinModelConfig& c) {
+  s.check();
   MapBundle out = maps;
   auto& cm = out.channel("Cm");
   auto& ch = out.channel("Ch");

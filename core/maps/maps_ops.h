@@ -17,6 +17,9 @@ namespace skin {
 //   flush:  Ch'  = Ch · 1.1^s                   (×1.1 at s = 1)
 struct EditStrengths {
   double tan = 0, drain = 0, flush = 0;
+  // Throws skin::Error naming the edit and its value when a strength is not finite (editMaps
+  // checks).
+  void check() const;
 };
 SkinParameters applyEdits(const SkinParameters& p, const EditStrengths& s,
                           const SkinModelConfig& config);
