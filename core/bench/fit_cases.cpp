@@ -57,147 +57,179 @@ nlohmann::json reconstructionError(const SkinModel& model, const MapBundle& fit,
 
 namespace {
 
+// What every run of fit.methods shares: the model, the rig, the LED sphere's LUT and one
+// rendered capture pair of the synthetic subject.
+struct MethodsBench {
+  int w = 0;
+  SkinModel model;
+  RigProfile rig;
+  Lut lut;
+  MapBundle truth;
+  CapturePair pair;
+  Spectrum w27;
+  nlohmann::json image;
+  FitOptions options;
+};
+
+// The tree as a second `skinstudio fit` gets it: built and saved into the LUT cache (a folder
+// of the bench's own), then read back and checked. Fills the save and load times.
+std::shared_ptr<const PreparedLutSearch> treeThroughCache(const Lut& lut, const FitOptions& m,
+                                                          double& save, double& load) {
+  std::string folder =
+      (std::filesystem::temp_directory_path() / "skinstudio-bench-XXXXXX").string();
+  if (!mkdtemp(folder.data())) fail("bench: cannot create a temporary folder (", folder, ")");
+  std::shared_ptr<const PreparedLutSearch> loaded;
+  try {
+    save = wallSeconds([&] { cachedLutSearch(lut, m, {}, {}, folder); });
+    load = wallSeconds([&] { loaded = cachedLutSearch(lut, m, {}, {}, folder); });
+  } catch (...) {
+    std::filesystem::remove_all(folder);
+    throw;
+  }
+  std::filesystem::remove_all(folder);
+  if (!loaded->treeFromCache) fail("bench: the cached search tree was not read back");
+  return loaded;
+}
+
+// The kd-tree search in one mode on the whole image.
+Result kdTreeRun(const MethodsBench& b, FitMode mode, const Options& opt) {
+  FitOptions m = b.options;
+  m.mode = mode;
+  if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
+  // A fit that builds its own kd-tree (for joint, the process's first fit: what a one-off
+  // `skinstudio fit` sees), then the tree prepared once and three fits with it (a session
+  // fitting its views, the bench's seconds: their median).
+  const double ownTree = wallSeconds(
+      [&] { fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m); });
+  const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(b.lut, m); });
+  // The fits below use the tree read back from the cache.
+  double save = 0, load = 0;
+  m.prepared = treeThroughCache(b.lut, m, save, load);
+  FitResult r;
+  std::vector<double> times;
+  for (int run = 0; run < 3; ++run)
+    times.push_back(wallSeconds([&] {
+      r = fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m);
+    }));
+  const nlohmann::json runs = times;
+  std::sort(times.begin(), times.end());
+  const double t = times[1];
+  nlohmann::json acc = parameterErrors(r.maps, b.truth);
+  acc["reconstruction_w27_delta_e00"] = reconstructionError(b.model, r.maps, b.truth, b.w27);
+  acc["residual_delta_e00_median"] = r.stats.residualMedian;
+  return {
+      "fit.methods",
+      {{"method", "lut"},
+       {"search", "kdtree"},
+       {"mode", fitModeName(mode)},
+       {"image", b.image},
+       {"lut_bins", {256, 10, 256, 4}},
+       {"tree", "prepared"}},
+      acc,
+      t,
+      {{"target_seconds", mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)},
+       {"prepared_runs_seconds", runs},
+       {"prepare_seconds", prepare},
+       {"cached_tree_save_seconds", save},
+       {"cached_tree_load_seconds", load},
+       {"own_tree_seconds", ownTree}}};
+}
+
+// Every (w / sub)-th pixel of the pair and the truth, as a sub × sub image.
+struct Subsample {
+  MapBundle truth;
+  Image broadband, blueMix;
+};
+Subsample subsampleOf(const MethodsBench& b, int sub) {
+  const int w = b.w, stride = w / sub;
+  Subsample out{MapBundle::create(sub, sub), b.pair.broadband, b.pair.blueMix};
+  for (Image* img : {&out.broadband, &out.blueMix}) {
+    img->width = img->height = sub;
+    img->pixels.assign(static_cast<std::size_t>(sub * sub * 3), 0.0f);
+  }
+  for (int y = 0; y < sub; ++y)
+    for (int x = 0; x < sub; ++x) {
+      const std::size_t src = static_cast<std::size_t>(y * stride) * static_cast<std::size_t>(w) +
+                              static_cast<std::size_t>(x * stride);
+      const std::size_t dst = static_cast<std::size_t>(y * sub + x);
+      for (const auto& [name, v] : b.truth.channels) out.truth.channel(name)[dst] = v[src];
+      for (int c = 0; c < 3; ++c) {
+        out.broadband.pixels[dst * 3 + static_cast<std::size_t>(c)] =
+            b.pair.broadband.pixels[src * 3 + static_cast<std::size_t>(c)];
+        out.blueMix.pixels[dst * 3 + static_cast<std::size_t>(c)] =
+            b.pair.blueMix.pixels[src * 3 + static_cast<std::size_t>(c)];
+      }
+    }
+  return out;
+}
+
+// A slow method on two subsamples, its time extrapolated to the whole image from the per-pixel
+// slope (fixed costs such as building the search structure are kept once); brute force is
+// compared pixel by pixel with the kd-tree fit `kd` of the larger subsample.
+Result extrapolatedRun(const MethodsBench& b, FitMethod method, SearchMethod search,
+                       const Subsample& big, const Subsample& small, const FitResult& kd,
+                       const Options& opt) {
+  FitOptions m = b.options;
+  m.method = method;
+  m.search = search;
+  if (opt.log)
+    opt.log(std::string("fit.methods: ") + std::string(fitMethodName(method)) + " on subsamples");
+  const int bigSide = big.broadband.width;
+  const double pixels = static_cast<double>(b.w) * b.w, nBig = bigSide * bigSide,
+               nSmall = small.broadband.width * small.broadband.width;
+  FitResult r;
+  const double tBig = wallSeconds(
+      [&] { r = fitImages(b.model, b.rig, b.lut, big.broadband, &big.blueMix, nullptr, m); });
+  const double tSmall = wallSeconds(
+      [&] { fitImages(b.model, b.rig, b.lut, small.broadband, &small.blueMix, nullptr, m); });
+  const double perPixel = std::max(0.0, (tBig - tSmall) / (nBig - nSmall));
+  const double fixed = std::max(0.0, tBig - perPixel * nBig);
+  nlohmann::json acc = parameterErrors(r.maps, big.truth);
+  acc["residual_delta_e00_median"] = r.stats.residualMedian;
+  if (search == SearchMethod::Brute) {
+    std::size_t same = 0;
+    for (std::size_t p = 0; p < big.truth.pixelCount(); ++p)
+      same += r.maps.channel("Cm")[p] == kd.maps.channel("Cm")[p] &&
+              r.maps.channel("Ch")[p] == kd.maps.channel("Ch")[p] &&
+              r.maps.channel("betam")[p] == kd.maps.channel("betam")[p] &&
+              r.maps.channel("Che")[p] == kd.maps.channel("Che")[p];
+    acc["identical_to_kdtree"] = static_cast<double>(same) / nBig;
+  }
+  return {"fit.methods",
+          {{"method", fitMethodName(method)},
+           {"search", search == SearchMethod::Brute ? "brute" : "kdtree"},
+           {"mode", "joint"},
+           {"image", b.image},
+           {"measured_pixels", bigSide * bigSide}},
+          acc,
+          fixed + perPixel * pixels,
+          {{"extrapolated", true}, {"seconds_per_pixel", perPixel}, {"fixed_seconds", fixed}}};
+}
+
 // Method × mode on one large image: kd-tree joint and broadband in full, brute force and
 // refinement on a subsample with the time extrapolated to the whole image.
 std::vector<Result> methods(const Options& opt) {
-  const int w = opt.quick ? 512 : 2048;
-  const SkinModel model;
-  const RigProfile rig;
-  const Lut lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), {});
+  MethodsBench b;
+  b.w = opt.quick ? 512 : 2048;
+  const int w = b.w;
+  b.lut = buildLut(b.model, makeLutCondition("led-sphere", b.rig, b.model.grid()), {});
   if (opt.log)
     opt.log("fit.methods: rendering a " + std::to_string(w) + "x" + std::to_string(w) +
             " capture pair");
-  const MapBundle truth = subject(w);
-  const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
-  const Spectrum w27 = rig.ledSpectrum("W27", model.grid());
+  b.truth = subject(w);
+  b.pair = renderCapturePair(b.model, b.rig, b.truth, 0.7);
+  b.w27 = b.rig.ledSpectrum("W27", b.model.grid());
+  b.image = {w, w};
+  b.options.pixels.whiteLevel = 0.7;
   std::vector<Result> out;
-  const nlohmann::json image = {w, w};
-  FitOptions o;
-  o.pixels.whiteLevel = 0.7;
-  for (FitMode mode : {FitMode::Joint, FitMode::Broadband}) {
-    FitOptions m = o;
-    m.mode = mode;
-    if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
-    // A fit that builds its own kd-tree (for joint, the process's first fit: what a one-off
-    // `skinstudio fit` sees), then the tree prepared once and three fits with it (a session
-    // fitting its views, the bench's seconds: their median).
-    const double ownTree =
-        wallSeconds([&] { fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); });
-    const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(lut, m); });
-    // The same tree through the LUT cache (a folder of the bench's own): built and saved, then
-    // read back and checked, as a second `skinstudio fit` does; the fits below use that one.
-    std::string folder =
-        (std::filesystem::temp_directory_path() / "skinstudio-bench-XXXXXX").string();
-    if (!mkdtemp(folder.data())) fail("bench: cannot create a temporary folder (", folder, ")");
-    std::shared_ptr<const PreparedLutSearch> loaded;
-    double save = 0, load = 0;
-    try {
-      save = wallSeconds([&] { cachedLutSearch(lut, m, {}, {}, folder); });
-      load = wallSeconds([&] { loaded = cachedLutSearch(lut, m, {}, {}, folder); });
-    } catch (...) {
-      std::filesystem::remove_all(folder);
-      throw;
-    }
-    std::filesystem::remove_all(folder);
-    if (!loaded->treeFromCache) fail("bench: the cached search tree was not read back");
-    m.prepared = loaded;
-    FitResult r;
-    std::vector<double> times;
-    for (int run = 0; run < 3; ++run)
-      times.push_back(wallSeconds(
-          [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, m); }));
-    const nlohmann::json runs = times;
-    std::sort(times.begin(), times.end());
-    const double t = times[1];
-    nlohmann::json acc = parameterErrors(r.maps, truth);
-    acc["reconstruction_w27_delta_e00"] = reconstructionError(model, r.maps, truth, w27);
-    acc["residual_delta_e00_median"] = r.stats.residualMedian;
-    out.push_back({"fit.methods",
-                   {{"method", "lut"},
-                    {"search", "kdtree"},
-                    {"mode", fitModeName(mode)},
-                    {"image", image},
-                    {"lut_bins", {256, 10, 256, 4}},
-                    {"tree", "prepared"}},
-                   acc,
-                   t,
-                   {{"target_seconds",
-                     mode == FitMode::Joint ? nlohmann::json(2.0) : nlohmann::json(nullptr)},
-                    {"prepared_runs_seconds", runs},
-                    {"prepare_seconds", prepare},
-                    {"cached_tree_save_seconds", save},
-                    {"cached_tree_load_seconds", load},
-                    {"own_tree_seconds", ownTree}}});
-  }
-  // Brute force and refinement on strided subsamples (every k-th pixel) of two sizes: the time
-  // is extrapolated to the whole image from the per-pixel slope (fixed costs such as building
-  // the search structure are kept once).
-  auto subsample = [&](int sub, MapBundle& truthSub, Image& bbSub, Image& mixSub) {
-    const int stride = w / sub;
-    truthSub = MapBundle::create(sub, sub);
-    bbSub = pair.broadband;
-    mixSub = pair.blueMix;
-    for (Image* img : {&bbSub, &mixSub}) {
-      img->width = img->height = sub;
-      img->pixels.assign(static_cast<std::size_t>(sub * sub * 3), 0.0f);
-    }
-    for (int y = 0; y < sub; ++y)
-      for (int x = 0; x < sub; ++x) {
-        const std::size_t src = static_cast<std::size_t>(y * stride) * static_cast<std::size_t>(w) +
-                                static_cast<std::size_t>(x * stride);
-        const std::size_t dst = static_cast<std::size_t>(y * sub + x);
-        for (const auto& [name, v] : truth.channels) truthSub.channel(name)[dst] = v[src];
-        for (int c = 0; c < 3; ++c) {
-          bbSub.pixels[dst * 3 + static_cast<std::size_t>(c)] =
-              pair.broadband.pixels[src * 3 + static_cast<std::size_t>(c)];
-          mixSub.pixels[dst * 3 + static_cast<std::size_t>(c)] =
-              pair.blueMix.pixels[src * 3 + static_cast<std::size_t>(c)];
-        }
-      }
-  };
+  for (FitMode mode : {FitMode::Joint, FitMode::Broadband}) out.push_back(kdTreeRun(b, mode, opt));
   const int big = opt.quick ? 32 : 48, small = big / 2;
-  MapBundle truthBig, truthSmall;
-  Image bbBig, mixBig, bbSmall, mixSmall;
-  subsample(big, truthBig, bbBig, mixBig);
-  subsample(small, truthSmall, bbSmall, mixSmall);
-  const FitResult kd = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, o);
-  const double pixels = static_cast<double>(w) * w, nBig = big * big, nSmall = small * small;
+  const Subsample bigSample = subsampleOf(b, big), smallSample = subsampleOf(b, small);
+  const FitResult kd =
+      fitImages(b.model, b.rig, b.lut, bigSample.broadband, &bigSample.blueMix, nullptr, b.options);
   for (const auto& [method, search] : {std::pair{FitMethod::Lut, SearchMethod::Brute},
-                                       std::pair{FitMethod::LutRefine, SearchMethod::KdTree}}) {
-    FitOptions m = o;
-    m.method = method;
-    m.search = search;
-    if (opt.log)
-      opt.log(std::string("fit.methods: ") + std::string(fitMethodName(method)) + " on subsamples");
-    FitResult r;
-    const double tBig =
-        wallSeconds([&] { r = fitImages(model, rig, lut, bbBig, &mixBig, nullptr, m); });
-    const double tSmall =
-        wallSeconds([&] { fitImages(model, rig, lut, bbSmall, &mixSmall, nullptr, m); });
-    const double perPixel = std::max(0.0, (tBig - tSmall) / (nBig - nSmall));
-    const double fixed = std::max(0.0, tBig - perPixel * nBig);
-    nlohmann::json acc = parameterErrors(r.maps, truthBig);
-    acc["residual_delta_e00_median"] = r.stats.residualMedian;
-    if (search == SearchMethod::Brute) {
-      std::size_t same = 0;
-      for (std::size_t p = 0; p < truthBig.pixelCount(); ++p)
-        same += r.maps.channel("Cm")[p] == kd.maps.channel("Cm")[p] &&
-                r.maps.channel("Ch")[p] == kd.maps.channel("Ch")[p] &&
-                r.maps.channel("betam")[p] == kd.maps.channel("betam")[p] &&
-                r.maps.channel("Che")[p] == kd.maps.channel("Che")[p];
-      acc["identical_to_kdtree"] = static_cast<double>(same) / nBig;
-    }
-    out.push_back(
-        {"fit.methods",
-         {{"method", fitMethodName(method)},
-          {"search", search == SearchMethod::Brute ? "brute" : "kdtree"},
-          {"mode", "joint"},
-          {"image", image},
-          {"measured_pixels", big * big}},
-         acc,
-         fixed + perPixel * pixels,
-         {{"extrapolated", true}, {"seconds_per_pixel", perPixel}, {"fixed_seconds", fixed}}});
-  }
+                                       std::pair{FitMethod::LutRefine, SearchMethod::KdTree}})
+    out.push_back(extrapolatedRun(b, method, search, bigSample, smallSample, kd, opt));
   return out;
 }
 

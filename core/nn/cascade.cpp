@@ -150,39 +150,23 @@ void NnTrainOptions::check() const {
   train.check();
 }
 
-NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut& lut,
-                       const NnTrainOptions& o, const JobContext& ctx) {
-  o.check();
-  // broadband+blue needs the LED sphere's LUT, antera an albedo light's; broadband takes either.
-  const bool fits = o.input == NnInput::BroadbandBlue ? lut.condition == "led-sphere"
-                    : o.input == NnInput::Antera      ? lut.condition != "led-sphere"
-                                                      : true;
-  if (!fits)
-    fail("a ", nnInputName(o.input), " network cannot be trained on a '", lut.condition, "' LUT");
-  if (lut.hashes.value("model_config", "") != model.config().hash())
-    fail("the LUT was built for model configuration ", lut.hashes.value("model_config", "?"),
-         ", this run uses ", model.config().hash());
-  NnCascade net;
-  net.input = o.input;
-  net.condition = lut.condition;
-  const int dims = o.input == NnInput::BroadbandBlue ? 4 : 3;
-  if (static_cast<int>(lut.featureCount()) < dims)
-    fail("the LUT has ", lut.featureCount(), " features; the input needs ", dims);
-  net.features.assign(lut.featureNames.begin(), lut.featureNames.begin() + dims);
-  net.targets = o.input == NnInput::Antera ? std::vector<std::string>{"betam", "Che"}
-                                           : std::vector<std::string>{"Cm", "betam", "Che", "Ch"};
-  const LutAxes& ax = lut.axes;
-  net.box = {ax.cubeRootCm.front(), ax.cubeRootCm.back(), ax.betam.front(), ax.betam.back(),
-             ax.cubeRootCh.front(), ax.cubeRootCh.back(), ax.che.front(),   ax.che.back()};
-  const NoiseSpace space = noiseSpace(lut.condition, rig, model.grid());
+namespace {
 
-  // Samples: parameters uniform over the LUT's axes, features interpolated from the LUT, then
-  // noise in linear camera space (Poisson–Gaussian) and back to CIELAB.
+// Training samples: parameters uniform over the LUT's axes (P, as axis values), features
+// interpolated from the LUT (Fclean), then noise in linear camera space (Poisson–Gaussian) and
+// back to CIELAB (F).
+struct Samples {
+  Eigen::MatrixXd P, F, Fclean;
+};
+
+Samples drawSamples(const NnCascade& net, const Lut& lut, const RigProfile& rig,
+                    const NoiseSpace& space, const NnTrainOptions& o, int dims) {
   const auto n = static_cast<Eigen::Index>(o.samples);
   std::mt19937_64 rng(o.train.seed);
   std::uniform_real_distribution<double> u01(0, 1);
   std::normal_distribution<double> gauss(0, 1);
-  Eigen::MatrixXd P(4, n), F(dims, n), Fclean(dims, n);
+  Samples out{Eigen::MatrixXd(4, n), Eigen::MatrixXd(dims, n), Eigen::MatrixXd(dims, n)};
+  Eigen::MatrixXd &P = out.P, &F = out.F, &Fclean = out.Fclean;
   for (Eigen::Index i = 0; i < n; ++i) {
     SkinParameters p;
     for (int k = 0; k < 4; ++k) {
@@ -210,13 +194,19 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
       F(3, i) = std::max(0.0, mix - delta * rgb[2]) / space.blueWhite;
     }
   }
-  // Inputs: the features (and, for Antera, the given Cm and Ch axes), scaled to [-1, 1].
+  return out;
+}
+
+// The networks' fixed inputs: the features (and, for Antera, the given Cm and Ch axes), scaled
+// to [-1, 1]; the offsets and scales go into `net`.
+Eigen::MatrixXd normalisedInputs(NnCascade& net, const Samples& s, int dims) {
   const int fixed = net.fixedInputs();
+  const Eigen::Index n = s.P.cols();
   Eigen::MatrixXd Xfixed(fixed, n);
-  Xfixed.topRows(dims) = F;
-  if (o.input == NnInput::Antera) {
-    Xfixed.row(dims) = P.row(0);
-    Xfixed.row(dims + 1) = P.row(2);
+  Xfixed.topRows(dims) = s.F;
+  if (net.input == NnInput::Antera) {
+    Xfixed.row(dims) = s.P.row(0);
+    Xfixed.row(dims + 1) = s.P.row(2);
   }
   net.inputOffset.resize(fixed);
   net.inputScale.resize(fixed);
@@ -226,30 +216,71 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
     net.inputScale[r] = hi > lo ? 2.0 / (hi - lo) : 1.0;
     Xfixed.row(r) = (Xfixed.row(r).array() - net.inputOffset[r]) * net.inputScale[r];
   }
-  auto normalisedTarget = [&](int k) {
-    const double lo = net.box[2 * k], hi = net.box[2 * k + 1];
-    return Eigen::RowVectorXd(((P.row(k).array() - lo) / std::max(hi - lo, 1e-300)) * 2 - 1);
-  };
+  return Xfixed;
+}
+
+// A parameter's axis values scaled from the LUT's box to [-1, 1].
+Eigen::RowVectorXd normalisedTarget(const NnCascade& net, const Samples& s, int k) {
+  const double lo = net.box[2 * k], hi = net.box[2 * k + 1];
+  return Eigen::RowVectorXd(((s.P.row(k).array() - lo) / std::max(hi - lo, 1e-300)) * 2 - 1);
+}
+
+nlohmann::json reportOf(const TrainReport& rep, const std::string& target, const Mlp& mlp) {
+  nlohmann::json r = rep.toJson();
+  r["target"] = target;
+  r["sizes"] = mlp.sizes();
+  return r;
+}
+
+}  // namespace
+
+NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                       const NnTrainOptions& o, const JobContext& ctx) {
+  o.check();
+  // broadband+blue needs the LED sphere's LUT, antera an albedo light's; broadband takes either.
+  const bool fits = o.input == NnInput::BroadbandBlue ? lut.condition == "led-sphere"
+                    : o.input == NnInput::Antera      ? lut.condition != "led-sphere"
+                                                      : true;
+  if (!fits)
+    fail("a ", nnInputName(o.input), " network cannot be trained on a '", lut.condition, "' LUT");
+  if (lut.hashes.value("model_config", "") != model.config().hash())
+    fail("the LUT was built for model configuration ", lut.hashes.value("model_config", "?"),
+         ", this run uses ", model.config().hash());
+  NnCascade net;
+  net.input = o.input;
+  net.condition = lut.condition;
+  const int dims = o.input == NnInput::BroadbandBlue ? 4 : 3;
+  if (static_cast<int>(lut.featureCount()) < dims)
+    fail("the LUT has ", lut.featureCount(), " features; the input needs ", dims);
+  net.features.assign(lut.featureNames.begin(), lut.featureNames.begin() + dims);
+  net.targets = o.input == NnInput::Antera ? std::vector<std::string>{"betam", "Che"}
+                                           : std::vector<std::string>{"Cm", "betam", "Che", "Ch"};
+  const LutAxes& ax = lut.axes;
+  net.box = {ax.cubeRootCm.front(), ax.cubeRootCm.back(), ax.betam.front(), ax.betam.back(),
+             ax.cubeRootCh.front(), ax.cubeRootCh.back(), ax.che.front(),   ax.che.back()};
+  const NoiseSpace space = noiseSpace(lut.condition, rig, model.grid());
+  const Samples samples = drawSamples(net, lut, rig, space, o, dims);
+  const Eigen::Index n = samples.P.cols();
+
   nlohmann::json reports = nlohmann::json::array();
-  Eigen::MatrixXd X = Xfixed;
+  Eigen::MatrixXd X = normalisedInputs(net, samples, dims);
   std::mt19937_64 init(o.train.seed + 17);
   // As trainMlp splits: n − ⌊f·n⌋ samples train.
   const std::size_t trainSamples =
       o.samples -
       static_cast<std::size_t>(o.train.validationFraction * static_cast<double>(o.samples));
+  // Each network's share of the progress bar: the cascade's, then the albedo network's.
+  const double share = 1.0 / static_cast<double>(net.targets.size() + 1);
   for (std::size_t t = 0; t < net.targets.size(); ++t) {
     const int k = parameterIndex(net.targets[t]);
     const auto [h1, h2] = o.hidden ? *o.hidden : huangHiddenSizes(trainSamples, 1, o.hiddenDivisor);
     Mlp mlp({static_cast<int>(X.rows()), h1, h2, 1}, init);
-    JobContext stage = ctx;
-    stage.stage = "training the " + net.targets[t] + " network";
-    TrainOptions to = o.train;
-    const TrainReport rep = trainMlp(mlp, X, normalisedTarget(k), to, stage);
-    nlohmann::json r = rep.toJson();
-    r["target"] = net.targets[t];
-    r["sizes"] = mlp.sizes();
-    reports.push_back(r);
-    // The next networks see this one's predictions, as they will at inference (docs/nn.md).
+    const JobContext stage =
+        ctx.sub(static_cast<double>(t) * share, static_cast<double>(t + 1) * share,
+                "training the " + net.targets[t] + " network");
+    const TrainReport rep = trainMlp(mlp, X, normalisedTarget(net, samples, k), o.train, stage);
+    reports.push_back(reportOf(rep, net.targets[t], mlp));
+    // The next networks see this one's predictions, as they will at inference (numerics.md §5).
     Eigen::MatrixXd next(X.rows() + 1, n);
     next.topRows(X.rows()) = X;
     for (Eigen::Index i = 0; i < n; ++i) next(X.rows(), i) = mlp.forward(X.col(i))[0];
@@ -258,20 +289,16 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
   }
   // RGBAlbedoNNET: the four parameters (normalised) → the clean features (normalised).
   Eigen::MatrixXd Pn(4, n), Fn(dims, n);
-  for (int k = 0; k < 4; ++k) Pn.row(k) = normalisedTarget(k);
+  for (int k = 0; k < 4; ++k) Pn.row(k) = normalisedTarget(net, samples, k);
   for (int c = 0; c < dims; ++c)
-    Fn.row(c) = (Fclean.row(c).array() - net.inputOffset[c]) * net.inputScale[c];
+    Fn.row(c) = (samples.Fclean.row(c).array() - net.inputOffset[c]) * net.inputScale[c];
   {
     const auto [h1, h2] =
         o.hidden ? *o.hidden : huangHiddenSizes(trainSamples, dims, o.hiddenDivisor);
     net.albedo = Mlp({4, h1, h2, dims}, init);
-    JobContext stage = ctx;
-    stage.stage = "training the albedo network";
+    const JobContext stage = ctx.sub(1.0 - share, 1.0, "training the albedo network");
     const TrainReport rep = trainMlp(net.albedo, Pn, Fn, o.train, stage);
-    nlohmann::json r = rep.toJson();
-    r["target"] = "albedo";
-    r["sizes"] = net.albedo.sizes();
-    reports.push_back(r);
+    reports.push_back(reportOf(rep, "albedo", net.albedo));
   }
   net.hashes = {{"model_config", model.config().hash()}, {"rig", rig.hash()}, {"lut", lut.hashes}};
   net.training = {{"samples", o.samples},

@@ -113,50 +113,57 @@ void TrainOptions::check() const {
   }
 }
 
-TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
-                     const TrainOptions& o, const JobContext& ctx) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (X.cols() != T.cols() || X.rows() != net.inputs() || T.rows() != net.outputs())
-    fail("training data: ", X.rows(), "x", X.cols(), " inputs and ", T.rows(), "x", T.cols(),
-         " targets do not fit a ", net.inputs(), "-input, ", net.outputs(), "-output network");
-  if (!X.allFinite() || !T.allFinite()) fail("training data holds non-finite values");
-  o.check();
-  // JᵀJ is N_w × N_w per chunk and inverted every epoch: beyond a few thousand weights AdamW
-  // is the method (the paper's networks have tens).
-  if (o.method == "lm-br" && net.parameterCount() > 2000)
-    fail("lm-br: the network has ", net.parameterCount(),
-         " weights; beyond 2000 use the adamw trainer");
-  // Seeded split.
-  std::vector<Eigen::Index> order(static_cast<std::size_t>(X.cols()));
-  std::iota(order.begin(), order.end(), Eigen::Index(0));
-  std::mt19937_64 rng(o.seed);
-  std::shuffle(order.begin(), order.end(), rng);
-  const auto nVal =
-      static_cast<std::size_t>(o.validationFraction * static_cast<double>(order.size()));
-  std::vector<Eigen::Index> train(order.begin(), order.end() - static_cast<std::ptrdiff_t>(nVal));
-  std::vector<Eigen::Index> val(order.end() - static_cast<std::ptrdiff_t>(nVal), order.end());
-  if (train.size() < 2) fail("training needs at least two samples, got ", train.size());
+namespace {
 
+// The state both trainers share: the seeded split, the best weights by validation error and the
+// early stop.
+struct Trainer {
+  Mlp& net;
+  const Eigen::MatrixXd& X;
+  const Eigen::MatrixXd& T;
+  const TrainOptions& o;
+  const JobContext& ctx;
+  JobContext quiet;  // the same cancel token and threads, no progress of its own
+  std::mt19937_64 rng;
+  std::vector<Eigen::Index> train, val;
   TrainReport rep;
-  rep.method = o.method;
-  rep.parameters = net.parameterCount();
-  rep.trainSamples = train.size();
-  rep.validationSamples = val.size();
-  const double Ne = static_cast<double>(train.size()) * net.outputs();
-  const double Nw = net.parameterCount();
-  JobContext quiet;
-  quiet.cancel = ctx.cancel;
-  quiet.threads = ctx.threads;
-  auto validationError = [&]() {
-    return val.empty() ? 0.0 : sumSquaredError(net, X, T, val, quiet);
-  };
-  Eigen::VectorXd w = net.parameters(), best = w;
-  double bestVal = validationError();
+  double Ne = 0, Nw = 0;
+  Eigen::VectorXd w, best;
+  double bestVal = 0;
   int fails = 0;
-  rep.stopReason = "epochs";
+
+  Trainer(Mlp& n, const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& options,
+          const JobContext& c)
+      : net(n), X(x), T(t), o(options), ctx(c), rng(options.seed) {
+    quiet.cancel = ctx.cancel;
+    quiet.threads = ctx.threads;
+    // Seeded split.
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(X.cols()));
+    std::iota(order.begin(), order.end(), Eigen::Index(0));
+    std::shuffle(order.begin(), order.end(), rng);
+    const auto nVal =
+        static_cast<std::size_t>(o.validationFraction * static_cast<double>(order.size()));
+    train.assign(order.begin(), order.end() - static_cast<std::ptrdiff_t>(nVal));
+    val.assign(order.end() - static_cast<std::ptrdiff_t>(nVal), order.end());
+    if (train.size() < 2) fail("training needs at least two samples, got ", train.size());
+    rep.method = o.method;
+    rep.parameters = net.parameterCount();
+    rep.trainSamples = train.size();
+    rep.validationSamples = val.size();
+    Ne = static_cast<double>(train.size()) * net.outputs();
+    Nw = net.parameterCount();
+    w = net.parameters();
+    best = w;
+    bestVal = validationError();
+    rep.stopReason = "epochs";
+  }
+
+  double validationError() const {
+    return val.empty() ? 0.0 : sumSquaredError(net, X, T, val, quiet);
+  }
   // After each epoch: keep the weights if the validation error improved (onBest records what
   // belongs to them), and say whether to stop early.
-  auto endEpoch = [&](int epoch, const std::function<void()>& onBest) {
+  bool endEpoch(int epoch, const std::function<void()>& onBest) {
     rep.epochs = epoch + 1;
     ctx.report(static_cast<double>(epoch + 1) / o.epochs);
     const double v = validationError();
@@ -172,9 +179,10 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
       return true;
     }
     return false;
-  };
+  }
 
-  if (o.method == "lm-br") {
+  // Levenberg–Marquardt with Bayesian regularisation (MacKay 1992, trainbr).
+  void lmBr() {
     Eigen::MatrixXd JtJ;
     Eigen::VectorXd Jte;
     double ED = 0;
@@ -234,7 +242,9 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
           }))
         break;
     }
-  } else {
+  }
+
+  void adamW() {
     // AdamW on minibatches of the mean squared error.
     Eigen::VectorXd m = Eigen::VectorXd::Zero(w.size()), v2 = Eigen::VectorXd::Zero(w.size());
     const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
@@ -266,10 +276,34 @@ TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& 
       if (endEpoch(epoch, [] {})) break;
     }
   }
-  net.setParameters(best);
-  rep.trainRmse = std::sqrt(sumSquaredError(net, X, T, train, quiet) / Ne);
+};
+
+}  // namespace
+
+TrainReport trainMlp(Mlp& net, const Eigen::MatrixXd& X, const Eigen::MatrixXd& T,
+                     const TrainOptions& o, const JobContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (X.cols() != T.cols() || X.rows() != net.inputs() || T.rows() != net.outputs())
+    fail("training data: ", X.rows(), "x", X.cols(), " inputs and ", T.rows(), "x", T.cols(),
+         " targets do not fit a ", net.inputs(), "-input, ", net.outputs(), "-output network");
+  if (!X.allFinite() || !T.allFinite()) fail("training data holds non-finite values");
+  o.check();
+  // JᵀJ is N_w × N_w per chunk and inverted every epoch: beyond a few thousand weights AdamW
+  // is the method (the paper's networks have tens).
+  if (o.method == "lm-br" && net.parameterCount() > 2000)
+    fail("lm-br: the network has ", net.parameterCount(),
+         " weights; beyond 2000 use the adamw trainer");
+  Trainer t(net, X, T, o, ctx);
+  if (o.method == "lm-br")
+    t.lmBr();
+  else
+    t.adamW();
+  TrainReport& rep = t.rep;
+  net.setParameters(t.best);
+  rep.trainRmse = std::sqrt(sumSquaredError(net, X, T, t.train, t.quiet) / t.Ne);
   rep.validationRmse =
-      val.empty() ? 0.0 : std::sqrt(bestVal / (static_cast<double>(val.size()) * net.outputs()));
+      t.val.empty() ? 0.0
+                    : std::sqrt(t.bestVal / (static_cast<double>(t.val.size()) * net.outputs()));
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }
