@@ -287,13 +287,17 @@ std::string lutText(const nlohmann::json& r) {
   return out.str();
 }
 
+// "256,10,256,4": LutBuildOptions' bins, as --bins takes them.
+std::string defaultBins() {
+  std::string out;
+  for (int b : LutBuildOptions{}.bins) out += (out.empty() ? "" : ",") + std::to_string(b);
+  return out;
+}
+
 }  // namespace
 
 std::vector<Command> modelCommands() {
-  // The defaults shown in --help are the option structs' own.
-  const auto defaultBins = LutBuildOptions{}.bins;
-  std::string kBins;
-  for (int b : defaultBins) kBins += (kBins.empty() ? "" : ",") + std::to_string(b);
+  const std::string kBins = defaultBins();  // --help shows LutBuildOptions' own
   std::vector<Command> out;
   out.push_back({{"model", "spectrum"},
                  "spectral reflectance of the skin model for one parameter set",
