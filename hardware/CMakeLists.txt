@@ -45,6 +45,7 @@ add_library(skin_emulators STATIC
     led/pty_emulator.cpp led/pty_emulator.h
     camera/ptp.cpp camera/ptp.h
     camera/emulated_camera.cpp camera/emulated_camera.h
+    camera/emulated_camera_ptp.cpp camera/emulated_camera_codes.h
     camera/ptpip_server.cpp camera/ptpip_server.h
     camera/emulator_scene.cpp camera/emulator_scene.h
     camera/emulator_rig.cpp camera/emulator_rig.h)

@@ -128,8 +128,7 @@ class TestGuiCapture : public QObject {
     QVERIFY2(c->statusText().contains("18 file(s) checked, ok"), qPrintable(c->statusText()));
 
     // Every view fitted; the maps open in Inspect.
-    w.fit()->setPreset("Draft");
-    w.fit()->setMeasureOnFirstUse(false);
+    c->setFitQuality("Draft");
     const int lastFit = c->fitAllViews();
     QVERIFY(lastFit > 0);
     QVERIFY(w.jobs().waitForIdle(300000));

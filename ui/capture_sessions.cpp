@@ -13,7 +13,9 @@
 #include <algorithm>
 #include <functional>
 
+#include "core/io/image_io.h"
 #include "core/util/error.h"
+#include "core/workflows/fit_workflow.h"
 #include "hardware/capture/capture_session.h"
 #include "hardware/capture/journal.h"
 #include "hardware/capture/sphere_lights.h"
@@ -275,6 +277,8 @@ void CaptureWorkspace::showSession(const QString& dir) {
       });
 }
 
+// One fit workflow per camera (workflows::fitPhotographs, as the Fit workspace runs it), with
+// the session's fit hint for the decoding and the chosen quality's LUT from the session's cache.
 int CaptureWorkspace::fitAllViews() {
   if (lastSession_.isEmpty()) return 0;
   std::vector<capture::ViewPair> pairs;
@@ -287,19 +291,53 @@ int CaptureWorkspace::fitAllViews() {
     return 0;
   }
   session_.setFolder(lastSession_);  // the maps go next to the captures
-  if (info.contains("fit_hint")) {
-    fit_->setEncoding(QString::fromStdString(info["fit_hint"].value("input_encoding", "linear")));
-    fit_->setWhiteLevel(info["fit_hint"].value("white_level", 1.0));
+  FitOptions o;
+  try {
+    if (info.contains("fit_hint")) {
+      o.pixels.encoding = parseInputEncoding(info["fit_hint"].value("input_encoding", "linear"));
+      o.pixels.whiteLevel = info["fit_hint"].value("white_level", 1.0);
+    }
+  } catch (const std::exception& e) {
+    status_->setText(QString::fromUtf8(e.what()));
+    return 0;
   }
+  const FitPreset preset = fitPresets().at(static_cast<std::size_t>(fitQuality_->currentIndex()));
+  Session* session = &session_;
+  const std::shared_ptr<const RigProfile> rig = session_.rig();
   int last = 0;
   for (const auto& p : pairs) {
-    fit_->setBroadband(QString::fromStdString(p.broadband.string()));
-    fit_->setBlueMix(QString::fromStdString(p.blueMix.string()));
-    if (const int id = fit_->startFit("maps-" + QString::fromStdString(p.camera))) last = id;
+    const QString camera = QString::fromStdString(p.camera);
+    const QString out = session_.newFileName("maps-" + camera, "exr");
+    workflows::FitPhotographsOptions w;
+    w.broadband = p.broadband.string();
+    w.blueMix = p.blueMix.string();
+    w.fit = o;
+    w.output = out.toStdString();  // a new name: never replaces a file
+    w.preset = preset.name.toStdString();
+    last = jobs_.submit(
+        tr("Fit %1 (%2)").arg(camera, preset.name),
+        [w, session, rig, preset, out](const JobContext& ctx) -> std::function<void()> {
+          workflows::FitPhotographsOptions options = w;
+          options.model = &session->model();
+          options.rig = rig.get();
+          options.lutProvider = [session, preset](const std::string& condition,
+                                                  const JobContext& c) {
+            return workflows::LutWithSource{
+                session->lut(condition, preset.bins, c),
+                {{"cached", true}, {"preset", preset.name.toStdString()}}};
+          };
+          options.searchProvider = [session](const std::shared_ptr<const Lut>& lut,
+                                             const FitOptions& fo, const JobContext& c) {
+            return session->lutSearch(lut, fo, c);
+          };
+          auto maps =
+              std::make_shared<const MapBundle>(workflows::fitPhotographs(options, ctx).maps);
+          return [session, maps, out] { session->setMaps(maps, out); };
+        });
   }
-  status_->setText(tr("Queued %n fit(s) of %1; the maps appear in the Session panel.", nullptr,
+  status_->setText(tr("Queued %n fit(s) of %1 (%2); the maps appear in the Session panel.", nullptr,
                       static_cast<int>(pairs.size()))
-                       .arg(QFileInfo(lastSession_).fileName()));
+                       .arg(QFileInfo(lastSession_).fileName(), preset.name));
   return last;
 }
 

@@ -148,7 +148,11 @@ QWidget* CaptureWorkspace::buildSessionPanel() {
   capture_->setEnabled(false);
   verify_ = new QPushButton(tr("Verify"), this);
   fitAll_ = new QPushButton(tr("Fit every view"), this);
-  fitAll_->setToolTip(tr("queue a fit of each camera's pair with the Fit form's quality"));
+  fitAll_->setToolTip(tr("queue a fit of each camera's pair at the chosen quality"));
+  fitQuality_ = new QComboBox(this);
+  for (const FitPreset& p : fitPresets()) fitQuality_->addItem(p.name);
+  fitQuality_->setCurrentIndex(1);  // Standard, as the Fit form
+  fitQuality_->setToolTip(tr("the LUT resolution of the fits of every view"));
   fitAll_->setEnabled(false);
   verify_->setEnabled(false);
   interruptedText_ = new QLabel(this);
@@ -176,6 +180,7 @@ QWidget* CaptureWorkspace::buildSessionPanel() {
   form->addRow(tr("Sessions folder"), fileField(folder_, this));
   form->addRow(tr("Subject"), subject_);
   form->addRow(tr("Protocol"), preset_);
+  form->addRow(tr("Fit quality"), fitQuality_);
   auto* sessionBox = new QGroupBox(tr("Session"), this);
   auto* sessionLayout = new QVBoxLayout(sessionBox);
   sessionLayout->addLayout(form);
@@ -249,6 +254,9 @@ QString CaptureWorkspace::sessionsFolder() const {
 }
 void CaptureWorkspace::setSubject(const QString& subject) {
   subject_->setText(subject);
+}
+void CaptureWorkspace::setFitQuality(const QString& preset) {
+  fitQuality_->setCurrentIndex(std::max(0, fitQuality_->findText(preset)));
 }
 void CaptureWorkspace::setPreset(const QString& nameOrFile) {
   preset_->setCurrentText(nameOrFile);

@@ -4,10 +4,10 @@
 // camera under the D65 metamer or the blue mix, the LED panel (light, levels, temperatures,
 // faults, the blue-light exposure budget), the capture of a session with progress per camera,
 // the session's film strip, verification, resume or close of an interrupted session, and one
-// action that queues a fit of every camera's pair. All hardware work runs as jobs, off the UI
-// thread. "Use the emulated rig" connects the built-in emulated rig; Connect uses it too when no
-// camera answers, and says so. capture_workspace.cpp: the layout, the rig and live view;
-// capture_sessions.cpp: sessions, their journal and film strip, the fits; capture_tiles.cpp:
+// action that queues a fit of every camera's pair (the fit workflow). All hardware work runs as
+// jobs, off the UI thread. "Use the emulated rig" connects the built-in emulated rig; Connect uses
+// it too when no camera answers, and says so. capture_workspace.cpp: the layout, the rig and live
+// view; capture_sessions.cpp: sessions, their journal and film strip, the fits; capture_tiles.cpp:
 // the camera tiles and frames for the screen.
 #include <QFrame>
 #include <QImage>
@@ -94,9 +94,10 @@ class CaptureWorkspace : public QWidget {
   QStringList interruptedSessions() const { return interrupted_; }
   QStringList sessions() const;          // the sessions in the sessions folder, newest first
   void openSession(const QString& dir);  // shows its film strip; Verify and Fit act on it
-  // Queues a fit of every camera's broadband and blue-mix pair (the Fit form's quality and
-  // method); the maps go to the session folder as maps-<camera>-….exr. Returns the last job id.
+  // Queues a fit of every camera's broadband and blue-mix pair (the fit workflow, at the chosen
+  // quality); the maps go to the session folder as maps-<camera>-….exr. Returns the last job id.
   int fitAllViews();
+  void setFitQuality(const QString& preset);  // "Draft" | "Standard" | "Best"
 
  signals:
   void sessionFinished(const QString& dir, const QString& state);
@@ -124,7 +125,7 @@ class CaptureWorkspace : public QWidget {
   std::vector<CameraTile*> tiles_;
   QLabel *rigStatus_, *status_, *ledText_, *interruptedText_;
   QProgressBar* blueBudget_;
-  QComboBox *light_, *preset_, *sessions_;
+  QComboBox *light_, *preset_, *sessions_, *fitQuality_;
   QCheckBox *live_, *normalise_;
   QLineEdit *folder_, *subject_;
   QPushButton *connect_, *emulatedRig_, *capture_, *verify_, *resume_, *close_, *fitAll_;

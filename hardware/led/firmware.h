@@ -73,7 +73,27 @@ class LedFirmware {
   };
   using Levels = std::array<std::uint32_t, kChannelCount>;
 
+  // A request being executed: the events it causes are appended to `events`.
+  struct Call {
+    const Request& r;
+    Micros now;
+    std::vector<std::string>& events;
+  };
   std::string execute(const Request& r, Micros now, std::vector<std::string>& events);
+  static void noArgs(const Request& r);
+  void requireIdle() const;
+  std::string onHello(const Call& call);
+  std::string onPing(const Call& call);
+  std::string onStatus(const Call& call);
+  std::string onSetLevels(const Call& call);
+  std::string onGain(const Call& call);
+  std::string onPreset(const Call& call);
+  std::string onOff(const Call& call);
+  std::string onSequence(const Call& call);
+  std::string onRun(const Call& call);
+  std::string onAbort(const Call& call);
+  std::string onWatchdog(const Call& call);
+  std::string onClear(const Call& call);
   Levels levelsFrom(const Fields& fields, bool weights) const;
   void apply(const Levels& levels, int preset);  // the one place outputs change: atomic
   void lightsOff(Micros now, std::vector<std::string>& events, const char* why);
