@@ -11,6 +11,7 @@
 
 #include "core/color/cat.h"
 #include "core/fit/isolation.h"
+#include "core/fit/refine.h"
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -82,64 +83,6 @@ void FitOptions::check() const {
 }
 
 namespace {
-
-// Gauss-Newton with a Levenberg damping on (∛Cm, βm, ∛Ch, Che), bounded to the box, from the LUT
-// hit; the Jacobian by central differences on the tabulated model.
-SkinParameters refine(const TabulatedSkinModel& fast, const LutCondition& cond,
-                      const double* target, const double* weights, int dims, SkinParameters start,
-                      int iterations) {
-  const auto& c = fast.model().config();
-  const double lo[4] = {std::cbrt(c.cm.min), c.betam.min, std::cbrt(c.ch.min), c.che.min};
-  const double hi[4] = {std::cbrt(c.cm.max), c.betam.max, std::cbrt(c.ch.max), c.che.max};
-  Eigen::Vector4d x(std::cbrt(start.cm), start.betam, std::cbrt(start.ch), start.che);
-  std::vector<double> r(fast.model().grid().size());
-  std::vector<float> f(cond.features.size());
-  auto residual = [&](const Eigen::Vector4d& v) {
-    const SkinParameters p{v[0] * v[0] * v[0], v[1], v[2] * v[2] * v[2], v[3]};
-    fast.reflectance(p, r);
-    cond.evaluate(r, f);
-    Eigen::VectorXd e(dims);
-    for (int k = 0; k < dims; ++k) e[k] = weights[k] * (f[static_cast<std::size_t>(k)]) - target[k];
-    return e;
-  };
-  Eigen::VectorXd e = residual(x);
-  double cost = e.squaredNorm(), lambda = 1e-3;
-  for (int it = 0; it < iterations; ++it) {
-    Eigen::MatrixXd J(dims, 4);
-    for (int a = 0; a < 4; ++a) {
-      const double h = 1e-4 * (hi[a] - lo[a]);
-      Eigen::Vector4d xp = x, xm = x;
-      xp[a] = std::min(hi[a], x[a] + h);
-      xm[a] = std::max(lo[a], x[a] - h);
-      J.col(a) = (residual(xp) - residual(xm)) / (xp[a] - xm[a]);
-    }
-    const Eigen::Matrix4d JtJ = J.transpose() * J;
-    const Eigen::Vector4d g = J.transpose() * e;
-    bool improved = false;
-    for (int tries = 0; tries < 6 && !improved; ++tries) {
-      Eigen::Matrix4d A = JtJ;
-      A.diagonal() += lambda * (JtJ.diagonal().array() + 1e-12).matrix();
-      Eigen::Vector4d step = A.ldlt().solve(-g);
-      Eigen::Vector4d xn = x + step;
-      for (int a = 0; a < 4; ++a) xn[a] = std::clamp(xn[a], lo[a], hi[a]);
-      const Eigen::VectorXd en = residual(xn);
-      if (en.squaredNorm() < cost) {
-        const double previous = cost;
-        x = xn;
-        e = en;
-        cost = en.squaredNorm();
-        if (previous - cost < 1e-8 * previous || cost < 1e-14)
-          return {x[0] * x[0] * x[0], x[1], x[2] * x[2] * x[2], x[3]};
-        lambda = std::max(1e-9, lambda / 3);
-        improved = true;
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!improved || g.norm() < 1e-10) break;
-  }
-  return {x[0] * x[0] * x[0], x[1], x[2] * x[2] * x[2], x[3]};
-}
 
 int searchDims(FitMode mode) {
   return mode == FitMode::Joint ? 4 : 3;
@@ -313,12 +256,12 @@ std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
   return p;
 }
 
-FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
-                    const Image& broadband, const Image* blueMix, const Image* mask,
-                    const FitOptions& o, const JobContext& ctx) {
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+// What fitImages checks before any pixel is read.
+void requireFittable(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                     const Image* blueMix, const FitOptions& o) {
   requireLutFor(lut, o);
-  const std::string condition = requiredLutCondition(o);
   if (lut.hashes.value("model_config", "") != model.config().hash())
     fail("the LUT was built for another model configuration (hash ",
          lut.hashes.value("model_config", ""), ")");
@@ -326,9 +269,262 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
     fail("joint mode needs the broadband+blue shot (--blue-mix)");
   requireValidOptions(o);
   requireNetworkFor(o, model, rig);
-  const WavelengthGrid& grid = model.grid();
+}
+
+// The decoded shots as the search sees them: which pixels are fitted and their query features.
+struct PixelQueries {
+  DecodedImage bb;
+  std::size_t negativeBlueClamped = 0;
+  std::vector<std::size_t> fittedPixels;
+  std::vector<double> queries;       // per fitted pixel: CIELAB, then the weighted blue (joint)
+  std::vector<std::uint32_t> order;  // the kd-tree's visiting order of the queries
+};
+
+// Isolation on the decoded linear values (Eq. 1), as isolateBlue does on linear images of them:
+// the registration check on the green values, and the blue channel as the blue albedo, without
+// linear copies of the two shots. Pixels unusable in the mixed shot only are masked.
+std::vector<double> isolatedBlueAlbedo(PixelQueries& q, const DecodedImage& mix,
+                                       const RigProfile& rig, const RigColorimetry& bc,
+                                       const JobContext& quiet) {
+  DecodedImage& bb = q.bb;
+  if (mix.width != bb.width || mix.height != bb.height)
+    fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
+         mix.width, "x", mix.height);
+  requireBlueMixDelta(rig.blueMixDelta);
+  requireRegistered(
+      bb.width, bb.height, [&](std::size_t p) { return static_cast<float>(bb.rgb[p][1]); },
+      [&](std::size_t p) { return static_cast<float>(mix.rgb[p][1]); });
+  std::vector<double> blueAlbedo;
+  resizeLarge(blueAlbedo, bb.rgb.size());
+  std::atomic<std::size_t> clamped{0};
+  parallelFor(
+      bb.rgb.size(),
+      [&](std::size_t b, std::size_t e) {
+        std::size_t chunkClamped = 0;
+        for (std::size_t p = b; p < e; ++p)
+          for (int c = 0; c < 3; ++c) {
+            float v = isolatedValue(static_cast<float>(bb.rgb[p][c]),
+                                    static_cast<float>(mix.rgb[p][c]), rig.blueMixDelta);
+            if (v < 0) {
+              v = 0;
+              ++chunkClamped;
+            }
+            if (c == 2) blueAlbedo[p] = v / bc.blueWhite;
+          }
+        clamped += chunkClamped;
+      },
+      quiet);
+  q.negativeBlueClamped = clamped;
+  for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
+    if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
+      bb.mask[p] = 0;
+      --bb.counts.fitted;
+      ++bb.counts.otherShot;
+    }
+  }
+  return blueAlbedo;
+}
+
+// Decodes the shots, isolates the blue (joint), and computes each fitted pixel's CIELAB (and
+// weighted blue albedo) as the search's query.
+void decodeQueries(PixelQueries& q, const RigProfile& rig, const WavelengthGrid& grid,
+                   const Image& broadband, const Image* blueMix, const Image* mask,
+                   const FitOptions& o, bool kdTreeOrder, const JobContext& quiet) {
   const int dims = searchDims(o.mode);
   const std::size_t stride = static_cast<std::size_t>(dims);
+  DecodedImage& bb = q.bb;
+  bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
+  requireWhiteLevelFits(bb, o.pixels, "broadband shot");
+  std::vector<double> blueAlbedo;
+  std::optional<RigColorimetry> bc;
+  if (!o.illuminant) bc = rigColorimetry(rig, grid);
+  if (o.mode == FitMode::Joint)
+    blueAlbedo = isolatedBlueAlbedo(
+        q, decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot"), rig, *bc,
+        quiet);
+
+  if (bb.counts.fitted == 0)
+    fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
+         " saturated, ", bb.counts.nonFinite, " not finite, ", bb.counts.userMasked, " masked, ",
+         bb.counts.otherShot, " unusable in the other shot");
+  // Per-pixel CIELAB.
+  Vec3 white;
+  Mat3 toXyz;
+  if (o.illuminant) {
+    const Spectrum light = loadIlluminant(*o.illuminant, grid);
+    white = Colorimeter(loadObserver("2", grid), light).white();
+    toXyz = displaySrgbToXyzUnder(white, rig.cat);
+  } else {
+    white = bc->white;
+    toXyz = bc->cameraToXyz;
+  }
+  reserveLarge(q.fittedPixels, bb.counts.fitted);
+  for (std::size_t p = 0; p < bb.rgb.size(); ++p)
+    if (bb.mask[p]) q.fittedPixels.push_back(p);
+  resizeLarge(q.queries, q.fittedPixels.size() * stride);
+  parallelFor(
+      q.fittedPixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) {
+          const std::size_t p = q.fittedPixels[k];
+          const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
+          for (std::size_t c = 0; c < 3; ++c) q.queries[k * stride + c] = lab[static_cast<int>(c)];
+          if (dims == 4) q.queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
+        }
+      },
+      quiet);
+  if (kdTreeOrder) q.order = NearestSearch::searchOrder(q.queries, dims);
+}
+
+// The fit's estimates: the LUT hits (and, for lut-refine, their refinement on the tabulated
+// model), or the cascade's (paper §6). `hits` stays empty for nn; `params` for the plain LUT.
+struct Estimates {
+  std::vector<std::size_t> hits;
+  std::vector<SkinParameters> params;
+  std::optional<TabulatedSkinModel> fast;  // lut-refine: the model the residuals are taken on
+  std::optional<LutCondition> cond;
+};
+
+Estimates estimate(const SkinModel& model, const RigProfile& rig, const PreparedLutSearch& prepared,
+                   const Lut& searched, const PixelQueries& q, const FitOptions& o,
+                   const JobContext& ctx, const JobContext& quiet) {
+  const int dims = searchDims(o.mode);
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  JobContext work = ctx;
+  if (work.stage.empty()) work.stage = "fitting";
+  Estimates est;
+  if (o.method == FitMethod::Nn) {
+    // The cascade takes the unweighted features (paper §6).
+    std::vector<double> in = q.queries;
+    if (dims == 4)
+      for (std::size_t k = 0; k < q.fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
+    est.params = o.network->predict(in, q.fittedPixels.size(), work);
+    return est;
+  }
+  est.hits = prepared.search->nearestAll(q.queries, work, q.order.empty() ? nullptr : &q.order);
+  if (o.method != FitMethod::LutRefine) return est;
+  est.params.resize(est.hits.size());  // the starting points
+  parallelFor(
+      est.params.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) est.params[k] = searched.parametersAt(est.hits[k]);
+      },
+      quiet);
+  est.fast.emplace(model);
+  est.cond.emplace(makeLutCondition(requiredLutCondition(o), rig, model.grid()));
+  const double weights[4] = {1, 1, 1, o.blueWeight};
+  JobContext refineCtx = ctx;
+  refineCtx.stage = "refining";
+  parallelFor(
+      q.fittedPixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) {
+          SkinParameters p = refine(*est.fast, *est.cond, &q.queries[k * stride], weights, dims,
+                                    est.params[k], o.refineIterations);
+          if (o.mode == FitMode::TwoD) {  // the 2d model keeps βm and Che fixed
+            p.betam = est.params[k].betam;
+            p.che = est.params[k].che;
+          }
+          est.params[k] = p;
+        }
+      },
+      refineCtx);
+  return est;
+}
+
+// Writes each fitted pixel's estimate into the maps and returns its ΔE00 residual: against the
+// refined model, the LUT interpolated at the estimate (nn), or the LUT hit.
+std::vector<double> writeEstimates(MapBundle& maps, const Estimates& est, const Lut& searched,
+                                   const PixelQueries& q, const WavelengthGrid& grid,
+                                   std::size_t stride, const JobContext& quiet) {
+  std::vector<double> residual = largeVector<double>(q.fittedPixels.size());
+  // Channel references once, not a map lookup per pixel and channel.
+  auto &cmMap = maps.channel("Cm"), &betamMap = maps.channel("betam"), &chMap = maps.channel("Ch"),
+       &cheMap = maps.channel("Che"), &totalMap = maps.channel("Che_total"),
+       &maskMap = maps.channel("mask"), &residualMap = maps.channel("residual_dE");
+  parallelFor(
+      q.fittedPixels.size(),
+      [&](std::size_t b, std::size_t e) {
+        std::vector<double> r(grid.size());
+        std::vector<float> f(searched.featureCount());
+        for (std::size_t k = b; k < e; ++k) {
+          const SkinParameters p =
+              est.params.empty() ? searched.parametersAt(est.hits[k]) : est.params[k];
+          Vec3 modelLab;
+          if (est.fast) {
+            est.fast->reflectance(p, r);
+            est.cond->evaluate(r, f);
+            modelLab = Vec3(f[0], f[1], f[2]);
+          } else if (est.hits.empty()) {  // nn: the LUT interpolated at the estimate
+            const std::vector<double> fi = searched.interpolate(p);
+            modelLab = Vec3(fi[0], fi[1], fi[2]);
+          } else {
+            const auto entry = searched.featuresAt(est.hits[k]);
+            modelLab = Vec3(entry[0], entry[1], entry[2]);
+          }
+          const double* x = &q.queries[k * stride];
+          residual[k] = deltaE2000(Vec3(x[0], x[1], x[2]), modelLab);
+          const std::size_t px = q.fittedPixels[k];
+          cmMap[px] = static_cast<float>(p.cm);
+          betamMap[px] = static_cast<float>(p.betam);
+          chMap[px] = static_cast<float>(p.ch);
+          cheMap[px] = static_cast<float>(p.che);
+          totalMap[px] = static_cast<float>(p.cheAbsolute());
+          maskMap[px] = 1.0f;
+          residualMap[px] = static_cast<float>(residual[k]);
+        }
+      },
+      quiet);
+  return residual;
+}
+
+// Median, 95th percentile and maximum by selection, not a full sort of millions of values. A
+// selection leaves only values at least as large behind its rank: the 95th percentile is
+// selected among those behind the median, and the maximum is behind the 95th percentile.
+void residualStatistics(std::vector<double>& residual, FitStats& stats) {
+  if (residual.empty()) return;
+  const auto at = [&](std::size_t rank) {
+    return residual.begin() + static_cast<std::ptrdiff_t>(rank);
+  };
+  const std::size_t median = residual.size() / 2;
+  const auto p95 = static_cast<std::size_t>(0.95 * static_cast<double>(residual.size() - 1));
+  std::nth_element(residual.begin(), at(median), residual.end());
+  stats.residualMedian = residual[median];
+  std::nth_element(p95 > median ? at(median + 1) : residual.begin(), at(p95), residual.end());
+  stats.residualP95 = residual[p95];
+  stats.residualMax = *std::max_element(at(p95), residual.end());
+}
+
+// What a bundle records of the fit that made it.
+void recordFit(nlohmann::json& m, const SkinModel& model, const RigProfile& rig, const Lut& lut,
+               const FitOptions& o) {
+  m["method"] = std::string(fitMethodName(o.method));
+  m["mode"] = std::string(fitModeName(o.mode));
+  if (o.method != FitMethod::Nn)
+    m["search"] = o.search == SearchMethod::KdTree ? "kdtree" : "brute";
+  m["input_encoding"] = std::string(inputEncodingName(o.pixels.encoding));
+  m["white_level"] = o.pixels.whiteLevel;
+  m["blue_weight"] = o.blueWeight;
+  m["model_config_sha256"] = model.config().hash();
+  m["model_config"] = model.config().toJson();
+  m["rig_sha256"] = rig.hash();
+  m["lut"] = {{"condition", lut.condition}, {"hashes", lut.hashes}, {"bins", lut.info()["bins"]}};
+  if (o.illuminant) m["illuminant"] = *o.illuminant;
+  if (o.network)
+    m["network"] = {{"input", nnInputName(o.network->input)},
+                    {"condition", o.network->condition},
+                    {"sha256", sha256Hex(o.network->toJson().dump())},
+                    {"hashes", o.network->hashes}};
+}
+
+}  // namespace
+
+FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lut,
+                    const Image& broadband, const Image* blueMix, const Image* mask,
+                    const FitOptions& o, const JobContext& ctx) {
+  const auto t0 = std::chrono::steady_clock::now();
+  requireFittable(model, rig, lut, blueMix, o);
+  const int dims = searchDims(o.mode);
   JobContext quiet;  // the short per-pixel passes: cancellable, without progress of their own
   quiet.cancel = ctx.cancel;
   quiet.threads = ctx.threads;
@@ -345,98 +541,14 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   const PreparedLutSearch& prepared = o.prepared ? *o.prepared : *own;
   const Lut& searched = prepared.slice ? *prepared.slice : lut;
   const bool lutSearch = o.method != FitMethod::Nn && !(dims == 4 && searched.featureCount() < 4);
-  const double weights[4] = {1, 1, 1, o.blueWeight};
+  PixelQueries q;
+  auto preparePixels = [&] {
+    decodeQueries(q, rig, model.grid(), broadband, blueMix, mask, o,
+                  lutSearch && o.search == SearchMethod::KdTree, quiet);
+  };
   auto prepareSearch = [&] {
     if (own && lutSearch) own->search.emplace(weightedFeatures(searched, o, quiet), dims, o.search);
   };
-
-  DecodedImage bb;
-  FitStats stats;
-  std::vector<std::size_t> fittedPixels;
-  std::vector<double> queries;  // per fitted pixel: CIELAB, then the weighted blue in joint mode
-  std::vector<std::uint32_t> order;  // the kd-tree's visiting order of the queries
-  auto preparePixels = [&] {
-    bb = decodeImage(broadband, o.pixels, rig.gamma, mask, "broadband shot");
-    requireWhiteLevelFits(bb, o.pixels, "broadband shot");
-    std::vector<double> blueAlbedo;
-    std::optional<RigColorimetry> bc;
-    if (!o.illuminant) bc = rigColorimetry(rig, grid);
-    if (o.mode == FitMode::Joint) {
-      const DecodedImage mix =
-          decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot");
-      if (mix.width != bb.width || mix.height != bb.height)
-        fail("the broadband shot is ", bb.width, "x", bb.height, " but the broadband+blue shot is ",
-             mix.width, "x", mix.height);
-      // Isolation on the decoded linear values (Eq. 1), as isolateBlue does on linear images of
-      // them: the registration check on the green values, and the blue channel as the blue
-      // albedo, without linear copies of the two shots.
-      requireBlueMixDelta(rig.blueMixDelta);
-      requireRegistered(
-          bb.width, bb.height, [&](std::size_t p) { return static_cast<float>(bb.rgb[p][1]); },
-          [&](std::size_t p) { return static_cast<float>(mix.rgb[p][1]); });
-      resizeLarge(blueAlbedo, bb.rgb.size());
-      std::atomic<std::size_t> clamped{0};
-      parallelFor(
-          bb.rgb.size(),
-          [&](std::size_t b, std::size_t e) {
-            std::size_t chunkClamped = 0;
-            for (std::size_t p = b; p < e; ++p)
-              for (int c = 0; c < 3; ++c) {
-                float v = isolatedValue(static_cast<float>(bb.rgb[p][c]),
-                                        static_cast<float>(mix.rgb[p][c]), rig.blueMixDelta);
-                if (v < 0) {
-                  v = 0;
-                  ++chunkClamped;
-                }
-                if (c == 2) blueAlbedo[p] = v / bc->blueWhite;
-              }
-            clamped += chunkClamped;
-          },
-          quiet);
-      stats.negativeBlueClamped = clamped;
-      for (std::size_t p = 0; p < bb.rgb.size(); ++p) {
-        if (!mix.mask[p] && bb.mask[p]) {  // unusable in the mixed shot only
-          bb.mask[p] = 0;
-          --bb.counts.fitted;
-          ++bb.counts.otherShot;
-        }
-      }
-    }
-
-    if (bb.counts.fitted == 0)
-      fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
-           " saturated, ", bb.counts.nonFinite, " not finite, ", bb.counts.userMasked, " masked, ",
-           bb.counts.otherShot, " unusable in the other shot");
-    // Per-pixel CIELAB.
-    Vec3 white;
-    Mat3 toXyz;
-    if (o.illuminant) {
-      const Spectrum light = loadIlluminant(*o.illuminant, grid);
-      white = Colorimeter(loadObserver("2", grid), light).white();
-      toXyz = displaySrgbToXyzUnder(white, rig.cat);
-    } else {
-      white = bc->white;
-      toXyz = bc->cameraToXyz;
-    }
-    reserveLarge(fittedPixels, bb.counts.fitted);
-    for (std::size_t p = 0; p < bb.rgb.size(); ++p)
-      if (bb.mask[p]) fittedPixels.push_back(p);
-    resizeLarge(queries, fittedPixels.size() * stride);
-    parallelFor(
-        fittedPixels.size(),
-        [&](std::size_t b, std::size_t e) {
-          for (std::size_t k = b; k < e; ++k) {
-            const std::size_t p = fittedPixels[k];
-            const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
-            for (std::size_t c = 0; c < 3; ++c) queries[k * stride + c] = lab[static_cast<int>(c)];
-            if (dims == 4) queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
-          }
-        },
-        quiet);
-    if (lutSearch && o.search == SearchMethod::KdTree)
-      order = NearestSearch::searchOrder(queries, dims);
-  };
-
   // Side by side; one after the other (the pixels first, whose errors come first) on one thread.
   if (own)
     parallelFor(
@@ -454,123 +566,15 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
     preparePixels();
 
   requireBlueFeature(searched, o);
-  JobContext work = ctx;
-  if (work.stage.empty()) work.stage = "fitting";
-  std::vector<std::size_t> hits;
-  // The estimates of nn and of the refinement; the LUT method's are its hits, read in the map pass.
-  std::vector<SkinParameters> params;
-  MapBundle maps = MapBundle::create(bb.width, bb.height);
-  if (o.method == FitMethod::Nn) {
-    // The cascade takes the unweighted features (paper §6).
-    std::vector<double> in = queries;
-    if (dims == 4)
-      for (std::size_t k = 0; k < fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
-    params = o.network->predict(in, fittedPixels.size(), work);
-  } else {
-    hits = prepared.search->nearestAll(queries, work, order.empty() ? nullptr : &order);
-    if (o.method == FitMethod::LutRefine) {  // the starting points
-      params.resize(hits.size());
-      parallelFor(
-          params.size(),
-          [&](std::size_t b, std::size_t e) {
-            for (std::size_t k = b; k < e; ++k) params[k] = searched.parametersAt(hits[k]);
-          },
-          quiet);
-    }
-  }
-  std::vector<double> residual = largeVector<double>(fittedPixels.size());
-  std::optional<TabulatedSkinModel> fast;
-  std::optional<LutCondition> cond;
-  if (o.method == FitMethod::LutRefine) {
-    fast.emplace(model);
-    cond.emplace(makeLutCondition(condition, rig, grid));
-    JobContext refineCtx = ctx;
-    refineCtx.stage = "refining";
-    parallelFor(
-        fittedPixels.size(),
-        [&](std::size_t b, std::size_t e) {
-          for (std::size_t k = b; k < e; ++k) {
-            SkinParameters p = refine(*fast, *cond, &queries[k * static_cast<std::size_t>(dims)],
-                                      weights, dims, params[k], o.refineIterations);
-            if (o.mode == FitMode::TwoD) {  // the 2d model keeps βm and Che fixed
-              p.betam = params[k].betam;
-              p.che = params[k].che;
-            }
-            params[k] = p;
-          }
-        },
-        refineCtx);
-  }
-  // Channel references once, not a map lookup per pixel and channel.
-  auto &cmMap = maps.channel("Cm"), &betamMap = maps.channel("betam"), &chMap = maps.channel("Ch"),
-       &cheMap = maps.channel("Che"), &totalMap = maps.channel("Che_total"),
-       &maskMap = maps.channel("mask"), &residualMap = maps.channel("residual_dE");
-  parallelFor(
-      fittedPixels.size(),
-      [&](std::size_t b, std::size_t e) {
-        std::vector<double> r(grid.size());
-        std::vector<float> f(searched.featureCount());
-        for (std::size_t k = b; k < e; ++k) {
-          const SkinParameters est = params.empty() ? searched.parametersAt(hits[k]) : params[k];
-          Vec3 modelLab;
-          if (fast) {
-            fast->reflectance(est, r);
-            cond->evaluate(r, f);
-            modelLab = Vec3(f[0], f[1], f[2]);
-          } else if (hits.empty()) {  // nn: the LUT interpolated at the estimate
-            const std::vector<double> fi = searched.interpolate(est);
-            modelLab = Vec3(fi[0], fi[1], fi[2]);
-          } else {
-            const auto entry = searched.featuresAt(hits[k]);
-            modelLab = Vec3(entry[0], entry[1], entry[2]);
-          }
-          const double* q = &queries[k * stride];
-          residual[k] = deltaE2000(Vec3(q[0], q[1], q[2]), modelLab);
-          const std::size_t p = fittedPixels[k];
-          cmMap[p] = static_cast<float>(est.cm);
-          betamMap[p] = static_cast<float>(est.betam);
-          chMap[p] = static_cast<float>(est.ch);
-          cheMap[p] = static_cast<float>(est.che);
-          totalMap[p] = static_cast<float>(est.cheAbsolute());
-          maskMap[p] = 1.0f;
-          residualMap[p] = static_cast<float>(residual[k]);
-        }
-      },
-      quiet);
-  stats.counts = bb.counts;
-  if (!residual.empty()) {
-    // Order statistics by selection, not a full sort of millions of values. A selection leaves
-    // only values at least as large behind its rank: the 95th percentile is selected among those
-    // behind the median, and the maximum is behind the 95th percentile.
-    const auto at = [&](std::size_t rank) {
-      return residual.begin() + static_cast<std::ptrdiff_t>(rank);
-    };
-    const std::size_t median = residual.size() / 2;
-    const auto p95 = static_cast<std::size_t>(0.95 * static_cast<double>(residual.size() - 1));
-    std::nth_element(residual.begin(), at(median), residual.end());
-    stats.residualMedian = residual[median];
-    std::nth_element(p95 > median ? at(median + 1) : residual.begin(), at(p95), residual.end());
-    stats.residualP95 = residual[p95];
-    stats.residualMax = *std::max_element(at(p95), residual.end());
-  }
-  maps.metadata["method"] = std::string(fitMethodName(o.method));
-  maps.metadata["mode"] = std::string(fitModeName(o.mode));
-  if (o.method != FitMethod::Nn)
-    maps.metadata["search"] = o.search == SearchMethod::KdTree ? "kdtree" : "brute";
-  maps.metadata["input_encoding"] = std::string(inputEncodingName(o.pixels.encoding));
-  maps.metadata["white_level"] = o.pixels.whiteLevel;
-  maps.metadata["blue_weight"] = o.blueWeight;
-  maps.metadata["model_config_sha256"] = model.config().hash();
-  maps.metadata["model_config"] = model.config().toJson();
-  maps.metadata["rig_sha256"] = rig.hash();
-  maps.metadata["lut"] = {
-      {"condition", lut.condition}, {"hashes", lut.hashes}, {"bins", lut.info()["bins"]}};
-  if (o.illuminant) maps.metadata["illuminant"] = *o.illuminant;
-  if (o.network)
-    maps.metadata["network"] = {{"input", nnInputName(o.network->input)},
-                                {"condition", o.network->condition},
-                                {"sha256", sha256Hex(o.network->toJson().dump())},
-                                {"hashes", o.network->hashes}};
+  const Estimates est = estimate(model, rig, prepared, searched, q, o, ctx, quiet);
+  MapBundle maps = MapBundle::create(q.bb.width, q.bb.height);
+  std::vector<double> residual =
+      writeEstimates(maps, est, searched, q, model.grid(), static_cast<std::size_t>(dims), quiet);
+  FitStats stats;
+  stats.negativeBlueClamped = q.negativeBlueClamped;
+  stats.counts = q.bb.counts;
+  residualStatistics(residual, stats);
+  recordFit(maps.metadata, model, rig, lut, o);
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return {std::move(maps), stats};
 }
