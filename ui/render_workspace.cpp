@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "core/maps/maps_ops.h"
+#include "core/workflows/render_workflow.h"
 #include "ui/image_view.h"
 #include "ui/map_render.h"
 
@@ -22,7 +23,11 @@ namespace skin::ui {
 
 namespace {
 
-const QStringList kSixLeds = {"W27", "W40", "W57", "Red", "Green", "Blue"};
+QStringList sixLeds() {
+  QStringList out;
+  for (const char* led : kLedNames) out << QString(led);
+  return out;
+}
 
 std::vector<RenderLight> lightsFor(const QString& lighting) {
   // A lamp up and to the left of the subject, 300 mm away: the sphere's LEDs one at a time.
@@ -38,9 +43,19 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
     : QWidget(parent), session_(session), jobs_(jobs) {
   photo_ = new ImageView(this);
   view_ = new ImageView(this);
+  buildControls();
+  buildLayout();
+  connectSignals();
+  mapsChanged();
+}
+
+// The settings' widgets, initialised from a default-constructed RenderOptions.
+void RenderWorkspace::buildControls() {
+  const RenderOptions defaults;
   light_ = new QComboBox(this);
-  for (const char* l : {"d65-metamer", "D65", "W57", "W40", "W27", "Red", "Green", "Blue"})
-    light_->addItem(QString(l), QString(l));
+  QStringList lights = {QString::fromStdString(defaults.illuminant), "D65"};
+  lights << sixLeds();
+  for (const QString& l : lights) light_->addItem(l, l);
   light_->setToolTip(
       tr("the light's spectrum (the six LEDs, the rig's D65 metamer, CIE D65); "
          "the camera stays balanced for the D65 metamer"));
@@ -52,12 +67,14 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   method_->addItem(tr("Gaussians (fast)"), "gaussians");
   method_->addItem(tr("Exact gather (slow)"), "exact");
   method_->addItem(tr("Homogeneous"), "homogeneous");
+  method_->setCurrentIndex(method_->findData(
+      QString::fromStdString(std::string(scatteringMethodName(defaults.scattering)))));
   method_->setToolTip(
       tr("how scattering convolves: each texel's profile as fitted Gaussians, each texel's own "
          "tabulated profile (the reference), or one profile for the whole map"));
   quality_ = new QComboBox(this);
   quality_->addItem(tr("Draft profiles"), "draft");
-  quality_->addItem(tr("Standard profiles"), "standard");
+  quality_->addItem(tr("Standard profiles"), "standard");  // the default table
   quality_->addItem(tr("Fine profiles"), "fine");
   quality_->setCurrentIndex(1);
   quality_->setToolTip(
@@ -67,14 +84,14 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   roughness_ = new QDoubleSpinBox(this);
   roughness_->setRange(0.05, 1);
   roughness_->setSingleStep(0.05);
-  roughness_->setValue(0.35);
+  roughness_->setValue(defaults.specular.roughness);
   roughness_->setToolTip(tr("specular roughness"));
   exposure_ = new QDoubleSpinBox(this);
   exposure_->setRange(-8, 8);
   exposure_->setSingleStep(0.25);
   exposure_->setSuffix(tr(" EV"));
-  auto* effectsBox = new QGroupBox(tr("Effects (only these are computed)"), this);
-  auto* effectsRow = new QHBoxLayout(effectsBox);
+  effectsBox_ = new QGroupBox(tr("Effects (only these are computed)"), this);
+  auto* effectsRow = new QHBoxLayout(effectsBox_);
   const std::pair<RenderEffect, const char*> names[] = {
       {RenderEffect::Subsurface, "Subsurface scattering"},
       {RenderEffect::Shading, "Shading"},
@@ -82,16 +99,18 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
       {RenderEffect::Specular, "Specular"},
       {RenderEffect::AmbientOcclusion, "Ambient occlusion"}};
   for (const auto& [effect, name] : names) {
-    auto* box = new QCheckBox(tr(name), effectsBox);
+    auto* box = new QCheckBox(tr(name), effectsBox_);
     box->setChecked(effect == RenderEffect::Subsurface || effect == RenderEffect::Specular);
     effectBoxes_[effect] = box;
     effectsRow->addWidget(box);
-    connect(box, &QCheckBox::toggled, this, [this] { show(); });
   }
   renderButton_ = new QPushButton(tr("Render (Ctrl+R)"), this);
   renderButton_->setShortcut(QKeySequence("Ctrl+R"));
   rowButton_ = new QPushButton(tr("Six LEDs"), this);
   rowButton_->setToolTip(tr("the maps under each of the sphere's LEDs (paper Fig. 1)"));
+}
+
+void RenderWorkspace::buildLayout() {
   // Two rows, so that the window keeps the width of the other workspaces.
   auto* bar = new QHBoxLayout;
   bar->addWidget(new QLabel(tr("Light"), this));
@@ -123,24 +142,29 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   views->addLayout(right, 1);
   auto* rowBox = new QGroupBox(tr("Under the six LEDs"), this);
   auto* rowGrid = new QGridLayout(rowBox);
-  for (int i = 0; i < kSixLeds.size(); ++i) {
+  const QStringList leds = sixLeds();
+  for (int i = 0; i < leds.size(); ++i) {
     auto* image = new QLabel(rowBox);
     image->setMinimumSize(80, 60);
     image->setAlignment(Qt::AlignCenter);
     row_.push_back(image);
     rowGrid->addWidget(image, 0, i);
-    rowGrid->addWidget(new QLabel(kSixLeds[i], rowBox), 1, i, Qt::AlignHCenter);
+    rowGrid->addWidget(new QLabel(leds[i], rowBox), 1, i, Qt::AlignHCenter);
   }
   summary_ = new QLabel(this);
   summary_->setWordWrap(true);
   auto* v = new QVBoxLayout(this);
   v->addLayout(bar);
   v->addLayout(bar2);
-  v->addWidget(effectsBox);
+  v->addWidget(effectsBox_);
   v->addLayout(views, 1);
   v->addWidget(rowBox);
   v->addWidget(summary_);
+}
 
+void RenderWorkspace::connectSignals() {
+  for (auto& [effect, box] : effectBoxes_)
+    connect(box, &QCheckBox::toggled, this, [this] { show(); });
   connect(photo_, &ImageView::viewChanged, view_, &ImageView::setView);
   connect(view_, &ImageView::viewChanged, photo_, &ImageView::setView);
   connect(renderButton_, &QPushButton::clicked, this, [this] { render(); });
@@ -161,7 +185,6 @@ RenderWorkspace::RenderWorkspace(Session& session, JobQueue& jobs, QWidget* pare
       }
     show();
   });
-  mapsChanged();
 }
 
 void RenderWorkspace::setIlluminant(const QString& light) {
@@ -199,9 +222,8 @@ void RenderWorkspace::setQuality(const QString& quality) {
   if (i >= 0) quality_->setCurrentIndex(i);
 }
 
-RenderOptions RenderWorkspace::options(const QString& light) const {
+RenderOptions RenderWorkspace::options() const {
   RenderOptions o;
-  o.illuminant = light.toStdString();
   o.lights = lightsFor(lighting_->currentData().toString());
   o.effects = effects();
   // Shadows need a point light: with the uniform sphere alone there is nothing to cast them.
@@ -211,7 +233,7 @@ RenderOptions RenderWorkspace::options(const QString& light) const {
   const QString quality = quality_->currentData().toString();
   o.profiles.bins = quality == "draft"  ? std::array<int, 4>{4, 1, 4, 1}
                     : quality == "fine" ? std::array<int, 4>{12, 4, 12, 4}
-                                        : std::array<int, 4>{8, 2, 8, 2};
+                                        : ProfileTableOptions{}.bins;
   return o;
 }
 
@@ -252,66 +274,55 @@ void RenderWorkspace::mapsChanged() {
 }
 
 int RenderWorkspace::render() {
-  const auto maps = session_.maps();
-  const QString light = illuminant(), k = key(light);
-  if (!maps || done_.count(k) || pending_.count(k)) {
+  const QString light = illuminant();
+  if (!session_.maps() || done_.count(key(light)) || pending_.count(key(light))) {
     show();
     return 0;
   }
-  const auto rig = session_.rig();
-  const SkinModel* model = &session_.model();
-  const RenderOptions o = options(light);
-  const int id = jobs_.submit(
-      tr("Render under %1").arg(light), [=, this](const JobContext& ctx) -> std::function<void()> {
-        RenderResult r = renderMaps(*model, *maps, *rig, o, ctx);
-        auto done = std::make_shared<Rendered>(Rendered{std::move(r.image), r.info});
-        return [this, done, maps, k] {
-          if (maps != session_.maps()) return;
-          done_[k] = done;
-          show();
-        };
-      });
-  pending_[k] = id;
-  show();
-  return id;
+  return submitRenders(tr("Render under %1").arg(light), {light});
 }
 
 int RenderWorkspace::renderLedRow() {
-  const auto maps = session_.maps();
-  if (!maps) return 0;
-  std::vector<std::pair<QString, RenderOptions>> toRender;
-  for (const QString& led : kSixLeds)
-    if (!done_.count(key(led)) && !pending_.count(key(led)))
-      toRender.emplace_back(key(led), options(led));
-  if (toRender.empty()) {
+  if (!session_.maps()) return 0;
+  QStringList lights;
+  for (const QString& led : sixLeds())
+    if (!done_.count(key(led)) && !pending_.count(key(led))) lights << led;
+  if (lights.isEmpty()) {
     show();
     return 0;
   }
+  return submitRenders(tr("Render under the six LEDs"), lights);
+}
+
+// One job through the render workflow for `lights` at the current settings; each finished
+// render is kept under its settings' key.
+int RenderWorkspace::submitRenders(const QString& title, const QStringList& lights) {
+  const auto maps = session_.maps();
   const auto rig = session_.rig();
-  const SkinModel* model = &session_.model();
-  const int id = jobs_.submit(
-      tr("Render under the six LEDs"), [=, this](const JobContext& ctx) -> std::function<void()> {
-        std::vector<std::pair<QString, std::shared_ptr<const Rendered>>> out;
-        for (std::size_t i = 0; i < toRender.size(); ++i) {
-          JobContext c = ctx;
-          const double lo = static_cast<double>(i) / static_cast<double>(toRender.size());
-          const double span = 1.0 / static_cast<double>(toRender.size());
-          const std::string led = toRender[i].second.illuminant;
-          if (ctx.progress)
-            c.progress = [&, lo, span, led](double f, const std::string& stage) {
-              ctx.progress(lo + span * f, led + ": " + stage);
-            };
-          RenderResult r = renderMaps(*model, *maps, *rig, toRender[i].second, c);
-          out.emplace_back(toRender[i].first,
-                           std::make_shared<Rendered>(Rendered{std::move(r.image), r.info}));
-        }
-        return [this, out, maps] {
-          if (maps != session_.maps()) return;
-          for (const auto& [k, r] : out) done_[k] = r;
-          show();
-        };
-      });
-  for (const auto& [k, o] : toRender) pending_[k] = id;
+  workflows::RenderWorkflowOptions o;
+  o.maps = maps;
+  o.model = &session_.model();
+  o.render = options();
+  o.illuminants.clear();
+  QStringList keys;
+  for (const QString& light : lights) {
+    o.illuminants.push_back(light.toStdString());
+    keys << key(light);
+  }
+  const int id = jobs_.submit(title, [=, this](const JobContext& ctx) -> std::function<void()> {
+    workflows::RenderWorkflowResult r = workflows::renderWorkflow(*rig, o, ctx);
+    std::vector<std::pair<QString, std::shared_ptr<const Rendered>>> out;
+    for (std::size_t i = 0; i < r.renders.size(); ++i)
+      out.emplace_back(keys[static_cast<qsizetype>(i)],
+                       std::make_shared<Rendered>(
+                           Rendered{std::move(r.renders[i].image), std::move(r.renders[i].info)}));
+    return [this, out, maps] {
+      if (maps != session_.maps()) return;
+      for (const auto& [k, rendered] : out) done_[k] = rendered;
+      show();
+    };
+  });
+  for (const QString& k : keys) pending_[k] = id;
   show();
   return id;
 }
@@ -322,7 +333,7 @@ bool RenderWorkspace::hasRender() const {
 
 int RenderWorkspace::ledRowRenders() const {
   int n = 0;
-  for (const QString& led : kSixLeds) n += done_.count(key(led)) ? 1 : 0;
+  for (const QString& led : sixLeds()) n += done_.count(key(led)) ? 1 : 0;
   return n;
 }
 
@@ -349,8 +360,9 @@ void RenderWorkspace::show() {
       tr("<b>Render</b> under %1, %2 — %3")
           .arg(light, lighting_->currentText(),
                effectNames.isEmpty() ? tr("no effects (the albedo)") : effectNames.join(", ")));
-  for (int i = 0; i < kSixLeds.size(); ++i) {
-    const auto r = done_.find(key(kSixLeds[i]));
+  const QStringList leds = sixLeds();
+  for (int i = 0; i < leds.size(); ++i) {
+    const auto r = done_.find(key(leds[i]));
     row_[static_cast<std::size_t>(i)]->setPixmap(
         r == done_.end() ? QPixmap()
                          : QPixmap::fromImage(renderLinearSrgb(r->second->linear, ev, 1)

@@ -16,6 +16,7 @@
 class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
+class QGroupBox;
 class QLabel;
 class QPushButton;
 
@@ -48,7 +49,11 @@ class RenderWorkspace : public QWidget {
   ImageView* renderView() const { return view_; }
 
  private:
-  RenderOptions options(const QString& light) const;
+  void buildControls();
+  void buildLayout();
+  void connectSignals();
+  RenderOptions options() const;  // the settings, without the light's colour
+  int submitRenders(const QString& title, const QStringList& lights);
   QString key(const QString& light) const;
   void mapsChanged();
   void show();
@@ -58,6 +63,7 @@ class RenderWorkspace : public QWidget {
   ImageView *photo_, *view_;
   QComboBox *light_, *lighting_, *method_, *quality_;
   std::map<RenderEffect, QCheckBox*> effectBoxes_;
+  QGroupBox* effectsBox_ = nullptr;
   QDoubleSpinBox *roughness_, *exposure_;
   QPushButton *renderButton_, *rowButton_;
   QLabel *summary_, *photoTitle_, *renderTitle_;

@@ -7,19 +7,13 @@
 
 #include "app/cli/command.h"
 #include "app/cli/progress.h"
-#include "core/sim/sim_output.h"
 #include "core/util/parse.h"
+#include "core/workflows/simulate_workflow.h"
 
 namespace skin::cli {
 namespace {
 
 const Option kOut{"output", "DIR", "new folder for the shots, ground truth and manifest", "", 'o'};
-
-nlohmann::json summary(const std::filesystem::path& dir, const nlohmann::json& manifest) {
-  nlohmann::json out = manifest;
-  out["output"] = dir.string();
-  return out;
-}
 
 std::string summaryText(const nlohmann::json& r) {
   std::ostringstream o;
@@ -36,26 +30,33 @@ std::string summaryText(const nlohmann::json& r) {
   return o.str();
 }
 
-nlohmann::json run(const Scene& scene, const std::filesystem::path& dir) {
-  std::error_code ec;
-  if (std::filesystem::exists(dir, ec))  // before the work, not after it
-    fail(dir.string(), ": already exists; simulations are written to a new folder");
-  const SkinModel model;
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  SimResult result = simulate(scene, model, ctx);
-  return summary(dir, writeSimulation(dir, scene, result));
+// A list of numbers in an option ("480x320", "1,1,1"); a bad one is a usage error naming it.
+std::vector<double> numberList(const Args& a, const char* option, char separator,
+                               std::size_t count) {
+  try {
+    return parseNumberList(a.value(option), separator, count, std::string("--") + option);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+}
+
+nlohmann::json runSimulation(workflows::SimulateOptions o, const Args& a) {
+  o.output = a.value("output");
+  CliJob job;
+  return workflows::simulateWorkflow(o, job.ctx).toJson();
 }
 
 nlohmann::json runScene(const Args& a) {
-  return run(Scene::load(a.positional().at(0)), a.value("output"));
+  workflows::SimulateOptions o;
+  o.scenePath = a.positional().at(0);
+  return runSimulation(std::move(o), a);
 }
 
 nlohmann::json runChartSeries(const Args& a) {
-  ChartSeriesSpec spec;
+  workflows::ChartSeriesOptions o;
+  ChartSeriesSpec& spec = o.spec;
   if (auto rig = a.get("rig")) spec.scene.rig = RigProfile::load(*rig);
-  const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
+  const std::vector<double> size = numberList(a, "size", 'x', 2);
   spec.width = static_cast<int>(requireWholeNumber(size[0], 16, 16384, "--size"));
   spec.height = static_cast<int>(requireWholeNumber(size[1], 16, 16384, "--size"));
   spec.scene.noiseSeed =
@@ -64,26 +65,24 @@ nlohmann::json runChartSeries(const Args& a) {
   spec.scene.camera.format = a.value("format");
   spec.scene.camera.whiteLevel = a.number("white-level");
   spec.scene.camera.exposureLight = a.value("exposure-light");
-  const auto g = parseNumberList(a.value("gamma"), ',', 3, "--gamma");
+  const auto g = numberList(a, "gamma", ',', 3);
   spec.scene.camera.gamma = Vec3(g[0], g[1], g[2]);
   spec.leds = splitList(a.value("leds"));
   spec.intensities.clear();
-  for (const auto& level : splitList(a.value("intensities")))
-    spec.intensities.push_back(parseNumber(level, "--intensities"));
-  if (auto alpha = a.get("alpha")) spec.alpha = parseLedWeights(*alpha);
-  // One validator for the scene part.
-  spec.scene = Scene::fromJson(spec.scene.toJson(), "chart-series options");
-  const std::filesystem::path dir = a.value("output");
-  std::error_code ec;
-  if (std::filesystem::exists(dir, ec))
-    fail(dir.string(), ": already exists; chart series are written to a new folder");
-  TerminalProgress progress;
-  JobContext ctx;
-  ctx.progress = progress.callback();
-  ctx.stage = "rendering chart shots";
-  nlohmann::json m = writeChartSeries(dir, spec, SkinModel(), ctx);
-  m["output"] = dir.string();
-  return m;
+  try {
+    for (const auto& level : splitList(a.value("intensities")))
+      spec.intensities.push_back(parseNumber(level, "--intensities"));
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  try {
+    if (auto alpha = a.get("alpha")) spec.alpha = parseLedWeights(*alpha);
+  } catch (const Error& e) {
+    throw UsageError(std::string("--alpha: ") + e.what());
+  }
+  o.output = a.value("output");
+  CliJob job("rendering chart shots");
+  return workflows::chartSeriesWorkflow(o, job.ctx).toJson();
 }
 
 std::string chartSeriesText(const nlohmann::json& r) {
@@ -98,10 +97,12 @@ std::string chartSeriesText(const nlohmann::json& r) {
 }
 
 nlohmann::json runCapturePair(const Args& a) {
-  Scene scene;
+  workflows::SimulateOptions o;
+  o.source = "capture-pair options";
+  Scene& scene = o.scene;
   scene.subject = parseSubject(a.value("subject"));
   const auto whole = requireWholeNumber;
-  const std::vector<double> size = parseNumberList(a.value("size"), 'x', 2, "--size");
+  const std::vector<double> size = numberList(a, "size", 'x', 2);
   scene.subject.width = static_cast<int>(whole(size[0], 8, 16384, "--size"));
   scene.subject.height = static_cast<int>(whole(size[1], 8, 16384, "--size"));
   scene.subject.seed = static_cast<std::uint64_t>(whole(a.number("seed"), 0, 9e15, "--seed"));
@@ -116,8 +117,7 @@ nlohmann::json runCapturePair(const Args& a) {
   if (scene.renderMethod != "lut" && scene.renderMethod != "exact")
     throw UsageError("--method: expected lut or exact");
   scene.effects = effectsOf(a);
-  const Scene checked = Scene::fromJson(scene.toJson(), "capture-pair options");  // one validator
-  return run(checked, a.value("output"));
+  return runSimulation(std::move(o), a);
 }
 
 }  // namespace
@@ -140,6 +140,18 @@ std::set<Effect> effectsOf(const Args& a) {
 }
 
 std::vector<Command> simCommands() {
+  // Defaults as the structs have them: one copy of each.
+  const Scene scene;
+  const SubjectSpec& subject = scene.subject;
+  const ChartSeriesSpec series;
+  auto joined = [](const auto& items) {
+    std::string s;
+    for (const auto& item : items) s += (s.empty() ? "" : ",") + formatNumber(item);
+    return s;
+  };
+  const Vec3& gamma = series.scene.camera.gamma;
+  std::string leds;
+  for (const auto& led : series.leds) leds += (leds.empty() ? "" : ",") + led;
   std::vector<Command> out;
   out.push_back({{"simulate"},
                  "render a scene file's shots with exactly the effects it lists",
@@ -158,15 +170,16 @@ std::vector<Command> simCommands() {
        "Effects (comma separated, in any order; applied in physical order): sss, specular, "
        "shading, ao, colorchecker, defocus, vignetting, noise, clipping, response, "
        "quantisation. Effects not listed are not computed.",
-       {{"subject", "face|patch|maps:FILE", "the ground truth", "face"},
-        {"size", "WxH", "image size in pixels", "512x512"},
-        {"seed", "N", "subject and noise seed", "1"},
-        {"skin-type", "1..6", "melanin preset (I to VI)", "2"},
+       {{"subject", "face|patch|maps:FILE", "the ground truth", subject.kind},
+        {"size", "WxH", "image size in pixels", concat(subject.width, "x", subject.height)},
+        {"seed", "N", "subject and noise seed", concat(subject.seed)},
+        {"skin-type", "1..6", "melanin preset (I to VI)", concat(subject.skinType)},
         {"vein", "", "patch: add a vein the model cannot represent", ""},
         {"tattoo", "", "patch: add a tattoo ring", ""},
         {"effects", "LIST", "effects to simulate", "none"},
-        {"method", "lut|exact", "radiance from an interpolated camera LUT, or per pixel", "lut"},
-        {"format", "exr|tiff|png|jpg", "image files", "exr"},
+        {"method", "lut|exact", "radiance from an interpolated camera LUT, or per pixel",
+         scene.renderMethod},
+        {"format", "exr|tiff|png|jpg", "image files", scene.camera.format},
         kRig,
         kOut},
        0,
@@ -181,18 +194,18 @@ std::vector<Command> simCommands() {
        "exposure (--exposure-light), through the listed sensor effects (defocus, vignetting, "
        "noise, clipping, response, quantisation), and writes the shots and manifest.json "
        "(with the true gamma and LED intensities) into a new folder.",
-       {{"leds", "LIST", "LEDs", "W27,W40,W57,Red,Green,Blue"},
-        {"intensities", "LIST", "drive levels in (0, 1]", "1,0.5,0.25"},
+       {{"leds", "LIST", "LEDs", leds},
+        {"intensities", "LIST", "drive levels in (0, 1]", joined(series.intensities)},
         {"alpha", "LED=A,...", "true relative LED intensities (default 1 each)", ""},
         {"gamma", "R,G,B", "the camera response DG = linear^gamma (with the response effect)",
-         "1,1,1"},
+         joined(std::vector<double>{gamma[0], gamma[1], gamma[2]})},
         {"white-level", "V", "the exposure light's white green, as a fraction of full scale",
-         "0.8"},
+         formatNumber(series.scene.camera.whiteLevel)},
         {"exposure-light", "LIGHT", "the light that sets the exposure", "W57=1"},
         {"effects", "LIST", "sensor effects", "none"},
-        {"size", "WxH", "image size in pixels", "480x320"},
-        {"seed", "N", "noise seed", "1"},
-        {"format", "exr|tiff|png|jpg", "image files", "exr"},
+        {"size", "WxH", "image size in pixels", concat(series.width, "x", series.height)},
+        {"seed", "N", "noise seed", concat(series.scene.noiseSeed)},
+        {"format", "exr|tiff|png|jpg", "image files", series.scene.camera.format},
         kRig,
         kOut},
        0,
