@@ -12,6 +12,7 @@
 #include "core/maps/pixels.h"
 #include "core/render/render.h"
 #include "core/rig/rig_profile.h"
+#include "core/workflows/render_workflow.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -329,6 +330,76 @@ class TestRender : public QObject {
     om.mesh = std::make_shared<Mesh>(loadObj(obj));
     QVERIFY(
         errorOf([&] { renderMaps(model(), maps, RigProfile{}, om); }).contains("cover no texel"));
+  }
+
+  void optionsCheckNamesTheField() {
+    // Every options struct validates itself: a bad value per field group names the field and
+    // the value; the defaults pass.
+    RenderOptions{}.check();
+    auto bad = [](auto change, const char* expected) {
+      RenderOptions o;
+      change(o);
+      const QString e = errorOf([&] { o.check(); });
+      QVERIFY2(e.contains(expected), qPrintable(e));
+    };
+    bad([](RenderOptions& o) { o.lights.clear(); }, "at least one light");
+    bad([](RenderOptions& o) { o.lights[0].intensity = -1; }, "light intensity");
+    bad([](RenderOptions& o) { o.aoStrength = 1.5; }, "ao strength must be within 0..1, got 1.5");
+    bad([](RenderOptions& o) { o.pitchMm = -0.1; }, "pixel pitch");
+    bad([](RenderOptions& o) { o.effects = {RenderEffect::Shadows}; },
+        "shadows need a point light");
+    bad([](RenderOptions& o) { o.specular.roughness = 0; }, "specular roughness");
+    bad([](RenderOptions& o) { o.specular.intensity = -2; }, "specular intensity");
+    bad([](RenderOptions& o) { o.profiles.shells = 2; }, "shells must be within 4..400, got 2");
+    bad([](RenderOptions& o) { o.profiles.bins[1] = 0; }, "bins must be within 1..64, got 0");
+    bad([](RenderOptions& o) { o.profiles.innerMm = 0; }, "0 < inner < reach");
+    bad([](RenderOptions& o) { o.profiles.qSamples = 3; }, "qSamples");
+    bad([](RenderOptions& o) { o.profiles.gaussianSigmasMm.clear(); }, "at least one Gaussian");
+    bad([](RenderOptions& o) { o.profiles.gaussianSigmasMm[2] = -1; }, "Gaussian widths");
+    QVERIFY(errorOf([] { parseSpecularModel("phong"); }).contains("'phong'"));
+    QCOMPARE(parseSpecularModel(specularModelName(SpecularModel::BlinnPhong)),
+             SpecularModel::BlinnPhong);
+    // The render workflow's own fields.
+    auto badWorkflow = [](auto change, const char* expected) {
+      workflows::RenderWorkflowOptions o;
+      o.mapsPath = "maps.exr";
+      change(o);
+      const QString e = errorOf([&] { o.check(); });
+      QVERIFY2(e.contains(expected), qPrintable(e));
+    };
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.mapsPath.clear(); }, "no maps");
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.illuminants.clear(); }, "illuminants");
+    badWorkflow(
+        [](workflows::RenderWorkflowOptions& o) {
+          o.heightPath = "h.exr";
+          o.meshPath = "m.obj";
+        },
+        "two geometries");
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.meshUnitMm = 0; }, "meshUnitMm");
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.viewYawDeg = NAN; }, "view angles");
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.viewWidth = 8; }, "view size 8x1024");
+    badWorkflow([](workflows::RenderWorkflowOptions& o) { o.render.aoStrength = 3; },
+                "ao strength");
+  }
+
+  void workflowRendersEachIlluminantSideBySide() {
+    const MapBundle maps = uniformMaps(16, 12);
+    workflows::RenderWorkflowOptions o;
+    o.maps = std::make_shared<const MapBundle>(maps);
+    o.model = &model();
+    o.render = quickOptions();
+    o.illuminants = {"W27", "Blue"};
+    const auto r = workflows::renderWorkflow(RigProfile{}, o);
+    QCOMPARE(r.renders.size(), std::size_t{2});
+    QCOMPARE(r.image.width, 2 * 16 + 4);
+    QCOMPARE(r.image.height, 12);
+    QCOMPARE(QString::fromStdString(r.metadata["format"]), QString("skinstudio-render"));
+    QVERIFY(r.metadata["inputs_sha256"].empty());  // maps in memory: no file to hash
+    // The same render as renderMaps directly.
+    RenderOptions direct = quickOptions();
+    direct.illuminant = "Blue";
+    const RenderResult one = renderMaps(model(), maps, RigProfile{}, direct);
+    QVERIFY(one.image.pixels == r.renders[1].image.pixels);
   }
 
   void cancelStopsTheRender() {

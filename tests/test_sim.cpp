@@ -9,6 +9,7 @@
 #include "core/fit/fit.h"
 #include "core/lut/lut.h"
 #include "core/sim/sim_output.h"
+#include "core/workflows/simulate_workflow.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -410,6 +411,61 @@ class TestSim : public QObject {
     QVERIFY(centreOf(18) > 3 * centreOf(23));  // white above black, through the noise
     const nlohmann::json m2 = writeSimulation(tmp.filePath("sim2").toStdString(), s, withChart);
     QCOMPARE(m2["files"].size(), std::size_t{4});
+  }
+
+  void optionsCheckNamesTheField() {
+    // Each struct's check() names the field and the bad value; the defaults pass.
+    Scene{}.check();
+    ChartSeriesSpec{}.check();
+    auto bad = [](auto change, const char* expected) {
+      Scene s;
+      change(s);
+      const QString e = errorOf([&] { s.check(); });
+      QVERIFY2(e.contains(expected), qPrintable(e));
+    };
+    bad([](Scene& s) { s.subject.kind = "cube"; }, "subject.kind = 'cube'");
+    bad([](Scene& s) { s.subject.width = 0; }, "subject.width = 0");
+    bad([](Scene& s) { s.subject.skinType = 7; }, "subject.skin_type = 7");
+    bad([](Scene& s) { s.camera.whiteLevel = 9; }, "camera.white_level = 9");
+    bad([](Scene& s) { s.camera.fullWellElectrons = 1; }, "camera.full_well_electrons = 1");
+    bad([](Scene& s) { s.camera.readNoiseElectrons = -1; }, "camera.read_noise_electrons = -1");
+    bad([](Scene& s) { s.camera.gamma[1] = 20; }, "camera.gamma[1] = 20");
+    bad([](Scene& s) { s.camera.whiteBalance[2] = 0; }, "camera.white_balance[2] = 0");
+    bad([](Scene& s) { s.camera.bitDepth = 4; }, "camera.bit_depth = 4");
+    bad([](Scene& s) { s.camera.vignetting = 11; }, "camera.vignetting = 11");
+    bad([](Scene& s) { s.camera.defocusSigmaPx = -1; }, "camera.defocus_sigma_px = -1");
+    bad([](Scene& s) { s.camera.specularLeak = 2; }, "camera.specular_leak = 2");
+    bad([](Scene& s) { s.camera.aoStrength = 2; }, "camera.ao_strength = 2");
+    bad([](Scene& s) { s.camera.format = "bmp"; }, "camera.format = 'bmp'");
+    bad([](Scene& s) { s.renderMethod = "fast"; }, "render.method = 'fast'");
+    bad([](Scene& s) { s.renderLutBins[0] = 1; }, "render.lut_bins = 1");
+    bad(
+        [](Scene& s) {
+          s.chartShot = true;
+          s.subject.width = 8;
+        },
+        "at least 16 x 16");
+    auto badSeries = [](auto change, const char* expected) {
+      ChartSeriesSpec c;
+      change(c);
+      const QString e = errorOf([&] { c.check(); });
+      QVERIFY2(e.contains(expected), qPrintable(e));
+    };
+    badSeries([](ChartSeriesSpec& c) { c.width = 8; }, "size 8x320");
+    badSeries([](ChartSeriesSpec& c) { c.leds.clear(); }, "at least one LED");
+    badSeries([](ChartSeriesSpec& c) { c.leds = {"UV"}; }, "no LED named 'UV'");
+    badSeries([](ChartSeriesSpec& c) { c.intensities = {2}; }, "drive level 2");
+    badSeries([](ChartSeriesSpec& c) { c.alpha = {{"W27", -1}}; }, "W27=-1");
+    badSeries([](ChartSeriesSpec& c) { c.scene.camera.bitDepth = 40; }, "camera.bit_depth = 40");
+    // The workflows' outputs: a new folder, named.
+    QTemporaryDir dir;
+    workflows::SimulateOptions so;
+    QVERIFY(errorOf([&] { so.check(); }).contains("no output folder"));
+    so.output = dir.path().toStdString();
+    QVERIFY(errorOf([&] { so.check(); }).contains("already exists"));
+    workflows::ChartSeriesOptions co;
+    co.output = dir.path().toStdString();
+    QVERIFY(errorOf([&] { co.check(); }).contains("already exists"));
   }
 
   void endToEndThroughTheFit() {
