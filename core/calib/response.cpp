@@ -143,8 +143,8 @@ std::vector<Point> usablePoints(const std::vector<ResponseShot>& shots,
   return points;
 }
 
-// Linear start, per channel: log DG = γ (log t + log s) + c_k (numerics.md §7, step 1); then
-// c_k,ch = γ_ch log α_k + log g_ch with log α_reference = 0, jointly over channels (step 2).
+// Linear start, per channel: log DG = γ (log t + log s) + c_k (docs/calibration.md, step 2); then
+// c_k,ch = γ_ch log α_k + log g_ch with log α_reference = 0, jointly over channels (step 3).
 // Returns (γ, log g, log α of the LEDs after the reference).
 Eigen::VectorXd linearStart(const std::vector<Point>& points, int K) {
   Vec3 gamma;

@@ -280,7 +280,7 @@ NnCascade trainCascade(const SkinModel& model, const RigProfile& rig, const Lut&
                 "training the " + net.targets[t] + " network");
     const TrainReport rep = trainMlp(mlp, X, normalisedTarget(net, samples, k), o.train, stage);
     reports.push_back(reportOf(rep, net.targets[t], mlp));
-    // The next networks see this one's predictions, as they will at inference (numerics.md §5).
+    // The next networks see this one's predictions, as they will at inference (docs/nn.md).
     Eigen::MatrixXd next(X.rows() + 1, n);
     next.topRows(X.rows()) = X;
     for (Eigen::Index i = 0; i < n; ++i) next(X.rows(), i) = mlp.forward(X.col(i))[0];
