@@ -839,6 +839,33 @@ class CliTest : public QObject {
     QCOMPARE(text.exitCode, 0);
     QVERIFY2(text.out.startsWith("machine  cpu="), text.out.constData());
   }
+
+  // The fit family's numbers go through the number parser: a bad one is a usage error (exit 2)
+  // naming the option, before any file is read.
+  void fitFamilyNumbersAreUsageErrors() {
+    QTemporaryDir dir;
+    const QString out = dir.filePath("x.exr");
+    const QStringList antera = {"antera", "import",    "--albedo", "a.png", "--pigmentation",
+                                "p.png",  "--redness", "r.png",    "-o",    out};
+    const std::pair<QStringList, const char*> cases[] = {
+        {antera + QStringList{"--pigmentation-range", "0,x"}, "--pigmentation-range"},
+        {antera + QStringList{"--redness-range", "1"}, "--redness-range"},
+        {antera + QStringList{"--region", "1,2,3"}, "--region"},
+        {antera + QStringList{"--region", "0,0,1.5,2"}, "--region"},
+        {antera + QStringList{"--pitch", "fine"}, "--pitch"},
+        {{"fit", "--broadband", "b.exr", "--mode", "broadband", "--white-level", "1x", "-o", out},
+         "--white-level"},
+        {{"fit", "--broadband", "b.exr", "--mode", "broadband", "--blue-weight", "nan", "-o", out},
+         "--blue-weight"},
+        {{"edit", "maps.exr", "--tan", "0.5.1", "-o", out}, "--tan"},
+    };
+    for (const auto& [args, option] : cases) {
+      const Run r = run(args);
+      QVERIFY2(r.exitCode == 2, qPrintable(args.join(' ') + ": " + r.err));
+      QVERIFY2(r.err.contains(option), qPrintable(args.join(' ') + ": " + r.err));
+    }
+    QVERIFY(!QFileInfo::exists(out));
+  }
 };
 
 QTEST_GUILESS_MAIN(CliTest)

@@ -35,7 +35,8 @@ AnteraWorkspace::ScalarRow AnteraWorkspace::scalarRow(const QString& role) {
     s->setRange(-1e6, 1e6);
     s->setDecimals(4);
   }
-  r.max->setValue(1);
+  r.min->setValue(ScalarMapSpec{}.min);
+  r.max->setValue(ScalarMapSpec{}.max);
   QComboBox* storage = r.storage;
   QLineEdit* file = r.colormapFile;
   connect(storage, &QComboBox::currentIndexChanged, this,
@@ -54,19 +55,24 @@ AnteraWorkspace::AnteraWorkspace(Session& session, JobQueue& jobs, QWidget* pare
   albedoEncoding_ = new QComboBox(this);
   albedoEncoding_->addItem(tr("sRGB-encoded (as exported)"), "srgb");
   albedoEncoding_->addItem(tr("linear"), "linear");
+  // The form starts at the options' defaults.
+  const workflows::AnteraImportOptions defaults;
+  albedoEncoding_->setCurrentIndex(albedoEncoding_->findData(
+      QString::fromUtf8(inputEncodingName(defaults.inputs.albedoEncoding).data())));
   pitch_ = new QDoubleSpinBox(this);
   pitch_->setRange(0.001, 10);
   pitch_->setDecimals(3);
-  pitch_->setValue(0.1);
+  pitch_->setValue(defaults.inputs.pitchMm);
   pitch_->setSuffix(" mm");
   heightScale_ = new QDoubleSpinBox(this);
   heightScale_->setRange(1e-6, 1e6);
   heightScale_->setDecimals(4);
-  heightScale_->setValue(1);
+  heightScale_->setValue(defaults.inputs.heightScale);
   mode_ = new QComboBox(this);
   mode_->addItem(tr("augmented: Cm, Ch from the device maps, βm, Che searched (paper §5.1)"),
                  "augmented");
   mode_->addItem(tr("albedo only: all four fitted on the albedo (for comparison)"), "albedo-only");
+  mode_->setCurrentIndex(mode_->findData(QString::fromUtf8(anteraModeName(defaults.mode).data())));
   preset_ = new QComboBox(this);
   for (const FitPreset& p : fitPresets()) preset_->addItem(p.name, p.name);
   preset_->setCurrentIndex(1);

@@ -141,6 +141,7 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   tan_ = slider(tr("Tan"), tr("melanin: ∛Cm × 1.1 + 0.08 at strength 1"));
   drain_ = slider(tr("Drain"), tr("blood: ∛Ch ÷ 1.5 at strength 1"));
   flush_ = slider(tr("Flush"), tr("blood: Ch × 1.1 at strength 1"));
+  setEditStrengths(EditStrengths{});  // the defaults: no edit
   editInfo_ = new QLabel(tr("no edit"), edits);
   editInfo_->setMinimumWidth(150);
   applyEdit_ = new QPushButton(tr("Apply"), edits);

@@ -61,18 +61,25 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   encoding_->addItem(tr("linear camera RGB"), "linear");
   encoding_->addItem(tr("sRGB-encoded"), "srgb");
   encoding_->addItem(tr("camera RGB with the rig's γ"), "camera");
+  // The form starts at the options' defaults.
+  const FitOptions defaults;
+  encoding_->setCurrentIndex(
+      encoding_->findData(QString::fromUtf8(inputEncodingName(defaults.pixels.encoding).data())));
   whiteLevel_ = new QDoubleSpinBox(this);
   whiteLevel_->setRange(0.01, 100);
   whiteLevel_->setDecimals(3);
-  whiteLevel_->setValue(1.0);
+  whiteLevel_->setValue(defaults.pixels.whiteLevel);
   whiteLevel_->setToolTip(tr("the value a perfect white reflector has in the shot"));
   mode_ = new QComboBox(this);
   mode_->addItem(tr("joint (broadband + isolated blue, paper §4.3)"), "joint");
   mode_->addItem(tr("broadband only"), "broadband");
+  mode_->setCurrentIndex(mode_->findData(QString::fromUtf8(fitModeName(defaults.mode).data())));
   method_ = new QComboBox(this);
   method_->addItem(tr("LUT search (exact nearest entry)"), "lut");
   method_->addItem(tr("LUT + refinement (slow; removes LUT quantisation)"), "lut-refine");
   method_->addItem(tr("neural cascade (fast; a model trained by skinstudio nn train)"), "nn");
+  method_->setCurrentIndex(
+      method_->findData(QString::fromUtf8(fitMethodName(defaults.method).data())));
   network_ = new QLineEdit(this);
   network_->setPlaceholderText(tr("the trained model (.skinnn) for the neural cascade"));
   network_->setEnabled(false);

@@ -296,141 +296,169 @@ nlohmann::json runCompare(const Args& a) {
 
 const std::vector<Option> kPixelOptions = {
     {"input-encoding", "linear|srgb|camera", "how the image values encode light (never guessed)",
-     "linear"},
+     std::string(inputEncodingName(PixelOptions{}.encoding))},
     {"white-level", "V", "decoded value of the perfect white's green channel (positive)",
      formatNumber(PixelOptions{}.whiteLevel)},
     {"saturation", "V", "raw value at or above which a pixel counts as saturated (positive)",
      formatNumber(PixelOptions{}.saturation)},
     {"mask-nonfinite", "", "mask and count NaN or infinite pixels instead of failing", ""}};
 
+// "MIN,MAX" of a default ScalarMapSpec.
+std::string defaultRange() {
+  return formatNumber(ScalarMapSpec{}.min) + "," + formatNumber(ScalarMapSpec{}.max);
+}
+
 std::vector<Option> join(std::vector<Option> a, const std::vector<Option>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
 }
 
+Command isolateCommand() {
+  return {{"isolate"},
+          "synthesise the blue-LED response from the broadband and broadband+blue shots (Eq. 1)",
+          "",
+          "blue = B - delta * A in linear camera RGB, delta from the rig profile; negative "
+          "residuals are clamped and counted; shots of different sizes or misregistered by "
+          "more than a pixel are an error.",
+          join({{"broadband", "FILE", "the broadband (D65-metamer) shot", ""},
+                {"blue-mix", "FILE", "the broadband+blue shot", ""},
+                kRig,
+                kOutput},
+               kPixelOptions),
+          0,
+          0,
+          runIsolate,
+          {}};
+}
+
+Command fitCommand() {
+  return {
+      {"fit"},
+      "estimate Cm, betam, Ch, Che per pixel by exact LUT search",
+      "",
+      "Modes: joint (CIELAB under the broadband light + weighted isolated blue, the "
+      "paper's protocol), broadband (CIELAB only), 2d (fixed betam and Che). With "
+      "--illuminant the image is an albedo or photograph whose display-sRGB colours are "
+      "taken as CIELAB under that light (broadband and 2d modes). Without --lut the cached "
+      "LUT for the condition is built or reused.",
+      join({{"broadband", "FILE", "broadband shot, photograph or albedo map", ""},
+            {"blue-mix", "FILE", "broadband+blue shot (joint mode)", ""},
+            {"mask", "FILE", "pixels below 0.5 are not fitted", ""},
+            {"mode", "joint|broadband|2d", "what is searched",
+             std::string(fitModeName(FitOptions{}.mode))},
+            {"method", "lut|lut-refine|nn",
+             "LUT hit, LUT hit refined on the model, or the neural cascade",
+             std::string(fitMethodName(FitOptions{}.method))},
+            {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
+            {"search", "kdtree|brute", "exact nearest-neighbour search",
+             FitOptions{}.search == SearchMethod::KdTree ? "kdtree" : "brute"},
+            {"blue-weight", "W", "weight of the blue albedo against CIELAB units (0.001 to 1e6)",
+             formatNumber(FitOptions{}.blueWeight)},
+            {"illuminant", "NAME|FILE", "fit an albedo under this light", ""},
+            {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
+            kRig,
+            kConfig,
+            kOutput},
+           kPixelOptions),
+      0,
+      0,
+      runFit,
+      statsText};
+}
+
+Command anteraCommand() {
+  return {
+      {"antera", "import"},
+      "import an Antera 3D export and remap it to the model (paper 5.1)",
+      "",
+      "Maps are grayscale (value = min + gray * (max - min)) or false colour inverted "
+      "through --*-colormap (jet, or a CSV index,r,g,b) over --*-range.",
+      {{"dir", "DIR", "export folder (files named *albedo*, *pigment*, *redness*, *height*)", ""},
+       {"albedo", "FILE", "albedo image", ""},
+       {"pigmentation", "FILE", "pigmentation (melanin) map", ""},
+       {"redness", "FILE", "redness (haemoglobin) map", ""},
+       {"height", "FILE", "height map image", ""},
+       {"height-scale", "MM", "millimetres per height-map unit",
+        formatNumber(AnteraInputs{}.heightScale)},
+       {"pitch", "MM", "pixel pitch", formatNumber(AnteraInputs{}.pitchMm)},
+       {"pigmentation-colormap", "gray|jet|FILE", "how the pigmentation map encodes values",
+        ScalarMapSpec{}.colormap},
+       {"pigmentation-range", "MIN,MAX", "value range of the pigmentation map", defaultRange()},
+       {"redness-colormap", "gray|jet|FILE", "how the redness map encodes values",
+        ScalarMapSpec{}.colormap},
+       {"redness-range", "MIN,MAX", "value range of the redness map", defaultRange()},
+       {"albedo-encoding", "srgb|linear", "albedo pixel encoding",
+        std::string(inputEncodingName(AnteraInputs{}.albedoEncoding))},
+       {"mode", "augmented|albedo-only", "remap with the device maps, or fit the albedo alone",
+        std::string(anteraModeName(workflows::AnteraImportOptions{}.mode))},
+       {"region", "X,Y,W,H", "Antera-style region statistics for this rectangle", ""},
+       {"lut", "FILE", "LUT under the Antera illuminant", ""},
+       {"model", "FILE", "an antera cascade (nn train --input antera) for betam and Che", ""},
+       kRig,
+       kConfig,
+       kOutput},
+      0,
+      0,
+      runAntera,
+      statsText};
+}
+
+Command editCommand() {
+  return {
+      {"edit"},
+      "physiological edits of parameter maps: tan, drain, flush (paper 7)",
+      "MAPS",
+      "Strength 0 = none, 1 = the paper's edit, continuous beyond; clamped to the model "
+      "range. The input is never overwritten.",
+      {{"tan", "S", "melanin: cube root x1.1 + 0.08 at S = 1", formatNumber(EditStrengths{}.tan)},
+       {"drain", "S", "haemoglobin: cube root / 1.5 at S = 1", formatNumber(EditStrengths{}.drain)},
+       {"flush", "S", "haemoglobin x 1.1 at S = 1", formatNumber(EditStrengths{}.flush)},
+       kOutput},
+      1,
+      1,
+      runEdit,
+      {}};
+}
+
+Command reconstructCommand() {
+  return {{"reconstruct"},
+          "render parameter maps as the albedo under a light",
+          "MAPS",
+          "Lights: W27, W40, W57, Red, Green, Blue, d65-metamer (the rig), or any illuminant "
+          "name or file. EXR output is linear sRGB (float); PNG/JPEG display sRGB 8-bit; TIFF "
+          "display sRGB 16-bit; D65-referred (the light's white adapted to D65).",
+          {{"illuminant", "NAME|FILE", "light to reconstruct under", ""}, kRig, kOutput},
+          1,
+          1,
+          runReconstruct,
+          {}};
+}
+
+Command compareCommand() {
+  return {{"compare"},
+          "CIEDE2000 difference of two images over a mask",
+          "A B",
+          "Encodings default to linear for EXR and sRGB for other files; both are taken as "
+          "D65-referred sRGB.",
+          {{"mask", "FILE", "pixels below 0.5 are excluded", ""},
+           {"encoding-a", "linear|srgb", "encoding of A", ""},
+           {"encoding-b", "linear|srgb", "encoding of B", ""},
+           {"map", "FILE", "write the per-pixel dE00 map (EXR)", ""}},
+          2,
+          2,
+          runCompare,
+          [](const nlohmann::json& r) {
+            return "dE00 median " + formatNumber(r["delta_e00"]["median"].get<double>(), 4) +
+                   ", p95 " + formatNumber(r["delta_e00"]["p95"].get<double>(), 4) + ", max " +
+                   formatNumber(r["delta_e00"]["max"].get<double>(), 4) + "\n";
+          }};
+}
+
 }  // namespace
 
 std::vector<Command> fitCommands() {
-  std::vector<Command> out;
-  out.push_back(
-      {{"isolate"},
-       "synthesise the blue-LED response from the broadband and broadband+blue shots (Eq. 1)",
-       "",
-       "blue = B - delta * A in linear camera RGB, delta from the rig profile; negative "
-       "residuals are clamped and counted; shots of different sizes or misregistered by "
-       "more than a pixel are an error.",
-       join({{"broadband", "FILE", "the broadband (D65-metamer) shot", ""},
-             {"blue-mix", "FILE", "the broadband+blue shot", ""},
-             kRig,
-             kOutput},
-            kPixelOptions),
-       0,
-       0,
-       runIsolate,
-       {}});
-  out.push_back(
-      {{"fit"},
-       "estimate Cm, betam, Ch, Che per pixel by exact LUT search",
-       "",
-       "Modes: joint (CIELAB under the broadband light + weighted isolated blue, the "
-       "paper's protocol), broadband (CIELAB only), 2d (fixed betam and Che). With "
-       "--illuminant the image is an albedo or photograph whose display-sRGB colours are "
-       "taken as CIELAB under that light (broadband and 2d modes). Without --lut the cached "
-       "LUT for the condition is built or reused.",
-       join({{"broadband", "FILE", "broadband shot, photograph or albedo map", ""},
-             {"blue-mix", "FILE", "broadband+blue shot (joint mode)", ""},
-             {"mask", "FILE", "pixels below 0.5 are not fitted", ""},
-             {"mode", "joint|broadband|2d", "what is searched", "joint"},
-             {"method", "lut|lut-refine|nn",
-              "LUT hit, LUT hit refined on the model, or the neural cascade", "lut"},
-             {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
-             {"search", "kdtree|brute", "exact nearest-neighbour search", "kdtree"},
-             {"blue-weight", "W", "weight of the blue albedo against CIELAB units (0.001 to 1e6)",
-              formatNumber(FitOptions{}.blueWeight)},
-             {"illuminant", "NAME|FILE", "fit an albedo under this light", ""},
-             {"lut", "FILE", "LUT file (default: the cached LUT for the condition)", ""},
-             kRig,
-             kConfig,
-             kOutput},
-            kPixelOptions),
-       0,
-       0,
-       runFit,
-       statsText});
-  out.push_back(
-      {{"antera", "import"},
-       "import an Antera 3D export and remap it to the model (paper 5.1)",
-       "",
-       "Maps are grayscale (value = min + gray * (max - min)) or false colour inverted "
-       "through --*-colormap (jet, or a CSV index,r,g,b) over --*-range.",
-       {{"dir", "DIR", "export folder (files named *albedo*, *pigment*, *redness*, *height*)", ""},
-        {"albedo", "FILE", "albedo image", ""},
-        {"pigmentation", "FILE", "pigmentation (melanin) map", ""},
-        {"redness", "FILE", "redness (haemoglobin) map", ""},
-        {"height", "FILE", "height map image", ""},
-        {"height-scale", "MM", "millimetres per height-map unit", "1"},
-        {"pitch", "MM", "pixel pitch", "0.1"},
-        {"pigmentation-colormap", "gray|jet|FILE", "how the pigmentation map encodes values",
-         "gray"},
-        {"pigmentation-range", "MIN,MAX", "value range of the pigmentation map", "0,1"},
-        {"redness-colormap", "gray|jet|FILE", "how the redness map encodes values", "gray"},
-        {"redness-range", "MIN,MAX", "value range of the redness map", "0,1"},
-        {"albedo-encoding", "srgb|linear", "albedo pixel encoding", "srgb"},
-        {"mode", "augmented|albedo-only", "remap with the device maps, or fit the albedo alone",
-         "augmented"},
-        {"region", "X,Y,W,H", "Antera-style region statistics for this rectangle", ""},
-        {"lut", "FILE", "LUT under the Antera illuminant", ""},
-        {"model", "FILE", "an antera cascade (nn train --input antera) for betam and Che", ""},
-        kRig,
-        kConfig,
-        kOutput},
-       0,
-       0,
-       runAntera,
-       statsText});
-  out.push_back({{"edit"},
-                 "physiological edits of parameter maps: tan, drain, flush (paper 7)",
-                 "MAPS",
-                 "Strength 0 = none, 1 = the paper's edit, continuous beyond; clamped to the model "
-                 "range. The input is never overwritten.",
-                 {{"tan", "S", "melanin: cube root x1.1 + 0.08 at S = 1", "0"},
-                  {"drain", "S", "haemoglobin: cube root / 1.5 at S = 1", "0"},
-                  {"flush", "S", "haemoglobin x 1.1 at S = 1", "0"},
-                  kOutput},
-                 1,
-                 1,
-                 runEdit,
-                 {}});
-  out.push_back(
-      {{"reconstruct"},
-       "render parameter maps as the albedo under a light",
-       "MAPS",
-       "Lights: W27, W40, W57, Red, Green, Blue, d65-metamer (the rig), or any illuminant "
-       "name or file. EXR output is linear sRGB (float); PNG/JPEG display sRGB 8-bit; TIFF "
-       "display sRGB 16-bit; D65-referred (the light's white adapted to D65).",
-       {{"illuminant", "NAME|FILE", "light to reconstruct under", ""}, kRig, kOutput},
-       1,
-       1,
-       runReconstruct,
-       {}});
-  out.push_back({{"compare"},
-                 "CIEDE2000 difference of two images over a mask",
-                 "A B",
-                 "Encodings default to linear for EXR and sRGB for other files; both are taken as "
-                 "D65-referred sRGB.",
-                 {{"mask", "FILE", "pixels below 0.5 are excluded", ""},
-                  {"encoding-a", "linear|srgb", "encoding of A", ""},
-                  {"encoding-b", "linear|srgb", "encoding of B", ""},
-                  {"map", "FILE", "write the per-pixel dE00 map (EXR)", ""}},
-                 2,
-                 2,
-                 runCompare,
-                 [](const nlohmann::json& r) {
-                   return "dE00 median " + formatNumber(r["delta_e00"]["median"].get<double>(), 4) +
-                          ", p95 " + formatNumber(r["delta_e00"]["p95"].get<double>(), 4) +
-                          ", max " + formatNumber(r["delta_e00"]["max"].get<double>(), 4) + "\n";
-                 }});
-  return out;
+  return {isolateCommand(), fitCommand(),         anteraCommand(),
+          editCommand(),    reconstructCommand(), compareCommand()};
 }
 
 }  // namespace skin::cli

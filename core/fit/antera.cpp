@@ -137,6 +137,10 @@ void AnteraInputs::check() const {
   requireFinite(heightScale, "height scale");
 }
 
+std::string_view anteraModeName(AnteraMode m) {
+  return m == AnteraMode::Augmented ? "augmented" : "albedo-only";
+}
+
 std::vector<float> readScalarMap(const ScalarMapSpec& spec, int* width, int* height) {
   spec.check();
   const Image img = readImage(spec.path);
@@ -451,7 +455,7 @@ AnteraResult importAntera(const SkinModel& model, const RigProfile& rig, const L
   }
   if (in.height) result.maps.channels["height_mm"] = readHeight(*in.height, in.heightScale, albedo);
   result.maps.metadata["source"] = "antera";
-  result.maps.metadata["antera_mode"] = mode == AnteraMode::Augmented ? "augmented" : "albedo-only";
+  result.maps.metadata["antera_mode"] = std::string(anteraModeName(mode));
   result.maps.metadata["pixel_pitch_mm"] = in.pitchMm;
   return result;
 }

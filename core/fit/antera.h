@@ -32,6 +32,7 @@ std::vector<float> rasteriseObjHeight(const std::filesystem::path& path, int wid
 
 enum class AnteraMode { Augmented, AlbedoOnly };
 AnteraMode parseAnteraMode(std::string_view);  // "augmented" | "albedo-only"
+std::string_view anteraModeName(AnteraMode);
 
 struct AnteraInputs {
   std::string albedo;
