@@ -12,6 +12,7 @@
 #include "core/color/colorimetry.h"
 #include "core/sim/sim_output.h"
 #include "core/util/atomic_file.h"
+#include "core/util/sha256.h"
 #include "core/workflows/calibrate_workflow.h"
 #include "tests/test_support.h"
 
@@ -621,6 +622,34 @@ class CalibTest : public QObject {
     j = rig.toJson();
     j["provenance"] = {1, 2};
     QVERIFY(errorOf([&] { RigProfile::fromJson(j, "r.json"); }).contains("provenance"));
+  }
+
+  // The metamer workflow as both front ends run it: the rig profile updated, its record naming
+  // the profile read with its hash, the file written only when asked.
+  void metamerWorkflowRecordsAndWrites() {
+    QTemporaryDir dir;
+    const std::string in = dir.filePath("rig.json").toStdString();
+    const std::string out = dir.filePath("rig-out.json").toStdString();
+    RigProfile{}.save(in);
+    workflows::CalibrateMetamerOptions o;
+    o.metamer.starts = 2;
+    o.rankSubsets = false;
+    o.rigFile = in;
+    const auto kept = workflows::calibrateMetamer(RigProfile::load(in), o);
+    QVERIFY(kept.ranking.empty() && !std::filesystem::exists(out));
+    o.output = out;
+    o.rankSubsets = true;
+    const auto r = workflows::calibrateMetamer(RigProfile::load(in), o);
+    QCOMPARE(r.ranking.size(), std::size_t(4));
+    QCOMPARE(r.metamer.meanDeltaE00, kept.metamer.meanDeltaE00);
+    const RigProfile written = RigProfile::load(out);
+    QVERIFY(!written.metamerWeights.empty() && written.metamerWeights == r.metamer.weights);
+    QCOMPARE(written.blueMixDelta, r.metamer.recommendedDelta);
+    const auto& record = written.provenance.back();
+    QCOMPARE(record["kind"].get<std::string>(), std::string("metamer"));
+    QCOMPARE(record["inputs"][0]["file"].get<std::string>(), in);
+    QCOMPARE(record["inputs"][0]["sha256"].get<std::string>(), sha256File(in));
+    QCOMPARE(r.toJson()["rig_sha256"].get<std::string>(), r.rig.hash());
   }
 
   void exposureLightFixesTheExposure() {

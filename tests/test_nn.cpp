@@ -10,6 +10,7 @@
 #include "core/sim/capture.h"
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
+#include "core/workflows/nn_workflow.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -89,6 +90,12 @@ class NnTest : public QObject {
     n = {};
     n.train.epochs = -3;
     QVERIFY(message(n).contains("epochs = -3"));
+    workflows::NnTrainWorkflowOptions w;
+    w.noiseChart = "";
+    QVERIFY(message(w).contains("noise chart"));
+    w = {};
+    w.train.train.maxFail = -1;
+    QVERIFY(message(w).contains("maxFail = -1"));
   }
 
   void jacobianMatchesFiniteDifferences() {
