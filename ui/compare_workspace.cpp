@@ -127,7 +127,53 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
   auto* views = new QHBoxLayout;
   views->addLayout(left, 1);
   views->addLayout(right, 1);
-  // Edits (paper §7): strength 0 = none, 1 = the paper's edit, up to 2.
+  QGroupBox* edits = createEdits();
+
+  auto* v = new QVBoxLayout(this);
+  v->addLayout(bar);
+  v->addLayout(views, 1);
+  v->addWidget(summary_);
+  v->addWidget(edits);
+
+  // Zoom and pan stay in step.
+  connect(photo_, &ImageView::viewChanged, recon_view_, &ImageView::setView);
+  connect(recon_view_, &ImageView::viewChanged, photo_, &ImageView::setView);
+  connect(layout_, &QButtonGroup::idClicked, this, [this](int id) { setLayout(Layout(id)); });
+  connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(gamma_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  connect(light_, &QComboBox::activated, this, [this](int index) {
+    QString l = light_->itemData(index).toString();
+    if (l.isEmpty()) {
+      l = QFileDialog::getOpenFileName(this, tr("Illuminant spectrum"), session_.folder(),
+                                       tr("Spectra (*.csv *.json *.txt);;All files (*)"));
+      if (l.isEmpty()) return;
+      light_->insertItem(light_->count() - 1, QFileInfo(l).fileName(), l);
+      light_->setCurrentIndex(light_->count() - 2);
+    }
+    setIlluminant(l);
+  });
+  auto* flip = new QShortcut(QKeySequence(Qt::Key_Space), this);
+  connect(flip, &QShortcut::activated, this, [this] {
+    if (mode_ != Layout::Flip) return setLayout(Layout::Flip);
+    recon_view_->setMode(recon_view_->mode() == ImageView::Mode::A ? ImageView::Mode::B
+                                                                   : ImageView::Mode::A);
+  });
+  connect(&session_, &Session::mapsChanged, this, [this] { mapsChanged(); });
+  connect(&session_, &Session::photographsChanged, this, [this] { mapsChanged(); });
+  connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
+    for (auto it = pending_.begin(); it != pending_.end(); ++it)
+      if (it->second == id) {
+        if (!ok) summary_->setText(error.isEmpty() ? tr("Reconstruction cancelled.") : error);
+        pending_.erase(it);
+        break;
+      }
+  });
+  mapsChanged();
+}
+
+// The edits bar (paper §7): strength 0 = none, 1 = the paper's edit, up to 2; preview, apply,
+// undo, redo and save.
+QGroupBox* CompareWorkspace::createEdits() {
   auto* edits = new QGroupBox(tr("Edits (paper §7): 0 none, 1 the paper's edit"), this);
   auto* editRow = new QHBoxLayout(edits);
   auto slider = [&](const QString& name, const QString& tip) {
@@ -174,47 +220,7 @@ CompareWorkspace::CompareWorkspace(Session& session, JobQueue& jobs, QWidget* pa
     });
   connect(applyEdit_, &QPushButton::clicked, this, [this] { applyEdits(); });
   connect(saveEdit_, &QPushButton::clicked, this, [this] { saveEditedMaps(); });
-
-  auto* v = new QVBoxLayout(this);
-  v->addLayout(bar);
-  v->addLayout(views, 1);
-  v->addWidget(summary_);
-  v->addWidget(edits);
-
-  // Zoom and pan stay in step.
-  connect(photo_, &ImageView::viewChanged, recon_view_, &ImageView::setView);
-  connect(recon_view_, &ImageView::viewChanged, photo_, &ImageView::setView);
-  connect(layout_, &QButtonGroup::idClicked, this, [this](int id) { setLayout(Layout(id)); });
-  connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
-  connect(gamma_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
-  connect(light_, &QComboBox::activated, this, [this](int index) {
-    QString l = light_->itemData(index).toString();
-    if (l.isEmpty()) {
-      l = QFileDialog::getOpenFileName(this, tr("Illuminant spectrum"), session_.folder(),
-                                       tr("Spectra (*.csv *.json *.txt);;All files (*)"));
-      if (l.isEmpty()) return;
-      light_->insertItem(light_->count() - 1, QFileInfo(l).fileName(), l);
-      light_->setCurrentIndex(light_->count() - 2);
-    }
-    setIlluminant(l);
-  });
-  auto* flip = new QShortcut(QKeySequence(Qt::Key_Space), this);
-  connect(flip, &QShortcut::activated, this, [this] {
-    if (mode_ != Layout::Flip) return setLayout(Layout::Flip);
-    recon_view_->setMode(recon_view_->mode() == ImageView::Mode::A ? ImageView::Mode::B
-                                                                   : ImageView::Mode::A);
-  });
-  connect(&session_, &Session::mapsChanged, this, [this] { mapsChanged(); });
-  connect(&session_, &Session::photographsChanged, this, [this] { mapsChanged(); });
-  connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
-    for (auto it = pending_.begin(); it != pending_.end(); ++it)
-      if (it->second == id) {
-        if (!ok) summary_->setText(error.isEmpty() ? tr("Reconstruction cancelled.") : error);
-        pending_.erase(it);
-        break;
-      }
-  });
-  mapsChanged();
+  return edits;
 }
 
 QString CompareWorkspace::illuminant() const {

@@ -15,6 +15,7 @@
 class QButtonGroup;
 class QComboBox;
 class QDoubleSpinBox;
+class QGroupBox;
 class QLabel;
 class QPushButton;
 class QSlider;
@@ -52,6 +53,7 @@ class CompareWorkspace : public QWidget {
 
  private:
   void mapsChanged();
+  QGroupBox* createEdits();
   static std::shared_ptr<const Image> loadPhotograph(const Photographs& p, const RigProfile& rig,
                                                      const SkinModel& model);
   void show();

@@ -303,6 +303,13 @@ const std::vector<Option> kPixelOptions = {
      formatNumber(PixelOptions{}.saturation)},
     {"mask-nonfinite", "", "mask and count NaN or infinite pixels instead of failing", ""}};
 
+// The rig's six LEDs, "W27, W40, …", as reconstruct's help names them.
+std::string ledList() {
+  std::string out;
+  for (const char* led : kLedNames) out += (out.empty() ? "" : ", ") + std::string(led);
+  return out;
+}
+
 // "MIN,MAX" of a default ScalarMapSpec.
 std::string defaultRange() {
   return formatNumber(ScalarMapSpec{}.min) + "," + formatNumber(ScalarMapSpec{}.max);
@@ -424,9 +431,10 @@ Command reconstructCommand() {
   return {{"reconstruct"},
           "render parameter maps as the albedo under a light",
           "MAPS",
-          "Lights: W27, W40, W57, Red, Green, Blue, d65-metamer (the rig), or any illuminant "
-          "name or file. EXR output is linear sRGB (float); PNG/JPEG display sRGB 8-bit; TIFF "
-          "display sRGB 16-bit; D65-referred (the light's white adapted to D65).",
+          "Lights: " + ledList() +
+              ", d65-metamer (the rig), or any illuminant "
+              "name or file. EXR output is linear sRGB (float); PNG/JPEG display sRGB 8-bit; TIFF "
+              "display sRGB 16-bit; D65-referred (the light's white adapted to D65).",
           {{"illuminant", "NAME|FILE", "light to reconstruct under", ""}, kRig, kOutput},
           1,
           1,
