@@ -82,6 +82,48 @@ class TestCamera : public QObject {
     QVERIFY(errorOf([] { CameraFaults::parse("hang-after-bytes=2e19"); }).contains("too large"));
   }
 
+  // check(): a bad value per field group names the field and the value.
+  void optionsCheck() {
+    RigOptions{}.check();
+    CaptureOptions{}.check();
+    EmulatedCameraSpec{}.check();
+    EmulatorRigSpec{}.check();
+    RigOptions rig;
+    rig.captureTarget = "disk";
+    QVERIFY(errorOf([&] { rig.check(); }).contains("'disk'"));
+    rig = {};
+    rig.callTimeoutS = 0;
+    QVERIFY(errorOf([&] { CameraRig{rig}; }).contains("callTimeoutS = 0"));
+    rig = {};
+    rig.chunkBytes = 10;
+    QVERIFY(errorOf([&] { rig.check(); }).contains("chunkBytes = 10"));
+    CaptureOptions capture;
+    capture.filesPerCamera = 0;
+    QVERIFY(errorOf([&] { capture.check(); }).contains("filesPerCamera = 0"));
+    capture = {};
+    capture.prefix = "a/b-";
+    QVERIFY(errorOf([&] { capture.check(); }).contains("prefix 'a/b-'"));
+    EmulatedCameraSpec camera;
+    camera.serial = "../x";
+    QVERIFY(errorOf([&] { camera.check(); }).contains("serial '../x'"));
+    camera = {};
+    camera.viewpoint = -1;
+    QVERIFY(errorOf([&] { camera.check(); }).contains("viewpoint = -1"));
+    camera = {};
+    camera.faults.bytesPerSecond = -5;
+    QVERIFY(errorOf([&] { camera.check(); }).contains("bytesPerSecond = -5"));
+    EmulatorRigSpec spec;
+    spec.count = 0;
+    QVERIFY(errorOf([&] { spec.check(); }).contains("1..64, got 0"));
+    spec = {};
+    spec.serialPrefix = "";
+    QVERIFY(errorOf([&] { spec.check(); }).contains("serialPrefix"));
+    spec = {};
+    spec.count = 2;
+    spec.faults[5] = {};
+    QVERIFY(errorOf([&] { spec.check(); }).contains("camera 6 of 2"));
+  }
+
   void namesBySerial() {
     const auto path = std::filesystem::path(home_.path().toStdString()) / "names.json";
     CameraNames names = CameraNames::load(path);

@@ -21,6 +21,8 @@
 #include "hardware/camera/camera_rig.h"
 #include "hardware/camera/emulator_rig.h"
 #include "hardware/capture/capture_session.h"
+#include "hardware/capture/journal.h"
+#include "hardware/capture/rig_connection.h"
 #include "tests/camera_fixtures.h"
 #include "tests/test_support.h"
 
@@ -147,6 +149,67 @@ class TestCapture : public QObject {
     j = two.toJson();
     j["colour"] = 1;
     QVERIFY(errorOf([&] { CapturePreset::fromJson(j, "p.json"); }).contains("'colour': unknown"));
+  }
+
+  // check(): a bad value per field group names the field (as the file spells it) and the value.
+  void optionsCheck() {
+    for (const auto& name : CapturePreset::builtInNames()) CapturePreset::builtIn(name).check();
+    auto presetError = [](auto change) {
+      CapturePreset p = CapturePreset::builtIn("two-light");
+      change(p);
+      return errorOf([&] { p.check(); });
+    };
+    QVERIFY(presetError([](CapturePreset& p) { p.trigger = "manual"; }).contains("'manual'"));
+    QVERIFY(
+        presetError([](CapturePreset& p) { p.filesPerCamera = 3; }).contains("'files_per_camera'"));
+    QVERIFY(presetError([](CapturePreset& p) { p.settleMs = -1; }).contains("'settle_ms'"));
+    QVERIFY(presetError([](CapturePreset& p) {
+              p.exposure.minP99 = 2;
+            }).contains("'exposure.min_p99'"));
+    QVERIFY(presetError([](CapturePreset& p) { p.steps.clear(); }).contains("'steps'"));
+    QVERIFY(presetError([](CapturePreset& p) {
+              p.steps[1].light = p.steps[0].light;
+            }).contains("repeated"));
+    QVERIFY(presetError([](CapturePreset& p) { p.steps[0].role = "x"; }).contains("got 'x'"));
+    QVERIFY(presetError([](CapturePreset& p) {
+              p.steps[0].setting.preset.clear();
+              p.steps[0].setting.weights = {{"Blue", 1.5}};
+            }).contains("steps[0].weights.Blue"));
+    RigConnectionOptions rig;
+    rig.check();
+    rig.builtInCount = 10;
+    QVERIFY(errorOf([&] { rig.check(); }).contains("builtInCount = 10"));
+    rig = {};
+    rig.rig.fileTimeoutS = -1;
+    QVERIFY(errorOf([&] { connectRig(rig); }).contains("fileTimeoutS = -1"));
+  }
+
+  // The journal reader: records by line, a torn tail, progress per camera.
+  void journalReader() {
+    const JournalText t = parseJournal("{\"event\":\"a\"}\n\nnot json\n[1]\n{\"event\":\"b\"");
+    QCOMPARE(t.lines.size(), std::size_t(4));
+    QCOMPARE(t.lines[1].number, 3);
+    QCOMPARE(t.lines[0].record.at("event").get<std::string>(), std::string("a"));
+    for (std::size_t i = 1; i < 4; ++i) QVERIFY(t.lines[i].record.is_null());  // the torn tail too
+    QVERIFY(t.tornTail);
+    QVERIFY(!parseJournal("{}\n").tornTail);
+    const fs::path dir = fs::path(home_.path().toStdString()) / "journal-only";
+    fs::create_directories(dir);
+    QVERIFY(readJournal(dir).empty());
+    QVERIFY(!readProgress(dir).started);
+    std::ofstream(dir / "journal.jsonl")
+        << R"({"event":"file","camera":"A","path":"A/A_d65m_0001.jpg"})"
+        << "\n"
+        << R"({"event":"exposure","path":"A/A_d65m_0001.jpg","problem":"clipped"})"
+        << "\n"
+        << R"({"event":"camera-failed","camera":"B","error":"gone"})"
+        << "\n{\"eve";
+    const CaptureProgress p = readProgress(dir);
+    QVERIFY(!p.started);  // no session.json: the journal alone
+    QCOMPARE(p.cameras.at("A").files, 1);
+    QCOMPARE(p.cameras.at("A").warning, std::string("clipped"));
+    QCOMPARE(p.cameras.at("B").warning, std::string("gone"));
+    QCOMPARE(p.files, std::vector<std::string>{"A/A_d65m_0001.jpg"});
   }
 
   void exposureChecks() {

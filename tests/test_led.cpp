@@ -309,6 +309,40 @@ class TestLed : public QObject {
       QVERIFY2(!errorOf([&] { FaultSpec::parse(bad); }).isEmpty(), bad);
   }
 
+  // check(): a bad value per field group names the field and the value.
+  void optionsCheck() {
+    FaultSpec{}.check();
+    FirmwareOptions{}.check();
+    auto faultError = [](auto change) {
+      FaultSpec f;
+      change(f);
+      return errorOf([&] { f.check(); });
+    };
+    QVERIFY(faultError([](FaultSpec& f) { f.dropReplies = 1.5; }).contains("dropReplies = 1.5"));
+    QVERIFY(faultError([](FaultSpec& f) { f.garbage = -0.1; }).contains("garbage = -0.1"));
+    QVERIFY(faultError([](FaultSpec& f) { f.delayUs = -1; }).contains("delayUs = -1"));
+    QVERIFY(faultError([](FaultSpec& f) { f.disconnectAfter = -2; }).contains("disconnectAfter"));
+    QVERIFY(faultError([](FaultSpec& f) {
+              f.overTemperatureAfterS = -1;
+            }).contains("overTemperatureAfterS = -1"));
+    auto firmwareError = [](auto change) {
+      FirmwareOptions o;
+      change(o);
+      return errorOf([&] { LedFirmware{o}; });
+    };
+    QVERIFY(firmwareError([](FirmwareOptions& o) { o.uid = "two words"; }).contains("uid"));
+    QVERIFY(
+        firmwareError([](FirmwareOptions& o) { o.thermalTauS = 0; }).contains("thermalTauS = 0"));
+    QVERIFY(firmwareError([](FirmwareOptions& o) {
+              o.overTemperatureC = 20;
+            }).contains("overTemperatureC = 20"));
+    QVERIFY(firmwareError([](FirmwareOptions& o) { o.blueLimit = -3; }).contains("blueLimit = -3"));
+    QVERIFY(firmwareError([](FirmwareOptions& o) { o.supplyV = 0; }).contains("supplyV = 0"));
+    QVERIFY(firmwareError([](FirmwareOptions& o) {
+              o.shutterLagUs[3] = -1;
+            }).contains("shutterLagUs[3] = -1"));
+  }
+
   void controllerOverPty() {
     RunningEmulator emu;
     LedController c(quick());

@@ -352,7 +352,7 @@ std::vector<Command> cameraCommands() {
        "With --led the LED controller emulator runs too: its presets light the shots "
        "and its camera outputs fire the shutters (hardware triggering). Faults by "
        "camera number: '2:hang-after-bytes=1MB;5:card=10MB;3:rate=2MB/s'.",
-       {{"count", "N", "cameras", "9"},
+       {{"count", "N", "cameras", std::to_string(EmulatorRigSpec{}.count)},
         {"base-port", "P", "camera i listens on P+i-1 (0: free ports)", "15741"},
         {"canon", "", "Canon EOS vendor extension (remote release, GetEvent)", ""},
         {"subject", "face|patch|maps:FILE", "what the cameras see", "face"},

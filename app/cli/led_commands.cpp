@@ -19,7 +19,8 @@ namespace {
 const Option kPort{"port", "PATH|NAME|serial:SN|usb[:VID:PID]",
                    "the controller: a serial port (a pseudo-terminal by path) or USB vendor class",
                    ""};
-const Option kTimeout{"timeout", "MS", "reply timeout per attempt", "500"};
+const Option kTimeout{"timeout", "MS", "reply timeout per attempt",
+                      std::to_string(led::LedController::Options{}.timeoutMs)};
 const Option kBlue{"blue", "W", "blue LED weight added for d65m-blue, before scaling", "1"};
 
 using hardware::ensureQtApplication;
@@ -196,8 +197,8 @@ extern "C" void onStopSignal(int) {
 nlohmann::json runEmulate(const Args& a) {
   led::FirmwareOptions fw;
   if (auto uid = a.get("uid")) fw.uid = *uid;
-  if (auto limit = a.get("blue-limit")) {
-    fw.blueLimit = parseNumber(*limit, "--blue-limit");
+  if (a.get("blue-limit")) {
+    fw.blueLimit = a.number("blue-limit");
     if (!(fw.blueLimit > 0)) throw UsageError("--blue-limit must be positive");
   }
   const led::FaultSpec faults = led::FaultSpec::parse(a.get("faults").value_or(""));
@@ -275,22 +276,22 @@ std::vector<Command> ledCommands() {
                  0,
                  runSequence,
                  sequenceText});
-  out.push_back(
-      {{"led", "emulate"},
-       "serve the controller firmware emulator on a pseudo-terminal",
-       "",
-       "Prints the device path on stdout, then serves protocol v1 until SIGINT or "
-       "SIGTERM. Faults: drop=P, garbage=P, delay=MSms, disconnect-after=N (unplug "
-       "and replug after N requests), overtemp-after=Ss, seed=N.",
-       {{"pty", "", "serve on a pseudo-terminal (the only transport emulated)", ""},
-        {"link", "PATH", "also reachable at this symlink, kept across replugs", ""},
-        {"faults", "SPEC", "faults to inject, e.g. drop=0.1,delay=20ms", ""},
-        {"uid", "ID", "the unique id HELLO reports", ""},
-        {"blue-limit", "S", "blue dose limit: full-intensity seconds, leaky over 60 s", "30"}},
-       0,
-       0,
-       runEmulate,
-       [](const nlohmann::json&) { return std::string("stopped\n"); }});
+  out.push_back({{"led", "emulate"},
+                 "serve the controller firmware emulator on a pseudo-terminal",
+                 "",
+                 "Prints the device path on stdout, then serves protocol v1 until SIGINT or "
+                 "SIGTERM. Faults: drop=P, garbage=P, delay=MSms, disconnect-after=N (unplug "
+                 "and replug after N requests), overtemp-after=Ss, seed=N.",
+                 {{"pty", "", "serve on a pseudo-terminal (the only transport emulated)", ""},
+                  {"link", "PATH", "also reachable at this symlink, kept across replugs", ""},
+                  {"faults", "SPEC", "faults to inject, e.g. drop=0.1,delay=20ms", ""},
+                  {"uid", "ID", "the unique id HELLO reports", ""},
+                  {"blue-limit", "S", "blue dose limit: full-intensity seconds, leaky over 60 s",
+                   formatNumber(led::FirmwareOptions{}.blueLimit)}},
+                 0,
+                 0,
+                 runEmulate,
+                 [](const nlohmann::json&) { return std::string("stopped\n"); }});
   return out;
 }
 

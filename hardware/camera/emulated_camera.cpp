@@ -57,11 +57,29 @@ CameraFaults CameraFaults::parse(std::string_view text) {
     else
       fail("camera faults: unknown key '", key, "' (hang-after-bytes, rate, card)");
   }
+  f.check();
   return f;
+}
+
+void CameraFaults::check() const {
+  if (!(bytesPerSecond >= 0 && bytesPerSecond < 1e15))
+    fail("camera faults: bytesPerSecond = ", bytesPerSecond, " is not in 0..1e15");
+}
+
+void EmulatedCameraSpec::check() const {
+  // The serial is a file-name token of the sessions (camera folders are named after it).
+  if (serial.empty() || serial.size() > 64 ||
+      serial.find_first_of("/\\ \t\r\n") != std::string::npos)
+    fail("emulated camera: serial '", serial, "' is empty, longer than 64 or has '/' or a space");
+  if (model.empty()) fail("emulated camera: model is empty");
+  if (viewpoint < 0 || viewpoint > 63)
+    fail("emulated camera: viewpoint = ", viewpoint, " is not in 0..63");
+  faults.check();
 }
 
 EmulatedCamera::EmulatedCamera(EmulatedCameraSpec spec, ShotRenderer renderer, LightSource light)
     : spec_(std::move(spec)), renderer_(std::move(renderer)), light_(std::move(light)) {
+  spec_.check();
   objects_[kDcim] = {0, Association, "DCIM", {}, true};
   objects_[kFolder] = {kDcim, Association, spec_.canon ? "100CANON" : "100EMU", {}, true};
   auto enumeration = [](std::uint16_t type, std::uint32_t value, std::vector<std::uint32_t> v) {

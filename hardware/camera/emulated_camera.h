@@ -42,6 +42,7 @@ struct CameraFaults {
   double bytesPerSecond = 0;         // download rate limit; 0: as fast as loopback goes
   std::uint64_t cardBytes = 0;       // card capacity; 0: 32 GB
   static CameraFaults parse(std::string_view text);  // throws skin::Error naming the item
+  void check() const;  // throws skin::Error naming the field and the value
 };
 
 struct EmulatedCameraSpec {
@@ -50,6 +51,7 @@ struct EmulatedCameraSpec {
   bool canon = false;  // Canon EOS vendor extension (0x0B) in place of a generic PTP camera
   int viewpoint = 0;
   CameraFaults faults;
+  void check() const;  // throws skin::Error naming the field and the value
 };
 
 class EmulatedCamera {

@@ -19,9 +19,21 @@ Scene defaultEmulatorScene() {
   return scene;
 }
 
+void EmulatorRigSpec::check() const {
+  if (count < 1 || count > 64) fail("camera emulators: --count must be 1..64, got ", count);
+  if (serialPrefix.empty() || serialPrefix.size() > 32 ||
+      serialPrefix.find_first_of("/ \t\r\n") != std::string::npos)
+    fail("camera emulators: serialPrefix '", serialPrefix,
+         "' is empty, longer than 32 or has '/' or a space");
+  for (const auto& [camera, f] : faults) {
+    if (camera < 0 || camera >= count)
+      fail("camera emulators: faults for camera ", camera + 1, " of ", count);
+    f.check();
+  }
+}
+
 EmulatorRig::EmulatorRig(EmulatorRigSpec spec) : spec_(std::move(spec)) {
-  if (spec_.count < 1 || spec_.count > 64)
-    fail("camera emulators: --count must be 1..64, got ", spec_.count);
+  spec_.check();
   scene_ = std::make_unique<EmulatorScene>(spec_.scene, spec_.count);
   // Without an LED emulator the sphere shows the D65 metamer preset throughout (§4.1).
   const led::SpherePresets presets = led::spherePresets(spec_.scene.rig);

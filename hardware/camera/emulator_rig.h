@@ -30,6 +30,8 @@ struct EmulatorRigSpec {
   bool led = false;                      // also the LED controller emulator
   std::filesystem::path ledLink;         // its stable path (a symlink), optional
   std::function<void(const std::string&)> log;
+  // Throws skin::Error naming the field and the value (count, serialPrefix, faults' cameras).
+  void check() const;
 };
 
 // The scene the emulators use unless told otherwise: a face, 600×400, noise and clipping.

@@ -101,14 +101,7 @@ CapturePreset CapturePreset::fromJson(const nlohmann::json& j, const std::string
   } catch (const nlohmann::json::exception& e) {
     throw Error(concat(source, ": ", e.what()));
   }
-  if (p.trigger != "software" && p.trigger != "hardware")
-    throw bad("trigger", concat("expected software or hardware, got '", p.trigger, "'"));
-  if (p.filesPerCamera < 1 || p.filesPerCamera > 2) throw bad("files_per_camera", "1 or 2");
-  if (p.settleMs < 0 || p.settleMs > 5000) throw bad("settle_ms", "0..5000");
-  if (!(p.expectedFileMiB > 0 && p.expectedFileMiB < 1e6)) throw bad("expected_file_mib", "> 0");
-  if (!(p.exposure.maxClippedFraction >= 0 && p.exposure.maxClippedFraction <= 1))
-    throw bad("exposure.max_clipped_fraction", "0..1");
-  if (!(p.exposure.minP99 >= 0 && p.exposure.minP99 <= 1)) throw bad("exposure.min_p99", "0..1");
+  p.checkSettings(source);
   if (!j.contains("steps") || !j["steps"].is_array() || j["steps"].empty())
     throw bad("steps", "a non-empty list of steps");
   std::set<std::string> tokens;
@@ -146,7 +139,47 @@ CapturePreset CapturePreset::fromJson(const nlohmann::json& j, const std::string
     }
     p.steps.push_back(step);
   }
+  p.check(source);
   return p;
+}
+
+void CapturePreset::checkSettings(const std::string& source) const {
+  auto bad = [&](const std::string& key, const std::string& why) -> Error {
+    return Error(concat(source, ": '", key, "': ", why));
+  };
+  if (trigger != "software" && trigger != "hardware")
+    throw bad("trigger", concat("expected software or hardware, got '", trigger, "'"));
+  if (filesPerCamera < 1 || filesPerCamera > 2) throw bad("files_per_camera", "1 or 2");
+  if (settleMs < 0 || settleMs > 5000) throw bad("settle_ms", "0..5000");
+  if (!(expectedFileMiB > 0 && expectedFileMiB < 1e6)) throw bad("expected_file_mib", "> 0");
+  if (!(exposure.maxClippedFraction >= 0 && exposure.maxClippedFraction <= 1))
+    throw bad("exposure.max_clipped_fraction", "0..1");
+  if (!(exposure.minP99 >= 0 && exposure.minP99 <= 1)) throw bad("exposure.min_p99", "0..1");
+}
+
+void CapturePreset::check(const std::string& source) const {
+  checkSettings(source);
+  auto bad = [&](const std::string& key, const std::string& why) -> Error {
+    return Error(concat(source, ": '", key, "': ", why));
+  };
+  if (steps.empty()) throw bad("steps", "a non-empty list of steps");
+  std::set<std::string> tokens;
+  static const std::set<std::string> roles = {"broadband", "blue-mix", "chart", "calibration"};
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const CaptureStep& step = steps[i];
+    const std::string where = concat("steps[", i, "]");
+    if (!validToken(step.light))
+      throw bad(where + ".light", "a file-name token of letters, digits and '-' (1..32)");
+    if (!tokens.insert(step.light).second)
+      throw bad(where + ".light", "repeated: '" + step.light + "'");
+    if (!roles.count(step.role))
+      throw bad(where + ".role",
+                "broadband, blue-mix, chart or calibration, got '" + step.role + "'");
+    if (step.setting.preset.empty() && step.setting.weights.empty())
+      throw bad(where, "needs \"preset\" or a non-empty \"weights\" object");
+    for (const auto& [channel, w] : step.setting.weights)
+      if (!(w >= 0 && w <= 1)) throw bad(where + ".weights." + channel, "a weight in 0..1");
+  }
 }
 
 nlohmann::json CapturePreset::toJson() const {

@@ -41,6 +41,9 @@ struct CapturePreset {
   static CapturePreset fromJson(const nlohmann::json& j, const std::string& source);
   nlohmann::json toJson() const;
   int stepIndex(const std::string& light) const;  // -1 when absent
+  // Throws skin::Error "SOURCE: 'key': why", naming the key as the file spells it.
+  void check(const std::string& source = "capture preset") const;
+  void checkSettings(const std::string& source) const;  // the scalars only (not the steps)
 };
 
 }  // namespace skin::capture

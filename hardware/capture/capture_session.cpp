@@ -336,6 +336,7 @@ SessionResult run(const fs::path& dir, const CapturePreset& preset, const Sessio
     fail(dir.string(),
          ": exists (a session never writes into an existing folder; an interrupted one is "
          "finished with `skinstudio capture resume`)");
+  preset.check();
   const int n = static_cast<int>(cameras.cameras().size());
   checkDiskSpace(dir, bytesNeeded(preset, n, static_cast<int>(preset.steps.size())));
   JournalState s;

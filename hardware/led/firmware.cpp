@@ -25,7 +25,33 @@ Micros milliseconds(std::string_view text, std::string_view what) {
 
 }  // namespace
 
+void FirmwareOptions::check() const {
+  if (uid.empty() || uid.find_first_of(" \t\r\n") != std::string::npos)
+    fail("firmware options: uid '", uid, "' is empty or has a space (HELLO sends it as a token)");
+  if (firmwareVersion.empty() || firmwareVersion.find_first_of(" \t\r\n") != std::string::npos)
+    fail("firmware options: firmwareVersion '", firmwareVersion, "' is empty or has a space");
+  if (!(ambientC > -50 && ambientC < 150))
+    fail("firmware options: ambientC = ", ambientC, " is not in -50..150 °C");
+  if (!(riseAtFullC >= 0 && riseAtFullC < 500))
+    fail("firmware options: riseAtFullC = ", riseAtFullC, " is not in 0..500 °C");
+  if (!(thermalTauS > 0 && thermalTauS < 1e6))
+    fail("firmware options: thermalTauS = ", thermalTauS, " is not in (0, 1e6) s");
+  if (!(overTemperatureC > ambientC && overTemperatureC < 500))
+    fail("firmware options: overTemperatureC = ", overTemperatureC, " is not above ambientC (",
+         ambientC, ") and below 500 °C");
+  if (!(blueLimit > 0 && blueLimit < 1e9))
+    fail("firmware options: blueLimit = ", blueLimit, " is not in (0, 1e9) s");
+  if (!(blueWindowS > 0 && blueWindowS < 1e9))
+    fail("firmware options: blueWindowS = ", blueWindowS, " is not in (0, 1e9) s");
+  if (!(supplyV > 0 && supplyV < 1000))
+    fail("firmware options: supplyV = ", supplyV, " is not in (0, 1000) V");
+  for (std::size_t i = 0; i < shutterLagUs.size(); ++i)
+    if (shutterLagUs[i] < 0 || shutterLagUs[i] > 10000000)
+      fail("firmware options: shutterLagUs[", i, "] = ", shutterLagUs[i], " is not in 0..10 s");
+}
+
 LedFirmware::LedFirmware(FirmwareOptions options) : options_(std::move(options)) {
+  options_.check();
   gain_.fill(1.0);
   temperature_.fill(options_.ambientC);
   defined_[0] = true;  // preset 0: all off, fixed

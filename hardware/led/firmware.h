@@ -28,6 +28,8 @@ struct FirmwareOptions {
   // Cameras' X-sync after the fire edge: 97 ± 7 ms, as published for a cable release.
   std::array<Micros, kCameraOutputs> shutterLagUs = {97000, 91000,  103000, 95000, 99000,
                                                      93000, 101000, 96000,  98000};
+  // Throws skin::Error naming the field and the value.
+  void check() const;
 };
 
 class LedFirmware {

@@ -65,11 +65,24 @@ FaultSpec FaultSpec::parse(std::string_view text) {
            "' (drop, garbage, delay, disconnect-after, overtemp-after, seed)");
     }
   }
+  f.check();
   return f;
 }
 
+void FaultSpec::check() const {
+  if (!(dropReplies >= 0 && dropReplies <= 1))
+    fail("LED faults: dropReplies = ", dropReplies, " is not a probability in 0..1");
+  if (!(garbage >= 0 && garbage <= 1))
+    fail("LED faults: garbage = ", garbage, " is not a probability in 0..1");
+  if (delayUs < 0 || delayUs > Micros{3600000000})
+    fail("LED faults: delayUs = ", delayUs, " is not in 0..3600 s");
+  if (disconnectAfter < 0) fail("LED faults: disconnectAfter = ", disconnectAfter, " is negative");
+  if (!(overTemperatureAfterS >= 0 && overTemperatureAfterS < 1e9))
+    fail("LED faults: overTemperatureAfterS = ", overTemperatureAfterS, " is not in 0..1e9 s");
+}
+
 PtyEmulator::PtyEmulator(FirmwareOptions firmware, FaultSpec faults, std::filesystem::path link)
-    : options_(std::move(firmware)),
+    : options_((firmware.check(), std::move(firmware))),
       firmware_(options_),
       faults_(faults),
       link_(std::move(link)),

@@ -22,6 +22,9 @@ struct FaultSpec {
 
   // "drop=0.2,garbage=0.1,delay=50ms,disconnect-after=10,overtemp-after=5s,seed=7"; "" is none.
   static FaultSpec parse(std::string_view text);
+  // Throws skin::Error naming the field and the value (probabilities in 0..1, the delay in
+  // 0..3600 s, counts and times not negative).
+  void check() const;
 };
 
 class PtyEmulator {
