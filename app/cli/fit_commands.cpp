@@ -12,9 +12,9 @@
 #include "core/util/error.h"
 #include "core/util/json_io.h"
 #include "core/util/parse.h"
-#include "core/util/sha256.h"
 #include "core/workflows/antera_workflow.h"
 #include "core/workflows/fit_workflow.h"
+#include "core/workflows/inputs.h"
 #include "core/workflows/maps_workflow.h"
 
 namespace skin::cli {
@@ -95,15 +95,14 @@ nlohmann::json runIsolate(const Args& a) {
   const IsolationResult r = isolateBlue(linear(bb, "broadband shot"),
                                         linear(mix, "broadband+blue shot"), rig.blueMixDelta);
   Image blue = r.blue;
-  blue.attributes["skinstudio:metadata"] = nlohmann::json{
-      {"format", "skinstudio-blue-isolation"},
-      {"version", 1},
-      {"delta", rig.blueMixDelta},
-      {"rig_sha256", rig.hash()},
-      {"inputs_sha256",
-       {{a.value("broadband"), sha256File(a.value("broadband"))},
-        {a.value("blue-mix"),
-         sha256File(a.value("blue-mix"))}}}}.dump();
+  blue.attributes["skinstudio:metadata"] =
+      nlohmann::json{
+          {"format", "skinstudio-blue-isolation"},
+          {"version", 1},
+          {"delta", rig.blueMixDelta},
+          {"rig_sha256", rig.hash()},
+          {"inputs_sha256", workflows::hashedInputs({a.value("broadband"), a.value("blue-mix")})}}
+          .dump();
   writeImage(a.value("output"), blue);
   return {{"output", a.value("output")},
           {"negative_clamped", r.negativeClamped},
