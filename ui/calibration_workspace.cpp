@@ -234,8 +234,10 @@ int CalibrationWorkspace::detectChart() {
   chartInfo_->setText(tr("Looking for the chart…"));
   return jobs_.submit(tr("Detect the chart in %1").arg(QFileInfo(path).fileName()),
                       [this, path](const JobContext&) -> std::function<void()> {
-                        auto image = std::make_shared<const Image>(readImage(path.toStdString()));
-                        ChartSample sample = skin::detectChart(*image, {}, path.toStdString());
+                        Image photo;
+                        ChartSample sample = workflows::sampleChartPhoto(path.toStdString(),
+                                                                         std::nullopt, {}, &photo);
+                        auto image = std::make_shared<const Image>(std::move(photo));
                         return [this, image, sample] {
                           image_ = image;
                           chart_ = sample;

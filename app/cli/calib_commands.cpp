@@ -36,13 +36,6 @@ std::optional<std::array<double, 8>> cornersOf(const Args& a) {
   }
 }
 
-ChartSample sampleImage(const std::filesystem::path& file, const Args& a) {
-  const Image image = readImage(file);
-  const auto corners = cornersOf(a);
-  return corners ? sampleChart(image, *corners, chartOptions(a), file.string())
-                 : detectChart(image, chartOptions(a), file.string());
-}
-
 // "W27,W40,..." for --help.
 std::string joined(const std::vector<std::string>& items) {
   std::string out;
@@ -65,7 +58,7 @@ nlohmann::json runChartDetect(const Args& a) {
   // The rig profile may be its own output: a calibration updates it and appends its record.
   a.requireSafeOutput({"chart", "shots", "truth"});
   const std::filesystem::path file = a.positional().at(0);
-  const ChartSample s = sampleImage(file, a);
+  const ChartSample s = workflows::sampleChartPhoto(file, cornersOf(a), chartOptions(a));
   nlohmann::json out = s.toJson();
   out["image"] = file.string();
   out["image_sha256"] = sha256File(file);

@@ -31,8 +31,17 @@ std::vector<std::string> withRigFile(std::vector<std::string> paths,
 
 }  // namespace
 
-// --- response
-// -------------------------------------------------------------------------------------
+ChartSample sampleChartPhoto(const std::filesystem::path& photo,
+                             const std::optional<std::array<double, 8>>& corners,
+                             const ChartOptions& options, Image* image) {
+  Image read = readImage(photo);
+  ChartSample sample = corners ? sampleChart(read, *corners, options, photo.string())
+                               : detectChart(read, options, photo.string());
+  if (image) *image = std::move(read);
+  return sample;
+}
+
+// --- response ------------------------------------------------------------------------------------
 
 void CalibrateResponseOptions::check() const {
   if (shots.empty()) fail("calibrate response: no chart series (shots) given");
@@ -86,8 +95,7 @@ nlohmann::json CalibrateResponseResult::toJson() const {
   return out;
 }
 
-// --- metamer
-// --------------------------------------------------------------------------------------
+// --- metamer -------------------------------------------------------------------------------------
 
 void CalibrateMetamerOptions::check() const {
   metamer.check();
@@ -138,8 +146,7 @@ nlohmann::json CalibrateMetamerResult::toJson() const {
   return out;
 }
 
-// --- illuminant
-// -----------------------------------------------------------------------------------
+// --- illuminant ----------------------------------------------------------------------------------
 
 void CalibrateIlluminantOptions::check() const {
   if (chart.empty() && !sample) fail("calibrate illuminant: no chart given");
@@ -161,10 +168,8 @@ namespace {
 ChartSample chartPatches(const CalibrateIlluminantOptions& o) {
   if (o.sample) return *o.sample;
   const std::filesystem::path chart = o.chart;
-  if (chart.extension() == ".csv") return readChartCsv(chart);
-  const Image image = readImage(chart);
-  return o.corners ? sampleChart(image, *o.corners, o.chartOptions, chart.string())
-                   : detectChart(image, o.chartOptions, chart.string());
+  return chart.extension() == ".csv" ? readChartCsv(chart)
+                                     : sampleChartPhoto(chart, o.corners, o.chartOptions);
 }
 
 std::string spectrumCsv(const Spectrum& s) {

@@ -23,6 +23,12 @@ namespace skin::workflows {
 // in the order given, hashed now through hashedInputs; empty paths are skipped.
 nlohmann::json provenanceInputs(const std::vector<std::string>& paths);
 
+// The chart in a photograph: placed by `corners`, else found by mcc, and sampled. `image`, when
+// given, receives the photograph (the Calibration workspace shows it).
+ChartSample sampleChartPhoto(const std::filesystem::path& photo,
+                             const std::optional<std::array<double, 8>>& corners,
+                             const ChartOptions& options, Image* image = nullptr);
+
 // --- response: chart series → the rig profile's γ and LED intensities --------------------------
 
 struct CalibrateResponseOptions {
