@@ -30,8 +30,8 @@ constexpr std::string_view kIllumFile = "resources/spectra/cie_illuminants_5nm.c
 constexpr std::string_view kLedFile = "resources/spectra/cie_led_illuminants_5nm.csv";
 constexpr std::string_view kCamFile = "resources/spectra/camera_ssf_canon_rawtoaces.csv";
 
-std::vector<BuiltinSpectrum> makeBuiltins() {
-  std::vector<BuiltinSpectrum> b;
+// The observers.
+void addObservers(std::vector<BuiltinSpectrum>& b) {
   // Colour-matching functions are zero outside 360-830 nm (they are < 1e-6 there).
   b.push_back({"cie1931-2",
                SpectralKind::Observer,
@@ -49,6 +49,10 @@ std::vector<BuiltinSpectrum> makeBuiltins() {
                OutsideRange::Zero,
                "CIE 1964 10 degree standard observer, 360-830 nm, 5 nm",
                kCie});
+}
+
+// The CIE illuminants and LED reference illuminants.
+void addEmitters(std::vector<BuiltinSpectrum>& b) {
   // Emitters are tabulated 380-780 nm and emit nothing outside, by this convention.
   static const std::string_view illum[] = {"A",  "C",  "D50", "D55", "D65", "D93", "E",
                                            "F1", "F2", "F3",  "F4",  "F5",  "F6",  "F7",
@@ -75,6 +79,10 @@ std::vector<BuiltinSpectrum> makeBuiltins() {
                  OutsideRange::Zero,
                  "CIE LED reference illuminant, relative SPD, 380-780 nm, 5 nm",
                  kLed});
+}
+
+// The ColorChecker's reflectances and the cameras' sensitivities.
+void addChartAndCameras(std::vector<BuiltinSpectrum>& b) {
   b.push_back(
       {"colorchecker-ohta",
        SpectralKind::Reflectance,
@@ -109,6 +117,10 @@ std::vector<BuiltinSpectrum> makeBuiltins() {
                  "camera RGB spectral sensitivity, 380-780 nm, 5 nm (730 nm value held to 780 by "
                  "the source)",
                  kCanon});
+}
+
+// The chromophores' absorption and the daylight basis.
+void addAbsorbersAndBases(std::vector<BuiltinSpectrum>& b) {
   b.push_back({"hb-oxy",
                SpectralKind::Absorber,
                "resources/spectra/hemoglobin_prahl_molar_extinction.csv",
@@ -149,6 +161,14 @@ std::vector<BuiltinSpectrum> makeBuiltins() {
                OutsideRange::Error,
                "CIE daylight basis functions S0, S1, S2, 300-830 nm, 5 nm",
                "CIE daylight basis functions S0, S1, S2: CIE 015 Colorimetry (CIE)"});
+}
+
+std::vector<BuiltinSpectrum> makeBuiltins() {
+  std::vector<BuiltinSpectrum> b;
+  addObservers(b);
+  addEmitters(b);
+  addChartAndCameras(b);
+  addAbsorbersAndBases(b);
   return b;
 }
 
