@@ -91,6 +91,14 @@ class TestWorkflowsFit : public QObject {
     QCOMPARE(b.maps.metadata["lut"]["source"]["condition"].get<std::string>(),
              std::string("led-sphere"));
     QCOMPARE(b.maps.metadata["inputs_sha256"].size(), std::size_t(1));
+    // A search the caller prepared is used as it is (and checked by fitImages).
+    workflows::FitPhotographsOptions p = g;
+    p.fit.prepared = prepareLutSearch(*lut, p.fit);
+    p.searchProvider = [](const std::shared_ptr<const Lut>&, const FitOptions&,
+                          const JobContext&) -> std::shared_ptr<const PreparedLutSearch> {
+      skin::fail("not asked for");
+    };
+    QCOMPARE(workflows::fitPhotographs(p).maps.channel("Cm"), b.maps.channel("Cm"));
   }
 
   void fitPhotographsOptionsCheckThemselves() {

@@ -77,8 +77,9 @@ FitPhotographsResult fitPhotographs(const FitPhotographsOptions& o, const JobCon
 
   const auto searchStart = std::chrono::steady_clock::now();
   const JobContext searchCtx = ctx.sub(0.3, 0.4, "search tree");
-  fo.prepared = o.searchProvider ? o.searchProvider(lut.lut, fo, searchCtx)
-                                 : cachedLutSearch(*lut.lut, fo, searchCtx, o.log);
+  if (!fo.prepared)
+    fo.prepared = o.searchProvider ? o.searchProvider(lut.lut, fo, searchCtx)
+                                   : cachedLutSearch(*lut.lut, fo, searchCtx, o.log);
   r.searchSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - searchStart).count();
   r.searchTree = fo.prepared->search && fo.search == SearchMethod::KdTree;

@@ -47,8 +47,8 @@ struct FitPhotographsOptions {
   const RigProfile* rig = nullptr;
   // The LUT for a condition when there is no lutFile (the GUI's in-memory cache).
   std::function<LutWithSource(const std::string& condition, const JobContext&)> lutProvider;
-  // The search over that LUT for these options; none: cachedLutSearch (the kd-tree kept in the
-  // LUT cache folder).
+  // The search over that LUT for these options, unless fit.prepared is set (fitImages checks it
+  // against the LUT); none: cachedLutSearch (the kd-tree kept in the LUT cache folder).
   std::function<std::shared_ptr<const PreparedLutSearch>(const std::shared_ptr<const Lut>&,
                                                          const FitOptions&, const JobContext&)>
       searchProvider;
