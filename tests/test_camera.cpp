@@ -348,9 +348,28 @@ class TestCamera : public QObject {
     QVERIFY(err.contains("no camera 'nosuch'"));
     cli({"camera", "capture", "--all", "--trigger", "flash", "-o", "x"}, code, &err);
     QCOMPARE(code, 2);
+    cli({"camera", "list", "--call-timeout", "soon"}, code, &err);
+    QCOMPARE(code, 2);
+    QVERIFY2(err.contains("--call-timeout"), err.constData());
+    // --emulated: the built-in rig, although a `camera emulate` is announced.
+    const QJsonObject listed =
+        QJsonDocument::fromJson(cli({"camera", "list", "--emulated", "--json"}, code, &err))
+            .object();
+    QVERIFY2(code == 0, err.constData());
+    QVERIFY(listed["emulated"].toBool());
+    QCOMPARE(listed["cameras"].toArray().size(), 9);
+    cli({"camera", "list", "--emulated", "--port", ports[0]}, code, &err);
+    QCOMPARE(code, 2);
+    QVERIFY(err.contains("--emulated and --port"));
     emulator.terminate();
     QVERIFY(emulator.waitForFinished(10000));
     QVERIFY(!QFile::exists(dir.path() + "/run/skinstudio/camera-emulators.json"));
+    // No camera found or configured: the built-in rig, and the CLI says so.
+    const QJsonObject fallback =
+        QJsonDocument::fromJson(cli({"camera", "list", "--json"}, code, &err)).object();
+    QVERIFY2(code == 0, err.constData());
+    QVERIFY(fallback["emulated"].toBool());
+    QVERIFY2(err.contains("using the built-in emulated rig"), err.constData());
   }
 };
 
