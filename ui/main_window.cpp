@@ -30,9 +30,9 @@
 #include <QVBoxLayout>
 #include <mutex>
 
-#include "core/sim/sim_output.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
+#include "core/workflows/simulate_workflow.h"
 #include "ui/about_dialog.h"
 #include "ui/antera_workspace.h"
 #include "ui/calibration_workspace.h"
@@ -313,16 +313,18 @@ int MainWindow::openDemo() {
   return jobs_.submit(tr("Simulate a demo capture"),
                       [this, dir](const JobContext& ctx) -> std::function<void()> {
                         // A face in the sphere, seen by a camera with sensor noise (paper §4).
-                        Scene scene;
-                        scene.subject.width = 360;
-                        scene.subject.height = 300;
-                        scene.effects = {Effect::Noise};
-                        scene.chartShot = true;  // for the Calibration workspace
-                        const SimResult r = simulate(scene, session_.model(), ctx);
-                        writeSimulation(dir.toStdString(), scene, r);
+                        workflows::SimulateOptions o;
+                        o.scene.subject.width = 360;
+                        o.scene.subject.height = 300;
+                        o.scene.effects = {Effect::Noise};
+                        o.scene.chartShot = true;  // for the Calibration workspace
+                        o.source = "demo scene";
+                        o.output = dir.toStdString();
+                        o.model = session_.model().config();
+                        const auto r = workflows::simulateWorkflow(o, ctx);
                         // The face's outline, so that the fit leaves the noisy background out.
-                        writeImage((dir + "/mask.png").toStdString(), channelImage(r.truth, "mask"),
-                                   PixelFormat::UInt8);
+                        writeImage((dir + "/mask.png").toStdString(),
+                                   channelImage(r.result.truth, "mask"), PixelFormat::UInt8);
                         return [this, dir] { openPath(dir); };
                       });
 }

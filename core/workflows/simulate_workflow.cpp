@@ -32,7 +32,7 @@ SimulateResult simulateWorkflow(const SimulateOptions& o, const JobContext& ctx)
   // One validator: a scene built from options goes through the scene-file reader.
   out.scene = o.scenePath ? Scene::load(*o.scenePath) : Scene::fromJson(o.scene.toJson(), o.source);
   o.check();
-  const SkinModel model;
+  const SkinModel model(o.model);
   out.result = simulate(out.scene, model, ctx);
   out.manifest = writeSimulation(o.output, out.scene, out.result);
   out.output = o.output;

@@ -9,6 +9,7 @@
 
 #include "core/jobs/job.h"
 #include "core/sim/sim_output.h"
+#include "core/skin/model_config.h"
 
 namespace skin::workflows {
 
@@ -18,7 +19,8 @@ struct SimulateOptions {
   std::optional<std::string> scenePath;
   Scene scene;
   std::string source = "scene";
-  std::string output;  // the new folder (must not exist)
+  std::string output;     // the new folder (must not exist)
+  SkinModelConfig model;  // the skin model the subject is rendered with
 
   // Throws skin::Error naming the field: no output, an output that exists, and (without a
   // scene file) Scene::check().
