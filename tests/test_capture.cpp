@@ -375,9 +375,19 @@ class TestCapture : public QObject {
     QCOMPARE(countEvents(events, "file"), 2);  // the first light's, on both cameras
     QCOMPARE(events.back()["event"].get<std::string>(), std::string("session-interrupted"));
     QCOMPARE(session::readInfo(dir)["state"].get<std::string>(), std::string("interrupted"));
+    // A crash mid-write leaves a torn last line: verify names it, resume ends and records it.
+    std::ofstream(dir / "journal.jsonl", std::ios::app) << "{\"event\":\"fi";
+    QVERIFY(errorOf([&] { session::verify(dir); }).isEmpty());
+    QVERIFY(!session::verify(dir).ok());
+    const int tornLine = static_cast<int>(events.size()) + 1;
     const SessionResult r = session::resume(dir, rig, lights);
     QCOMPARE(r.state, std::string("complete"));
     QVERIFY(session::verify(dir).ok());
+    bool repaired = false;
+    for (const auto& e : readJournal(dir))
+      repaired = repaired ||
+                 (e.value("event", "") == "journal-repaired" && e.value("line", 0) == tornLine);
+    QVERIFY(repaired);
   }
 
   // The CLI killed right after a file is renamed into place and before its journal record: the

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdlib>
-#include <fstream>
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -114,6 +113,7 @@ JournalState readState(const fs::path& dir) {
   });
   JournalText text = parseJournal(readTextFile(dir / kJournalFile, kMaxTableFileBytes));
   s.tornTail = text.tornTail;
+  if (s.tornTail) s.tornLine = text.lines.back().number;  // a torn tail is never an empty line
   // A line that is not a record is damage unless it is the torn last line, or the line a
   // journal-repaired record right after it names.
   int pendingBadLine = 0;
@@ -170,13 +170,8 @@ bool isTemporaryName(const std::string& name) {
 void completeJournal(const fs::path& dir, JournalState& s, JournalWriter& journal, SessionResult& r,
                      const session::Log& log) {
   if (s.tornTail) {
-    int lines = 0;
-    {
-      std::ifstream in(dir / kJournalFile, std::ios::binary);
-      for (std::string l; std::getline(in, l);) ++lines;
-    }
     journal.endTornLine();
-    journal.append({{"event", "journal-repaired"}, {"line", lines}});
+    journal.append({{"event", "journal-repaired"}, {"line", s.tornLine}});
     s.tornTail = false;
   }
   for (const auto& c : s.cameras) {

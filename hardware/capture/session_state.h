@@ -33,6 +33,7 @@ struct JournalState {
   bool closed = false;
   std::string closedState;
   bool tornTail = false;  // the last line is incomplete (not yet repaired)
+  int tornLine = 0;       // its number, when tornTail
   std::vector<Problem> problems;
 
   int cameraIndexBySerial(const std::string& serial) const;
