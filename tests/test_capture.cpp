@@ -175,6 +175,15 @@ class TestCapture : public QObject {
               p.steps[0].setting.preset.clear();
               p.steps[0].setting.weights = {{"Blue", 1.5}};
             }).contains("steps[0].weights.Blue"));
+    SessionInfo info;
+    info.check();
+    info.fitHint = {{"input_encoding", "linear"}, {"white_level", 0.8}};
+    info.check();
+    info.fitHint["input_encoding"] = "log";
+    QVERIFY(errorOf([&] { info.check(); }).contains("input_encoding \"log\""));
+    info.fitHint["input_encoding"] = "srgb";
+    info.fitHint["white_level"] = -1;
+    QVERIFY(errorOf([&] { info.check(); }).contains("white_level -1"));
     RigConnectionOptions rig;
     rig.check();
     rig.builtInCount = 10;

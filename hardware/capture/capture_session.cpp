@@ -264,10 +264,19 @@ SessionResult runSteps(const fs::path& dir, JournalState& s, JournalWriter& jour
 
 }  // namespace
 
-nlohmann::json ExposureCheck::toJson() const {
-  nlohmann::json j = {{"path", path}, {"clipped_fraction", clippedFraction}, {"p99", p99}};
-  if (!problem.empty()) j["problem"] = problem;
-  return j;
+void SessionInfo::check() const {
+  if (fitHint.is_null()) return;
+  if (!fitHint.is_object()) fail("session info: fitHint ", fitHint.dump(), " is not an object");
+  const auto encoding = fitHint.find("input_encoding");
+  if (encoding == fitHint.end() || !encoding->is_string() ||
+      (*encoding != "linear" && *encoding != "srgb" && *encoding != "camera"))
+    fail("session info: fitHint.input_encoding ",
+         encoding == fitHint.end() ? std::string("(missing)") : encoding->dump(),
+         " is not linear, srgb or camera");
+  const auto white = fitHint.find("white_level");
+  if (white == fitHint.end() || !white->is_number() || !(white->get<double>() > 0))
+    fail("session info: fitHint.white_level ",
+         white == fitHint.end() ? std::string("(missing)") : white->dump(), " is not positive");
 }
 
 nlohmann::json StepResult::toJson() const {
@@ -337,6 +346,7 @@ SessionResult run(const fs::path& dir, const CapturePreset& preset, const Sessio
          ": exists (a session never writes into an existing folder; an interrupted one is "
          "finished with `skinstudio capture resume`)");
   preset.check();
+  info.check();
   const int n = static_cast<int>(cameras.cameras().size());
   checkDiskSpace(dir, bytesNeeded(preset, n, static_cast<int>(preset.steps.size())));
   JournalState s;

@@ -25,6 +25,9 @@ struct SessionInfo {
   std::string operatorName;  // default: the login name
   std::string rigSource;     // where the rig profile came from ("built-in default" or a path)
   nlohmann::json fitHint;    // how the shots decode for a fit (RigConnection::fitHint), or null
+  // Throws skin::Error naming the field and the value: a fit hint is null or an object with
+  // input_encoding (linear | srgb | camera) and a positive white_level.
+  void check() const;
 };
 
 struct StepResult {

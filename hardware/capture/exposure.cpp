@@ -9,6 +9,12 @@ namespace skin::capture {
 
 namespace fs = std::filesystem;
 
+nlohmann::json ExposureCheck::toJson() const {
+  nlohmann::json j = {{"path", path}, {"clipped_fraction", clippedFraction}, {"p99", p99}};
+  if (!problem.empty()) j["problem"] = problem;
+  return j;
+}
+
 float percentile(std::vector<float>& values, double q) {
   if (values.empty()) fail("percentile of no values");
   if (!(q >= 0 && q <= 1)) fail("percentile: q = ", q, " is not in [0, 1]");
