@@ -180,7 +180,7 @@ class TestCamera : public QObject {
     second.prefix = "d65m-blue-";
     const CaptureReport b = rig.capture(dir, second);
     QVERIFY2(b.complete(), b.toJson().dump().c_str());
-    QCOMPARE(a.trigger, std::string("software"));
+    QVERIFY(a.trigger == Trigger::Software);
     QVERIFY(a.spreadS >= 0 && a.spreadS < 5);
     for (int i = 0; i < 9; ++i) {
       const auto& fa = a.cameras[static_cast<std::size_t>(i)].files;

@@ -159,7 +159,6 @@ class TestCapture : public QObject {
       change(p);
       return errorOf([&] { p.check(); });
     };
-    QVERIFY(presetError([](CapturePreset& p) { p.trigger = "manual"; }).contains("'manual'"));
     QVERIFY(
         presetError([](CapturePreset& p) { p.filesPerCamera = 3; }).contains("'files_per_camera'"));
     QVERIFY(presetError([](CapturePreset& p) { p.settleMs = -1; }).contains("'settle_ms'"));

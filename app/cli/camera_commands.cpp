@@ -198,16 +198,15 @@ nlohmann::json runCapture(const Args& a) {
   std::error_code ec;
   if (std::filesystem::exists(dir, ec))
     fail(dir.string(), ": exists (a capture never writes into an existing folder)");
-  const std::string trigger = a.value("trigger");
-  if (trigger != "software" && trigger != "hardware")
-    throw UsageError("--trigger: expected software or hardware");
+  const std::optional<Trigger> trigger = parseTrigger(a.value("trigger"));
+  if (!trigger) throw UsageError("--trigger: expected software or hardware");
   CaptureOptions o;
   o.filesPerCamera = static_cast<int>(a.wholeNumber("files", 1, 2));
   o.keepOnCard = a.has("keep-on-card");
   capture::RigConnection s = openRig(a);
   const std::string preset = a.value("preset");
   led::presetNumber(preset);  // validates the name
-  if (trigger == "hardware") {
+  if (*trigger == Trigger::Hardware) {
     const std::string port = s.ledPort;
     const int n = static_cast<int>(s.rig->cameras().size());
     if (port.empty())

@@ -16,6 +16,16 @@ namespace skin::camera {
 
 using namespace gphoto;
 
+const char* triggerName(Trigger trigger) {
+  return trigger == Trigger::Hardware ? "hardware" : "software";
+}
+
+std::optional<Trigger> parseTrigger(std::string_view name) {
+  if (name == "software") return Trigger::Software;
+  if (name == "hardware") return Trigger::Hardware;
+  return std::nullopt;
+}
+
 bool CaptureReport::complete() const {
   return std::all_of(cameras.begin(), cameras.end(),
                      [](const CameraCapture& c) { return c.error.empty(); });
@@ -32,7 +42,7 @@ nlohmann::json CaptureReport::toJson() const {
                        {"sha256", f.sha256},
                        {"seconds", f.seconds}});
     nlohmann::json e = {{"camera", c.camera}, {"serial", c.serial}, {"files", files}};
-    if (trigger == "software") {
+    if (trigger == Trigger::Software) {
       e["trigger_start_s"] = c.triggerStartS;
       e["trigger_end_s"] = c.triggerEndS;
     } else if (c.shutterS >= 0) {
@@ -41,7 +51,7 @@ nlohmann::json CaptureReport::toJson() const {
     if (!c.error.empty()) e["error"] = c.error;
     cams.push_back(e);
   }
-  return {{"trigger", trigger},
+  return {{"trigger", triggerName(trigger)},
           {"cameras", cams},
           {"spread_s", spreadS},
           {"seconds", seconds},
@@ -301,8 +311,8 @@ Downloads startDownload(CameraRig::Worker& w, int camera, std::vector<CameraFile
 double spreadOf(const CaptureReport& report) {
   double lo = 1e300, hi = -1e300;
   for (const auto& c : report.cameras) {
-    const double t = report.trigger == "software" ? c.triggerEndS : c.shutterS;
-    if (!c.error.empty() || (report.trigger == "hardware" && t < 0)) continue;
+    const double t = report.trigger == Trigger::Software ? c.triggerEndS : c.shutterS;
+    if (!c.error.empty() || (report.trigger == Trigger::Hardware && t < 0)) continue;
     lo = std::min(lo, t);
     hi = std::max(hi, t);
   }
@@ -317,7 +327,7 @@ CaptureReport CameraRig::capture(const std::filesystem::path& dir, const Capture
   if (!std::filesystem::is_directory(dir, ec)) fail(dir.string(), ": not a folder");
   options.check();
   CaptureReport report;
-  report.trigger = options.fire ? "hardware" : "software";
+  report.trigger = options.fire ? Trigger::Hardware : Trigger::Software;
   const std::size_t n = workers_.size();
   report.cameras.resize(n);
   for (std::size_t i = 0; i < n; ++i) {

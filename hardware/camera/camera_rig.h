@@ -12,7 +12,9 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/jobs/job.h"
@@ -84,8 +86,14 @@ struct CameraCapture {
   std::string error;  // empty: every expected file arrived and was verified
 };
 
+// How the shutters open: each camera's remote release (software), or the LED controller's
+// camera outputs (hardware). The files and JSON spell it "software" | "hardware".
+enum class Trigger { Software, Hardware };
+const char* triggerName(Trigger trigger);
+std::optional<Trigger> parseTrigger(std::string_view name);  // nullopt: neither spelling
+
 struct CaptureReport {
-  std::string trigger;  // software | hardware
+  Trigger trigger = Trigger::Software;
   std::vector<CameraCapture> cameras;
   double spreadS = 0;  // max − min of the trigger returns (software) or X-syncs (hardware)
   double seconds = 0;  // trigger to the last file on disk

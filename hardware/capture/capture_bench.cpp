@@ -52,7 +52,7 @@ std::vector<bench::Result> sessionCase(const bench::Options& opt) {
       const RigProfile profile;
       SphereLights lights(emulators.ledDevice(), profile);
       CapturePreset preset = CapturePreset::builtIn("two-light");
-      preset.trigger = trigger;
+      preset.trigger = *camera::parseTrigger(trigger);
       preset.filesPerCamera = std::string(format).rfind("RAW", 0) == 0 ? 2 : 1;
       std::vector<double> times, verifyTimes, spreads;
       int verified = 0, files = 0, complete = 0;

@@ -88,7 +88,10 @@ CapturePreset CapturePreset::fromJson(const nlohmann::json& j, const std::string
   CapturePreset p;
   try {
     p.name = j.value("name", std::string("custom"));
-    p.trigger = j.value("trigger", p.trigger);
+    const std::string trigger = j.value("trigger", std::string(camera::triggerName(p.trigger)));
+    const auto parsed = camera::parseTrigger(trigger);
+    if (!parsed) throw bad("trigger", concat("expected software or hardware, got '", trigger, "'"));
+    p.trigger = *parsed;
     p.filesPerCamera = j.value("files_per_camera", p.filesPerCamera);
     p.settleMs = j.value("settle_ms", p.settleMs);
     p.expectedFileMiB = j.value("expected_file_mib", p.expectedFileMiB);
@@ -147,8 +150,6 @@ void CapturePreset::checkSettings(const std::string& source) const {
   auto bad = [&](const std::string& key, const std::string& why) -> Error {
     return Error(concat(source, ": '", key, "': ", why));
   };
-  if (trigger != "software" && trigger != "hardware")
-    throw bad("trigger", concat("expected software or hardware, got '", trigger, "'"));
   if (filesPerCamera < 1 || filesPerCamera > 2) throw bad("files_per_camera", "1 or 2");
   if (settleMs < 0 || settleMs > 5000) throw bad("settle_ms", "0..5000");
   if (!(expectedFileMiB > 0 && expectedFileMiB < 1e6)) throw bad("expected_file_mib", "> 0");
@@ -196,7 +197,7 @@ nlohmann::json CapturePreset::toJson() const {
   return {{"format", kFormat},
           {"version", 1},
           {"name", name},
-          {"trigger", trigger},
+          {"trigger", camera::triggerName(trigger)},
           {"files_per_camera", filesPerCamera},
           {"settle_ms", settleMs},
           {"expected_file_mib", expectedFileMiB},

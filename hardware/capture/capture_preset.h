@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "hardware/camera/camera_rig.h"
 #include "hardware/capture/sphere_lights.h"
 
 namespace skin::capture {
@@ -26,10 +27,10 @@ struct ExposureLimits {
 
 struct CapturePreset {
   std::string name = "two-light";
-  std::string trigger = "software";  // software | hardware (the LED controller fires)
-  int filesPerCamera = 1;            // 2 for RAW+JPEG
-  int settleMs = 50;                 // after the light changes, before the shutters open
-  double expectedFileMiB = 8;        // per file, for the disk-space check before a session
+  camera::Trigger trigger = camera::Trigger::Software;  // hardware: the LED controller fires
+  int filesPerCamera = 1;                               // 2 for RAW+JPEG
+  int settleMs = 50;           // after the light changes, before the shutters open
+  double expectedFileMiB = 8;  // per file, for the disk-space check before a session
   ExposureLimits exposure;
   std::vector<CaptureStep> steps;
 

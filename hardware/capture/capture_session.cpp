@@ -124,7 +124,7 @@ StepResult captureStep(StepRun& run, int k, camera::CameraRig& cameras, const Jo
     run.sink->journal = &run.journal;
   }
   const int n = static_cast<int>(run.sink->cameras.size());
-  if (s.preset.trigger == "hardware") {
+  if (s.preset.trigger == camera::Trigger::Hardware) {
     o.fire = [&lights = run.lights, setting = step.setting, n, settle = s.preset.settleMs] {
       return lights.fire(setting, n, settle);
     };
