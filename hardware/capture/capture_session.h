@@ -109,8 +109,4 @@ void checkDiskSpace(const std::filesystem::path& dir, std::uintmax_t needed);
 
 }  // namespace session
 
-// The name these functions had as static members; kept for callers not yet moved to
-// capture::session.
-namespace CaptureSession = session;
-
 }  // namespace skin::capture

@@ -49,6 +49,6 @@ skin_add_fuzzer(capture_journal SOURCES fuzz_capture_session.cpp LIBS skin_hardw
 skin_add_fuzzer(capture_preset SOURCES fuzz_capture_preset.cpp LIBS skin_hardware)
 skin_add_fuzzer(camera_names SOURCES fuzz_camera_names.cpp LIBS skin_hardware)
 skin_add_fuzzer(emulator_announcement SOURCES fuzz_emulator_announcement.cpp LIBS skin_hardware)
-skin_add_fuzzer(ptpip SOURCES fuzz_ptpip.cpp LIBS skin_hardware)
-skin_add_fuzzer(fault_specs SOURCES fuzz_fault_specs.cpp LIBS skin_hardware)
+skin_add_fuzzer(ptpip SOURCES fuzz_ptpip.cpp LIBS skin_emulators)
+skin_add_fuzzer(fault_specs SOURCES fuzz_fault_specs.cpp LIBS skin_emulators)
 skin_add_fuzzer(led_protocol SOURCES fuzz_led_protocol.cpp LIBS skin_led_protocol MAX_LEN 2048)

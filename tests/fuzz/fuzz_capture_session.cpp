@@ -1,5 +1,5 @@
 // A capture session's files as `capture verify`, resume's state check and the fit of a session
-// read them (CaptureSession::verify, stateOf, viewPairs), never closing or resuming: those write
+// read them (capture::session::verify, stateOf, viewPairs), never closing or resuming: those write
 // and remove files. Built twice (tests/fuzz/CMakeLists.txt): fuzz_capture_session puts the input
 // in session.json beside a fixed journal, fuzz_capture_journal puts it in journal.jsonl beside a
 // fixed session.json.
@@ -50,9 +50,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 #else
   skin::fuzz::writeScratch("session/session.json", input);
 #endif
-  skin::fuzz::expectRejectionOnly(
-      [&] { (void)skin::capture::CaptureSession::verify(dir).toJson(); });
-  skin::fuzz::expectRejectionOnly([&] { (void)skin::capture::CaptureSession::stateOf(dir); });
-  skin::fuzz::expectRejectionOnly([&] { (void)skin::capture::CaptureSession::viewPairs(dir); });
+  skin::fuzz::expectRejectionOnly([&] { (void)skin::capture::session::verify(dir).toJson(); });
+  skin::fuzz::expectRejectionOnly([&] { (void)skin::capture::session::stateOf(dir); });
+  skin::fuzz::expectRejectionOnly([&] { (void)skin::capture::session::viewPairs(dir); });
   return 0;
 }

@@ -74,7 +74,7 @@ fs::path sessionFolder(const std::string& name, const nlohmann::json& cameras,
 
 // Holds when verify reports a problem containing `needle` (verify reports, it does not throw).
 Outcome verifyReports(const fs::path& dir, const std::string& needle) {
-  const capture::VerifyReport v = capture::CaptureSession::verify(dir);
+  const capture::VerifyReport v = capture::session::verify(dir);
   for (const auto& p : v.problems)
     if (p.message.find(needle) != std::string::npos) {
       std::string message = p.message;
@@ -251,7 +251,7 @@ std::vector<Case> typeAndRangeCases() {
          const fs::path dir = scratchDir() / "array-session";
          scratchFile("array-session/session.json", "[1, 2]");
          scratchFile("array-session/journal.jsonl", "");
-         return errorContaining([&] { capture::CaptureSession::stateOf(dir); },
+         return errorContaining([&] { capture::session::stateOf(dir); },
                                 {"session.json", "a session file is a JSON object"});
        }},
       {"camera names file", "a name \"../x\"", "error: not a file-name part",
@@ -271,7 +271,7 @@ std::vector<Case> sessionCases() {
          const fs::path victim = scratchFile("escape/keep.jpg", "capture");
          const fs::path dir = sessionFolder(
              "escaping", nlohmann::json::array({{{"name", "../escape"}, {"serial", "S1"}}}), "");
-         Outcome o = errorContaining([&] { capture::CaptureSession::close(dir); },
+         Outcome o = errorContaining([&] { capture::session::close(dir); },
                                      {"not a plain folder name inside the session"});
          o.holds = o.holds && readBack(victim) == "capture";
          return o;
