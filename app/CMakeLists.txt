@@ -16,7 +16,8 @@ add_library(skin_cli STATIC
     cli/gui_commands.cpp
     cli/progress.cpp)
 target_include_directories(skin_cli PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(skin_cli PUBLIC skin_core skin_bench skin_hardware skin_emulators skin_hardware_bench skin_ui PRIVATE skin_project_options)
+target_link_libraries(skin_cli PUBLIC skin_core skin_workflows skin_bench skin_hardware skin_emulators
+                      skin_hardware_bench skin_ui skin_ui_bench PRIVATE skin_project_options)
 
 add_executable(skinstudio main.cpp)
 target_link_libraries(skinstudio PRIVATE skin_cli skin_project_options)

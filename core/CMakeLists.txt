@@ -56,7 +56,7 @@ skin_core_module(calib
     LIBS ${OpenCV_LIBS})
 skin_core_module(nn SOURCES nn/mlp.cpp nn/train.cpp nn/cascade.cpp DEPENDS calib lut maps)
 skin_core_module(fit
-    SOURCES fit/kdtree_io.cpp fit/lut_search.cpp fit/isolation.cpp fit/refine.cpp fit/fit.cpp
+    SOURCES fit/accuracy.cpp fit/kdtree_io.cpp fit/lut_search.cpp fit/isolation.cpp fit/refine.cpp fit/fit.cpp
             fit/antera.cpp
     DEPENDS nn
     LIBS nanoflann::nanoflann ${OpenCV_LIBS})

@@ -17,7 +17,10 @@ add_library(skin_ui STATIC
     capture_tiles.cpp
     render_workspace.cpp
     main_window.cpp
-    thumbnail_model.cpp
-    gui_bench.cpp)
+    thumbnail_model.cpp)
 target_include_directories(skin_ui PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(skin_ui PUBLIC skin_core skin_bench skin_hardware skin_resources Qt6::Widgets PRIVATE skin_project_options)
+target_link_libraries(skin_ui PUBLIC skin_core skin_workflows skin_hardware skin_resources Qt6::Widgets
+                      PRIVATE skin_project_options)
+# The GUI's bench case (event-loop latency): linked by the executable only.
+add_library(skin_ui_bench STATIC gui_bench.cpp)
+target_link_libraries(skin_ui_bench PUBLIC skin_ui skin_bench PRIVATE skin_project_options)

@@ -12,7 +12,7 @@
 #include <QSettings>
 #include <QVBoxLayout>
 
-#include "core/bench/fit_support.h"
+#include "core/fit/accuracy.h"
 #include "core/fit/fit.h"
 #include "core/nn/cascade.h"
 #include "core/sim/capture.h"
@@ -231,14 +231,14 @@ int FitWorkspace::measurePreset(const QString& name) {
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         // A small synthetic capture over the whole parameter box (the bench's subject).
         const int w = 128;
-        const MapBundle truth = bench::subject(w);
+        const MapBundle truth = syntheticFitSubject(w);
         const CapturePair pair = renderCapturePair(session->model(), *rig, truth, 0.7);
         FitOptions o;
         o.pixels.whiteLevel = 0.7;
         const FitResult r =
             fitImages(session->model(), *rig, *lut, pair.broadband, &pair.blueMix, nullptr, o, ctx);
-        const nlohmann::json err = bench::parameterErrors(r.maps, truth);
-        const nlohmann::json de = bench::reconstructionError(
+        const nlohmann::json err = parameterErrors(r.maps, truth);
+        const nlohmann::json de = reconstructionError(
             session->model(), r.maps, truth, rig->ledSpectrum("W27", session->model().grid()));
         const double perMp = r.stats.seconds / (w * w / 1e6);
         return [=] {

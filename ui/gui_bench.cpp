@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <memory>
 
-#include "core/bench/fit_support.h"
+#include "core/fit/accuracy.h"
 #include "core/sim/capture.h"
 #include "ui/fit_workspace.h"
 #include "ui/main_window.h"
@@ -37,7 +37,7 @@ std::vector<bench::Result> eventLoop(const bench::Options& opt) {
     QTemporaryDir dir;
     const SkinModel model;
     const RigProfile rig;
-    const MapBundle truth = bench::subject(w);
+    const MapBundle truth = syntheticFitSubject(w);
     const CapturePair pair = renderCapturePair(model, rig, truth, 0.7);
     writeImage(dir.filePath("broadband.exr").toStdString(), pair.broadband);
     writeImage(dir.filePath("blue-mix.exr").toStdString(), pair.blueMix);

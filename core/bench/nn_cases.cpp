@@ -5,7 +5,7 @@
 #include <random>
 
 #include "core/bench/bench.h"
-#include "core/bench/fit_support.h"
+#include "core/fit/accuracy.h"
 #include "core/fit/fit.h"
 #include "core/nn/cascade.h"
 #include "core/sim/capture.h"
@@ -23,7 +23,7 @@ struct Setup {
 };
 
 Setup setup(const Options& opt, int w) {
-  Setup s{SkinModel(), RigProfile(), {}, subject(w), {}, {}};
+  Setup s{SkinModel(), RigProfile(), {}, syntheticFitSubject(w), {}, {}};
   if (opt.log) opt.log("nn: the LED-sphere LUT (cached)");
   s.lut = cachedLut(s.model, makeLutCondition("led-sphere", s.rig, s.model.grid()), {});
   s.pair = renderCapturePair(s.model, s.rig, s.truth, 0.7);
