@@ -16,11 +16,9 @@ void AnteraImportOptions::check() const {
 AnteraImportResult importAnteraExport(const AnteraImportOptions& o, const JobContext& ctx) {
   o.check();
   std::optional<SkinModel> ownModel;
-  if (!o.model) ownModel.emplace(o.config ? SkinModelConfig::load(*o.config) : SkinModelConfig{});
-  const SkinModel& model = o.model ? *o.model : *ownModel;
+  const SkinModel& model = modelFor(o.model, o.config, ownModel);
   std::optional<RigProfile> ownRig;
-  if (!o.rig) ownRig.emplace(o.rigFile ? RigProfile::load(*o.rigFile) : RigProfile{});
-  const RigProfile& rig = o.rig ? *o.rig : *ownRig;
+  const RigProfile& rig = rigFor(o.rig, o.rigFile, ownRig);
   // The network is checked before a LUT is built for it.
   std::optional<NnCascade> network;
   if (o.network) {

@@ -51,11 +51,9 @@ std::unique_ptr<Image> imageIf(const std::optional<std::string>& path) {
 FitPhotographsResult fitPhotographs(const FitPhotographsOptions& o, const JobContext& ctx) {
   o.check();  // before images are read and a LUT is built for nothing
   std::optional<SkinModel> ownModel;
-  if (!o.model) ownModel.emplace(o.config ? SkinModelConfig::load(*o.config) : SkinModelConfig{});
-  const SkinModel& model = o.model ? *o.model : *ownModel;
+  const SkinModel& model = modelFor(o.model, o.config, ownModel);
   std::optional<RigProfile> ownRig;
-  if (!o.rig) ownRig.emplace(o.rigFile ? RigProfile::load(*o.rigFile) : RigProfile{});
-  const RigProfile& rig = o.rig ? *o.rig : *ownRig;
+  const RigProfile& rig = rigFor(o.rig, o.rigFile, ownRig);
 
   FitOptions fo = o.fit;
   const bool joint = fo.mode == FitMode::Joint;

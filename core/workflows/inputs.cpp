@@ -11,4 +11,18 @@ nlohmann::json hashedInputs(const std::vector<std::optional<std::string>>& paths
   return inputs;
 }
 
+const SkinModel& modelFor(const SkinModel* given, const std::optional<std::string>& config,
+                          std::optional<SkinModel>& own) {
+  if (given) return *given;
+  own.emplace(config ? SkinModelConfig::load(*config) : SkinModelConfig{});
+  return *own;
+}
+
+const RigProfile& rigFor(const RigProfile* given, const std::optional<std::string>& file,
+                         std::optional<RigProfile>& own) {
+  if (given) return *given;
+  own.emplace(file ? RigProfile::load(*file) : RigProfile{});
+  return *own;
+}
+
 }  // namespace skin::workflows

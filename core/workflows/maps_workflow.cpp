@@ -4,6 +4,7 @@
 
 #include "core/util/error.h"
 #include "core/util/sha256.h"
+#include "core/workflows/inputs.h"
 
 namespace skin::workflows {
 
@@ -48,8 +49,7 @@ Reconstruction reconstruct(const ReconstructOptions& o, const JobContext& ctx) {
   if (!o.model) ownModel.emplace(bundleModelConfig(maps, o.mapsFile));
   const SkinModel& model = o.model ? *o.model : *ownModel;
   std::optional<RigProfile> ownRig;
-  if (!o.rig) ownRig.emplace(o.rigFile ? RigProfile::load(*o.rigFile) : RigProfile{});
-  const RigProfile& rig = o.rig ? *o.rig : *ownRig;
+  const RigProfile& rig = rigFor(o.rig, o.rigFile, ownRig);
   const Spectrum light = resolveLight(o.light, rig, model.grid());
   Reconstruction r;
   r.linear = reconstructAlbedo(model, maps, light, rig.cat, ctx);
