@@ -48,6 +48,20 @@ class TestCamera : public QObject {
   QTemporaryDir home_;
 
  private slots:
+  // A setting written one way and read back another ("1/125" → "0.0080s", "f/5.6" → "5.6").
+  void settingsMatchAcrossSpellings() {
+    using skin::camera::settingsMatch;
+    QVERIFY(settingsMatch("1/125", "0.0080s"));
+    QVERIFY(settingsMatch("f/5.6", "5.6"));
+    QVERIFY(settingsMatch("30s", "30"));
+    QVERIFY(settingsMatch("Auto", "Auto"));
+    QVERIFY(!settingsMatch("1/125", "1/250"));
+    QVERIFY(!settingsMatch("1/0", "0"));     // no division by zero
+    QVERIFY(!settingsMatch("5.6x", "5.6"));  // trailing junk is not a number
+    QVERIFY(!settingsMatch("1/12x5", "0.08"));
+    QVERIFY(!settingsMatch("", "0"));
+  }
+
   void initTestCase() {
     // libgphoto2 keeps process-global settings in $HOME/.gphoto (§1.2): a private one.
     QVERIFY(home_.isValid());

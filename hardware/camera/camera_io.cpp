@@ -2,11 +2,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <climits>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 
 #include "core/util/atomic_file.h"
+#include "core/util/parse.h"
 #include "core/util/sha256.h"
 #include "hardware/camera/camera_worker.h"
 
@@ -55,21 +58,22 @@ void CameraRig::Worker::putSetting(const std::string& key, const std::string& va
       }
       case GP_WIDGET_TOGGLE:
       case GP_WIDGET_DATE: {
-        int v = std::stoi(value);
+        const std::string what = label(concat("setting '", key, "'"));
+        const double d = parseNumber(value, what);
+        if (d != std::trunc(d) || d < INT_MIN || d > INT_MAX)
+          fail(what, ": '", value, "' is not a whole number");
+        int v = static_cast<int>(d);
         r = gp_widget_set_value(w, &v);
         break;
       }
       case GP_WIDGET_RANGE: {
-        float v = std::stof(value);
+        float v = static_cast<float>(parseNumber(value, label(concat("setting '", key, "'"))));
         r = gp_widget_set_value(w, &v);
         break;
       }
       default:
         fail(label(concat("setting '", key, "'")), ": not a value widget");
     }
-  } catch (const std::logic_error&) {
-    gp_widget_free(w);
-    fail(label(concat("setting '", key, "'")), ": '", value, "' is not a number");
   } catch (...) {
     gp_widget_free(w);
     throw;

@@ -6,6 +6,7 @@
 #include <gphoto2/gphoto2-version.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <filesystem>
 #include <sstream>
 
@@ -155,19 +156,17 @@ void collectNames(CameraWidget* w, const std::string& prefix, std::vector<std::s
 std::optional<double> settingNumber(std::string v) {
   if (v.rfind("f/", 0) == 0) v = v.substr(2);
   if (!v.empty() && v.back() == 's') v.pop_back();
-  try {
-    std::size_t used = 0;
-    const double a = std::stod(v, &used);
-    if (used == v.size()) return a;
-    if (v[used] == '/') {
-      const std::string rest = v.substr(used + 1);
-      std::size_t used2 = 0;
-      const double b = std::stod(rest, &used2);
-      if (used2 == rest.size() && b != 0) return a / b;
-    }
-  } catch (const std::exception&) {
-  }
-  return std::nullopt;
+  // "5.6", "30" or a fraction "1/125" (locale-independent, never throws).
+  const char* end = v.data() + v.size();
+  double a = 0;
+  const auto [p, ec] = std::from_chars(v.data(), end, a);
+  if (v.empty() || ec != std::errc()) return std::nullopt;
+  if (p == end) return a;
+  if (*p != '/') return std::nullopt;
+  double b = 0;
+  const auto [q, ec2] = std::from_chars(p + 1, end, b);
+  if (ec2 != std::errc() || q != end || b == 0) return std::nullopt;
+  return a / b;
 }
 
 }  // namespace skin::camera::gphoto
