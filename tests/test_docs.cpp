@@ -141,7 +141,7 @@ QList<Problem> checkPaths(const QString& file, const QString& text, const Tree& 
   };
 
   // "docs/<path>" wherever it stands, also at the end of a longer path (an installed copy of
-  // docs/ names the same files). A placeholder ("docs/<name>.md", "docs/*.md") is not a path.
+  // docs/ names the same files). A pattern ("docs/<name>.md", "docs/*.md") names no one file.
   static const QRegularExpression docsPath(R"((?<![A-Za-z0-9_.\-])docs/([A-Za-z0-9_./\-]*))");
   for (auto it = docsPath.globalMatch(text); it.hasNext();) {
     const QRegularExpressionMatch m = it.next();
