@@ -1,10 +1,10 @@
 // readChartSeries on any bytes as manifest.json, in a folder with four small shots under the names
 // `simulate chart-series` gives them; the chart is placed by corners (no detection), so the time
 // goes to the manifest and the sampling of the shots it names.
-#include <OpenImageIO/imageio.h>
 #include "core/calib/response.h"
 
 #include "core/io/image_io.h"
+#include "tests/fuzz/fuzz_image_threads.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {
@@ -31,13 +31,6 @@ const std::filesystem::path& folder() {
 }
 
 }  // namespace
-
-// OpenEXR's thread pool on every tiny image costs more than the image; one thread is as exact.
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  OIIO::attribute("exr_threads", -1);
-  OIIO::attribute("threads", 1);
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto manifest =

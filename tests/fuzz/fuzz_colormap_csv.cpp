@@ -1,9 +1,9 @@
 // A false-colour map's colormap CSV (index,r,g,b; readScalarMap with a colormap file) on any
 // bytes, inverted over a fixed 3 × 2 RGB image.
-#include <OpenImageIO/imageio.h>
 #include "core/fit/antera.h"
 
 #include "core/io/image_io.h"
+#include "tests/fuzz/fuzz_image_threads.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {
@@ -24,13 +24,6 @@ const std::filesystem::path& image() {
 }
 
 }  // namespace
-
-// OpenEXR's thread pool on every tiny image costs more than the image; one thread is as exact.
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  OIIO::attribute("exr_threads", -1);
-  OIIO::attribute("threads", 1);
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   skin::ScalarMapSpec spec;

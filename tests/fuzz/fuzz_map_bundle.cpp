@@ -1,18 +1,11 @@
 // A map bundle's skinstudio:metadata on any bytes: a 2 × 1 EXR with the standard channels and
 // the input as that header attribute, read back by readMapBundle. (The EXR decoding itself is
 // OpenImageIO's.)
-#include <OpenImageIO/imageio.h>
 
 #include "core/io/image_io.h"
 #include "core/io/map_bundle.h"
+#include "tests/fuzz/fuzz_image_threads.h"
 #include "tests/fuzz/fuzz_support.h"
-
-// OpenEXR's thread pool on every tiny image costs more than the image; one thread is as exact.
-extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  OIIO::attribute("exr_threads", -1);
-  OIIO::attribute("threads", 1);
-  return 0;
-}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   skin::Image img;
