@@ -21,6 +21,7 @@ std::vector<Case> allCases() {
   for (auto& c : calibCases()) all.push_back(std::move(c));
   for (auto& c : nnCases()) all.push_back(std::move(c));
   for (auto& c : renderCases()) all.push_back(std::move(c));
+  for (auto& c : profileCases()) all.push_back(std::move(c));
   return all;
 }
 

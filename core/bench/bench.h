@@ -49,5 +49,6 @@ std::vector<Case> simCases();
 std::vector<Case> calibCases();
 std::vector<Case> nnCases();
 std::vector<Case> renderCases();
+std::vector<Case> profileCases();
 
 }  // namespace skin::bench

@@ -33,14 +33,31 @@ void ProfileTableOptions::check() const {
 }
 
 ProfileTable ProfileTable::build(const SkinModel& model,
-                                 const Eigen::Matrix<double, 3, Eigen::Dynamic>& channelWeights,
+                                 const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
                                  const ProfileTableOptions& options, const JobContext& ctx) {
-  const auto start = std::chrono::steady_clock::now();
   options.check();
+  return buildOn(model, LutAxes::uniform(model.config(), options.bins), weights, options, ctx);
+}
 
+ProfileTable ProfileTable::buildAt(const SkinModel& model,
+                                   const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                                   const SkinParameters& p, const ProfileTableOptions& options,
+                                   const JobContext& ctx) {
+  options.check();
+  const SkinParameters q = model.checkParameters(p, RangePolicy::Clamp);
+  LutAxes axes{{std::cbrt(q.cm)}, {q.betam}, {std::cbrt(q.ch)}, {q.che}};
+  ProfileTable t = buildOn(model, std::move(axes), weights, options, ctx);
+  t.options_.bins = {1, 1, 1, 1};
+  return t;
+}
+
+ProfileTable ProfileTable::buildOn(const SkinModel& model, LutAxes axes,
+                                   const Eigen::Matrix<double, 3, Eigen::Dynamic>& channelWeights,
+                                   const ProfileTableOptions& options, const JobContext& ctx) {
+  const auto start = std::chrono::steady_clock::now();
   ProfileTable t;
   t.options_ = options;
-  t.axes_ = LutAxes::uniform(model.config(), options.bins);
+  t.axes_ = std::move(axes);
   const int shells = options.shells;
   t.edges_.resize(static_cast<std::size_t>(shells) + 1);
   t.edges_[0] = 0;

@@ -39,6 +39,12 @@ class ProfileTable {
   static ProfileTable build(const SkinModel& model,
                             const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
                             const ProfileTableOptions& options = {}, const JobContext& ctx = {});
+  // One node at `p` (options.bins ignored): every lookup returns its profile — the homogeneous
+  // method's single profile, without the grid.
+  static ProfileTable buildAt(const SkinModel& model,
+                              const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                              const SkinParameters& p, const ProfileTableOptions& options = {},
+                              const JobContext& ctx = {});
 
   const ProfileTableOptions& options() const { return options_; }
   std::size_t nodes() const { return axes_.entries(); }
@@ -71,6 +77,9 @@ class ProfileTable {
   double buildSeconds() const { return buildSeconds_; }
 
  private:
+  static ProfileTable buildOn(const SkinModel& model, LutAxes axes,
+                              const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                              const ProfileTableOptions& options, const JobContext& ctx);
   void interpolate(const SkinParameters& p, const std::vector<float>& data, std::size_t stride,
                    std::span<float> out) const;
   ProfileTableOptions options_;

@@ -97,6 +97,11 @@ struct RenderOptions {
   ViewCamera camera;
   double aoStrength = 0.5;
   bool layers = false;  // also the diffuse and specular layers as channels
+  // The diffuse layer of an earlier render (its RenderResult::diffuseLayer) of the same maps,
+  // geometry, view, lights, effects and scattering: reused instead of lit and scattered again,
+  // so that a change of roughness or specular intensity recomposes only the specular layer.
+  // It must have the view's pixel count × 3 values.
+  std::shared_ptr<const std::vector<float>> reuseDiffuse;
 
   // Throws skin::Error naming the field and its value: no lights, a negative light intensity,
   // ao strength outside 0..1, a negative or non-finite pitch, shadows without a point light, and
@@ -117,6 +122,9 @@ struct RenderResult {
   Image image;    // linear sRGB (D65-referred), R, G, B (+ diffuse.*, specular.* with layers)
   Image texture;  // meshes: the diffuse layer in texture space (empty for maps)
   RenderCounters counters;
+  // The diffuse layer in the view (linear sRGB, balanced and exposed, 3 values per pixel), for
+  // RenderOptions::reuseDiffuse.
+  std::shared_ptr<const std::vector<float>> diffuseLayer;
   nlohmann::json info = nlohmann::json::object();  // lights, effects, method, profile fit
 };
 
