@@ -32,6 +32,15 @@ void RenderWorkflowOptions::check() const {
     fail("render: the view angles must be finite, got ", viewYawDeg, " and ", viewPitchDeg);
   if (viewWidth < 16 || viewWidth > 8192 || viewHeight < 16 || viewHeight > 8192)
     fail("render: the view size ", viewWidth, "x", viewHeight, " is outside 16..8192 a side");
+  const std::size_t lights =
+      illuminants.size() == 1 && illuminants[0] == "leds" ? kLedNames.size() : illuminants.size();
+  if (!reuseDiffuse.empty() && reuseDiffuse.size() != lights)
+    fail("render: reuseDiffuse has ", reuseDiffuse.size(), " entries for ", lights,
+         " illuminants; give one per illuminant or none");
+  // Each light has its own diffuse: one layer for several would relight them all alike.
+  if (render.reuseDiffuse && (lights > 1 || !reuseDiffuse.empty()))
+    fail("render: render.reuseDiffuse is one layer for ", lights,
+         " illuminants; give one per illuminant in reuseDiffuse");
   render.check();
 }
 
@@ -96,6 +105,7 @@ RenderWorkflowResult renderWorkflow(const RigProfile& rig, const RenderWorkflowO
   const double span = 1.0 / static_cast<double>(illuminants.size());
   for (std::size_t i = 0; i < illuminants.size(); ++i) {
     ro.illuminant = illuminants[i];
+    if (!o.reuseDiffuse.empty()) ro.reuseDiffuse = o.reuseDiffuse[i];
     JobContext c = ctx.sub(static_cast<double>(i) * span, static_cast<double>(i + 1) * span);
     if (c.progress)
       c.progress = [inner = c.progress, name = illuminants[i]](double f, const std::string& stage) {
@@ -110,7 +120,8 @@ RenderWorkflowResult renderWorkflow(const RigProfile& rig, const RenderWorkflowO
                         {"shadow_rays", r.counters.shadowRays},
                         {"effect_buffer_bytes", r.counters.effectBufferBytes}};
     out.seconds += info["seconds"].get<double>();
-    out.renders.push_back({illuminants[i], std::move(r.image), std::move(info)});
+    out.renders.push_back(
+        {illuminants[i], std::move(r.image), std::move(info), std::move(r.diffuseLayer)});
   }
   if (out.renders.size() == 1) {
     out.image = out.renders.front().image;

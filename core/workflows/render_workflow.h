@@ -33,10 +33,16 @@ struct RenderWorkflowOptions {
   // paper's Fig. 1 row.
   std::vector<std::string> illuminants = {RenderOptions{}.illuminant};
   RenderOptions render;  // everything else; render.illuminant is set per render
+  // Per illuminant (parallel to `illuminants` after "leds" expands; empty: none), an earlier
+  // render's diffuse layer to reuse (RenderOptions::reuseDiffuse): each light has its own.
+  // A null entry renders that light's diffuse. render.reuseDiffuse: for a single light only.
+  std::vector<std::shared_ptr<const std::vector<float>>> reuseDiffuse;
 
   // Throws skin::Error naming the field and its value: no illuminant, both geometries, a mesh
   // unit that is not a positive number, view angles that are not finite, a view size outside
-  // 16..8192, no maps, and RenderOptions::check().
+  // 16..8192, no maps, a reuseDiffuse list that is neither empty nor one per illuminant,
+  // render.reuseDiffuse with several illuminants or beside reuseDiffuse, and
+  // RenderOptions::check().
   void check() const;
 };
 
@@ -44,6 +50,8 @@ struct RenderedLight {
   std::string illuminant;
   Image image;          // linear sRGB (+ layers)
   nlohmann::json info;  // RenderResult::info with its counters
+  // RenderResult::diffuseLayer: for a later render of this light that changes only specular.
+  std::shared_ptr<const std::vector<float>> diffuseLayer;
 };
 
 struct RenderWorkflowResult {
