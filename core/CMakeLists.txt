@@ -62,8 +62,9 @@ skin_core_module(fit
     LIBS nanoflann::nanoflann ${OpenCV_LIBS})
 skin_core_module(render
     SOURCES render/mesh_obj.cpp render/texture_bake.cpp render/view_raster.cpp render/mesh_bvh.cpp
-            render/profile_table.cpp render/render_options.cpp
-            render/profile_cache.cpp render/specular.cpp render/renderer.cpp render/lighting.cpp
+            render/profile_table.cpp render/spectral_profiles.cpp render/render_options.cpp
+            render/profile_cache.cpp render/profile_store.cpp
+            render/specular.cpp render/renderer.cpp render/lighting.cpp
             render/scattering.cpp render/specular_layer.cpp
     DEPENDS maps lut
     LIBS ${OpenCV_LIBS})

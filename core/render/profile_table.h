@@ -16,19 +16,43 @@
 
 namespace skin {
 
+class SpectralProfiles;
+
+// How the shells' energies are integrated (docs/rendering.md "Profile tables"):
+//   hankel    — per node and wavelength, the profile's Hankel transform on a coarse grid of
+//               frequencies, integrated over each shell in closed form; light-independent, so
+//               a light only weights it (the default);
+//   reference — per node and light, the weighted profile in r by a qSamples-step Hankel
+//               quadrature at every shell edge and middle, Simpson's rule in ln r.
+enum class ProfileMethod { Hankel, Reference };
+
+// Where profileTableFor may look before it computes (the bench turns both off to time a table
+// from nothing). Not part of what a table's values depend on.
+struct ProfileCaching {
+  bool memory = true;  // this process's recent tables and spectral profiles
+  bool disk = true;    // profileCacheDirectory(): tables per light, spectral profiles per model
+};
+
 struct ProfileTableOptions {
   std::array<int, 4> bins = {8, 2, 8, 2};  // grid nodes along ∛Cm, βm, ∛Ch, Che
   int shells = 40;                         // geometric shells from innerMm to reachMm
   double innerMm = 0.005, reachMm = 8.0;
-  int qSamples = 4096;  // Hankel quadrature (docs/model.md "Profile quadrature")
+  ProfileMethod method = ProfileMethod::Hankel;
+  // hankel: the relative spacing of the frequency samples (uniform below 1 mm⁻¹, geometric
+  // above; bench render.profile-table measures it).
+  double hankelSpacing = 0.05;
+  int qSamples = 4096;  // reference: Hankel quadrature (docs/model.md "Profile quadrature")
   // The Gaussian widths (mm) of the fitted form, shared by every node so that a render blurs
   // each width once: from sub-texel to the red light's diffusion reach.
   std::vector<double> gaussianSigmasMm = {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2};
+  ProfileCaching caching;
 
   // Throws skin::Error naming the field and its value: bins within 1..64, shells within 4..400,
   // 0 < inner < reach, qSamples within the model's quadrature range, at least one Gaussian width,
-  // every width positive.
+  // every width positive, hankelSpacing within (0, 0.5].
   void check() const;
+  // Everything the table's values depend on besides the model and the light, for cache keys.
+  std::string key() const;
 };
 
 class ProfileTable {
@@ -39,6 +63,13 @@ class ProfileTable {
   static ProfileTable build(const SkinModel& model,
                             const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
                             const ProfileTableOptions& options = {}, const JobContext& ctx = {});
+  // The same from light-independent spectral profiles built on this table's grid and shells
+  // (SpectralProfiles::build with shellEdges(options) and LutAxes::uniform(config, bins)).
+  static ProfileTable fromSpectral(const SpectralProfiles& spectral, const SkinModel& model,
+                                   const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                                   const ProfileTableOptions& options);
+  // The shell edges of `options`: 0, then `shells` geometric steps from innerMm to reachMm.
+  static std::vector<double> shellEdges(const ProfileTableOptions& options);
   // One node at `p` (options.bins ignored): every lookup returns its profile — the homogeneous
   // method's single profile, without the grid.
   static ProfileTable buildAt(const SkinModel& model,
@@ -75,11 +106,28 @@ class ProfileTable {
   double maxFitError() const;
   double meanFitError() const;
   double buildSeconds() const { return buildSeconds_; }
+  // For the disk cache: the stored arrays and their restoration (sizes checked).
+  const std::vector<float>& shapeData() const { return shapes_; }
+  const std::vector<float>& gaussianData() const { return gaussians_; }
+  static ProfileTable fromData(const SkinModel& model, const ProfileTableOptions& options,
+                               std::vector<float> shapes, std::vector<float> gaussians,
+                               std::vector<NodeStats> stats);
 
  private:
   static ProfileTable buildOn(const SkinModel& model, LutAxes axes,
                               const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
                               const ProfileTableOptions& options, const JobContext& ctx);
+  static ProfileTable weighted(const SpectralProfiles& spectral, LutAxes axes,
+                               const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                               const ProfileTableOptions& options);
+  void buildReference(const SkinModel& model, const Eigen::MatrixXd& weights,
+                      const JobContext& ctx);
+  void allocate();
+  // Stores channel c of a node from its shell energies: the shape, the fitted Gaussians and
+  // their misplaced energy.
+  void storeNode(std::size_t node, int c, const Eigen::VectorXd& energy, double albedo,
+                 const Eigen::MatrixXd& basis);
+  Eigen::MatrixXd gaussianBasis() const;
   void interpolate(const SkinParameters& p, const std::vector<float>& data, std::size_t stride,
                    std::span<float> out) const;
   ProfileTableOptions options_;

@@ -141,11 +141,24 @@ Eigen::Matrix<double, 3, Eigen::Dynamic> renderWeights(const SkinModel& model,
                                                        const RenderOptions& options,
                                                        const std::string& spectrum = {});
 
-// The shared, in-process cache of profile tables (a render under the same light and options
-// reuses the table; the GUI renders repeatedly).
+// Where a table came from: this process, the disk, weighting cached spectral profiles (a new
+// light), or computed from nothing.
+enum class ProfileSource { Memory, Disk, Weighted, Built };
+std::string_view profileSourceName(ProfileSource s);
+struct ProfileLookup {
+  ProfileSource source = ProfileSource::Built;
+  double seconds = 0;          // what this lookup cost
+  std::size_t nodesComputed = 0;  // nodes whose spectral profiles were computed
+};
+
+// The profile table for a light, cached in this process and on disk (a render under the same
+// light and options reuses the table; a new light reuses the spectral profiles; the GUI renders
+// repeatedly; options.caching says where it may look). *built: whether anything was computed
+// (weighted or built).
 std::shared_ptr<const ProfileTable> profileTableFor(
     const SkinModel& model, const Eigen::Matrix<double, 3, Eigen::Dynamic>& channelWeights,
-    const ProfileTableOptions& options, const JobContext& ctx = {}, bool* built = nullptr);
+    const ProfileTableOptions& options, const JobContext& ctx = {}, bool* built = nullptr,
+    ProfileLookup* lookup = nullptr);
 
 // Ambient occlusion of a height field (mm): the mean height over a box reaching `reachMm` each
 // side rising above a point darkens it, fully at 2 mm: factor 1 − strength · clamp(depth / 2).

@@ -180,6 +180,41 @@ std::vector<double> SkinModel::profile(const SkinParameters& p, std::size_t i,
   return weightedProfile(p, oneHot, rMm, quad).front();
 }
 
+double SkinModel::belowTransform(const Medium& epi, const Medium& derm, double q,
+                                 double* top) const {
+  const double d = config_.epidermisThicknessMm;
+  const SlabTotals down = multipoleHankel(epi, d, aTop_, aInterfaceDown_, q, poles());
+  if (top) *top = down.R;
+  const double r2 = dipoleHankel(derm, aDermis_, q);
+  if (config_.combination != LayerCombination::Directional)
+    return down.T * down.T * r2 / (1.0 - down.R * r2);
+  const SlabTotals up = multipoleHankel(epi, d, aInterfaceUp_, aTop_, q, poles());
+  return down.T * up.T * r2 / (1.0 - up.R * r2);
+}
+
+std::size_t SkinModel::profileTransform(const SkinParameters& p, std::size_t i,
+                                        std::span<const double> q, std::span<double> out,
+                                        double tail) const {
+  if (i >= grid_.size()) fail("wavelength index ", i, " is outside the grid");
+  if (out.size() != q.size())
+    fail("profile transform output has ", out.size(), " entries for ", q.size(), " frequencies");
+  const Medium epi{epidermisAbsorption(p, i), scatterEpi_[i]};
+  const Medium derm{dermisAbsorption(p.ch, i), config_.dermisScattering * scatterEpi_[i]};
+  const double scale = config_.entranceFresnel ? entranceTransmittance() : 1.0;
+  std::fill(out.begin(), out.end(), 0.0);
+  double first = 0;
+  int small = 0;
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    double top = 0;
+    const double below = belowTransform(epi, derm, q[k], &top);
+    out[k] = scale * (top + below);
+    if (k == 0) first = std::abs(out[k]);
+    small = std::abs(out[k]) < tail * first ? small + 1 : 0;
+    if (small >= 3) return k + 1;
+  }
+  return q.size();
+}
+
 std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters& p,
                                                             const Eigen::MatrixXd& weights,
                                                             std::span<const double> rMm,
@@ -197,7 +232,6 @@ std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters
       fail("profile radius ", r, " mm is above ", kMaxProfileRadiusMm, " mm");
   }
   const double d = config_.epidermisThicknessMm;
-  const bool directional = config_.combination == LayerCombination::Directional;
   std::vector<std::size_t> used;  // wavelengths with any weight
   for (Eigen::Index i = 0; i < weights.cols(); ++i)
     if (weights.col(i).cwiseAbs().maxCoeff() > 0) used.push_back(static_cast<std::size_t>(i));
@@ -206,14 +240,7 @@ std::vector<std::vector<double>> SkinModel::weightedProfile(const SkinParameters
     epi[i] = {epidermisAbsorption(p, i), scatterEpi_[i]};
     derm[i] = {dermisAbsorption(p.ch, i), config_.dermisScattering * scatterEpi_[i]};
   }
-  // G(q): the part beyond the top slab's own reflection, combined per frequency (never in r).
-  auto G = [&](std::size_t i, double q) {
-    const SlabTotals down = multipoleHankel(epi[i], d, aTop_, aInterfaceDown_, q, poles());
-    const double r2 = dipoleHankel(derm[i], aDermis_, q);
-    if (!directional) return down.T * down.T * r2 / (1.0 - down.R * r2);
-    const SlabTotals up = multipoleHankel(epi[i], d, aInterfaceUp_, aTop_, q, poles());
-    return down.T * up.T * r2 / (1.0 - up.R * r2);
-  };
+  auto G = [&](std::size_t i, double q) { return belowTransform(epi[i], derm[i], q, nullptr); };
   double qMax = quad.qMax;
   if (qMax <= 0) {
     // Far enough that every G has decayed by 1e-10 (it falls roughly like e^(-2 q (d - ℓ))).

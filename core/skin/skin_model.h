@@ -100,9 +100,20 @@ class SkinModel {
                                                    std::span<const double> rMm,
                                                    const ProfileQuadrature& quad) const;
 
+  // The Hankel transform R̂(q) = 2π ∫ R(r) J0(qr) r dr of the whole radial profile at grid
+  // wavelength i (the top slab's own reflection plus what comes back from below; R̂(0) is the
+  // total diffuse reflectance) at ascending frequencies q (mm⁻¹). Stops once |R̂| has stayed
+  // below `tail` × R̂(0) for three frequencies (the transforms decay like e^(−q·depth)) and
+  // returns how many entries it filled; the rest are 0. out.size() must equal q.size().
+  std::size_t profileTransform(const SkinParameters& p, std::size_t i, std::span<const double> q,
+                               std::span<double> out, double tail = 1e-10) const;
+
   double entranceTransmittance() const;
 
  private:
+  // G(q): the part of the transform beyond the top slab's own reflection (written to *top when
+  // given), combined per frequency as the layers' totals are (never in r).
+  double belowTransform(const Medium& epi, const Medium& derm, double q, double* top) const;
   PoleOptions poles() const;
   SkinModelConfig config_;
   WavelengthGrid grid_;
