@@ -58,6 +58,7 @@ find_program(UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
 skin_add_test(test_led_usb SOURCES test_led_usb.cpp LIBS skin_emulators PkgConfig::UMOCKDEV
               WRAPPER ${UMOCKDEV_WRAPPER})
 skin_add_test(test_sim SOURCES test_sim.cpp LIBS skin_core)
+skin_add_test(test_subject SOURCES test_subject.cpp LIBS skin_core)
 skin_add_test(test_render SOURCES test_render.cpp LIBS skin_core)
 skin_add_test(test_profiles SOURCES test_profiles.cpp LIBS skin_render)
 skin_add_test(test_render_mesh SOURCES test_render_mesh.cpp LIBS skin_core)
