@@ -60,7 +60,7 @@ double gaussian(double dx, double dy, double radius) {
 // Each Gaussian feature is cut where its change to a channel falls below this fraction of the
 // channel's value (reach σ·sqrt(2 ln(A / 2^-24)), 5.4σ to 6.1σ for the seeded features): half a
 // float32 ulp, so the stored maps stay those of summing every feature at every pixel to within
-// about one ulp (issue 26: measured at most 1.2e-7 of a channel's range, the normals 3e-6).
+// about one ulp (issue 26: measured at most 1.5e-7 of a channel's range, the normals 6e-6).
 constexpr double kNegligible = 0x1p-24;
 // Features are listed per tile of kTile × kTile pixels: a pixel only visits its tile's list.
 constexpr int kTile = 32;
