@@ -141,8 +141,9 @@ class TestSim : public QObject {
   void noEffectsComputeNoEffects() {
     const MapBundle subject = flatSubject(24, 16);
     const SimResult r = simulate(sceneWith({}), model(), subject);
-    QVERIFY(r.counters.effectsRun.empty());
-    QCOMPARE(r.counters.effectBufferBytes, std::size_t{0});
+    QVERIFY(r.counters.effectsRun.empty() && r.counters.effectPixels.empty());
+    QCOMPARE(r.counters.effectBufferBytes + r.counters.blurs + r.counters.noiseDraws,
+             std::size_t{0});
     QCOMPARE(r.counters.spectralEvaluations, subject.pixelCount());  // exact: one per pixel
     QCOMPARE(r.shots.size(), std::size_t{1});
     // A flat subject renders flat, and below the white level.
@@ -374,6 +375,101 @@ class TestSim : public QObject {
             }).contains("normal_z"));
   }
 
+  // The chart shot is asked for by chart_shot, not by the colorchecker effect: a scene with no
+  // effects runs none, with or without a chart shot, and has a chart only when it asks.
+  void noEffectsMeansNoEffectRun() {
+    Scene s =
+        Scene::fromJson({{"subject", {{"size", {32, 32}}}}, {"effects", nlohmann::json::array()}});
+    const SimResult plain = simulate(s, model());
+    QCOMPARE(plain.shots.size(), std::size_t{2});
+    QVERIFY(plain.chart.is_null() && plain.chartShot.is_null());
+    QVERIFY(plain.counters.effectsRun.empty() && plain.counters.effectPixels.empty());
+    QCOMPARE(plain.counters.tabulatedModels, std::size_t{1});  // the render LUT needs one
+    s.chartShot = true;
+    const SimResult withChart = simulate(s, model());
+    QCOMPARE(withChart.shots.size(), std::size_t{3});
+    QVERIFY(withChart.chartShot.is_object());
+    QVERIFY(withChart.chart.is_null());  // the subject's shots carry no chart
+    QVERIFY2(withChart.counters.effectsRun.empty(),
+             withChart.counters.toJson()["effects_run"].dump().c_str());
+    QVERIFY(withChart.counters.effectPixels.empty() && withChart.counters.chartShotPixels > 0);
+    QCOMPARE(withChart.counters.tabulatedModels, std::size_t{1});  // the chart shot built none
+  }
+
+  // Each effect's counters move when it is asked for, and no other effect's do; strength zero
+  // moves none.
+  void countersMoveOnlyForWhatRuns() {
+    SubjectSpec spec;
+    spec.width = spec.height = 48;
+    const MapBundle face = makeSubject(spec);
+    const std::size_t n = face.pixelCount();
+    for (Effect e : effectOrder()) {
+      const std::string name(effectName(e));
+      const SimCounters c = simulate(sceneWith({e}, "capture-pair"), model(), face).counters;
+      QVERIFY2((c.effectsRun == std::map<std::string, int>{{name, 2}}), name.c_str());
+      QVERIFY2(c.effectPixels.size() == 1 && c.effectPixels.at(name) > 0 &&
+                   c.effectPixels.at(name) <= 2 * n,
+               name.c_str());
+      // sss: 3 channels x (2 kernels over the shot and the mask) a shot; defocus: 1 a shot.
+      QCOMPARE(c.blurs, e == Effect::Subsurface ? 24u : e == Effect::Defocus ? 2u : 0u);
+      QCOMPARE(c.noiseDraws > 0, e == Effect::Noise);
+      if (e == Effect::Noise) QVERIFY(c.noiseDraws >= 6 * n && c.noiseDraws <= 12 * n);
+      QCOMPARE(c.tabulatedModels, std::size_t{1});
+      QCOMPARE(c.chartShotPixels, std::size_t{0});
+    }
+    // An effect whose strength is zero is skipped (counts as not run) and changes nothing.
+    const SimResult clean = simulate(sceneWith({}), model(), face);
+    const std::pair<Effect, void (*)(SceneCamera&)> zero[] = {
+        {Effect::Specular, [](SceneCamera& c) { c.specularLeak = 0; }},
+        {Effect::AmbientOcclusion, [](SceneCamera& c) { c.aoStrength = 0; }},
+        {Effect::Vignetting, [](SceneCamera& c) { c.vignetting = 0; }},
+        {Effect::Defocus, [](SceneCamera& c) { c.defocusSigmaPx = 0; }}};
+    for (const auto& [effect, setZero] : zero) {
+      Scene s = sceneWith({effect});
+      setZero(s.camera);
+      const SimResult r = simulate(s, model(), face);
+      const std::string name(effectName(effect));
+      QVERIFY2(!r.counters.effectsRun.count(name), name.c_str());
+      QVERIFY2(r.counters.effectPixels.empty() && r.counters.blurs == 0, name.c_str());
+      QVERIFY2(r.shots[0].image.pixels == clean.shots[0].image.pixels, name.c_str());
+    }
+  }
+
+  // One tabulated model per simulation (its LUT, pixels and chart shot share it), and none
+  // where no pixel needs one: a frame without skin, a chart series.
+  void tabulatedModelOnlyWhenNeeded() {
+    Scene s = sceneWith({}, "capture-pair");
+    s.subject.width = s.subject.height = 32;
+    s.chartShot = true;
+    for (const char* method : {"lut", "exact"}) {
+      s.renderMethod = method;
+      QCOMPARE(simulate(s, model()).counters.tabulatedModels, std::size_t{1});
+    }
+    s.subject = parseSubject("patch");
+    s.subject.width = s.subject.height = 48;
+    s.subject.vein = s.subject.tattoo = true;
+    s.renderMethod = "lut";
+    const SimResult foreign = simulate(s, model());
+    QCOMPARE(foreign.counters.tabulatedModels, std::size_t{1});
+    QVERIFY(foreign.counters.spectralEvaluations > 64u * 10 * 64 * 4);  // vein pixels: exact
+    for (const char* method : {"lut", "exact"}) {
+      Scene chart = sceneWith({Effect::ColorChecker});
+      chart.renderMethod = method;
+      const SimCounters c = simulate(chart, model(), MapBundle::create(48, 32)).counters;
+      QCOMPARE(c.tabulatedModels + c.spectralEvaluations, std::size_t{0});
+      QCOMPARE(c.effectsRun.at("colorchecker"), 1);
+    }
+    QTemporaryDir dir;
+    ChartSeriesSpec series;
+    series.width = 48;
+    series.height = 32;
+    series.leds = {"W57", "Red"};
+    series.intensities = {1, 0.5};
+    const nlohmann::json m = writeChartSeries(dir.filePath("cs").toStdString(), series, model());
+    QCOMPARE(m["counters"]["tabulated_models_built"].get<int>(), 0);
+    QCOMPARE(m["counters"]["effects_run"]["colorchecker"].get<int>(), 4);
+  }
+
   void writesANewFolderOnly() {
     QTemporaryDir tmp;
     const std::filesystem::path dir = tmp.filePath("sim").toStdString();
@@ -383,6 +479,9 @@ class TestSim : public QObject {
     const SimResult r = simulate(s, model());
     const nlohmann::json m = writeSimulation(dir, s, r);
     QCOMPARE(m["files"].size(), std::size_t{3});
+    QCOMPARE(m["counters"]["effects_run"]["noise"].get<int>(), 2);
+    QCOMPARE(m["counters"]["noise_draws"].get<std::size_t>(), r.counters.noiseDraws);
+    QCOMPARE(m["counters"]["tabulated_models_built"].get<int>(), 1);
     for (const auto& f : m["files"])
       QVERIFY(std::filesystem::exists(dir / f["file"].get<std::string>()));
     QVERIFY(std::filesystem::exists(dir / "manifest.json"));
@@ -411,6 +510,8 @@ class TestSim : public QObject {
     QVERIFY(centreOf(18) > 3 * centreOf(23));  // white above black, through the noise
     const nlohmann::json m2 = writeSimulation(tmp.filePath("sim2").toStdString(), s, withChart);
     QCOMPARE(m2["files"].size(), std::size_t{4});
+    QVERIFY(!m2["counters"]["effects_run"].contains("colorchecker"));
+    QVERIFY(m2["counters"]["chart_shot_pixels"].get<std::size_t>() > 0);
   }
 
   void optionsCheckNamesTheField() {

@@ -1,6 +1,7 @@
 #include "core/sim/capture.h"
 
 #include "core/color/camera.h"
+#include "core/sim/effects.h"
 #include "core/util/error.h"
 
 namespace skin {
@@ -31,7 +32,9 @@ CapturePair renderCapturePair(const SkinModel& model, const RigProfile& rig, con
     img->channelNames = {"R", "G", "B"};
     img->pixels.assign(maps.pixelCount() * 3, 0.0f);
   }
-  const TabulatedSkinModel fast(model);
+  // Built at the first skin pixel: a frame with none builds no table.
+  sim_detail::LazyTabulatedModel table(model);
+  std::size_t built = 0;
   const auto &cm = maps.channel("Cm"), &betam = maps.channel("betam"), &ch = maps.channel("Ch"),
              &che = maps.channel("Che"), &mask = maps.channel("mask");
   JobContext work = ctx;
@@ -40,9 +43,11 @@ CapturePair renderCapturePair(const SkinModel& model, const RigProfile& rig, con
       maps.pixelCount(),
       [&](std::size_t b, std::size_t e) {
         std::vector<double> r(g.size());
+        const TabulatedSkinModel* fast = nullptr;
         for (std::size_t p = b; p < e; ++p) {
           if (mask[p] < 0.5f) continue;
-          fast.reflectance(
+          if (!fast) fast = &table.get(built);
+          fast->reflectance(
               model.checkParameters({cm[p], betam[p], ch[p], che[p]}, RangePolicy::Clamp), r);
           const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
           const Eigen::Vector3d a = wa * rv, m = wb * rv;

@@ -4,6 +4,7 @@
 #include "core/sim/effects.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -21,6 +22,19 @@ const std::vector<float>& requireChannel(const EffectInput& in, const char* name
   if (it == in.subject.channels.end())
     fail("effect '", effectName(e), "' needs the subject's '", name, "' map");
   return it->second;
+}
+
+// One shot done by effect e, `pixels` the count its loop wrote: the counters say what ran.
+void counted(SimResult& out, Effect e, std::size_t pixels) {
+  const std::string name(effectName(e));
+  ++out.counters.effectsRun[name];
+  out.counters.effectPixels[name] += pixels;
+}
+
+// Every image convolution of the effects goes through here, so `blurs` counts them.
+void convolve(const cv::Mat& src, cv::Mat& dst, const cv::Mat& kernel, SimCounters& counters) {
+  cv::filter2D(src, dst, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+  ++counters.blurs;
 }
 
 cv::Mat channelMat(Image& img, int c, std::vector<float>& storage) {
@@ -77,8 +91,9 @@ struct SssKernels {
 };
 
 // One shot blurred per channel with the low- and high-blood kernels, blended per pixel by Ch.
-void blurShot(const EffectInput& in, const SssKernels& k, Image& img, const Eigen::MatrixXd& w,
-              SimResult& out) {
+// Returns the pixels written.
+std::size_t blurShot(const EffectInput& in, const SssKernels& k, Image& img,
+                     const Eigen::MatrixXd& w, SimResult& out) {
   const std::size_t n = in.subject.pixelCount();
   const auto& mask = in.maps.mask;
   const cv::Mat skin(in.subject.height, in.subject.width, CV_32F,
@@ -86,6 +101,7 @@ void blurShot(const EffectInput& in, const SssKernels& k, Image& img, const Eige
   std::vector<float> storage;
   const auto lowProfiles = in.model.weightedProfile({k.cm, 0.5, k.chLow, 0.25}, w, k.rMm, {});
   const auto highProfiles = in.model.weightedProfile({k.cm, 0.5, k.chHigh, 0.25}, w, k.rMm, {});
+  std::size_t written = 0;
   for (int c = 0; c < 3; ++c) {
     cv::Mat src = channelMat(img, c, storage).clone();
     const cv::Mat kLow =
@@ -95,10 +111,10 @@ void blurShot(const EffectInput& in, const SssKernels& k, Image& img, const Eige
     // Normalised convolution: light stays within the skin (the mask), so the face's edge
     // neither darkens nor glows into the background.
     cv::Mat low, high, lowWeight, highWeight;
-    cv::filter2D(src, low, CV_32F, kLow, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-    cv::filter2D(src, high, CV_32F, kHigh, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-    cv::filter2D(skin, lowWeight, CV_32F, kLow, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
-    cv::filter2D(skin, highWeight, CV_32F, kHigh, cv::Point(-1, -1), 0, cv::BORDER_REFLECT);
+    convolve(src, low, kLow, out.counters);
+    convolve(src, high, kHigh, out.counters);
+    convolve(skin, lowWeight, kLow, out.counters);
+    convolve(skin, highWeight, kHigh, out.counters);
     low /= cv::max(lowWeight, 1e-6);
     high /= cv::max(highWeight, 1e-6);
     out.counters.effectBufferBytes += 5 * n * sizeof(float);
@@ -114,19 +130,21 @@ void blurShot(const EffectInput& in, const SssKernels& k, Image& img, const Eige
             mask[p] < 0.5f
                 ? 0.0f
                 : static_cast<float>((1 - t) * low.at<float>(y, x) + t * high.at<float>(y, x));
+        written += c == 0;
       }
   }
+  return written;
 }
 
 // Two kernels per channel, for the subject's low and high blood, blended per pixel by its Ch:
 // spatially varying, two filters.
-bool subsurface(const EffectInput& in, SimResult& out) {
+void subsurface(const EffectInput& in, SimResult& out) {
   const std::size_t n = in.subject.pixelCount();
   const auto& mask = in.maps.mask;
   std::vector<double> chs;
   for (std::size_t p = 0; p < n; ++p)
     if (mask[p] >= 0.5f) chs.push_back(in.maps.ch[p]);
-  if (chs.empty()) return false;
+  if (chs.empty()) return;  // no skin to scatter in
   std::sort(chs.begin(), chs.end());
   std::vector<double> cms;
   for (std::size_t p = 0; p < n; ++p)
@@ -149,62 +167,190 @@ bool subsurface(const EffectInput& in, SimResult& out) {
     for (std::size_t i = 0; i < blueOnly.pixels.size(); ++i)
       blueOnly.pixels[i] -= static_cast<float>(delta) * out.shots[0].image.pixels[i];
     out.counters.effectBufferBytes += blueOnly.pixels.size() * sizeof(float);
-    blurShot(in, k, out.shots[0].image, in.weights[0], out);
-    blurShot(in, k, blueOnly, in.weights[1] - delta * in.weights[0], out);
+    counted(out, Effect::Subsurface, blurShot(in, k, out.shots[0].image, in.weights[0], out));
+    const std::size_t blue = blurShot(in, k, blueOnly, in.weights[1] - delta * in.weights[0], out);
     for (std::size_t i = 0; i < blueOnly.pixels.size(); ++i)
       out.shots[1].image.pixels[i] =
           static_cast<float>(delta) * out.shots[0].image.pixels[i] + blueOnly.pixels[i];
+    counted(out, Effect::Subsurface, blue);
   } else {
     for (std::size_t l = 0; l < in.weights.size(); ++l)
-      blurShot(in, k, out.shots[l].image, in.weights[l], out);
+      counted(out, Effect::Subsurface, blurShot(in, k, out.shots[l].image, in.weights[l], out));
   }
-  return true;
 }
 
 // Schlick's Fresnel for skin (n ≈ 1.4, F0 ≈ 0.028), viewed along the z axis, a fraction leaking
 // through the crossed polarisers, in the light's own colour.
-bool specular(const EffectInput& in, SimResult& out) {
+void specular(const EffectInput& in, SimResult& out) {
   const auto& nz = requireChannel(in, "normal_z", Effect::Specular);
+  if (in.scene.camera.specularLeak <= 0) return;  // strength zero: nothing leaks
   const std::size_t n = in.subject.pixelCount();
   for (std::size_t l = 0; l < in.weights.size(); ++l) {
     const Eigen::Vector3d white = in.weights[l].rowwise().sum();
+    std::size_t written = 0;
     for (std::size_t p = 0; p < n; ++p) {
       if (in.maps.mask[p] < 0.5f) continue;
       const double f = 0.028 + 0.972 * std::pow(1 - std::clamp<double>(nz[p], 0, 1), 5);
       for (int c = 0; c < 3; ++c)
         out.shots[l].image.at(p, c) +=
             static_cast<float>(in.scene.camera.specularLeak * f * white[c]);
+      ++written;
     }
+    counted(out, Effect::Specular, written);
   }
-  return true;
 }
 
 // The sphere's LEDs fill the hemisphere in front of the subject: irradiance (1 + n_z)/2.
-bool shading(const EffectInput& in, SimResult& out) {
+void shading(const EffectInput& in, SimResult& out) {
   const auto& nz = requireChannel(in, "normal_z", Effect::Shading);
   const std::size_t n = in.subject.pixelCount();
-  for (auto& shot : out.shots)
-    for (std::size_t p = 0; p < n; ++p)
+  for (auto& shot : out.shots) {
+    std::size_t written = 0;
+    for (std::size_t p = 0; p < n; ++p, ++written)
       for (int c = 0; c < 3; ++c) shot.image.at(p, c) *= static_cast<float>((1 + nz[p]) / 2);
-  return true;
+    counted(out, Effect::Shading, written);
+  }
 }
 
 // Occlusion by the neighbourhood rising above a point (5 mm radius, 2 mm for full shadow).
-bool ambientOcclusion(const EffectInput& in, SimResult& out) {
+void ambientOcclusion(const EffectInput& in, SimResult& out) {
   const auto& h = requireChannel(in, "height", Effect::AmbientOcclusion);
+  if (in.scene.camera.aoStrength <= 0) return;  // strength zero: no darkening
   const std::size_t n = in.subject.pixelCount();
   const std::vector<float> factor = heightFieldOcclusion(h, in.subject.width, in.subject.height,
                                                          in.pitchMm, in.scene.camera.aoStrength);
   out.counters.effectBufferBytes += n * sizeof(float);
-  for (auto& shot : out.shots)
-    for (std::size_t p = 0; p < n; ++p)
+  for (auto& shot : out.shots) {
+    std::size_t written = 0;
+    for (std::size_t p = 0; p < n; ++p, ++written)
       for (int c = 0; c < 3; ++c) shot.image.at(p, c) *= factor[p];
-  return true;
+    counted(out, Effect::AmbientOcclusion, written);
+  }
 }
+
+void defocus(const EffectInput& in, SimResult& out) {
+  if (in.scene.camera.defocusSigmaPx <= 0) return;  // strength zero: in focus
+  for (auto& shot : out.shots) {
+    cv::Mat m(shot.image.height, shot.image.width, CV_32FC3, shot.image.pixels.data());
+    cv::GaussianBlur(m, m, cv::Size(0, 0), in.scene.camera.defocusSigmaPx, 0, cv::BORDER_REFLECT);
+    ++out.counters.blurs;
+    counted(out, Effect::Defocus, shot.image.pixelCount());
+  }
+}
+
+// Off-axis fall-off (1 + k r²)⁻², r = 1 at the corner.
+void vignetting(const EffectInput& in, SimResult& out) {
+  if (in.scene.camera.vignetting <= 0) return;  // strength zero: no fall-off
+  const int width = in.subject.width, height = in.subject.height;
+  const double cx = 0.5 * width, cy = 0.5 * height, corner = std::hypot(cx, cy);
+  for (auto& shot : out.shots) {
+    std::size_t written = 0;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        const double r = std::hypot(x + 0.5 - cx, y + 0.5 - cy) / corner;
+        const double f = 1 / std::pow(1 + in.scene.camera.vignetting * r * r, 2);
+        for (int c = 0; c < 3; ++c)
+          shot.image.at(static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+                            static_cast<std::size_t>(x),
+                        c) *= static_cast<float>(f);
+        ++written;
+      }
+    counted(out, Effect::Vignetting, written);
+  }
+}
+
+// Poisson photon noise on the electrons, Gaussian read noise; one seeded stream per shot and
+// row, so the result does not depend on the thread count.
+void noise(const EffectInput& in, SimResult& out) {
+  const double well = in.scene.camera.fullWellElectrons, read = in.scene.camera.readNoiseElectrons;
+  const std::uint64_t seed = in.scene.noiseSeed;
+  for (std::size_t l = 0; l < in.weights.size(); ++l) {
+    Image& img = out.shots[l].image;
+    std::atomic<std::size_t> draws{0}, written{0};
+    parallelFor(static_cast<std::size_t>(img.height), [&](std::size_t y0, std::size_t y1) {
+      std::size_t localDraws = 0, localWritten = 0;
+      for (std::size_t y = y0; y < y1; ++y) {
+        std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + l * 1000003 + y);
+        std::normal_distribution<double> gauss(0.0, 1.0);
+        for (std::size_t x = 0; x < static_cast<std::size_t>(img.width); ++x)
+          for (int c = 0; c < 3; ++c) {
+            float& v = img.at(y * static_cast<std::size_t>(img.width) + x, c);
+            const double electrons = std::max(0.0, static_cast<double>(v)) * well;
+            double e = electrons <= 0 ? 0.0  // Poisson(0) is 0; the distribution needs a mean > 0
+                       : electrons < 30
+                           ? static_cast<double>(std::poisson_distribution<long>(electrons)(rng))
+                           : electrons + std::sqrt(electrons) * gauss(rng);
+            e += read * gauss(rng);
+            localDraws += electrons > 0 ? 2 : 1;
+            v = static_cast<float>(e / well);
+          }
+        localWritten += static_cast<std::size_t>(img.width);
+      }
+      draws += localDraws;
+      written += localWritten;
+    });
+    out.counters.noiseDraws += draws;
+    counted(out, Effect::Noise, written);
+  }
+}
+
+// Saturation at full scale (counted per shot), negatives clipped to 0.
+void clipping(const EffectInput& in, SimResult& out) {
+  const std::size_t n = in.subject.pixelCount();
+  for (auto& shot : out.shots) {
+    std::size_t written = 0;
+    for (std::size_t p = 0; p < n; ++p, ++written) {
+      bool clipped = false;
+      for (int c = 0; c < 3; ++c) {
+        float& v = shot.image.at(p, c);
+        if (v >= 1.0f) {
+          v = 1.0f;
+          clipped = true;
+        }
+        v = std::max(v, 0.0f);
+      }
+      shot.clippedPixels += clipped;
+    }
+    counted(out, Effect::Clipping, written);
+  }
+}
+
+// DG = (wb · linear)^γ, the paper's camera model (Appendix A, Eq. 5) and the rig profile's
+// convention, so the same γ encodes here and decodes in the fit.
+// γ = 1 with unit gains still runs: it clips negatives (noise without clipping leaves some).
+void response(const EffectInput& in, SimResult& out) {
+  const std::size_t n = in.subject.pixelCount();
+  const SceneCamera& cam = in.scene.camera;
+  for (auto& shot : out.shots) {
+    std::size_t written = 0;
+    for (std::size_t p = 0; p < n; ++p, ++written)
+      for (int c = 0; c < 3; ++c) {
+        float& v = shot.image.at(p, c);
+        v = static_cast<float>(std::pow(std::max(0.0, cam.whiteBalance[c] * v), cam.gamma[c]));
+      }
+    counted(out, Effect::Response, written);
+  }
+}
+
+void quantisation(const EffectInput& in, SimResult& out) {
+  const double levels = std::pow(2.0, in.scene.camera.bitDepth) - 1;
+  for (auto& shot : out.shots) {
+    std::size_t values = 0;
+    for (float& v : shot.image.pixels) {
+      v = static_cast<float>(std::round(std::clamp(static_cast<double>(v), 0.0, 1.0) * levels) /
+                             levels);
+      ++values;
+    }
+    counted(out, Effect::Quantisation, values / static_cast<std::size_t>(shot.image.channels));
+  }
+}
+
+}  // namespace
 
 // 4 × 6 patches in the lower right corner (filling the frame when there is no skin in it: the
 // chart shot), each rendered spectrally under each light.
-bool colorChecker(const EffectInput& in, SimResult& out) {
+void paintChart(const EffectInput& in, SimResult& out,
+                const std::function<void(std::size_t pixels)>& shotDone) {
   const WavelengthGrid& g = in.model.grid();
   const int width = in.subject.width, height = in.subject.height;
   const auto& mask = in.maps.mask;
@@ -215,7 +361,8 @@ bool colorChecker(const EffectInput& in, SimResult& out) {
   const int x0 = chartOnly ? (width - 6 * cell) / 2 : width - 6 * cell - cell / 2;
   const int y0 = chartOnly ? (height - 4 * cell) / 2 : height - 4 * cell - cell / 2;
   if (x0 < 0 || y0 < 0) fail("the image is too small for a ColorChecker");
-  for (std::size_t l = 0; l < in.weights.size(); ++l)
+  for (std::size_t l = 0; l < in.weights.size(); ++l) {
+    std::size_t written = 0;
     for (int i = 0; i < 24; ++i) {
       const Eigen::Map<const Eigen::VectorXd> rv(patches[static_cast<std::size_t>(i)].values.data(),
                                                  static_cast<Eigen::Index>(g.size()));
@@ -229,107 +376,19 @@ bool colorChecker(const EffectInput& in, SimResult& out) {
           for (int c = 0; c < 3; ++c)
             out.shots[l].image.at(p, c) = border ? 0.0f : static_cast<float>(v[c]);
           out.truth.channel("mask")[p] = 0;
+          ++written;
         }
     }
+    shotDone(written);
+  }
   out.chart = {{"x", x0},   {"y", y0},      {"cell", cell},
                {"rows", 4}, {"columns", 6}, {"reflectances", "colorchecker-ohta"}};
-  return true;
 }
 
-bool defocus(const EffectInput& in, SimResult& out) {
-  if (in.scene.camera.defocusSigmaPx <= 0) return false;
-  for (auto& shot : out.shots) {
-    cv::Mat m(shot.image.height, shot.image.width, CV_32FC3, shot.image.pixels.data());
-    cv::GaussianBlur(m, m, cv::Size(0, 0), in.scene.camera.defocusSigmaPx, 0, cv::BORDER_REFLECT);
-  }
-  return true;
-}
+namespace {
 
-// Off-axis fall-off (1 + k r²)⁻², r = 1 at the corner.
-bool vignetting(const EffectInput& in, SimResult& out) {
-  const int width = in.subject.width, height = in.subject.height;
-  const double cx = 0.5 * width, cy = 0.5 * height, corner = std::hypot(cx, cy);
-  for (auto& shot : out.shots)
-    for (int y = 0; y < height; ++y)
-      for (int x = 0; x < width; ++x) {
-        const double r = std::hypot(x + 0.5 - cx, y + 0.5 - cy) / corner;
-        const double f = 1 / std::pow(1 + in.scene.camera.vignetting * r * r, 2);
-        for (int c = 0; c < 3; ++c)
-          shot.image.at(static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
-                            static_cast<std::size_t>(x),
-                        c) *= static_cast<float>(f);
-      }
-  return true;
-}
-
-// Poisson photon noise on the electrons, Gaussian read noise; one seeded stream per shot and
-// row, so the result does not depend on the thread count.
-bool noise(const EffectInput& in, SimResult& out) {
-  const double well = in.scene.camera.fullWellElectrons, read = in.scene.camera.readNoiseElectrons;
-  const std::uint64_t seed = in.scene.noiseSeed;
-  for (std::size_t l = 0; l < in.weights.size(); ++l) {
-    Image& img = out.shots[l].image;
-    parallelFor(static_cast<std::size_t>(img.height), [&](std::size_t y0, std::size_t y1) {
-      for (std::size_t y = y0; y < y1; ++y) {
-        std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + l * 1000003 + y);
-        std::normal_distribution<double> gauss(0.0, 1.0);
-        for (std::size_t x = 0; x < static_cast<std::size_t>(img.width); ++x)
-          for (int c = 0; c < 3; ++c) {
-            float& v = img.at(y * static_cast<std::size_t>(img.width) + x, c);
-            const double electrons = std::max(0.0, static_cast<double>(v)) * well;
-            double e = electrons <= 0 ? 0.0  // Poisson(0) is 0; the distribution needs a mean > 0
-                       : electrons < 30
-                           ? static_cast<double>(std::poisson_distribution<long>(electrons)(rng))
-                           : electrons + std::sqrt(electrons) * gauss(rng);
-            e += read * gauss(rng);
-            v = static_cast<float>(e / well);
-          }
-      }
-    });
-  }
-  return true;
-}
-
-// Saturation at full scale (counted per shot), negatives clipped to 0.
-bool clipping(const EffectInput& in, SimResult& out) {
-  const std::size_t n = in.subject.pixelCount();
-  for (auto& shot : out.shots)
-    for (std::size_t p = 0; p < n; ++p) {
-      bool clipped = false;
-      for (int c = 0; c < 3; ++c) {
-        float& v = shot.image.at(p, c);
-        if (v >= 1.0f) {
-          v = 1.0f;
-          clipped = true;
-        }
-        v = std::max(v, 0.0f);
-      }
-      shot.clippedPixels += clipped;
-    }
-  return true;
-}
-
-// DG = (wb · linear)^γ, the paper's camera model (Appendix A, Eq. 5) and the rig profile's
-// convention, so the same γ encodes here and decodes in the fit.
-bool response(const EffectInput& in, SimResult& out) {
-  const std::size_t n = in.subject.pixelCount();
-  const SceneCamera& cam = in.scene.camera;
-  for (auto& shot : out.shots)
-    for (std::size_t p = 0; p < n; ++p)
-      for (int c = 0; c < 3; ++c) {
-        float& v = shot.image.at(p, c);
-        v = static_cast<float>(std::pow(std::max(0.0, cam.whiteBalance[c] * v), cam.gamma[c]));
-      }
-  return true;
-}
-
-bool quantisation(const EffectInput& in, SimResult& out) {
-  const double levels = std::pow(2.0, in.scene.camera.bitDepth) - 1;
-  for (auto& shot : out.shots)
-    for (float& v : shot.image.pixels)
-      v = static_cast<float>(std::round(std::clamp(static_cast<double>(v), 0.0, 1.0) * levels) /
-                             levels);
-  return true;
+void colorChecker(const EffectInput& in, SimResult& out) {
+  paintChart(in, out, [&](std::size_t pixels) { counted(out, Effect::ColorChecker, pixels); });
 }
 
 }  // namespace

@@ -1,7 +1,10 @@
 #pragma once
-// The simulator's effects (internal to core/sim): one function per effect, applied to the shots
-// in the order of effectOrder() by simulate.cpp.
+// The simulator's internals (core/sim only): one function per effect, applied to the shots in
+// the order of effectOrder() by simulate.cpp, and the tabulated model its stages share.
 #include <Eigen/Core>
+#include <functional>
+#include <mutex>
+#include <optional>
 #include <vector>
 
 #include "core/sim/simulate.h"
@@ -9,6 +12,32 @@
 namespace skin::sim_detail {
 
 using Weights = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+
+// The tabulated skin model, built on the first call of get() and shared from then on: by the
+// render LUT and the pixels of a simulation, its chart shot, and every shot of a chart series.
+// A simulation with no skin to render (a chart) builds none. Safe to call from parallel loops.
+class LazyTabulatedModel {
+ public:
+  explicit LazyTabulatedModel(const SkinModel& model) : model_(model) {}
+  // The build is counted in `built` (by the one thread that builds it).
+  const TabulatedSkinModel& get(std::size_t& built) {
+    std::call_once(once_, [&] {
+      table_.emplace(model_);
+      ++built;
+    });
+    return *table_;
+  }
+
+ private:
+  const SkinModel& model_;
+  std::once_flag once_;
+  std::optional<TabulatedSkinModel> table_;
+};
+
+// simulate(scene, model, subject) with the caller's tabulated model. `chartFrame`: the chart
+// shot, whose ColorChecker is painted in the colorchecker effect's place but is not that effect.
+SimResult simulateWith(const Scene& scene, const SkinModel& model, const MapBundle& subject,
+                       LazyTabulatedModel& table, const JobContext& ctx, bool chartFrame = false);
 
 // The subject's maps, looked up once rather than per pixel.
 struct SubjectMaps {
@@ -45,8 +74,14 @@ struct EffectInput {
   double pitchMm;                       // the subject's pixel pitch
 };
 
-// Applies one effect; false when it had nothing to act on (it then does not count as run).
-using EffectStep = bool (*)(const EffectInput& in, SimResult& out);
+// Applies one effect, counting what it did (shots, pixels, blurs, draws) as it does it. An
+// effect with nothing to act on or a strength of zero returns at once and counts nothing.
+using EffectStep = void (*)(const EffectInput& in, SimResult& out);
 EffectStep effectStep(Effect e);
+
+// Paints the ColorChecker into every shot (the colorchecker effect, and the chart shot's frame),
+// calling shotDone with the pixels painted after each; sets out.chart and the truth's mask.
+void paintChart(const EffectInput& in, SimResult& out,
+                const std::function<void(std::size_t pixels)>& shotDone);
 
 }  // namespace skin::sim_detail

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <set>
 
+#include "core/sim/effects.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
@@ -63,8 +64,6 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
     files.push_back({{"file", "truth.exr"},
                      {"shot", "ground truth"},
                      {"sha256", sha256File(temporary / "truth.exr")}});
-    nlohmann::json effects = nlohmann::json::object();
-    for (const auto& [k, v] : result.counters.effectsRun) effects[k] = v;
     manifest = {{"format", "skinstudio-simulation"},
                 {"version", 1},
                 {"software_version", SKIN_VERSION},
@@ -72,10 +71,7 @@ nlohmann::json writeSimulation(const std::filesystem::path& dir, const Scene& sc
                 {"scene", scene.toJson()},
                 {"rig_sha256", scene.rig.hash()},
                 {"seeds", {{"subject", scene.subject.seed}, {"noise", scene.noiseSeed}}},
-                {"counters",
-                 {{"spectral_evaluations", result.counters.spectralEvaluations},
-                  {"effects_run", effects},
-                  {"effect_buffer_bytes", result.counters.effectBufferBytes}}},
+                {"counters", result.counters.toJson()},
                 {"chart", result.chart},
                 {"chart_shot", result.chartShot},
                 // What `skinstudio fit` needs to read the shots back.
@@ -113,6 +109,13 @@ nlohmann::json writeChartSeries(const std::filesystem::path& dir, const ChartSer
     if (spec.scene.has(e)) effects.insert(e);
   base.effects = effects;
   nlohmann::json manifest;
+  // One tabulated model for the whole series, built only if a shot had skin to render (none
+  // has: the series builds none).
+  sim_detail::LazyTabulatedModel table(model);
+  SimCounters counters;
+  JobContext shotWork;  // progress is the series' own, one step a shot
+  shotWork.cancel = ctx.cancel;
+  shotWork.threads = ctx.threads;
   createFolderAtomic(dir, "chart series", [&](const std::filesystem::path& temporary) {
     nlohmann::json shots = nlohmann::json::array();
     nlohmann::json alpha = nlohmann::json::object();
@@ -128,7 +131,9 @@ nlohmann::json writeChartSeries(const std::filesystem::path& dir, const ChartSer
         Scene shot = base;
         shot.lighting = concat(led, "=", trueAlpha * t);
         shot.noiseSeed = base.noiseSeed + 101 * done;
-        const SimResult r = simulate(shot, model, MapBundle::create(spec.width, spec.height));
+        const SimResult r = sim_detail::simulateWith(
+            shot, model, MapBundle::create(spec.width, spec.height), table, shotWork);
+        counters.add(r.counters);
         const std::string name = concat(led, "-", static_cast<int>(std::lround(t * 1000)), ".",
                                         shotExtension(base.camera));
         writeImage(temporary / name, r.shots.front().image, shotPixelFormat(base.camera));
@@ -149,6 +154,7 @@ nlohmann::json writeChartSeries(const std::filesystem::path& dir, const ChartSer
                 {"scene", base.toJson()},
                 {"rig_sha256", base.rig.hash()},
                 {"chart", placement},
+                {"counters", counters.toJson()},
                 {"truth", {{"gamma", {gamma[0], gamma[1], gamma[2]}}, {"alpha", alpha}}}};
     writeFileAtomic(temporary / "manifest.json", jsonText(manifest, 2) + "\n");
   });

@@ -2,7 +2,9 @@
 // (a LUT of camera values built spectrally, or the model per pixel) → the listed effects.
 #include "core/sim/simulate.h"
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <optional>
 
@@ -17,8 +19,14 @@ namespace skin {
 namespace {
 
 using sim_detail::EffectInput;
+using sim_detail::LazyTabulatedModel;
 using sim_detail::SubjectMaps;
 using sim_detail::Weights;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // Per-light camera weights: value_c = Σ_λ css_c(λ) · light(λ) · r(λ), normalised so that the
 // perfect white's green under the exposure light (the first light by default) is the camera's
@@ -69,69 +77,107 @@ Image blankImage(int w, int h) {
   return img;
 }
 
-// The LUT of camera values under every light ("render.method": "lut"), built spectrally.
-Lut cameraLut(const Scene& scene, const SkinModel& model, const std::vector<Weights>& weights,
-              const std::vector<std::pair<std::string, Spectrum>>& lights, const JobContext& ctx) {
-  LutCondition cond;
-  cond.name = "sim-camera";
-  for (const auto& [name, light] : lights)
-    for (const char* c : {"R", "G", "B"}) cond.features.push_back(name + ":" + c);
-  cond.evaluate = [&](std::span<const double> r, std::span<float> f) {
-    const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
-    for (std::size_t l = 0; l < weights.size(); ++l) {
-      const Eigen::Vector3d v = weights[l] * rv;
-      for (int c = 0; c < 3; ++c) f[l * 3 + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
-    }
-  };
-  LutBuildOptions lo;
-  lo.bins = scene.renderLutBins;
-  return buildLut(model, cond, lo, ctx);
+// The shots' camera values on the nodes of a LUT over (∛Cm, βm, ∛Ch, Che) ("render.method":
+// "lut"), built spectrally as buildLut does but with the simulation's own tabulated model
+// (buildLut would build one of its own beside it).
+struct CameraTable {
+  LutAxes axes;
+  std::vector<float> rows;  // entries × (3 × lights)
+  std::size_t stride = 0;
+};
+
+CameraTable cameraTable(const Scene& scene, const SkinModel& model,
+                        const std::vector<Weights>& weights, LazyTabulatedModel& table,
+                        SimCounters& counters, const JobContext& ctx) {
+  CameraTable t;
+  t.axes = LutAxes::uniform(model.config(), scene.renderLutBins);
+  t.stride = 3 * weights.size();
+  t.rows.assign(t.axes.entries() * t.stride, 0.0f);
+  const TabulatedSkinModel& fast = table.get(counters.tabulatedModels);
+  const auto s = t.axes.sizes();
+  const std::size_t nl = model.grid().size();
+  // The dermis depends on Ch alone: one dipole spectrum per Ch bin.
+  std::vector<std::vector<double>> dermis(s[2]);
+  for (std::size_t k = 0; k < s[2]; ++k) {
+    const double v = t.axes.cubeRootCh[k];
+    dermis[k] = fast.dermisTotals(v * v * v);
+  }
+  std::atomic<std::size_t> evaluated{0};
+  // One task per (Cm, Ch) pair: every βm and Che of it share the dermis spectrum.
+  parallelFor(
+      s[0] * s[2],
+      [&](std::size_t begin, std::size_t end) {
+        std::vector<double> r(nl);
+        std::size_t local = 0;
+        for (std::size_t task = begin; task < end; ++task) {
+          const std::size_t i = task / s[2], k = task % s[2];
+          for (std::size_t j = 0; j < s[1]; ++j)
+            for (std::size_t l = 0; l < s[3]; ++l) {
+              const std::size_t e = t.axes.index(i, j, k, l);
+              fast.reflectanceWithDermis(t.axes.parametersAt(e), dermis[k], r);
+              ++local;
+              const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(nl));
+              for (std::size_t li = 0; li < weights.size(); ++li) {
+                const Eigen::Vector3d c = weights[li] * rv;
+                for (int ch = 0; ch < 3; ++ch)
+                  t.rows[e * t.stride + li * 3 + static_cast<std::size_t>(ch)] =
+                      static_cast<float>(c[ch]);
+              }
+            }
+        }
+        evaluated += local;
+      },
+      ctx);
+  counters.spectralEvaluations += evaluated;
+  return t;
 }
 
-// The shots' radiance: spectral per pixel, or interpolated from the camera LUT (pixels the model
-// cannot represent are always spectral).
+// The shots' radiance: spectral per pixel, or interpolated from the camera table (pixels the
+// model cannot represent are always spectral). The tabulated model is asked for only when a
+// pixel or the table needs it: a frame without skin builds none.
 void renderRadiance(const Scene& scene, const SkinModel& model, const SubjectMaps& maps,
-                    const std::vector<Weights>& weights,
-                    const std::vector<std::pair<std::string, Spectrum>>& lights, SimResult& out,
+                    const std::vector<Weights>& weights, LazyTabulatedModel& table, SimResult& out,
                     const JobContext& ctx) {
   const WavelengthGrid& g = model.grid();
   const std::size_t nl = weights.size(), n = maps.mask.size();
-  std::optional<Lut> renderLut;
-  const bool lut = scene.renderMethod == "lut";
-  if (lut) {
-    renderLut = cameraLut(scene, model, weights, lights, ctx.sub(0, 0.5, "render LUT"));
-    out.counters.spectralEvaluations += renderLut->entries();
-  }
-  const TabulatedSkinModel fast(model);
+  const bool skin =
+      std::any_of(maps.mask.begin(), maps.mask.end(), [](float m) { return m >= 0.5f; });
+  if (!skin) return;  // every pixel stays black
+  std::optional<CameraTable> lut;
+  const bool useLut = scene.renderMethod == "lut";
+  if (useLut)
+    lut = cameraTable(scene, model, weights, table, out.counters, ctx.sub(0, 0.5, "render LUT"));
   std::atomic<std::size_t> spectral{0};
   parallelFor(
       n,
       [&](std::size_t b, std::size_t e) {
-        std::vector<double> r(g.size());
+        std::vector<double> r(g.size()), v(lut ? lut->stride : 0);
         std::size_t local = 0;
+        const TabulatedSkinModel* fast = nullptr;  // asked for at this chunk's first spectral pixel
         for (std::size_t p = b; p < e; ++p) {
           if (maps.mask[p] < 0.5f) continue;
           const SkinParameters sp = model.checkParameters(maps.at(p), RangePolicy::Clamp);
-          if (renderLut && !maps.foreign(p)) {
-            const std::vector<double> v = renderLut->interpolate(sp);
+          if (lut && !maps.foreign(p)) {
+            lut->axes.interpolate(sp, lut->rows, lut->stride, v);
             for (std::size_t l = 0; l < nl; ++l)
               for (int c = 0; c < 3; ++c)
                 out.shots[l].image.at(p, c) =
                     static_cast<float>(v[l * 3 + static_cast<std::size_t>(c)]);
             continue;
           }
-          fast.reflectance(sp, r);
+          if (!fast) fast = &table.get(out.counters.tabulatedModels);
+          fast->reflectance(sp, r);
           applyForeign(maps, p, g, r);
           ++local;
           const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
           for (std::size_t l = 0; l < nl; ++l) {
-            const Eigen::Vector3d v = weights[l] * rv;
-            for (int c = 0; c < 3; ++c) out.shots[l].image.at(p, c) = static_cast<float>(v[c]);
+            const Eigen::Vector3d c = weights[l] * rv;
+            for (int ch = 0; ch < 3; ++ch) out.shots[l].image.at(p, ch) = static_cast<float>(c[ch]);
           }
         }
         spectral += local;
       },
-      ctx.sub(lut ? 0.5 : 0, 1, "rendering"));
+      ctx.sub(useLut ? 0.5 : 0, 1, "rendering"));
   out.counters.spectralEvaluations += spectral;
 }
 
@@ -155,7 +201,8 @@ Scene chartShotScene(const Scene& scene, const WavelengthGrid& grid) {
       weights += (weights.empty() ? "" : ",") + led + "=" + concat(w);
     chart.lighting = weights;
   }
-  chart.effects = {Effect::ColorChecker};
+  // The chart is the shot's frame (simulateWith's chartFrame), not the colorchecker effect.
+  chart.effects.clear();
   for (Effect e : {Effect::Defocus, Effect::Vignetting, Effect::Noise, Effect::Clipping,
                    Effect::Response, Effect::Quantisation})
     if (scene.has(e)) chart.effects.insert(e);
@@ -182,22 +229,60 @@ std::vector<std::pair<std::string, Spectrum>> sceneLights(const Scene& scene,
   return {{"shot", loadIlluminant(scene.lighting, grid)}};
 }
 
+void SimCounters::add(const SimCounters& o) {
+  spectralEvaluations += o.spectralEvaluations;
+  tabulatedModels += o.tabulatedModels;
+  blurs += o.blurs;
+  noiseDraws += o.noiseDraws;
+  for (const auto& [name, shots] : o.effectsRun) effectsRun[name] += shots;
+  for (const auto& [name, pixels] : o.effectPixels) effectPixels[name] += pixels;
+  chartShotPixels += o.chartShotPixels;
+  effectBufferBytes += o.effectBufferBytes;
+}
+
+nlohmann::json SimCounters::toJson() const {
+  nlohmann::json run = nlohmann::json::object(), pixels = nlohmann::json::object();
+  for (const auto& [k, v] : effectsRun) run[k] = v;
+  for (const auto& [k, v] : effectPixels) pixels[k] = v;
+  return {{"spectral_evaluations", spectralEvaluations},
+          {"tabulated_models_built", tabulatedModels},
+          {"blurs", blurs},
+          {"noise_draws", noiseDraws},
+          {"effects_run", run},
+          {"effect_pixels", pixels},
+          {"chart_shot_pixels", chartShotPixels},
+          {"effect_buffer_bytes", effectBufferBytes}};
+}
+
 SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx) {
-  SimResult out = simulate(scene, model, makeSubject(scene.subject), ctx);
+  const auto t0 = Clock::now();
+  const MapBundle subject = makeSubject(scene.subject);
+  const double subjectSeconds = secondsSince(t0);
+  LazyTabulatedModel table(model);
+  SimResult out = sim_detail::simulateWith(scene, model, subject, table, ctx);
+  out.stageSeconds["subject"] = subjectSeconds;
   if (!scene.chartShot) return out;
-  SimResult c = simulate(chartShotScene(scene, model.grid()), model,
-                         MapBundle::create(out.truth.width, out.truth.height), ctx);
+  const auto t1 = Clock::now();
+  SimResult c = sim_detail::simulateWith(chartShotScene(scene, model.grid()), model,
+                                         MapBundle::create(out.truth.width, out.truth.height),
+                                         table, ctx, true);
   c.shots.front().name = "chart";
   out.shots.push_back(std::move(c.shots.front()));
   out.chartShot = c.chart;
-  for (const auto& [name, count] : c.counters.effectsRun) out.counters.effectsRun[name] += count;
-  out.counters.spectralEvaluations += c.counters.spectralEvaluations;
-  out.counters.effectBufferBytes += c.counters.effectBufferBytes;
+  out.counters.add(c.counters);
+  out.stageSeconds["chart_shot"] = secondsSince(t1);
   return out;
 }
 
 SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& subject,
                    const JobContext& ctx) {
+  LazyTabulatedModel table(model);
+  return sim_detail::simulateWith(scene, model, subject, table, ctx);
+}
+
+SimResult sim_detail::simulateWith(const Scene& scene, const SkinModel& model,
+                                   const MapBundle& subject, LazyTabulatedModel& table,
+                                   const JobContext& ctx, bool chartFrame) {
   const WavelengthGrid& g = model.grid();
   const auto lights = sceneLights(scene, g);
   const std::vector<Weights> weights = lightWeights(scene, g, lights);
@@ -206,16 +291,26 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
   for (const auto& [name, light] : lights)
     out.shots.push_back({name, blankImage(subject.width, subject.height), 0});
   const SubjectMaps maps(subject);
-  if ((scene.has(Effect::ColorChecker) || scene.chartShot) &&
+  if ((scene.has(Effect::ColorChecker) || scene.chartShot || chartFrame) &&
       (subject.width < 16 || subject.height < 16))
     fail("a ColorChecker needs at least 16 x 16 pixels; the subject is ", subject.width, "x",
          subject.height);
-  renderRadiance(scene, model, maps, weights, lights, out, ctx);
+  auto t0 = Clock::now();
+  renderRadiance(scene, model, maps, weights, table, out, ctx);
+  out.stageSeconds["radiance"] = secondsSince(t0);
   const EffectInput in{scene, model, subject, maps, weights, subjectPitch(subject)};
   // Only the listed effects, in physical order: an effect not listed is not computed at all.
-  for (Effect effect : effectOrder())
-    if (scene.has(effect) && sim_detail::effectStep(effect)(in, out))
-      out.counters.effectsRun[std::string(effectName(effect))] += static_cast<int>(lights.size());
+  // Each counts itself as it works (effects.cpp).
+  for (Effect effect : effectOrder()) {
+    t0 = Clock::now();
+    if (chartFrame && effect == Effect::ColorChecker)
+      sim_detail::paintChart(in, out, [&](std::size_t px) { out.counters.chartShotPixels += px; });
+    else if (scene.has(effect))
+      sim_detail::effectStep(effect)(in, out);
+    else
+      continue;
+    out.stageSeconds[std::string(effectName(effect))] = secondsSince(t0);
+  }
   return out;
 }
 

@@ -15,10 +15,21 @@
 
 namespace skin {
 
+// What a simulation computed. Each counter is moved by the code that does the work (the LUT
+// and pixel loops, the tabulated model's construction, the blur, the noise draw, each effect's
+// loop), never by the loop that decides what to run, so an absent effect shows as zero.
 struct SimCounters {
   std::size_t spectralEvaluations = 0;    // reflectance spectra computed (pixels or LUT entries)
+  std::size_t tabulatedModels = 0;        // tabulated skin models built (0 or 1 per simulation)
+  std::size_t blurs = 0;                  // image convolutions (sss, defocus)
+  std::size_t noiseDraws = 0;             // random variates the noise effect drew
   std::map<std::string, int> effectsRun;  // effect name → shots it was applied to
-  std::size_t effectBufferBytes = 0;      // memory the effects allocated beyond the shots
+  std::map<std::string, std::size_t> effectPixels;  // effect name → pixels written, all shots
+  std::size_t chartShotPixels = 0;    // pixels of the chart shot's ColorChecker (not an effect)
+  std::size_t effectBufferBytes = 0;  // memory the effects allocated beyond the shots
+
+  void add(const SimCounters& other);
+  nlohmann::json toJson() const;  // the manifest's `counters` (docs/formats.md)
 };
 
 struct SimShot {
@@ -33,6 +44,9 @@ struct SimResult {
   SimCounters counters;
   nlohmann::json chart = nullptr;      // where the ColorChecker was placed, when it was
   nlohmann::json chartShot = nullptr;  // the chart shot's placement, when the scene asked for one
+  // Wall seconds per stage ("subject", "radiance", each listed effect, "chart_shot"), for the
+  // bench; not written to the manifest, which stays the same for the same scene.
+  std::map<std::string, double> stageSeconds;
 };
 
 // The lights a scene's `lighting` names, as (shot name, spectrum on the model's grid).
