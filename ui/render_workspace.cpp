@@ -12,6 +12,8 @@
 #include <QPushButton>
 #include <QShortcut>
 #include <QVBoxLayout>
+#include <algorithm>
+#include <mutex>
 #include <utility>
 
 #include "core/maps/maps_ops.h"
@@ -35,6 +37,38 @@ std::vector<RenderLight> lightsFor(const QString& lighting) {
   if (lighting == "point") return {lamp};
   if (lighting == "point+uniform") return {lamp, parseRenderLight("uniform::0.4")};
   return {RenderLight{}};
+}
+
+// What a finished render recomputed and what it cost, from its info and counters: a render
+// submitted over a kept diffuse layer whose counters show no scattering work only recomposed
+// the specular layer.
+QString describe(const nlohmann::json& info, bool reusedDiffuse) {
+  const nlohmann::json counters = info.value("counters", nlohmann::json::object());
+  const bool diffuseWork = counters.value("blurs", 0) + counters.value("gather_taps", 0) +
+                               counters.value("profile_nodes", 0) >
+                           0;
+  bool specular = false;
+  for (const auto& e : info.value("effects", nlohmann::json::array()))
+    specular = specular || e == "specular";
+  const double seconds = info.value("seconds", 0.0);
+  // reused_diffuse: the renderer's own word that it took the layer.
+  if (reusedDiffuse && !diffuseWork && info.value("reused_diffuse", true))
+    return QObject::tr("Specular recomposed over the kept diffuse, %1 s").arg(seconds, 0, 'f', 2);
+  QString text = QObject::tr("%1, %2 s; %3 scattering")
+                     .arg(specular ? QObject::tr("Diffuse + specular") : QObject::tr("Diffuse"))
+                     .arg(seconds, 0, 'f', 2)
+                     .arg(QString::fromStdString(info.value("scattering", "")));
+  for (const auto& p : info.value("profiles", nlohmann::json::array())) {
+    const double build = p.value("build_seconds", 0.0);
+    text += QObject::tr(
+                "; profiles: %1 nodes (%2), Gaussian fit misplaces at most %3 % of the "
+                "energy")
+                .arg(p.value("nodes", 0))
+                .arg(build > 0 ? QObject::tr("built in %1 s").arg(build, 0, 'f', 2)
+                               : QObject::tr("cached"))
+                .arg(100 * p.value("gaussian_fit_error_max", 0.0), 0, 'f', 1);
+  }
+  return text;
 }
 
 }  // namespace
@@ -81,11 +115,24 @@ void RenderWorkspace::buildControls() {
       tr("how many parameter vectors get their own scattering profile (16, 256 "
          "or 2304; the rest interpolate): time against accuracy, see "
          "docs/rendering.md"));
+  specModel_ = new QComboBox(this);
+  for (SpecularModel m : {SpecularModel::Ggx, SpecularModel::BlinnPhong})
+    specModel_->addItem(m == SpecularModel::Ggx ? tr("GGX") : tr("Blinn-Phong"),
+                        QString::fromStdString(std::string(specularModelName(m))));
+  specModel_->setCurrentIndex(specModel_->findData(
+      QString::fromStdString(std::string(specularModelName(defaults.specular.model)))));
+  specModel_->setToolTip(tr("the specular lobe"));
   roughness_ = new QDoubleSpinBox(this);
   roughness_->setRange(0.05, 1);
   roughness_->setSingleStep(0.05);
   roughness_->setValue(defaults.specular.roughness);
-  roughness_->setToolTip(tr("specular roughness"));
+  roughness_->setToolTip(
+      tr("specular roughness; a change recomposes the specular layer over the kept diffuse"));
+  specIntensity_ = new QDoubleSpinBox(this);
+  specIntensity_->setRange(0, 4);
+  specIntensity_->setSingleStep(0.1);
+  specIntensity_->setValue(defaults.specular.intensity);
+  specIntensity_->setToolTip(tr("specular intensity (× the Fresnel reflectance)"));
   exposure_ = new QDoubleSpinBox(this);
   exposure_->setRange(-8, 8);
   exposure_->setSingleStep(0.25);
@@ -122,8 +169,12 @@ void RenderWorkspace::buildLayout() {
   bar->addWidget(quality_);
   bar->addStretch();
   auto* bar2 = new QHBoxLayout;
+  bar2->addWidget(new QLabel(tr("Specular"), this));
+  bar2->addWidget(specModel_);
   bar2->addWidget(new QLabel(tr("Roughness"), this));
   bar2->addWidget(roughness_);
+  bar2->addWidget(new QLabel(tr("Intensity"), this));
+  bar2->addWidget(specIntensity_);
   bar2->addWidget(new QLabel(tr("Exposure"), this));
   bar2->addWidget(exposure_);
   bar2->addStretch();
@@ -169,10 +220,10 @@ void RenderWorkspace::connectSignals() {
   connect(view_, &ImageView::viewChanged, photo_, &ImageView::setView);
   connect(renderButton_, &QPushButton::clicked, this, [this] { render(); });
   connect(rowButton_, &QPushButton::clicked, this, [this] { renderLedRow(); });
-  for (QComboBox* c : {light_, lighting_, method_, quality_})
+  for (QComboBox* c : {light_, lighting_, method_, quality_, specModel_})
     connect(c, &QComboBox::currentIndexChanged, this, [this] { show(); });
-  connect(roughness_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
-  connect(exposure_, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
+  for (QDoubleSpinBox* b : {roughness_, specIntensity_, exposure_})
+    connect(b, &QDoubleSpinBox::valueChanged, this, [this] { show(); });
   connect(&session_, &Session::mapsChanged, this, [this] { mapsChanged(); });
   connect(&session_, &Session::photographsChanged, this, [this] { mapsChanged(); });
   connect(&jobs_, &JobQueue::finished, this, [this](int id, bool ok, const QString& error) {
@@ -183,6 +234,8 @@ void RenderWorkspace::connectSignals() {
       } else {
         ++it;
       }
+    // Its diffuse layers are kept now (or were never made): later jobs need not wait for them.
+    std::erase_if(coming_, [id](const auto& c) { return c.second->job == id; });
     show();
   });
 }
@@ -222,6 +275,19 @@ void RenderWorkspace::setQuality(const QString& quality) {
   if (i >= 0) quality_->setCurrentIndex(i);
 }
 
+void RenderWorkspace::setRoughness(double roughness) {
+  roughness_->setValue(roughness);
+}
+
+void RenderWorkspace::setSpecularIntensity(double intensity) {
+  specIntensity_->setValue(intensity);
+}
+
+void RenderWorkspace::setSpecularModel(SpecularModel m) {
+  const int i = specModel_->findData(QString::fromStdString(std::string(specularModelName(m))));
+  if (i >= 0) specModel_->setCurrentIndex(i);
+}
+
 RenderOptions RenderWorkspace::options() const {
   RenderOptions o;
   o.lights = lightsFor(lighting_->currentData().toString());
@@ -229,7 +295,9 @@ RenderOptions RenderWorkspace::options() const {
   // Shadows need a point light: with the uniform sphere alone there is nothing to cast them.
   if (lighting_->currentData().toString() == "uniform") o.effects.erase(RenderEffect::Shadows);
   o.scattering = parseScatteringMethod(method_->currentData().toString().toStdString());
+  o.specular.model = parseSpecularModel(specModel_->currentData().toString().toStdString());
   o.specular.roughness = roughness_->value();
+  o.specular.intensity = specIntensity_->value();
   const QString quality = quality_->currentData().toString();
   o.profiles.bins = quality == "draft"  ? std::array<int, 4>{4, 1, 4, 1}
                     : quality == "fine" ? std::array<int, 4>{12, 4, 12, 4}
@@ -237,19 +305,33 @@ RenderOptions RenderWorkspace::options() const {
   return o;
 }
 
-QString RenderWorkspace::key(const QString& light) const {
+// The effects as rendered (options(): shadows dropped under the uniform sphere), so that a
+// setting without effect on the image keeps the render.
+QString RenderWorkspace::diffuseKey(const QString& light) const {
   QStringList parts = {light, lighting_->currentData().toString(),
-                       method_->currentData().toString(), quality_->currentData().toString(),
-                       QString::number(roughness_->value())};
-  for (RenderEffect e : effects())
+                       method_->currentData().toString(), quality_->currentData().toString()};
+  for (RenderEffect e : options().effects)
     parts << QString::fromStdString(std::string(renderEffectName(e)));
   return parts.join('|');
+}
+
+QString RenderWorkspace::specularKey() const {
+  if (!options().effects.count(RenderEffect::Specular)) return {};
+  return QStringList{specModel_->currentData().toString(), QString::number(roughness_->value()),
+                     QString::number(specIntensity_->value())}
+      .join('|');
+}
+
+QString RenderWorkspace::key(const QString& light) const {
+  return diffuseKey(light) + '#' + specularKey();
 }
 
 void RenderWorkspace::mapsChanged() {
   const std::map<QString, int> pending = std::exchange(pending_, {});
   for (const auto& [k, id] : pending) jobs_.cancel(id);
   done_.clear();
+  diffuse_.clear();
+  coming_.clear();
   photo_linear_.reset();
   const Photographs photos = session_.photographs();
   const auto maps = session_.maps();
@@ -294,8 +376,17 @@ int RenderWorkspace::renderLedRow() {
   return submitRenders(tr("Render under the six LEDs"), lights);
 }
 
+// A diffuse layer a queued render will make, for specular-only renders queued after it: the
+// queue runs one job at a time, so a later job finds it filled (null if the maker failed).
+struct RenderWorkspace::DiffuseSlot {
+  int job = 0;  // the job that fills it
+  std::mutex mutex;
+  std::shared_ptr<const std::vector<float>> layer;
+};
+
 // One job through the render workflow for `lights` at the current settings; each finished
-// render is kept under its settings' key.
+// render is kept under its settings' key and its diffuse layer under its diffuse key. A light
+// whose diffuse layer is kept or being made (only the specular settings changed) reuses it.
 int RenderWorkspace::submitRenders(const QString& title, const QStringList& lights) {
   const auto maps = session_.maps();
   const auto rig = session_.rig();
@@ -304,25 +395,69 @@ int RenderWorkspace::submitRenders(const QString& title, const QStringList& ligh
   o.model = &session_.model();
   o.render = options();
   o.illuminants.clear();
-  QStringList keys;
+  const bool specular = o.render.effects.count(RenderEffect::Specular) > 0;
+  QStringList keys, diffuseKeys;
+  std::vector<std::shared_ptr<const std::vector<float>>> kept;
+  std::vector<std::shared_ptr<DiffuseSlot>> from, fill;  // per light: read at start, or filled
+  bool reusesAll = true;
   for (const QString& light : lights) {
     o.illuminants.push_back(light.toStdString());
     keys << key(light);
+    const QString dk = diffuseKeys.emplace_back(diffuseKey(light));
+    const auto k = specular ? diffuse_.find(dk) : diffuse_.end();
+    const auto c = specular && k == diffuse_.end() ? coming_.find(dk) : coming_.end();
+    kept.push_back(k == diffuse_.end() ? nullptr : k->second);
+    from.push_back(c == coming_.end() ? nullptr : c->second);
+    fill.push_back(kept.back() || from.back() ? nullptr : std::make_shared<DiffuseSlot>());
+    reusesAll = reusesAll && !fill.back();
   }
-  const int id = jobs_.submit(title, [=, this](const JobContext& ctx) -> std::function<void()> {
-    workflows::RenderWorkflowResult r = workflows::renderWorkflow(*rig, o, ctx);
-    std::vector<std::pair<QString, std::shared_ptr<const Rendered>>> out;
-    for (std::size_t i = 0; i < r.renders.size(); ++i)
-      out.emplace_back(keys[static_cast<qsizetype>(i)],
-                       std::make_shared<Rendered>(
-                           Rendered{std::move(r.renders[i].image), std::move(r.renders[i].info)}));
+  const QString jobTitle =
+      reusesAll ? tr("Recompose the specular layer (%1)").arg(lights.join(", ")) : title;
+  const int id = jobs_.submit(jobTitle, [=, this](const JobContext& ctx) -> std::function<void()> {
+    workflows::RenderWorkflowOptions run = o;
+    std::vector<std::shared_ptr<const std::vector<float>>> reuse = kept;
+    for (std::size_t i = 0; i < reuse.size(); ++i)
+      if (from[i]) {
+        const std::lock_guard lock(from[i]->mutex);
+        reuse[i] = from[i]->layer;
+      }
+    if (std::any_of(reuse.begin(), reuse.end(), [](const auto& d) { return d != nullptr; }))
+      run.reuseDiffuse = reuse;
+    workflows::RenderWorkflowResult r = workflows::renderWorkflow(*rig, run, ctx);
+    struct Done {
+      QString key, diffuseKey;
+      std::shared_ptr<const Rendered> rendered;
+      std::shared_ptr<const std::vector<float>> diffuse;
+    };
+    std::vector<Done> out;
+    for (std::size_t i = 0; i < r.renders.size(); ++i) {
+      auto& one = r.renders[i];
+      const auto diffuse = one.diffuseLayer ? one.diffuseLayer : reuse[i];
+      if (fill[i]) {
+        const std::lock_guard lock(fill[i]->mutex);
+        fill[i]->layer = diffuse;
+      }
+      const auto q = static_cast<qsizetype>(i);
+      out.push_back({keys[q], diffuseKeys[q],
+                     std::make_shared<const Rendered>(
+                         Rendered{std::move(one.image), std::move(one.info), reuse[i] != nullptr}),
+                     diffuse});
+    }
     return [this, out, maps] {
       if (maps != session_.maps()) return;
-      for (const auto& [k, rendered] : out) done_[k] = rendered;
+      for (const auto& d : out) {
+        done_[d.key] = d.rendered;
+        if (d.diffuse) diffuse_[d.diffuseKey] = d.diffuse;
+      }
       show();
     };
   });
   for (const QString& k : keys) pending_[k] = id;
+  for (std::size_t i = 0; i < fill.size(); ++i)
+    if (fill[i]) {
+      fill[i]->job = id;
+      coming_[diffuseKeys[static_cast<qsizetype>(i)]] = fill[i];
+    }
   show();
   return id;
 }
@@ -339,6 +474,20 @@ int RenderWorkspace::ledRowRenders() const {
 
 QString RenderWorkspace::summary() const {
   return summary_->text();
+}
+
+const Image* RenderWorkspace::linearRender() const {
+  const auto it = done_.find(key(illuminant()));
+  return it == done_.end() ? nullptr : &it->second->linear;
+}
+
+nlohmann::json RenderWorkspace::renderInfo() const {
+  return renderInfo(illuminant());
+}
+
+nlohmann::json RenderWorkspace::renderInfo(const QString& light) const {
+  const auto it = done_.find(key(light));
+  return it == done_.end() ? nlohmann::json() : it->second->info;
 }
 
 void RenderWorkspace::show() {
@@ -378,19 +527,13 @@ void RenderWorkspace::show() {
     return;
   }
   if (it == done_.end()) {
+    const bool kept = !specularKey().isEmpty() && diffuse_.count(diffuseKey(light));
     summary_->setText(
-        tr("Press Render for these settings, or Six LEDs for the paper's Fig. 1 row."));
+        kept ? tr("Press Render to recompose the specular layer over the kept diffuse layer.")
+             : tr("Press Render for these settings, or Six LEDs for the paper's Fig. 1 row."));
     return;
   }
-  const nlohmann::json& info = it->second->info;
-  QString text = tr("%1 scattering, %2 s")
-                     .arg(QString::fromStdString(info.value("scattering", "")))
-                     .arg(info.value("seconds", 0.0), 0, 'f', 2);
-  for (const auto& p : info["profiles"])
-    text += tr("; profiles: %1 nodes, Gaussian fit misplaces at most %2 % of the energy")
-                .arg(p.value("nodes", 0))
-                .arg(100 * p.value("gaussian_fit_error_max", 0.0), 0, 'f', 1);
-  summary_->setText(text);
+  summary_->setText(describe(it->second->info, it->second->reusedDiffuse));
 }
 
 }  // namespace skin::ui
