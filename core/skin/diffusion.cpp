@@ -151,12 +151,12 @@ SlabTotals multipoleTotalsBySummation(const Medium& m, double d, double aEntry, 
   return {alpha * s.R, alpha * s.T};
 }
 
-SlabTotals multipoleTotals(const Medium& m, double d, double aEntry, double aExit,
-                           const PoleOptions& opt, SlabDiagnostics* diag) {
-  if (opt.mode != PoleMode::Infinite)
-    return multipoleTotalsBySummation(m, d, aEntry, aExit, opt, diag);
-  validateMedium(m);
-  const double sigma = m.sigmaTr();
+namespace {
+
+// The whole pole series in closed form for a decay rate `sigma`: σtr for the totals, and
+// √(σtr² + q²) for their Hankel transforms (docs/model.md §2).
+SlabTotals closedFormTotals(const Medium& m, double d, double aEntry, double aExit, double sigma,
+                            SlabDiagnostics* diag) {
   const Poles p = placePoles(m, d, aEntry, aExit, {PoleMode::Fixed, 0, 0, 0}, sigma, diag);
   const double alpha = m.albedo();
   const double span = d + p.zb0 + p.zbd;
@@ -180,6 +180,16 @@ SlabTotals multipoleTotals(const Medium& m, double d, double aEntry, double aExi
   const double T = (diff(d - a, d + b) + diff(P - d - b, P - d + a)) * series;
   if (diag) diag->pairs = -1;
   return {0.5 * alpha * R, 0.5 * alpha * T};
+}
+
+}  // namespace
+
+SlabTotals multipoleTotals(const Medium& m, double d, double aEntry, double aExit,
+                           const PoleOptions& opt, SlabDiagnostics* diag) {
+  if (opt.mode != PoleMode::Infinite)
+    return multipoleTotalsBySummation(m, d, aEntry, aExit, opt, diag);
+  validateMedium(m);
+  return closedFormTotals(m, d, aEntry, aExit, m.sigmaTr(), diag);
 }
 
 double dipoleTotal(const Medium& m, double a) {
@@ -214,6 +224,10 @@ SlabTotals multipoleHankel(const Medium& m, double d, double aEntry, double aExi
                            const PoleOptions& opt) {
   const double tr = m.sigmaTr();
   const double pq = std::sqrt(tr * tr + q * q);
+  if (opt.mode == PoleMode::Infinite) {
+    validateMedium(m);
+    return closedFormTotals(m, d, aEntry, aExit, pq, nullptr);
+  }
   // Higher frequencies decay faster, so the pole count for q = 0 is enough.
   const Poles p = placePoles(m, d, aEntry, aExit, opt, tr, nullptr);
   SlabTotals s = sumPoles(p, d, [&](double z) { return poleHankel(z, pq); });
