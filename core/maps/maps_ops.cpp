@@ -72,10 +72,26 @@ Eigen::Matrix<double, 3, Eigen::Dynamic> albedoWeights(const SkinModel& model,
 
 Image albedoImage(const SkinModel& model, const MapBundle& maps,
                   const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights, const JobContext& ctx) {
-  if (weights.cols() != static_cast<Eigen::Index>(model.grid().size()))
-    fail("albedo weights have ", weights.cols(), " wavelengths, the model grid ",
-         model.grid().size());
+  const std::size_t nw = model.grid().size();
+  if (weights.cols() != static_cast<Eigen::Index>(nw))
+    fail("albedo weights have ", weights.cols(), " wavelengths, the model grid ", nw);
   const TabulatedSkinModel fast(model);
+  // The dermis's total reflectance depends on Ch alone: tabulated per wavelength, linear in ∛Ch
+  // (its error, below 1e-7 relative, is far under the epidermis table's), which spares two
+  // exponentials and a root per texel and wavelength — most of the albedo's time.
+  constexpr int kDermisSamples = 4096;
+  const ParameterRange& chRange = model.config().ch;
+  const double u0 = std::cbrt(chRange.min),
+               du = (std::cbrt(chRange.max) - u0) / (kDermisSamples - 1);
+  std::vector<double> dermis(static_cast<std::size_t>(kDermisSamples) * nw);
+  parallelFor(kDermisSamples, [&](std::size_t b, std::size_t e) {
+    for (std::size_t k = b; k < e; ++k) {
+      const double u = u0 + du * static_cast<double>(k);
+      const std::vector<double> d =
+          fast.dermisTotals(std::clamp(u * u * u, chRange.min, chRange.max));
+      std::copy(d.begin(), d.end(), dermis.begin() + static_cast<std::ptrdiff_t>(k * nw));
+    }
+  });
   const auto& cm = maps.channel("Cm");
   const auto& betam = maps.channel("betam");
   const auto& ch = maps.channel("Ch");
@@ -92,13 +108,18 @@ Image albedoImage(const SkinModel& model, const MapBundle& maps,
   parallelFor(
       maps.pixelCount(),
       [&](std::size_t b, std::size_t e) {
-        std::vector<double> r(model.grid().size());
+        std::vector<double> r(nw), d(nw);
         for (std::size_t p = b; p < e; ++p) {
           if (mask[p] < 0.5f) continue;
           const SkinParameters q =
               model.checkParameters({cm[p], betam[p], ch[p], che[p]}, RangePolicy::Clamp);
-          fast.reflectance(q, r);
-          const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(r.size()));
+          const double x = std::clamp((std::cbrt(q.ch) - u0) / du, 0.0, kDermisSamples - 1.0);
+          const auto k = std::min(static_cast<std::size_t>(x), std::size_t{kDermisSamples - 2});
+          const double t = x - static_cast<double>(k);
+          const double* d0 = &dermis[k * nw];
+          for (std::size_t i = 0; i < nw; ++i) d[i] = d0[i] + t * (d0[nw + i] - d0[i]);
+          fast.reflectanceWithDermis(q, d, r);
+          const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(nw));
           const Vec3 rgb = weights * rv;
           for (int c = 0; c < 3; ++c)
             out.pixels[p * 3 + static_cast<std::size_t>(c)] = static_cast<float>(rgb[c]);
