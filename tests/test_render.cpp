@@ -5,6 +5,7 @@
 #include <QTemporaryDir>
 #include <QTest>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "core/color/conversions.h"
@@ -68,6 +69,100 @@ double edgeWidthMm(const Image& img, int y, double pitchMm) {
     return NAN;
   };
   return std::abs(crossing(0.9) - crossing(0.1)) * pitchMm;
+}
+
+// A blood checkerboard with freckles: texture for the scattering to soften.
+MapBundle texturedMaps(int w, int h, double pitchMm) {
+  MapBundle maps = uniformMaps(w, h, {0.03, 0.5, 0.05, 0.25}, pitchMm);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y * w + x);
+      maps.channel("Ch")[p] = ((x / 8 + y / 8) % 2) ? 0.2f : 0.02f;
+      maps.channel("Cm")[p] = (x * 7 + y * 3) % 11 == 0 ? 0.2f : 0.03f;
+    }
+  return maps;
+}
+
+// The Gaussian method as it was before its blurs ran in bands on 4-channel images (one
+// normalised full-size level per width, cv::resize up from the reduced copies): the reference
+// the optimised renderer must reproduce. Maps, uniform light of intensity 1, sss only.
+Image gaussiansReference(const MapBundle& maps, const RenderOptions& o) {
+  const RigProfile rig;
+  const auto weights = renderWeights(model(), rig, o);
+  const Image albedo = albedoImage(model(), maps, weights);
+  const auto table = profileTableFor(model(), weights, o.profiles);
+  const int w = maps.width, h = maps.height;
+  const std::size_t n = maps.pixelCount();
+  const double pitch = maps.metadata.value("pixel_mm", 0.1);
+  auto blur = [](const cv::Mat& src, double sigmaPx) {
+    cv::Mat out;
+    int factor = 1;
+    while (sigmaPx / (factor * 2) >= 4 && std::min(src.rows, src.cols) / (factor * 2) >= 8)
+      factor *= 2;
+    if (factor == 1) {
+      cv::GaussianBlur(src, out, cv::Size(0, 0), sigmaPx, sigmaPx, cv::BORDER_REFLECT);
+      return out;
+    }
+    cv::Mat small, blurred;
+    cv::resize(src, small,
+               cv::Size((src.cols + factor - 1) / factor, (src.rows + factor - 1) / factor), 0, 0,
+               cv::INTER_AREA);
+    const double rest =
+        std::sqrt(std::max(0.25, sigmaPx * sigmaPx - (factor * factor - 1) / 12.0)) / factor;
+    cv::GaussianBlur(small, blurred, cv::Size(0, 0), rest, rest, cv::BORDER_REFLECT);
+    cv::resize(blurred, out, src.size(), 0, 0, cv::INTER_LINEAR);
+    return out;
+  };
+  std::vector<float> em(n * 3), m(n);
+  for (std::size_t p = 0; p < n; ++p) {
+    m[p] = maps.channel("mask")[p] >= 0.5f ? 1.0f : 0.0f;
+    for (int c = 0; c < 3; ++c) {
+      const float a = albedo.at(p, c);
+      em[p * 3 + static_cast<std::size_t>(c)] = std::copysign(std::sqrt(std::abs(a)), a) * m[p];
+    }
+  }
+  const cv::Mat emMat(h, w, CV_32FC3, em.data()), mMat(h, w, CV_32F, m.data());
+  const auto& sigmas = table->options().gaussianSigmasMm;
+  std::vector<cv::Mat> level;
+  for (double s : sigmas) {
+    if (s / pitch < 0.33) {
+      level.push_back(emMat.clone());
+      continue;
+    }
+    cv::Mat den3;
+    cv::merge(
+        std::vector<cv::Mat>{blur(mMat, s / pitch), blur(mMat, s / pitch), blur(mMat, s / pitch)},
+        den3);
+    level.push_back(blur(emMat, s / pitch) / cv::max(den3, 1e-6));
+  }
+  const Spectrum light = resolveLight(o.illuminant, rig, model().grid());
+  const Mat3 toSrgb =
+      whiteBalanceToSrgb(model(), resolveLight(o.whiteBalance, rig, model().grid()), rig.cat);
+  const auto xw = xyzWeights(model(), light);
+  const Vec3 white = toSrgb * Vec3(xw.row(0).sum(), xw.row(1).sum(), xw.row(2).sum());
+  const Mat3 toView = (o.exposeForWhite ? 1 / white.maxCoeff() : 1.0) * toSrgb;
+  Image out = albedo;
+  std::vector<float> gw(3 * sigmas.size());
+  for (std::size_t p = 0; p < n; ++p) {
+    Vec3 xyz(0, 0, 0);
+    if (m[p] > 0) {
+      table->gaussianWeights(
+          model().checkParameters({maps.channel("Cm")[p], maps.channel("betam")[p],
+                                   maps.channel("Ch")[p], maps.channel("Che")[p]},
+                                  RangePolicy::Clamp),
+          gw);
+      for (int c = 0; c < 3; ++c) {
+        double b = 0;
+        for (std::size_t j = 0; j < sigmas.size(); ++j)
+          b += gw[static_cast<std::size_t>(c) * sigmas.size() + j] *
+               level[j].at<cv::Vec3f>(static_cast<int>(p) / w, static_cast<int>(p) % w)[c];
+        xyz[c] = static_cast<float>(std::sqrt(std::abs(albedo.at(p, c))) * b);
+      }
+    }
+    const Vec3 rgb = toView * xyz;
+    for (int c = 0; c < 3; ++c) out.at(p, c) = static_cast<float>(rgb[c]);
+  }
+  return out;
 }
 
 }  // namespace
@@ -209,6 +304,76 @@ class TestRender : public QObject {
     // Deterministic: the same render twice is bit-identical.
     const Image again = renderMaps(model(), maps, RigProfile{}, o).image;
     QVERIFY(again.pixels == gauss.pixels);
+  }
+
+  void gaussiansMatchTheUnoptimisedBlend() {
+    // 64 × 48 at 0.05 mm: the widest Gaussians blur reduced copies (factors 2 and 4), several
+    // bands of rows at none. Measured when the blurs moved to bands of 4-channel images and the
+    // reduced levels to bilinear sampling: max |Δ| 2.3e-7 relative (float rounding); pinned 1e-5.
+    const MapBundle maps = texturedMaps(64, 48, 0.05);
+    RenderOptions o = quickOptions();
+    o.illuminant = "W27";
+    const Image fast = renderMaps(model(), maps, RigProfile{}, o).image;
+    const Image ref = gaussiansReference(maps, o);
+    double worst = 0;
+    for (std::size_t i = 0; i < ref.pixels.size(); ++i)
+      worst = std::max(worst,
+                       std::abs(fast.pixels[i] - ref.pixels[i]) / (std::abs(ref.pixels[i]) + 1e-6));
+    QVERIFY2(worst < 1e-5, qPrintable(QString("max relative difference %1").arg(worst)));
+  }
+
+  void homogeneousBuildsOneProfile() {
+    // The homogeneous method needs one profile, at the mean parameters: no grid table.
+    const MapBundle maps = texturedMaps(48, 48, 0.1);
+    RenderOptions o = quickOptions();
+    o.profiles.bins = {5, 1, 5, 1};  // a grid no other test builds: a build would show
+    o.scattering = ScatteringMethod::Homogeneous;
+    const RenderResult r = renderMaps(model(), maps, RigProfile{}, o);
+    QCOMPARE(r.counters.profileNodes, std::size_t{1});
+    QCOMPARE(r.info["profiles"][0]["nodes"].get<int>(), 1);
+    QVERIFY(r.counters.blurs > 0);
+    // Still a fair baseline: close to the exact gather on this texture, as the Gaussians are.
+    o.scattering = ScatteringMethod::Exact;
+    const Image exact = renderMaps(model(), maps, RigProfile{}, o).image;
+    const CompareStats s =
+        compareImages(exact, InputEncoding::Linear, r.image, InputEncoding::Linear);
+    QVERIFY2(s.median < 0.6 && s.max < 4,  // measured 0.31 and 2.5
+             qPrintable(QString("dE00 median %1 max %2").arg(s.median).arg(s.max)));
+  }
+
+  void diffuseReuseRecomposesOnlyTheSpecular() {
+    const MapBundle maps = texturedMaps(40, 32, 0.1);
+    RenderOptions o = quickOptions();
+    o.effects = {RenderEffect::Subsurface, RenderEffect::Specular, RenderEffect::Shading};
+    o.lights = {parseRenderLight("point:-40,30,150"), parseRenderLight("uniform::0.3")};
+    o.layers = true;
+    const RenderResult first = renderMaps(model(), maps, RigProfile{}, o);
+    QVERIFY(first.diffuseLayer);
+    QCOMPARE(first.diffuseLayer->size(), maps.pixelCount() * 3);
+    for (std::size_t p = 0; p < maps.pixelCount(); ++p)  // the layer is the image's diffuse
+      for (int c = 0; c < 3; ++c)
+        QCOMPARE(first.image.at(p, 3 + c),
+                 (*first.diffuseLayer)[p * 3 + static_cast<std::size_t>(c)]);
+    o.specular.roughness = 0.6;
+    o.specular.intensity = 2;
+    const RenderResult full = renderMaps(model(), maps, RigProfile{}, o);
+    o.reuseDiffuse = first.diffuseLayer;
+    const RenderResult reused = renderMaps(model(), maps, RigProfile{}, o);
+    QCOMPARE(reused.image.pixels.size(), full.image.pixels.size());
+    for (std::size_t i = 0; i < full.image.pixels.size(); ++i)
+      near(reused.image.pixels[i], full.image.pixels[i], 1e-6, "reused against full");
+    QCOMPARE(reused.counters.blurs, std::size_t{0});
+    QCOMPARE(reused.counters.profileNodes, std::size_t{0});
+    QCOMPARE(reused.counters.gatherTaps, std::size_t{0});
+    QVERIFY(!reused.counters.effectsRun.count("sss"));
+    QVERIFY(reused.counters.effectsRun.count("specular"));
+    QVERIFY(reused.diffuseLayer == first.diffuseLayer);
+    QVERIFY(reused.info["reused_diffuse"].get<bool>());
+    // A layer of another size names both sizes.
+    o.reuseDiffuse = std::make_shared<const std::vector<float>>(10, 0.0f);
+    const QString e = errorOf([&] { renderMaps(model(), maps, RigProfile{}, o); });
+    QVERIFY2(e.contains("reused diffuse layer has 10 values") && e.contains("40x32 needs 3840"),
+             qPrintable(e));
   }
 
   void effectsNotListedCostNothing() {

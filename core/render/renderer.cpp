@@ -113,6 +113,28 @@ std::vector<LightGroup> Renderer::groupLights(const Spectrum& primary) const {
   return groups;
 }
 
+// A group's profiles: the shared table over the parameter grid, or for the homogeneous method
+// the one node at the mean parameters (no grid: its single profile is all the method uses).
+std::shared_ptr<const ProfileTable> Renderer::profilesFor(
+    const LightGroup& g, const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+    const JobContext& span) {
+  std::shared_ptr<const ProfileTable> table;
+  bool built = true;
+  if (o_.scattering == ScatteringMethod::Homogeneous) {
+    table = std::make_shared<const ProfileTable>(
+        ProfileTable::buildAt(model_, weights, meanParameters(), o_.profiles, span));
+  } else {
+    table = profileTableFor(model_, weights, o_.profiles, span, &built);
+  }
+  if (built) result_.counters.profileNodes += table->nodes();
+  profileInfo_.push_back({{"light", g.spectrumName},
+                          {"nodes", table->nodes()},
+                          {"gaussian_fit_error_max", table->maxFitError()},
+                          {"gaussian_fit_error_mean", table->meanFitError()},
+                          {"build_seconds", built ? table->buildSeconds() : 0.0}});
+  return table;
+}
+
 // One light group's diffuse light, in XYZ, added into `diffuse`.
 void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
   const LightGroup& g = groups_[gi];
@@ -122,32 +144,46 @@ void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
   const double gw = 0.9 / static_cast<double>(groups_.size());
   stage("lighting " + g.spectrumName, g0);
   const auto weights = renderWeights(model_, rig_, o_, g.spectrumName);
-  Vec3d white = Vec3d::Zero();
-  for (Eigen::Index i = 0; i < weights.cols(); ++i) white += weights.col(i);
-  specularColour_.push_back(exposure_ * toSrgb_ * white);  // a perfect white, balanced, exposed
+  specularColour_.push_back(balancedWhite(weights));
+  auto t = std::chrono::steady_clock::now();
   const Image albedo = albedoImage(model_, maps_, weights, ctx_.sub(g0, g0 + 0.1 * gw, "albedo"));
+  t = timed("albedo", t);
   const std::vector<float> e =
       irradiance(g, has(RenderEffect::Specular) ? &visibility_[gi] : nullptr,
                  ctx_.sub(g0 + 0.1 * gw, g0 + 0.2 * gw));
+  t = timed("irradiance", t);
   Image lit;
   if (has(RenderEffect::Subsurface)) {
-    bool built = false;
     const auto table =
-        profileTableFor(model_, weights, o_.profiles,
-                        ctx_.sub(g0 + 0.2 * gw, g0 + 0.7 * gw, "scattering profiles"), &built);
-    if (built) result_.counters.profileNodes += table->nodes();
-    profileInfo_.push_back({{"light", g.spectrumName},
-                            {"nodes", table->nodes()},
-                            {"gaussian_fit_error_max", table->maxFitError()},
-                            {"gaussian_fit_error_mean", table->meanFitError()},
-                            {"build_seconds", built ? table->buildSeconds() : 0.0}});
+        profilesFor(g, weights, ctx_.sub(g0 + 0.2 * gw, g0 + 0.7 * gw, "scattering profiles"));
+    t = timed("profiles", t);
     lit = scatter(*table, albedo, e, ctx_.sub(g0 + 0.7 * gw, g0 + gw));
+    t = timed("scattering", t);
   } else {
     lit = albedo;
     for (std::size_t p = 0; p < n; ++p)
       for (int c = 0; c < 3; ++c) lit.at(p, c) *= e[p];
   }
   for (std::size_t i = 0; i < lit.pixels.size(); ++i) diffuse.pixels[i] += lit.pixels[i];
+}
+
+// A perfect white under a group's light, balanced and exposed: the specular layer's colour.
+Vec3d Renderer::balancedWhite(const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights) const {
+  Vec3d white = Vec3d::Zero();
+  for (Eigen::Index i = 0; i < weights.cols(); ++i) white += weights.col(i);
+  return exposure_ * toSrgb_ * white;
+}
+
+// For a reused diffuse layer: each group's specular colour and, with a specular layer, the
+// lights' visibility (shadows and occlusion hide the reflection too). Returns no diffuse.
+Image Renderer::specularLighting() {
+  visibility_.assign(groups_.size(), {});
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    specularColour_.push_back(
+        balancedWhite(renderWeights(model_, rig_, o_, groups_[gi].spectrumName)));
+    if (has(RenderEffect::Specular)) irradiance(groups_[gi], &visibility_[gi], ctx_.sub(0, 0.9));
+  }
+  return {};
 }
 
 // Every group lit and scattered in CIE XYZ, summed, then white-balanced to linear sRGB.
@@ -161,11 +197,13 @@ Image Renderer::lightAndScatter() {
   diffuse.pixels.assign(n * 3, 0.0f);
   visibility_.assign(groups_.size(), {});
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) lightGroup(gi, diffuse);
-  for (std::size_t p = 0; p < n; ++p) {
-    const Vec3 rgb =
-        exposure_ * toSrgb_ * Vec3(diffuse.at(p, 0), diffuse.at(p, 1), diffuse.at(p, 2));
-    for (int c = 0; c < 3; ++c) diffuse.at(p, c) = static_cast<float>(rgb[c]);
-  }
+  const Mat3 toView = exposure_ * toSrgb_;
+  parallelFor(n, [&](std::size_t b, std::size_t e) {
+    for (std::size_t p = b; p < e; ++p) {
+      const Vec3 rgb = toView * Vec3(diffuse.at(p, 0), diffuse.at(p, 1), diffuse.at(p, 2));
+      for (int c = 0; c < 3; ++c) diffuse.at(p, c) = static_cast<float>(rgb[c]);
+    }
+  });
   return diffuse;
 }
 
@@ -279,13 +317,30 @@ nlohmann::json Renderer::renderInfo(double seconds) const {
           {"pitch_mm", geo_.pitchMm},
           {"geometry", o_.mesh ? "mesh" : (geo_.heightMm.empty() ? "flat" : "height")},
           {"profiles", profileInfo_},
+          {"stage_seconds", stageSeconds_},
           {"seconds", seconds}};
+}
+
+// A reused diffuse layer must be the view's: 3 values per pixel.
+void Renderer::checkReusedDiffuse(int width, int height) const {
+  const std::size_t need = static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 3;
+  if (o_.reuseDiffuse->size() != need)
+    fail("the reused diffuse layer has ", o_.reuseDiffuse->size(), " values; the view ", width, "x",
+         height, " needs ", need, " (3 per pixel)");
 }
 
 RenderResult Renderer::run() {
   const auto start = std::chrono::steady_clock::now();
   if (maps_.width <= 0 || maps_.height <= 0) fail("the maps are empty");
   o_.check();
+  cm_ = maps_.channel("Cm").data();
+  betam_ = maps_.channel("betam").data();
+  ch_ = maps_.channel("Ch").data();
+  che_ = maps_.channel("Che").data();
+  const bool reuse = o_.reuseDiffuse != nullptr;
+  if (reuse)
+    checkReusedDiffuse(o_.mesh ? o_.camera.width : maps_.width,
+                       o_.mesh ? o_.camera.height : maps_.height);
   setUpGeometry(ctx_.sub(0, 0, "baking the mesh"));  // quick: its progress stays at the start
   const WavelengthGrid& grid = model_.grid();
   const Spectrum primary = resolveLight(o_.illuminant, rig_, grid);
@@ -299,19 +354,27 @@ RenderResult Renderer::run() {
     const Vec3 white = toSrgb_ * Vec3(w.row(0).sum(), w.row(1).sum(), w.row(2).sum());
     if (white.maxCoeff() > 0) exposure_ = 1 / white.maxCoeff();
   }
-  const Image diffuse = lightAndScatter();
+  auto t = timed("setup", start);
+  ViewRaster raster;
+  if (o_.mesh) raster = rasterizeView(*o_.mesh, o_.camera, ctx_.sub(0, 0, "rasterising"));
+  const ViewMapping view = viewMapping(raster);
+  if (reuse) checkReusedDiffuse(view.width, view.height);
+  // Reused: no albedo, profiles or scattering; only what the specular layer needs.
+  const Image diffuse = reuse ? specularLighting() : lightAndScatter();
+  t = timed("lighting", t);
   stage("composing", 0.9);
   const JobContext composing = ctx_.sub(0.9, 1.0);
-  ViewRaster raster;
-  if (o_.mesh) raster = rasterizeView(*o_.mesh, o_.camera, composing.sub(0, 1, "rasterising"));
-  const ViewMapping view = viewMapping(raster);
-  const std::vector<float> diffuseLayer = diffuseView(diffuse, view);
+  result_.diffuseLayer =
+      reuse ? o_.reuseDiffuse
+            : std::make_shared<const std::vector<float>>(diffuseView(diffuse, view));
   std::vector<float> specular;
   if (has(RenderEffect::Specular)) specular = specularLayer(view, raster, composing);
-  composeImage(view, diffuseLayer, specular);
-  if (o_.mesh) result_.texture = diffuse;
+  composeImage(view, *result_.diffuseLayer, specular);
+  if (o_.mesh && !reuse) result_.texture = diffuse;
+  timed("composing", t);
   result_.info =
       renderInfo(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  result_.info["reused_diffuse"] = reuse;
   stage("done", 1.0);
   return std::move(result_);
 }

@@ -4,6 +4,7 @@
 // the image), lighting.cpp (irradiance, shadows, occlusion), scattering.cpp (the three sss
 // methods), specular_layer.cpp (the specular layer).
 #include <Eigen/Core>
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -57,9 +58,7 @@ class Renderer {
     return geo_.texelMm.empty() ? geo_.pitchMm : geo_.texelMm[p];
   }
   SkinParameters parametersAt(std::size_t p) const {
-    return model_.checkParameters({maps_.channel("Cm")[p], maps_.channel("betam")[p],
-                                   maps_.channel("Ch")[p], maps_.channel("Che")[p]},
-                                  RangePolicy::Clamp);
+    return model_.checkParameters({cm_[p], betam_[p], ch_[p], che_[p]}, RangePolicy::Clamp);
   }
   double roughnessAt(std::size_t p) const {
     const auto it = maps_.channels.find("roughness");
@@ -74,6 +73,15 @@ class Renderer {
     if (ctx_.progress) ctx_.progress(fraction, what);
     if (ctx_.cancelled()) throw Cancelled();
   }
+  // Adds the seconds since `since` to the named stage's total (info "stage_seconds") and
+  // returns now: where a render's time goes, beside the counters of what ran.
+  std::chrono::steady_clock::time_point timed(const char* name,
+                                              std::chrono::steady_clock::time_point since) {
+    const auto now = std::chrono::steady_clock::now();
+    stageSeconds_[name] =
+        stageSeconds_.value(name, 0.0) + std::chrono::duration<double>(now - since).count();
+    return now;
+  }
 
   // renderer.cpp
   void setUpGeometry(const JobContext& bake);
@@ -81,6 +89,12 @@ class Renderer {
   std::vector<LightGroup> groupLights(const Spectrum& primary) const;
   Image lightAndScatter();
   void lightGroup(std::size_t gi, Image& diffuse);
+  std::shared_ptr<const ProfileTable> profilesFor(const LightGroup& g,
+                                                  const Eigen::Matrix<double, 3, Eigen::Dynamic>& w,
+                                                  const JobContext& span);
+  void checkReusedDiffuse(int width, int height) const;
+  Image specularLighting();
+  Eigen::Vector3d balancedWhite(const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights) const;
   ViewMapping viewMapping(const ViewRaster& raster) const;
   std::vector<float> diffuseView(const Image& diffuse, const ViewMapping& view) const;
   void composeImage(const ViewMapping& view, const std::vector<float>& diffuse,
@@ -100,7 +114,8 @@ class Renderer {
   Image scatterGaussians(const ProfileTable& table, const Image& albedo,
                          const std::vector<float>& e, const JobContext& span);
   Image scatterHomogeneous(const ProfileTable& table, const Image& albedo,
-                           const std::vector<float>& e);
+                           const std::vector<float>& e, const JobContext& span);
+  SkinParameters meanParameters() const;
   // specular_layer.cpp
   std::vector<float> specularLayer(const ViewMapping& view, const ViewRaster& raster,
                                    const JobContext& span);
@@ -110,6 +125,9 @@ class Renderer {
   const RigProfile& rig_;
   const RenderOptions& o_;
   const JobContext& ctx_;
+  // The parameter channels (looked up once: a map lookup per texel and channel was a tenth of
+  // the blend).
+  const float *cm_ = nullptr, *betam_ = nullptr, *ch_ = nullptr, *che_ = nullptr;
   TexelGeometry geo_;
   std::vector<float> mask_;
   std::optional<MeshBvh> bvh_;
@@ -119,6 +137,7 @@ class Renderer {
   std::vector<Eigen::Vector3d> specularColour_;  // per group: a perfect white, balanced, exposed
   std::vector<std::vector<std::vector<float>>> visibility_;  // per group and light (specular)
   nlohmann::json profileInfo_ = nlohmann::json::array();
+  nlohmann::json stageSeconds_ = nlohmann::json::object();
   RenderResult result_;
 };
 

@@ -50,27 +50,86 @@ std::vector<GatherTap> gatherTaps(const ProfileTable& table, double texelMm, int
   return taps;
 }
 
-// A Gaussian blur of a masked field: large widths are blurred on a reduced copy (a factor of
-// two per octave above 4 texels) and interpolated back, which keeps the cost per texel bounded.
-cv::Mat gaussianBlur(const cv::Mat& src, double sigmaPx) {
-  cv::Mat out;
+// One width of the blur ladder: the entering light (XYZ) and the mask blurred together as one
+// 4-channel image. Large widths are blurred on a reduced copy (a factor of two per octave above
+// 4 texels) that the blend samples bilinearly, as cv::resize would upsample it, so the cost per
+// texel stays bounded and no full-size copy is made; below a third of a texel: the light itself.
+struct BlurLevel {
+  cv::Mat data;  // CV_32FC4 at 1/factor of the map's size; empty: the identity
   int factor = 1;
-  while (sigmaPx / (factor * 2) >= 4 && std::min(src.rows, src.cols) / (factor * 2) >= 8)
-    factor *= 2;
-  if (factor == 1) {
-    cv::GaussianBlur(src, out, cv::Size(0, 0), sigmaPx, sigmaPx, cv::BORDER_REFLECT);
-    return out;
+  std::vector<int> x0, y0;  // bilinear taps of each map column and row (reduced levels)
+  std::vector<float> tx, ty;
+};
+
+// cv::resize's INTER_LINEAR source position of a destination index (half-pixel centres).
+void linearTaps(int dst, int src, std::vector<int>& i0, std::vector<float>& t) {
+  const double scale = static_cast<double>(src) / dst;
+  i0.resize(static_cast<std::size_t>(dst));
+  t.resize(static_cast<std::size_t>(dst));
+  for (int d = 0; d < dst; ++d) {
+    const double f = (d + 0.5) * scale - 0.5;
+    int k = static_cast<int>(std::floor(f));
+    float u = static_cast<float>(f - k);
+    if (k < 0) k = 0, u = 0;
+    if (k >= src - 1) k = src - 1, u = 0;
+    i0[static_cast<std::size_t>(d)] = k;
+    t[static_cast<std::size_t>(d)] = u;
   }
-  cv::Mat small, blurred;
-  cv::resize(src, small,
-             cv::Size((src.cols + factor - 1) / factor, (src.rows + factor - 1) / factor), 0, 0,
+}
+
+// cv::GaussianBlur over bands of rows on all cores: OpenCV's float filters run on one thread,
+// and a band reads the rows around it from its parent image (no seams).
+cv::Mat blurBands(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
+  cv::Mat out(src.size(), src.type());
+  constexpr int kBand = 128;  // rows per band: the kernel's halo is re-filtered per band
+  const int bands = (src.rows + kBand - 1) / kBand;
+  parallelFor(
+      static_cast<std::size_t>(bands),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+          const int r0 = static_cast<int>(i) * kBand, r1 = std::min(src.rows, r0 + kBand);
+          cv::Mat dst = out.rowRange(r0, r1);
+          cv::GaussianBlur(src.rowRange(r0, r1), dst, cv::Size(0, 0), sigmaPx, sigmaPx,
+                           cv::BORDER_REFLECT);
+        }
+      },
+      ctx, 1);
+  return out;
+}
+
+BlurLevel blurLevel(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
+  BlurLevel level;
+  if (sigmaPx < 0.33) return level;
+  while (sigmaPx / (level.factor * 2) >= 4 &&
+         std::min(src.rows, src.cols) / (level.factor * 2) >= 8)
+    level.factor *= 2;
+  const int f = level.factor;
+  if (f == 1) {
+    level.data = blurBands(src, sigmaPx, ctx);
+    return level;
+  }
+  cv::Mat small;
+  cv::resize(src, small, cv::Size((src.cols + f - 1) / f, (src.rows + f - 1) / f), 0, 0,
              cv::INTER_AREA);
   // The box average already spread the signal by (factor² − 1)/12 texels² (variance).
-  const double rest =
-      std::sqrt(std::max(0.25, sigmaPx * sigmaPx - (factor * factor - 1) / 12.0)) / factor;
-  cv::GaussianBlur(small, blurred, cv::Size(0, 0), rest, rest, cv::BORDER_REFLECT);
-  cv::resize(blurred, out, src.size(), 0, 0, cv::INTER_LINEAR);
-  return out;
+  const double rest = std::sqrt(std::max(0.25, sigmaPx * sigmaPx - (f * f - 1) / 12.0)) / f;
+  level.data = blurBands(small, rest, ctx);
+  linearTaps(src.cols, small.cols, level.x0, level.tx);
+  linearTaps(src.rows, small.rows, level.y0, level.ty);
+  return level;
+}
+
+// The blurred (light X, Y, Z, mask) of a level at texel (x, y); `identity`: the unblurred value.
+cv::Vec4f sampleLevel(const BlurLevel& l, const cv::Vec4f& identity, int x, int y) {
+  if (l.data.empty()) return identity;
+  if (l.factor == 1) return l.data.at<cv::Vec4f>(y, x);
+  const auto ux = static_cast<std::size_t>(x), uy = static_cast<std::size_t>(y);
+  const int x0 = l.x0[ux], y0 = l.y0[uy];
+  const int x1 = std::min(x0 + 1, l.data.cols - 1), y1 = std::min(y0 + 1, l.data.rows - 1);
+  const float fx = l.tx[ux], fy = l.ty[uy];
+  const auto* r0 = l.data.ptr<cv::Vec4f>(y0);
+  const auto* r1 = l.data.ptr<cv::Vec4f>(y1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x1]);
 }
 
 // The albedo's share where light enters (sign-preserving √, so a slightly negative linear-sRGB
@@ -91,6 +150,78 @@ std::vector<float> enteringLight(const Image& albedo, const std::vector<float>& 
   return out;
 }
 
+// The blur ladder of a render: each Gaussian's width at the map's pitch; for a mesh, widths a
+// factor √2 apart covering every texel's size, blended per texel in log width.
+struct BlurLadder {
+  std::vector<double> widthsPx;
+  std::vector<BlurLevel> levels;
+  bool perTexel = false;
+  // Gaussian j (σ mm) at a texel of `sizeMm`: ladder entry i and the weight of entry i + 1.
+  std::pair<std::size_t, float> position(std::size_t j, double sigmaMm, double sizeMm) const {
+    if (!perTexel) return {j, 0.0f};
+    if (widthsPx.size() == 1) return {0, 0.0f};
+    const double t = std::clamp(std::log(sigmaMm / sizeMm / widthsPx[0]) / std::log(std::sqrt(2.0)),
+                                0.0, static_cast<double>(widthsPx.size() - 1));
+    const std::size_t i = std::min(static_cast<std::size_t>(t), widthsPx.size() - 2);
+    return {i, static_cast<float>(t - static_cast<double>(i))};
+  }
+};
+
+std::vector<double> ladderWidths(const std::vector<double>& sigmas, const TexelGeometry& geo,
+                                 const std::vector<float>& mask) {
+  std::vector<double> ladder;
+  if (geo.texelMm.empty()) {
+    for (double s : sigmas) ladder.push_back(s / geo.pitchMm);
+    return ladder;
+  }
+  double sizeLo = INFINITY, sizeHi = 0;
+  for (std::size_t p = 0; p < mask.size(); ++p)
+    if (mask[p] >= 0.5f) {
+      sizeLo = std::min(sizeLo, static_cast<double>(geo.texelMm[p]));
+      sizeHi = std::max(sizeHi, static_cast<double>(geo.texelMm[p]));
+    }
+  const double lo = sigmas.front() / sizeHi, hi = sigmas.back() / sizeLo;
+  for (double s = lo / 1.0001; s < hi * std::sqrt(2.0); s *= std::sqrt(2.0)) ladder.push_back(s);
+  return ladder;
+}
+
+// Per texel: the irradiance × the albedo's entering share within the skin (X, Y, Z) and the
+// skin mask, as one 4-channel image, so that one blur spreads both.
+std::vector<cv::Vec4f> enteringLightAndMask(const Image& albedo, const std::vector<float>& e,
+                                            const std::vector<float>& mask, const JobContext& ctx) {
+  std::vector<cv::Vec4f> out(albedo.pixelCount());
+  parallelFor(
+      out.size(),
+      [&](std::size_t b, std::size_t en) {
+        for (std::size_t p = b; p < en; ++p) {
+          const float m = mask[p] >= 0.5f ? 1.0f : 0.0f;
+          for (int c = 0; c < 3; ++c) out[p][c] = enteringShare(albedo.at(p, c)) * e[p] * m;
+          out[p][3] = m;
+        }
+      },
+      ctx);
+  return out;
+}
+
+// The ladder's blurs, each one separable blur of the 4-channel light-and-mask image `em`.
+BlurLadder blurLadder(const std::vector<double>& sigmas, const TexelGeometry& geo,
+                      const std::vector<float>& mask, const std::vector<cv::Vec4f>& em,
+                      RenderCounters& counters, const JobContext& span) {
+  BlurLadder ladder;
+  ladder.perTexel = !geo.texelMm.empty();
+  ladder.widthsPx = ladderWidths(sigmas, geo, mask);
+  const cv::Mat emMat(geo.height, geo.width, CV_32FC4, const_cast<cv::Vec4f*>(em.data()));
+  ladder.levels.resize(ladder.widthsPx.size());
+  for (std::size_t i = 0; i < ladder.widthsPx.size(); ++i) {
+    ladder.levels[i] = blurLevel(emMat, ladder.widthsPx[i], span);
+    if (ladder.levels[i].data.empty()) continue;
+    ++counters.blurs;
+    counters.effectBufferBytes += ladder.levels[i].data.total() * sizeof(cv::Vec4f);
+  }
+  counters.effectBufferBytes += em.size() * sizeof(cv::Vec4f);
+  return ladder;
+}
+
 }  // namespace
 
 Image Renderer::scatter(const ProfileTable& table, const Image& albedo, const std::vector<float>& e,
@@ -102,7 +233,7 @@ Image Renderer::scatter(const ProfileTable& table, const Image& albedo, const st
     case ScatteringMethod::Gaussians:
       return scatterGaussians(table, albedo, e, span);
     case ScatteringMethod::Homogeneous:
-      return scatterHomogeneous(table, albedo, e);
+      return scatterHomogeneous(table, albedo, e, span);
   }
   return albedo;
 }
@@ -184,104 +315,55 @@ Image Renderer::scatterExact(const ProfileTable& table, const Image& albedo,
   return out;
 }
 
+// Each texel's own fitted sum of Gaussians (Jimenez et al. 2015, "Separable Subsurface
+// Scattering", with per-texel weights): out_c = √A_c · Σ_j w_{c,j} B_j[√A_c E M] / B_j[M], the
+// weights interpolated from the table at the texel's parameters.
 Image Renderer::scatterGaussians(const ProfileTable& table, const Image& albedo,
                                  const std::vector<float>& e, const JobContext& span) {
   const int w = maps_.width, h = maps_.height;
-  const std::size_t n = maps_.pixelCount();
   const auto& sigmas = table.options().gaussianSigmasMm;
   const std::size_t gs = sigmas.size();
-  // Blur widths in texels: each Gaussian's width at the map's pitch; for a mesh, a ladder of
-  // widths a factor √2 apart covering every texel's size, blended per texel in log width.
-  double sizeLo = geo_.pitchMm, sizeHi = geo_.pitchMm;
-  if (!geo_.texelMm.empty()) {
-    sizeLo = INFINITY;
-    sizeHi = 0;
-    for (std::size_t p = 0; p < n; ++p)
-      if (skin(p)) {
-        sizeLo = std::min(sizeLo, static_cast<double>(geo_.texelMm[p]));
-        sizeHi = std::max(sizeHi, static_cast<double>(geo_.texelMm[p]));
-      }
-  }
-  std::vector<double> ladder;
-  if (geo_.texelMm.empty()) {
-    for (double s : sigmas) ladder.push_back(s / geo_.pitchMm);
-  } else {
-    const double lo = sigmas.front() / sizeHi, hi = sigmas.back() / sizeLo;
-    for (double s = lo / 1.0001; s < hi * std::sqrt(2.0); s *= std::sqrt(2.0)) ladder.push_back(s);
-  }
-  // The entering light per channel, within the skin, as one 3-channel image; the mask alone.
-  std::vector<float> em = enteringLight(albedo, e), m(n);
-  for (std::size_t p = 0; p < n; ++p) {
-    m[p] = skin(p) ? 1.0f : 0.0f;
-    for (int c = 0; c < 3; ++c) em[p * 3 + static_cast<std::size_t>(c)] *= m[p];
-  }
-  const cv::Mat emMat(h, w, CV_32FC3, em.data()), mMat(h, w, CV_32F, m.data());
-  // Normalised blur per ladder width: B[EM]/B[M] (identity below a third of a texel).
-  std::vector<cv::Mat> level(ladder.size());
-  parallelFor(
-      ladder.size(),
-      [&](std::size_t b, std::size_t en) {
-        for (std::size_t i = b; i < en; ++i) {
-          if (ladder[i] < 0.33) {
-            level[i] = emMat.clone();
-            continue;
-          }
-          const cv::Mat num = gaussianBlur(emMat, ladder[i]), den = gaussianBlur(mMat, ladder[i]);
-          cv::Mat den3;
-          cv::merge(std::vector<cv::Mat>{den, den, den}, den3);
-          level[i] = num / cv::max(den3, 1e-6);
-        }
-      },
-      span.sub(0, 1, "scattering (blurs)"), 1);
-  for (double sigmaPx : ladder) result_.counters.blurs += sigmaPx < 0.33 ? 0 : 2;
-  result_.counters.effectBufferBytes += (3 * ladder.size() + 4) * n * sizeof(float);
+  const std::vector<cv::Vec4f> em = enteringLightAndMask(albedo, e, mask_, span.sub(0, 0.1));
+  const BlurLadder ladder = blurLadder(sigmas, geo_, mask_, em, result_.counters,
+                                       span.sub(0.1, 0.6, "scattering (blurs)"));
   Image out = albedo;
   parallelFor(
-      n,
+      static_cast<std::size_t>(h),
       [&](std::size_t b, std::size_t en) {
         std::vector<float> weights(3 * gs);
-        for (std::size_t p = b; p < en; ++p) {
-          if (!skin(p)) continue;
-          table.gaussianWeights(parametersAt(p), weights);
-          const int y = static_cast<int>(p / static_cast<std::size_t>(w)),
-                    x = static_cast<int>(p % static_cast<std::size_t>(w));
-          double blurred[3] = {0, 0, 0};
-          for (std::size_t j = 0; j < gs; ++j) {
-            cv::Vec3f value;
-            if (geo_.texelMm.empty()) {
-              value = level[j].at<cv::Vec3f>(y, x);
-            } else {
-              const double sPx = sigmas[j] / texelMm(p);
-              const double t = std::clamp(std::log(sPx / ladder[0]) / std::log(std::sqrt(2.0)), 0.0,
-                                          static_cast<double>(ladder.size() - 1));
-              const std::size_t i =
-                  ladder.size() == 1 ? 0 : std::min(static_cast<std::size_t>(t), ladder.size() - 2);
-              const float f =
-                  ladder.size() == 1 ? 0.0f : static_cast<float>(t - static_cast<double>(i));
-              value = (1 - f) * level[i].at<cv::Vec3f>(y, x);
-              if (ladder.size() > 1) value += f * level[i + 1].at<cv::Vec3f>(y, x);
+        for (std::size_t y = b; y < en; ++y)
+          for (int x = 0; x < w; ++x) {
+            const std::size_t p = y * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+            if (!skin(p)) continue;
+            table.gaussianWeights(parametersAt(p), weights);
+            auto level = [&](std::size_t i) {
+              const cv::Vec4f v = sampleLevel(ladder.levels[i], em[p], x, static_cast<int>(y));
+              const float d = std::max(v[3], 1e-6f);
+              return cv::Vec3f(v[0] / d, v[1] / d, v[2] / d);
+            };
+            double blurred[3] = {0, 0, 0};
+            for (std::size_t j = 0; j < gs; ++j) {
+              const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
+              cv::Vec3f value = level(i);
+              if (f > 0) value = (1 - f) * value + f * level(i + 1);
+              for (int c = 0; c < 3; ++c)
+                blurred[c] += weights[static_cast<std::size_t>(c) * gs + j] * value[c];
             }
             for (int c = 0; c < 3; ++c)
-              blurred[c] += weights[static_cast<std::size_t>(c) * gs + j] * value[c];
+              out.at(p, c) = static_cast<float>(leaving(albedo.at(p, c)) * blurred[c]);
           }
-          for (int c = 0; c < 3; ++c)
-            out.at(p, c) = static_cast<float>(leaving(albedo.at(p, c)) * blurred[c]);
-        }
       },
-      span.sub(0, 1, "scattering (blend)"));
+      span.sub(0.6, 1, "scattering (blend)"), 8);
+  result_.counters.effectBufferBytes += out.pixels.size() * sizeof(float);
   return out;
 }
 
-Image Renderer::scatterHomogeneous(const ProfileTable& table, const Image& albedo,
-                                   const std::vector<float>& e) {
-  const int w = maps_.width, h = maps_.height, shells = table.shells();
-  const std::size_t n = maps_.pixelCount();
-  // One profile: at the mean parameters over the skin (mean of the cube roots for Cm and Ch,
-  // the table's coordinates), at the median texel size.
+// The mean parameters over the skin (mean of the cube roots for Cm and Ch, the table's
+// coordinates): the homogeneous method's one profile.
+SkinParameters Renderer::meanParameters() const {
   double u = 0, b = 0, v = 0, c = 0;
   std::size_t count = 0;
-  std::vector<float> sizes;
-  for (std::size_t p = 0; p < n; ++p)
+  for (std::size_t p = 0; p < maps_.pixelCount(); ++p)
     if (skin(p)) {
       const SkinParameters q = parametersAt(p);
       u += std::cbrt(q.cm);
@@ -289,53 +371,56 @@ Image Renderer::scatterHomogeneous(const ProfileTable& table, const Image& albed
       v += std::cbrt(q.ch);
       c += q.che;
       ++count;
-      if (!geo_.texelMm.empty()) sizes.push_back(geo_.texelMm[p]);
     }
-  if (count == 0) return albedo;
-  u /= static_cast<double>(count);
-  v /= static_cast<double>(count);
-  const SkinParameters mean{u * u * u, b / static_cast<double>(count), v * v * v,
-                            c / static_cast<double>(count)};
-  double size = geo_.pitchMm;
-  if (!sizes.empty()) {
-    std::nth_element(sizes.begin(), sizes.begin() + static_cast<std::ptrdiff_t>(sizes.size() / 2),
-                     sizes.end());
-    size = sizes[sizes.size() / 2];
-  }
-  std::vector<float> shape(3 * static_cast<std::size_t>(shells));
-  table.shape(mean, shape);
-  const auto taps = gatherTaps(table, size, 256);
-  int radius = 0;
-  for (const auto& t : taps)
-    radius = std::max({radius, std::abs(static_cast<int>(t.dx)), std::abs(static_cast<int>(t.dy))});
-  const std::vector<float> entering = enteringLight(albedo, e);
-  std::vector<float> em(n), m(n);
-  for (std::size_t p = 0; p < n; ++p) m[p] = skin(p) ? 1.0f : 0.0f;
-  const cv::Mat emMat(h, w, CV_32F, em.data()), mMat(h, w, CV_32F, m.data());
+  if (count == 0) return model_.checkParameters({}, RangePolicy::Clamp);
+  const double k = static_cast<double>(count);
+  u /= k;
+  v /= k;
+  return {u * u * u, b / k, v * v * v, c / k};
+}
+
+// One profile for the whole map (the one-node table at the mean parameters), as its fitted sum
+// of Gaussians on the same separable blurs, normalised by the whole kernel within the skin:
+// out_c = √A_c · Σ_j w_{c,j} B_j[√A_c E M] / Σ_j w_{c,j} B_j[M].
+Image Renderer::scatterHomogeneous(const ProfileTable& table, const Image& albedo,
+                                   const std::vector<float>& e, const JobContext& span) {
+  const int w = maps_.width, h = maps_.height;
+  const auto& sigmas = table.options().gaussianSigmasMm;
+  const std::size_t gs = sigmas.size();
+  std::vector<float> weights(3 * gs);
+  table.gaussianWeights(table.parametersAt(0), weights);
+  const std::vector<cv::Vec4f> em = enteringLightAndMask(albedo, e, mask_, span.sub(0, 0.1));
+  const BlurLadder ladder = blurLadder(sigmas, geo_, mask_, em, result_.counters,
+                                       span.sub(0.1, 0.8, "scattering (blurs)"));
   Image out = albedo;
-  for (int ch = 0; ch < 3; ++ch) {
-    for (std::size_t p = 0; p < n; ++p)
-      em[p] = m[p] * entering[p * 3 + static_cast<std::size_t>(ch)];
-    const std::span<const float> s(&shape[static_cast<std::size_t>(ch * shells)],
-                                   static_cast<std::size_t>(shells));
-    cv::Mat kernel = cv::Mat::zeros(2 * radius + 1, 2 * radius + 1, CV_32F);
-    for (const auto& t : taps)
-      kernel.at<float>(t.dy + radius, t.dx + radius) += static_cast<float>(
-          t.shell < 0 ? table.energyWithin(s, size / std::sqrt(std::numbers::pi))
-                      : t.fraction * table.shellDensity(s, t.shell) * size * size);
-    cv::Mat num, den;
-    cv::filter2D(emMat, num, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-    cv::filter2D(mMat, den, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
-    for (std::size_t p = 0; p < n; ++p) {
-      if (!skin(p)) continue;
-      const int y = static_cast<int>(p / static_cast<std::size_t>(w)),
-                x = static_cast<int>(p % static_cast<std::size_t>(w));
-      const float d = den.at<float>(y, x);
-      out.at(p, ch) =
-          d > 1e-9f ? leaving(albedo.at(p, ch)) * num.at<float>(y, x) / d : albedo.at(p, ch) * e[p];
-    }
-  }
-  result_.counters.effectBufferBytes += 7 * n * sizeof(float);
+  parallelFor(
+      static_cast<std::size_t>(h),
+      [&](std::size_t b, std::size_t en) {
+        for (std::size_t y = b; y < en; ++y)
+          for (int x = 0; x < w; ++x) {
+            const std::size_t p = y * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+            if (!skin(p)) continue;
+            double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
+            for (std::size_t j = 0; j < gs; ++j) {
+              const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
+              cv::Vec4f v = sampleLevel(ladder.levels[i], em[p], x, static_cast<int>(y));
+              if (f > 0)
+                v = (1 - f) * v +
+                    f * sampleLevel(ladder.levels[i + 1], em[p], x, static_cast<int>(y));
+              for (int c = 0; c < 3; ++c) {
+                const double wt = weights[static_cast<std::size_t>(c) * gs + j];
+                num[c] += wt * v[c];
+                den[c] += wt * v[3];
+              }
+            }
+            for (int c = 0; c < 3; ++c)
+              out.at(p, c) = den[c] > 1e-9
+                                 ? static_cast<float>(leaving(albedo.at(p, c)) * num[c] / den[c])
+                                 : albedo.at(p, c) * e[p];
+          }
+      },
+      span.sub(0.8, 1, "scattering (blend)"), 8);
+  result_.counters.effectBufferBytes += out.pixels.size() * sizeof(float);
   return out;
 }
 
