@@ -225,6 +225,14 @@ class TestProfiles : public QObject {
     QVERIFY(errorOf([&] { readProfileCache(f, "table", "k1", {3, 1}); }).contains("t.skinprof"));
     QVERIFY(errorOf([&] { readProfileCache(dir.filePath("none").toStdString(), "table", "k", {1}); })
                 .contains("none"));
+    // The fuzzer's seed is a valid file of this version (written independently of this code).
+    const std::string seed = SKIN_SOURCE_DIR "/tests/fuzz/corpus/profile_cache/table.skinprof";
+    const auto s = readProfileCache(seed, "table", "fuzz", {4, 2});
+    QCOMPARE(s[1], (std::vector<double>{1.5, -2.0}));
+    QVERIFY(errorOf([&] {
+              readProfileCache(SKIN_SOURCE_DIR "/tests/fuzz/corpus/profile_cache/truncated.skinprof",
+                               "table", "fuzz", {4, 2});
+            }).contains("payload"));
   }
 };
 

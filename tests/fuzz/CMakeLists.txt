@@ -42,6 +42,7 @@ skin_add_fuzzer(chart_csv SOURCES fuzz_chart_csv.cpp LIBS skin_core)
 skin_add_fuzzer(colormap_csv SOURCES fuzz_colormap_csv.cpp LIBS skin_core)
 skin_add_fuzzer(spectral_table SOURCES fuzz_spectral_table.cpp LIBS skin_core MAX_LEN 8192)
 skin_add_fuzzer(obj SOURCES fuzz_obj.cpp LIBS skin_core)
+skin_add_fuzzer(profile_cache SOURCES fuzz_profile_cache.cpp LIBS skin_render)
 skin_add_fuzzer(antera_height SOURCES fuzz_antera_height.cpp LIBS skin_core)
 skin_add_fuzzer(capture_session SOURCES fuzz_capture_session.cpp LIBS skin_hardware)
 skin_add_fuzzer(capture_journal SOURCES fuzz_capture_session.cpp LIBS skin_hardware
