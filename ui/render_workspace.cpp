@@ -64,7 +64,7 @@ QString describe(const nlohmann::json& info, bool reusedDiffuse) {
                 "; profiles: %1 nodes (%2), Gaussian fit misplaces at most %3 % of the "
                 "energy")
                 .arg(p.value("nodes", 0))
-                .arg(build > 0 ? QObject::tr("built in %1 s").arg(build, 0, 'f', 2)
+                .arg(build > 0 ? QObject::tr("computed in %1 s").arg(build, 0, 'f', 2)
                                : QObject::tr("cached"))
                 .arg(100 * p.value("gaussian_fit_error_max", 0.0), 0, 'f', 1);
   }
