@@ -25,16 +25,29 @@ std::vector<Case> allCases() {
   return all;
 }
 
-double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp) {
+int timedRuns(const Options& opt, int full) {
+  return opt.quick ? 1 : std::max(3, full);
+}
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  std::nth_element(values.begin(), values.begin() + static_cast<long>(values.size() / 2),
+                   values.end());
+  return values[values.size() / 2];
+}
+
+double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp,
+                     std::vector<double>* times) {
   if (warmUp) fn();
-  std::vector<double> times;
-  for (int i = 0; i < std::max(1, runs); ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    fn();
-    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());
-  return times[times.size() / 2];
+  std::vector<double> t;
+  for (int i = 0; i < std::max(1, runs); ++i) t.push_back(wallSeconds(fn));
+  if (times) *times = t;
+  return median(std::move(t));
+}
+
+double medianSeconds(const Options& opt, const std::function<void()>& fn, bool warmUp,
+                     std::vector<double>* times) {
+  return medianSeconds(timedRuns(opt), fn, warmUp, times);
 }
 
 double wallSeconds(const std::function<void()>& fn) {

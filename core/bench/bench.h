@@ -29,9 +29,23 @@ struct Case {
 
 std::vector<Case> allCases();
 
-// Median wall time of `runs` calls of fn (after one untimed warm-up call when warmUp is set).
-double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = true);
-// Wall time of one call of fn (for work too long to repeat).
+// A case's `seconds`, and every time in its `extra`, is a median: at least three runs in the
+// full bench, one with --quick. These are the way to time work:
+//
+// The runs for a timed figure: 1 with --quick, else max(3, full).
+int timedRuns(const Options& opt, int full = 3);
+// Median wall time of timedRuns(opt) calls of fn (after one untimed warm-up call when warmUp is
+// set; leave it off for long work, whose first run is then one of the timed ones). `times`, when
+// given, receives each run's seconds.
+double medianSeconds(const Options& opt, const std::function<void()>& fn, bool warmUp = true,
+                     std::vector<double>* times = nullptr);
+// The same with an explicit number of runs (at least 1).
+double medianSeconds(int runs, const std::function<void()>& fn, bool warmUp = true,
+                     std::vector<double>* times = nullptr);
+// The median of values measured per run by the caller (a stage's own time, say); 0 when empty.
+double median(std::vector<double> values);
+// Wall time of one call of fn: for a single measurement inside a case's own median (medianSeconds
+// is the way to time a reported figure).
 double wallSeconds(const std::function<void()>& fn);
 
 // What the machine is and how fast it runs two fixed single-thread workloads: the project's

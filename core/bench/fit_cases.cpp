@@ -32,22 +32,29 @@ struct MethodsBench {
 };
 
 // The tree as a second `skinstudio fit` gets it: built and saved into the LUT cache (a folder
-// of the bench's own), then read back and checked. Fills the save and load times.
+// of the bench's own, new for each run), then read back and checked. Fills the median save and
+// load times.
 std::shared_ptr<const PreparedLutSearch> treeThroughCache(const Lut& lut, const FitOptions& m,
-                                                          double& save, double& load) {
-  std::string folder =
-      (std::filesystem::temp_directory_path() / "skinstudio-bench-XXXXXX").string();
-  if (!mkdtemp(folder.data())) fail("bench: cannot create a temporary folder (", folder, ")");
+                                                          const Options& opt, double& save,
+                                                          double& load) {
   std::shared_ptr<const PreparedLutSearch> loaded;
-  try {
-    save = wallSeconds([&] { cachedLutSearch(lut, m, {}, {}, folder); });
-    load = wallSeconds([&] { loaded = cachedLutSearch(lut, m, {}, {}, folder); });
-  } catch (...) {
+  std::vector<double> saves, loads;
+  for (int run = 0; run < timedRuns(opt); ++run) {
+    std::string folder =
+        (std::filesystem::temp_directory_path() / "skinstudio-bench-XXXXXX").string();
+    if (!mkdtemp(folder.data())) fail("bench: cannot create a temporary folder (", folder, ")");
+    try {
+      saves.push_back(wallSeconds([&] { cachedLutSearch(lut, m, {}, {}, folder); }));
+      loads.push_back(wallSeconds([&] { loaded = cachedLutSearch(lut, m, {}, {}, folder); }));
+    } catch (...) {
+      std::filesystem::remove_all(folder);
+      throw;
+    }
     std::filesystem::remove_all(folder);
-    throw;
+    if (!loaded->treeFromCache) fail("bench: the cached search tree was not read back");
   }
-  std::filesystem::remove_all(folder);
-  if (!loaded->treeFromCache) fail("bench: the cached search tree was not read back");
+  save = median(saves);
+  load = median(loads);
   return loaded;
 }
 
@@ -56,24 +63,24 @@ Result kdTreeRun(const MethodsBench& b, FitMode mode, const Options& opt) {
   FitOptions m = b.options;
   m.mode = mode;
   if (opt.log) opt.log(std::string("fit.methods: kd-tree ") + std::string(fitModeName(mode)));
-  // A fit that builds its own kd-tree (for joint, the process's first fit: what a one-off
-  // `skinstudio fit` sees), then the tree prepared once and three fits with it (a session
-  // fitting its views, the bench's seconds: their median).
-  const double ownTree = wallSeconds(
-      [&] { fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m); });
-  const double prepare = wallSeconds([&] { m.prepared = prepareLutSearch(b.lut, m); });
+  // Fits that build their own kd-tree (what a one-off `skinstudio fit` sees), then the tree
+  // prepared and fits with it (a session fitting its views, the bench's seconds). Each a median;
+  // no warm-up (the first own-tree fit is the process's first, which a one-off fit also is).
+  const double ownTree = medianSeconds(
+      opt, [&] { fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m); },
+      false);
+  const double prepare = medianSeconds(
+      opt, [&] { m.prepared = prepareLutSearch(b.lut, m); }, false);
   // The fits below use the tree read back from the cache.
   double save = 0, load = 0;
-  m.prepared = treeThroughCache(b.lut, m, save, load);
+  m.prepared = treeThroughCache(b.lut, m, opt, save, load);
   FitResult r;
   std::vector<double> times;
-  for (int run = 0; run < 3; ++run)
-    times.push_back(wallSeconds([&] {
-      r = fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m);
-    }));
+  const double t = medianSeconds(
+      opt,
+      [&] { r = fitImages(b.model, b.rig, b.lut, b.pair.broadband, &b.pair.blueMix, nullptr, m); },
+      false, &times);
   const nlohmann::json runs = times;
-  std::sort(times.begin(), times.end());
-  const double t = times[1];
   nlohmann::json acc = parameterErrors(r.maps, b.truth);
   acc["reconstruction_w27_delta_e00"] = reconstructionError(b.model, r.maps, b.truth, b.w27);
   acc["residual_delta_e00_median"] = r.stats.residualMedian;
@@ -138,10 +145,13 @@ Result extrapolatedRun(const MethodsBench& b, FitMethod method, SearchMethod sea
   const double pixels = static_cast<double>(b.w) * b.w, nBig = bigSide * bigSide,
                nSmall = small.broadband.width * small.broadband.width;
   FitResult r;
-  const double tBig = wallSeconds(
-      [&] { r = fitImages(b.model, b.rig, b.lut, big.broadband, &big.blueMix, nullptr, m); });
-  const double tSmall = wallSeconds(
-      [&] { fitImages(b.model, b.rig, b.lut, small.broadband, &small.blueMix, nullptr, m); });
+  // Medians (the slope of two single runs can come out negative on a busy machine).
+  const double tBig = medianSeconds(
+      opt, [&] { r = fitImages(b.model, b.rig, b.lut, big.broadband, &big.blueMix, nullptr, m); },
+      false);
+  const double tSmall = medianSeconds(
+      opt, [&] { fitImages(b.model, b.rig, b.lut, small.broadband, &small.blueMix, nullptr, m); },
+      false);
   const double perPixel = std::max(0.0, (tBig - tSmall) / (nBig - nSmall));
   const double fixed = std::max(0.0, tBig - perPixel * nBig);
   nlohmann::json acc = parameterErrors(r.maps, big.truth);
@@ -206,13 +216,14 @@ std::vector<Result> lutSizes(const Options& opt) {
     LutBuildOptions lo;
     lo.bins = bins;
     Lut lut;
-    const double build = wallSeconds(
-        [&] { lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), lo); });
+    const double build = medianSeconds(
+        opt, [&] { lut = buildLut(model, makeLutCondition("led-sphere", rig, model.grid()), lo); },
+        false);
     FitOptions o;
     o.pixels.whiteLevel = 0.7;
     FitResult r;
-    const double t = wallSeconds(
-        [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, o); });
+    const double t = medianSeconds(
+        opt, [&] { r = fitImages(model, rig, lut, pair.broadband, &pair.blueMix, nullptr, o); });
     nlohmann::json acc = parameterErrors(r.maps, truth);
     acc["residual_delta_e00_median"] = r.stats.residualMedian;
     out.push_back({"fit.lut-size",
