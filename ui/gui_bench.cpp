@@ -287,16 +287,20 @@ class Relight {
   nlohmann::json rowWork() const {
     int diffuse = 0;
     double seconds = 0;
-    nlohmann::json sources = nlohmann::json::array();
+    nlohmann::json sources = nlohmann::json::array(), stages = nlohmann::json::object();
     for (const char* led : kLedNames) {
       const nlohmann::json w = workOf(r_.renderInfo(led));
       if (w.is_null()) continue;
       diffuse += w["diffuse_recomputed"].get<bool>() ? 1 : 0;
       seconds += w["render_seconds"].get<double>();
       for (const auto& s : w["profile_sources"]) sources.push_back(s);
+      for (const auto& [stage, t] : w["stage_seconds"].items())
+        stages[stage] = stages.value(stage, 0.0) + t.get<double>();
     }
-    return {
-        {"diffuse_recomputed", diffuse}, {"render_seconds", seconds}, {"profile_sources", sources}};
+    return {{"diffuse_recomputed", diffuse},
+            {"render_seconds", seconds},
+            {"profile_sources", sources},
+            {"stage_seconds", stages}};
   }
 
   MainWindow window_;
