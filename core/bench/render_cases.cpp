@@ -1,7 +1,8 @@
 // Bench: what relighting's choices cost (issue "relighting with heterogeneous subsurface
 // scattering"): the exact per-texel gather against the fitted Gaussians against one
 // homogeneous profile, at 512² and 2048², as ΔE00 against the exact render beside the time; the
-// profile table's resolution against its error and build time; each effect's cost alone.
+// profile table's resolution against its error and build time; each effect's cost alone; a
+// relight at 1024² under a new light (issue 26), each method beside its ΔE00 against exact.
 #include <cmath>
 
 #include "core/bench/bench.h"
@@ -66,7 +67,8 @@ std::vector<Result> scatteringMethods(const Options& opt) {
         return none;
       }());
       const auto weights = renderWeights(model, rig, o);
-      const double tTable = profileTableFor(model, weights, o.profiles)->buildSeconds();
+      // From nothing (a cached table would report no build).
+      const double tTable = wallSeconds([&] { ProfileTable::build(model, weights, o.profiles); });
       // The exact reference: whole at 512², on a centred stripe of 128 rows at 2048².
       const int rows = size > 512 ? 128 : size;
       const int y0 = (size - rows) / 2;
@@ -144,6 +146,97 @@ std::vector<Result> effectCosts(const Options& opt) {
   return out;
 }
 
+// The exact gather on rows [y0, y0 + rows) of `maps`, computed on a stripe reaching one profile
+// reach (8 mm) beyond them on both sides so that the compared rows see all their light.
+Image exactRows(const SkinModel& model, const MapBundle& maps, const RigProfile& rig,
+                RenderOptions o, int y0, int rows, std::size_t* taps, double* seconds) {
+  const double pitch = maps.metadata.value("pixel_mm", 0.1);
+  const int margin = static_cast<int>(std::ceil(o.profiles.reachMm / pitch));
+  const int lo = std::max(0, y0 - margin), hi = std::min(maps.height, y0 + rows + margin);
+  o.scattering = ScatteringMethod::Exact;
+  RenderResult r;
+  *seconds = wallSeconds([&] { r = renderMaps(model, stripe(maps, lo, hi - lo), rig, o); });
+  *taps = r.counters.gatherTaps;
+  return stripeOf(r.image, y0 - lo, rows);
+}
+
+// A relight under a light from nothing (issue 26): the table is built directly (no cache in
+// this process or on disk) and timed apart, the render timed with it at hand; the total is
+// their sum. The six-LED row likewise (its tables' sum is an upper bound: a table cache that
+// shares the light-independent profiles pays less).
+std::vector<Result> relight(const Options& opt) {
+  const SkinModel model;
+  const RigProfile rig;
+  SubjectSpec spec;
+  spec.width = spec.height = opt.quick ? 128 : 1024;
+  const MapBundle maps = makeSubject(spec);
+  const int runs = opt.quick ? 1 : 3;
+  const int rows = opt.quick ? spec.height : 16, y0 = (spec.height - rows) / 2;
+  RenderOptions o;
+  o.illuminant = "W40";
+  o.effects = {RenderEffect::Subsurface};
+  auto tableSeconds = [&](const std::string& light) {
+    const auto weights = renderWeights(model, rig, o, light);
+    return medianSeconds(
+        runs, [&] { ProfileTable::build(model, weights, o.profiles); }, false);
+  };
+  const double tTable = tableSeconds(o.illuminant);
+  profileTableFor(model, renderWeights(model, rig, o), o.profiles);  // at hand for the render
+  std::size_t taps = 0;
+  double tExact = 0;
+  const MapBundle rowMaps = stripe(maps, y0, rows);
+  const Image exact = exactRows(model, maps, rig, o, y0, rows, &taps, &tExact);
+  std::vector<Result> out;
+  const nlohmann::json image = {spec.width, spec.height};
+  out.push_back({"render.relight",
+                 {{"method", "exact"}, {"image", image}, {"light", o.illuminant}},
+                 {{"delta_e00_median", 0.0}, {"delta_e00_max", 0.0}},
+                 tExact,
+                 {{"rows", rows}, {"gather_taps", taps}, {"single_run", true}}});
+  for (ScatteringMethod m : {ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
+    o.scattering = m;
+    RenderResult r;
+    const double t = medianSeconds(runs, [&] { r = renderMaps(model, maps, rig, o); });
+    // Homogeneous builds its one profile in every render: no table to add.
+    const double table = m == ScatteringMethod::Gaussians ? tTable : 0.0;
+    out.push_back({"render.relight",
+                   {{"method", scatteringMethodName(m)}, {"image", image}, {"light", o.illuminant}},
+                   deltaE(exact, stripeOf(r.image, y0, rows), rowMaps),
+                   t + table,
+                   {{"render_seconds", t},
+                    {"profile_table_seconds", table},
+                    {"profile_nodes", r.counters.profileNodes},
+                    {"blurs", r.counters.blurs},
+                    {"stage_seconds", r.info["stage_seconds"]}}});
+    if (opt.log) opt.log("render.relight: " + std::string(scatteringMethodName(m)));
+  }
+  // The six LEDs, one render each (as `render --illuminant leds`), Gaussians; ΔE00 of the
+  // warmest (W27: the longest diffusion) against its exact gather.
+  o.scattering = ScatteringMethod::Gaussians;
+  double tTables = 0;
+  for (const char* led : kLedNames) {
+    tTables += tableSeconds(led);
+    profileTableFor(model, renderWeights(model, rig, o, led), o.profiles);
+  }
+  std::vector<RenderResult> row(kLedNames.size());
+  const double tRow = medianSeconds(runs, [&] {
+    for (std::size_t i = 0; i < kLedNames.size(); ++i) {
+      RenderOptions l = o;
+      l.illuminant = kLedNames[i];
+      row[i] = renderMaps(model, maps, rig, l);
+    }
+  });
+  RenderOptions warm = o;
+  warm.illuminant = kLedNames[0];
+  const Image exactWarm = exactRows(model, maps, rig, warm, y0, rows, &taps, &tExact);
+  out.push_back({"render.relight",
+                 {{"method", "gaussians"}, {"image", image}, {"light", "leds"}},
+                 deltaE(exactWarm, stripeOf(row[0].image, y0, rows), rowMaps),
+                 tRow + tTables,
+                 {{"render_seconds", tRow}, {"profile_table_seconds", tTables}, {"lights", 6}}});
+  return out;
+}
+
 }  // namespace
 
 std::vector<Case> renderCases() {
@@ -152,7 +245,11 @@ std::vector<Case> renderCases() {
        "subsurface scattering: exact per-texel gather vs fitted Gaussians vs one homogeneous "
        "profile, dE00 against exact and time, face and patch at 512 and 2048 (W27)",
        scatteringMethods},
-      {"render.effects", "each render effect alone against none (1024, two lights)", effectCosts}};
+      {"render.effects", "each render effect alone against none (1024, two lights)", effectCosts},
+      {"render.relight",
+       "a 1024 face under a new light (W40): Gaussians with the table built from nothing, "
+       "homogeneous, the six-LED row; dE00 against the exact gather on 16 centre rows",
+       relight}};
 }
 
 }  // namespace skin::bench

@@ -146,7 +146,7 @@ void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
   const auto weights = renderWeights(model_, rig_, o_, g.spectrumName);
   specularColour_.push_back(balancedWhite(weights));
   auto t = std::chrono::steady_clock::now();
-  const Image albedo = albedoImage(model_, maps_, weights, ctx_.sub(g0, g0 + 0.1 * gw, "albedo"));
+  Image albedo = albedoImage(model_, maps_, weights, ctx_.sub(g0, g0 + 0.1 * gw, "albedo"));
   t = timed("albedo", t);
   const std::vector<float> e =
       irradiance(g, has(RenderEffect::Specular) ? &visibility_[gi] : nullptr,
@@ -157,12 +157,16 @@ void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
     const auto table =
         profilesFor(g, weights, ctx_.sub(g0 + 0.2 * gw, g0 + 0.7 * gw, "scattering profiles"));
     t = timed("profiles", t);
-    lit = scatter(*table, albedo, e, ctx_.sub(g0 + 0.7 * gw, g0 + gw));
+    lit = scatter(*table, std::move(albedo), e, ctx_.sub(g0 + 0.7 * gw, g0 + gw));
     t = timed("scattering", t);
   } else {
-    lit = albedo;
+    lit = std::move(albedo);
     for (std::size_t p = 0; p < n; ++p)
       for (int c = 0; c < 3; ++c) lit.at(p, c) *= e[p];
+  }
+  if (diffuse.pixels.empty()) {  // the first group: its light is the sum so far (no copy)
+    diffuse.pixels = std::move(lit.pixels);
+    return;
   }
   for (std::size_t i = 0; i < lit.pixels.size(); ++i) diffuse.pixels[i] += lit.pixels[i];
 }
@@ -194,7 +198,6 @@ Image Renderer::lightAndScatter() {
   diffuse.height = maps_.height;
   diffuse.channels = 3;
   diffuse.channelNames = {"R", "G", "B"};
-  diffuse.pixels.assign(n * 3, 0.0f);
   visibility_.assign(groups_.size(), {});
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) lightGroup(gi, diffuse);
   const Mat3 toView = exposure_ * toSrgb_;
@@ -360,13 +363,20 @@ RenderResult Renderer::run() {
   const ViewMapping view = viewMapping(raster);
   if (reuse) checkReusedDiffuse(view.width, view.height);
   // Reused: no albedo, profiles or scattering; only what the specular layer needs.
-  const Image diffuse = reuse ? specularLighting() : lightAndScatter();
+  Image diffuse = reuse ? specularLighting() : lightAndScatter();
   t = timed("lighting", t);
   stage("composing", 0.9);
   const JobContext composing = ctx_.sub(0.9, 1.0);
-  result_.diffuseLayer =
-      reuse ? o_.reuseDiffuse
-            : std::make_shared<const std::vector<float>>(diffuseView(diffuse, view));
+  if (reuse) {
+    result_.diffuseLayer = o_.reuseDiffuse;
+  } else if (view.texture) {  // the texels are the view: the layer is the image, outside the skin 0
+    for (std::size_t q = 0; q < view.pixels(); ++q)
+      if (view.texelOf[q] == SIZE_MAX)
+        for (int c = 0; c < 3; ++c) diffuse.at(q, c) = 0.0f;
+    result_.diffuseLayer = std::make_shared<const std::vector<float>>(std::move(diffuse.pixels));
+  } else {
+    result_.diffuseLayer = std::make_shared<const std::vector<float>>(diffuseView(diffuse, view));
+  }
   std::vector<float> specular;
   if (has(RenderEffect::Specular)) specular = specularLayer(view, raster, composing);
   composeImage(view, *result_.diffuseLayer, specular);

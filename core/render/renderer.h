@@ -107,14 +107,15 @@ class Renderer {
   std::vector<float> meshOcclusion(const JobContext& span);
   std::vector<float> shadows(const RenderLight& l, const JobContext& span);
   // scattering.cpp
-  Image scatter(const ProfileTable& table, const Image& albedo, const std::vector<float>& e,
+  // Each takes the albedo and returns it scattered (in place: no second image).
+  Image scatter(const ProfileTable& table, Image albedo, const std::vector<float>& e,
                 const JobContext& span);
-  Image scatterExact(const ProfileTable& table, const Image& albedo, const std::vector<float>& e,
+  Image scatterExact(const ProfileTable& table, Image albedo, const std::vector<float>& e,
                      const JobContext& span);
-  Image scatterGaussians(const ProfileTable& table, const Image& albedo,
-                         const std::vector<float>& e, const JobContext& span);
-  Image scatterHomogeneous(const ProfileTable& table, const Image& albedo,
-                           const std::vector<float>& e, const JobContext& span);
+  Image scatterGaussians(const ProfileTable& table, Image albedo, const std::vector<float>& e,
+                         const JobContext& span);
+  Image scatterHomogeneous(const ProfileTable& table, Image albedo, const std::vector<float>& e,
+                           const JobContext& span);
   SkinParameters meanParameters() const;
   // specular_layer.cpp
   std::vector<float> specularLayer(const ViewMapping& view, const ViewRaster& raster,

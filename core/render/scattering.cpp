@@ -2,7 +2,9 @@
 // the exact per-texel gather, the blended Gaussian blurs, and the homogeneous shortcut.
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <numbers>
@@ -51,13 +53,17 @@ std::vector<GatherTap> gatherTaps(const ProfileTable& table, double texelMm, int
 }
 
 // One width of the blur ladder: the entering light (XYZ) and the mask blurred together as one
-// 4-channel image. Large widths are blurred on a reduced copy (a factor of two per octave above
-// 4 texels) that the blend samples bilinearly, as cv::resize would upsample it, so the cost per
-// texel stays bounded and no full-size copy is made; below a third of a texel: the light itself.
+// 4-channel image. Widths up to 4 texels are blurred band by band of rows as the blend needs
+// them (no full-size level is kept: on this machine touching fresh memory costs as much as the
+// blurs); larger widths are blurred on a reduced copy (a factor of two per octave above 4
+// texels) that the blend samples bilinearly, as cv::resize would upsample it; below a third of
+// a texel: the light itself.
 struct BlurLevel {
-  cv::Mat data;  // CV_32FC4 at 1/factor of the map's size; empty: the identity
+  enum Kind { Identity, Band, Reduced } kind = Identity;
+  double sigmaPx = 0;
+  cv::Mat data;  // Reduced: CV_32FC4 at 1/factor of the map's size
   int factor = 1;
-  std::vector<int> x0, y0;  // bilinear taps of each map column and row (reduced levels)
+  std::vector<int> x0, y0;  // bilinear taps of each map column and row (Reduced)
   std::vector<float> tx, ty;
 };
 
@@ -77,20 +83,26 @@ void linearTaps(int dst, int src, std::vector<int>& i0, std::vector<float>& t) {
   }
 }
 
-// cv::GaussianBlur over bands of rows on all cores: OpenCV's float filters run on one thread,
-// and a band reads the rows around it from its parent image (no seams).
+// Rows [r0, r1) of a blur of `src` into `dst`: a band reads the rows around it from its parent
+// image, so bands join without seams (bit-identical to blurring the whole image).
+void blurRows(const cv::Mat& src, int r0, int r1, double sigmaPx, cv::Mat& dst) {
+  cv::Mat out = dst.rowRange(0, r1 - r0);
+  cv::GaussianBlur(src.rowRange(r0, r1), out, cv::Size(0, 0), sigmaPx, sigmaPx, cv::BORDER_REFLECT);
+}
+
+constexpr int kBandRows = 64;  // rows per band: the kernel's halo is re-filtered per band
+
+// A whole blur on all cores, band by band (OpenCV's float filters run on one thread).
 cv::Mat blurBands(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
   cv::Mat out(src.size(), src.type());
-  constexpr int kBand = 128;  // rows per band: the kernel's halo is re-filtered per band
-  const int bands = (src.rows + kBand - 1) / kBand;
+  const int bands = (src.rows + kBandRows - 1) / kBandRows;
   parallelFor(
       static_cast<std::size_t>(bands),
       [&](std::size_t b, std::size_t e) {
         for (std::size_t i = b; i < e; ++i) {
-          const int r0 = static_cast<int>(i) * kBand, r1 = std::min(src.rows, r0 + kBand);
+          const int r0 = static_cast<int>(i) * kBandRows, r1 = std::min(src.rows, r0 + kBandRows);
           cv::Mat dst = out.rowRange(r0, r1);
-          cv::GaussianBlur(src.rowRange(r0, r1), dst, cv::Size(0, 0), sigmaPx, sigmaPx,
-                           cv::BORDER_REFLECT);
+          blurRows(src, r0, r1, sigmaPx, dst);
         }
       },
       ctx, 1);
@@ -99,15 +111,17 @@ cv::Mat blurBands(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
 
 BlurLevel blurLevel(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
   BlurLevel level;
+  level.sigmaPx = sigmaPx;
   if (sigmaPx < 0.33) return level;
   while (sigmaPx / (level.factor * 2) >= 4 &&
          std::min(src.rows, src.cols) / (level.factor * 2) >= 8)
     level.factor *= 2;
   const int f = level.factor;
   if (f == 1) {
-    level.data = blurBands(src, sigmaPx, ctx);
+    level.kind = BlurLevel::Band;
     return level;
   }
+  level.kind = BlurLevel::Reduced;
   cv::Mat small;
   cv::resize(src, small, cv::Size((src.cols + f - 1) / f, (src.rows + f - 1) / f), 0, 0,
              cv::INTER_AREA);
@@ -119,18 +133,25 @@ BlurLevel blurLevel(const cv::Mat& src, double sigmaPx, const JobContext& ctx) {
   return level;
 }
 
-// The blurred (light X, Y, Z, mask) of a level at texel (x, y); `identity`: the unblurred value.
-cv::Vec4f sampleLevel(const BlurLevel& l, const cv::Vec4f& identity, int x, int y) {
-  if (l.data.empty()) return identity;
-  if (l.factor == 1) return l.data.at<cv::Vec4f>(y, x);
-  const auto ux = static_cast<std::size_t>(x), uy = static_cast<std::size_t>(y);
-  const int x0 = l.x0[ux], y0 = l.y0[uy];
-  const int x1 = std::min(x0 + 1, l.data.cols - 1), y1 = std::min(y0 + 1, l.data.rows - 1);
-  const float fx = l.tx[ux], fy = l.ty[uy];
-  const auto* r0 = l.data.ptr<cv::Vec4f>(y0);
-  const auto* r1 = l.data.ptr<cv::Vec4f>(y1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x1]);
-}
+// The ladder's levels along one row y: level i's blurred (light X, Y, Z, mask) at column x.
+struct RowLevels {
+  struct Row {
+    BlurLevel::Kind kind;
+    const cv::Vec4f *a, *b;  // the row (Identity, Band) or the two reduced rows
+    float fy;
+    const BlurLevel* level;
+  };
+  std::vector<Row> rows;
+  cv::Vec4f at(std::size_t i, int x) const {
+    const Row& r = rows[i];
+    if (r.kind != BlurLevel::Reduced) return r.a[x];
+    const auto ux = static_cast<std::size_t>(x);
+    const int x0 = r.level->x0[ux], x1 = std::min(x0 + 1, r.level->data.cols - 1);
+    const float fx = r.level->tx[ux];
+    return (1 - r.fy) * ((1 - fx) * r.a[x0] + fx * r.a[x1]) +
+           r.fy * ((1 - fx) * r.b[x0] + fx * r.b[x1]);
+  }
+};
 
 // The albedo's share where light enters (sign-preserving √, so a slightly negative linear-sRGB
 // albedo stays negative) and where it leaves: entering × leaving = the albedo.
@@ -214,7 +235,7 @@ BlurLadder blurLadder(const std::vector<double>& sigmas, const TexelGeometry& ge
   ladder.levels.resize(ladder.widthsPx.size());
   for (std::size_t i = 0; i < ladder.widthsPx.size(); ++i) {
     ladder.levels[i] = blurLevel(emMat, ladder.widthsPx[i], span);
-    if (ladder.levels[i].data.empty()) continue;
+    if (ladder.levels[i].kind == BlurLevel::Identity) continue;
     ++counters.blurs;
     counters.effectBufferBytes += ladder.levels[i].data.total() * sizeof(cv::Vec4f);
   }
@@ -222,18 +243,68 @@ BlurLadder blurLadder(const std::vector<double>& sigmas, const TexelGeometry& ge
   return ladder;
 }
 
+// Runs blend(y, levels) for every row, in bands of rows on all cores; each band first blurs
+// its rows of the full-size widths into buffers of its own, reused band after band.
+void blendInBands(const BlurLadder& ladder, const std::vector<cv::Vec4f>& em, int w, int h,
+                  const std::function<void(int, const RowLevels&)>& blend, RenderCounters& counters,
+                  const JobContext& ctx) {
+  const cv::Mat emMat(h, w, CV_32FC4, const_cast<cv::Vec4f*>(em.data()));
+  const std::size_t bands = static_cast<std::size_t>((h + kBandRows - 1) / kBandRows);
+  const auto threads = static_cast<std::size_t>(ctx.threads > 0 ? ctx.threads : hardwareThreads());
+  const std::size_t grain = std::max<std::size_t>(1, bands / (2 * threads));
+  const std::size_t nl = ladder.levels.size();
+  std::size_t bandLevels = 0;
+  for (const auto& l : ladder.levels) bandLevels += l.kind == BlurLevel::Band ? 1 : 0;
+  counters.effectBufferBytes += std::min(bands, 2 * threads) * bandLevels *
+                                static_cast<std::size_t>(kBandRows * w) * sizeof(cv::Vec4f);
+  parallelFor(
+      bands,
+      [&](std::size_t b, std::size_t e) {
+        std::vector<cv::Mat> buffers(nl);
+        RowLevels row;
+        row.rows.resize(nl);
+        for (std::size_t band = b; band < e; ++band) {
+          const int r0 = static_cast<int>(band) * kBandRows, r1 = std::min(h, r0 + kBandRows);
+          for (std::size_t i = 0; i < nl; ++i) {
+            if (ladder.levels[i].kind != BlurLevel::Band) continue;
+            if (buffers[i].empty()) buffers[i].create(kBandRows, w, CV_32FC4);
+            blurRows(emMat, r0, r1, ladder.levels[i].sigmaPx, buffers[i]);
+          }
+          for (int y = r0; y < r1; ++y) {
+            for (std::size_t i = 0; i < nl; ++i) {
+              const BlurLevel& l = ladder.levels[i];
+              RowLevels::Row& r = row.rows[i];
+              r = {l.kind, nullptr, nullptr, 0.0f, &l};
+              if (l.kind == BlurLevel::Identity) {
+                r.a = &em[static_cast<std::size_t>(y) * static_cast<std::size_t>(w)];
+              } else if (l.kind == BlurLevel::Band) {
+                r.a = buffers[i].ptr<cv::Vec4f>(y - r0);
+              } else {
+                const int y0 = l.y0[static_cast<std::size_t>(y)];
+                r.a = l.data.ptr<cv::Vec4f>(y0);
+                r.b = l.data.ptr<cv::Vec4f>(std::min(y0 + 1, l.data.rows - 1));
+                r.fy = l.ty[static_cast<std::size_t>(y)];
+              }
+            }
+            blend(y, row);
+          }
+        }
+      },
+      ctx, grain);
+}
+
 }  // namespace
 
-Image Renderer::scatter(const ProfileTable& table, const Image& albedo, const std::vector<float>& e,
+Image Renderer::scatter(const ProfileTable& table, Image albedo, const std::vector<float>& e,
                         const JobContext& span) {
   ran(RenderEffect::Subsurface);
   switch (o_.scattering) {
     case ScatteringMethod::Exact:
-      return scatterExact(table, albedo, e, span);
+      return scatterExact(table, std::move(albedo), e, span);
     case ScatteringMethod::Gaussians:
-      return scatterGaussians(table, albedo, e, span);
+      return scatterGaussians(table, std::move(albedo), e, span);
     case ScatteringMethod::Homogeneous:
-      return scatterHomogeneous(table, albedo, e, span);
+      return scatterHomogeneous(table, std::move(albedo), e, span);
   }
   return albedo;
 }
@@ -244,11 +315,11 @@ Image Renderer::scatter(const ProfileTable& table, const Image& albedo, const st
 // leaves (the epidermis is crossed twice; "pre- and post-scatter texturing", d'Eon & Luebke,
 // GPU Gems 3 ch. 14): pigment edges soften with the diffusion length, and a uniform patch under
 // uniform light returns its albedo exactly.
-Image Renderer::scatterExact(const ProfileTable& table, const Image& albedo,
-                             const std::vector<float>& e, const JobContext& span) {
+Image Renderer::scatterExact(const ProfileTable& table, Image albedo, const std::vector<float>& e,
+                             const JobContext& span) {
   const int w = maps_.width, h = maps_.height, shells = table.shells();
   const std::size_t n = maps_.pixelCount();
-  Image out = albedo;
+  Image& out = albedo;  // in place: a texel's output needs only its own albedo and `entering`
   // Tap lists per texel size: one for maps; for meshes, sizes quantised to 1 % steps.
   std::mutex tapsMutex;
   std::map<int, std::shared_ptr<const std::vector<GatherTap>>> tapsBySize;
@@ -311,51 +382,54 @@ Image Renderer::scatterExact(const ProfileTable& table, const Image& albedo,
       },
       span.sub(0, 1, "scattering (exact)"), 1);
   result_.counters.gatherTaps += taps.load();
-  result_.counters.effectBufferBytes += n * 3 * sizeof(float);
-  return out;
+  result_.counters.effectBufferBytes += n * 3 * sizeof(float);  // `entering`
+  return albedo;
 }
 
 // Each texel's own fitted sum of Gaussians (Jimenez et al. 2015, "Separable Subsurface
 // Scattering", with per-texel weights): out_c = √A_c · Σ_j w_{c,j} B_j[√A_c E M] / B_j[M], the
 // weights interpolated from the table at the texel's parameters.
-Image Renderer::scatterGaussians(const ProfileTable& table, const Image& albedo,
+Image Renderer::scatterGaussians(const ProfileTable& table, Image albedo,
                                  const std::vector<float>& e, const JobContext& span) {
   const int w = maps_.width, h = maps_.height;
   const auto& sigmas = table.options().gaussianSigmasMm;
   const std::size_t gs = sigmas.size();
+  auto t = std::chrono::steady_clock::now();
   const std::vector<cv::Vec4f> em = enteringLightAndMask(albedo, e, mask_, span.sub(0, 0.1));
   const BlurLadder ladder = blurLadder(sigmas, geo_, mask_, em, result_.counters,
-                                       span.sub(0.1, 0.6, "scattering (blurs)"));
-  Image out = albedo;
-  parallelFor(
-      static_cast<std::size_t>(h),
-      [&](std::size_t b, std::size_t en) {
-        std::vector<float> weights(3 * gs);
-        for (std::size_t y = b; y < en; ++y)
-          for (int x = 0; x < w; ++x) {
-            const std::size_t p = y * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
-            if (!skin(p)) continue;
-            table.gaussianWeights(parametersAt(p), weights);
-            auto level = [&](std::size_t i) {
-              const cv::Vec4f v = sampleLevel(ladder.levels[i], em[p], x, static_cast<int>(y));
-              const float d = std::max(v[3], 1e-6f);
-              return cv::Vec3f(v[0] / d, v[1] / d, v[2] / d);
-            };
-            double blurred[3] = {0, 0, 0};
-            for (std::size_t j = 0; j < gs; ++j) {
-              const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
-              cv::Vec3f value = level(i);
-              if (f > 0) value = (1 - f) * value + f * level(i + 1);
-              for (int c = 0; c < 3; ++c)
-                blurred[c] += weights[static_cast<std::size_t>(c) * gs + j] * value[c];
-            }
+                                       span.sub(0.1, 0.3, "scattering (blurs)"));
+  t = timed("scattering.reduced_blurs", t);
+  // Written in place: a texel's output needs only its own albedo besides the blurred light.
+  blendInBands(
+      ladder, em, w, h,
+      [&](int y, const RowLevels& levels) {
+        thread_local std::vector<float> weights;
+        weights.resize(3 * gs);
+        for (int x = 0; x < w; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+                                static_cast<std::size_t>(x);
+          if (!skin(p)) continue;
+          table.gaussianWeights(parametersAt(p), weights);
+          auto level = [&](std::size_t i) {
+            const cv::Vec4f v = levels.at(i, x);
+            const float d = std::max(v[3], 1e-6f);
+            return cv::Vec3f(v[0] / d, v[1] / d, v[2] / d);
+          };
+          double blurred[3] = {0, 0, 0};
+          for (std::size_t j = 0; j < gs; ++j) {
+            const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
+            cv::Vec3f value = level(i);
+            if (f > 0) value = (1 - f) * value + f * level(i + 1);
             for (int c = 0; c < 3; ++c)
-              out.at(p, c) = static_cast<float>(leaving(albedo.at(p, c)) * blurred[c]);
+              blurred[c] += weights[static_cast<std::size_t>(c) * gs + j] * value[c];
           }
+          for (int c = 0; c < 3; ++c)
+            albedo.at(p, c) = static_cast<float>(leaving(albedo.at(p, c)) * blurred[c]);
+        }
       },
-      span.sub(0.6, 1, "scattering (blend)"), 8);
-  result_.counters.effectBufferBytes += out.pixels.size() * sizeof(float);
-  return out;
+      result_.counters, span.sub(0.3, 1, "scattering (blurs and blend)"));
+  timed("scattering.bands", t);
+  return albedo;
 }
 
 // The mean parameters over the skin (mean of the cube roots for Cm and Ch, the table's
@@ -382,46 +456,45 @@ SkinParameters Renderer::meanParameters() const {
 // One profile for the whole map (the one-node table at the mean parameters), as its fitted sum
 // of Gaussians on the same separable blurs, normalised by the whole kernel within the skin:
 // out_c = √A_c · Σ_j w_{c,j} B_j[√A_c E M] / Σ_j w_{c,j} B_j[M].
-Image Renderer::scatterHomogeneous(const ProfileTable& table, const Image& albedo,
+Image Renderer::scatterHomogeneous(const ProfileTable& table, Image albedo,
                                    const std::vector<float>& e, const JobContext& span) {
   const int w = maps_.width, h = maps_.height;
   const auto& sigmas = table.options().gaussianSigmasMm;
   const std::size_t gs = sigmas.size();
   std::vector<float> weights(3 * gs);
   table.gaussianWeights(table.parametersAt(0), weights);
+  auto t = std::chrono::steady_clock::now();
   const std::vector<cv::Vec4f> em = enteringLightAndMask(albedo, e, mask_, span.sub(0, 0.1));
   const BlurLadder ladder = blurLadder(sigmas, geo_, mask_, em, result_.counters,
-                                       span.sub(0.1, 0.8, "scattering (blurs)"));
-  Image out = albedo;
-  parallelFor(
-      static_cast<std::size_t>(h),
-      [&](std::size_t b, std::size_t en) {
-        for (std::size_t y = b; y < en; ++y)
-          for (int x = 0; x < w; ++x) {
-            const std::size_t p = y * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
-            if (!skin(p)) continue;
-            double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
-            for (std::size_t j = 0; j < gs; ++j) {
-              const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
-              cv::Vec4f v = sampleLevel(ladder.levels[i], em[p], x, static_cast<int>(y));
-              if (f > 0)
-                v = (1 - f) * v +
-                    f * sampleLevel(ladder.levels[i + 1], em[p], x, static_cast<int>(y));
-              for (int c = 0; c < 3; ++c) {
-                const double wt = weights[static_cast<std::size_t>(c) * gs + j];
-                num[c] += wt * v[c];
-                den[c] += wt * v[3];
-              }
+                                       span.sub(0.1, 0.3, "scattering (blurs)"));
+  t = timed("scattering.reduced_blurs", t);
+  blendInBands(
+      ladder, em, w, h,
+      [&](int y, const RowLevels& levels) {
+        for (int x = 0; x < w; ++x) {
+          const std::size_t p = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+                                static_cast<std::size_t>(x);
+          if (!skin(p)) continue;
+          double num[3] = {0, 0, 0}, den[3] = {0, 0, 0};
+          for (std::size_t j = 0; j < gs; ++j) {
+            const auto [i, f] = ladder.position(j, sigmas[j], texelMm(p));
+            cv::Vec4f v = levels.at(i, x);
+            if (f > 0) v = (1 - f) * v + f * levels.at(i + 1, x);
+            for (int c = 0; c < 3; ++c) {
+              const double wt = weights[static_cast<std::size_t>(c) * gs + j];
+              num[c] += wt * v[c];
+              den[c] += wt * v[3];
             }
-            for (int c = 0; c < 3; ++c)
-              out.at(p, c) = den[c] > 1e-9
-                                 ? static_cast<float>(leaving(albedo.at(p, c)) * num[c] / den[c])
-                                 : albedo.at(p, c) * e[p];
           }
+          for (int c = 0; c < 3; ++c)
+            albedo.at(p, c) = den[c] > 1e-9
+                                  ? static_cast<float>(leaving(albedo.at(p, c)) * num[c] / den[c])
+                                  : albedo.at(p, c) * e[p];
+        }
       },
-      span.sub(0.8, 1, "scattering (blend)"), 8);
-  result_.counters.effectBufferBytes += out.pixels.size() * sizeof(float);
-  return out;
+      result_.counters, span.sub(0.3, 1, "scattering (blurs and blend)"));
+  timed("scattering.bands", t);
+  return albedo;
 }
 
 }  // namespace skin::render_detail
