@@ -164,17 +164,15 @@ RenderWorkspace& openDemoMaps(MainWindow& w, const QString& truth = {}) {
   return *w.render();
 }
 
-// The median of ≥ 3 runs' times (nth_element, as medianSeconds).
-double median(std::vector<double> times) {
-  std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());
-  return times[times.size() / 2];
-}
-
 // The relight case: one window with the demo maps in the Render workspace, its default settings
 // (standard profiles, Gaussian sss, specular, the uniform sphere).
 class Relight {
  public:
-  Relight() : r_(openDemoMaps(window_)), truth_(window_.session().mapsPath()) {
+  // runs: per figure (timedRuns: 3, or 1 with --quick; at most 3, the lights new to the process).
+  explicit Relight(int runs)
+      : runs_(std::clamp(runs, 1, 3)),
+        r_(openDemoMaps(window_)),
+        truth_(window_.session().mapsPath()) {
     const auto maps = window_.session().maps();
     params_ = {{"image", {maps->width, maps->height}},
                {"quality", "standard"},
@@ -187,10 +185,11 @@ class Relight {
   // The first light builds the spectral profiles; three lights new to the process weight them.
   bench::Result newLight() {
     r_.setIlluminant("d65-metamer");
-    const double first = pressAndWait(window_, [&] { return r_.render(); });
+    // Once per process, so one run (labelled so): the later lights' median is the figure.
+    const double firstSeconds = pressAndWait(window_, [&] { return r_.render(); });
     const nlohmann::json firstWork = workOf(r_.renderInfo());
     std::vector<std::function<int()>> presses;
-    for (const char* light : {"W27", "W40", "W57"})
+    for (const char* light : first(std::vector<const char*>{"W27", "W40", "W57"}))
       presses.push_back([this, light] {
         r_.setIlluminant(light);
         return r_.render();
@@ -205,16 +204,17 @@ class Relight {
             {{"gaussian_fit_error_max", fitError}},
             seconds,
             {{"runs", runs},
-             {"first_light_seconds", first},
-             {"first_light", firstWork},
+             {"first_light_seconds_one_run", firstSeconds},
+             {"first_light_one_run", firstWork},
              {"target_seconds", 1.0}}};
   }
 
   // Three roughness values over the last light's diffuse; the last against a full render in a
-  // window that keeps nothing.
+  // window that keeps nothing (one run: the accuracy reference, its time only beside).
   bench::Result roughness() {
     std::vector<std::function<int()>> presses;
-    for (double roughness : {0.45, 0.55, 0.65})
+    const std::vector<double> values = first(std::vector<double>{0.45, 0.55, 0.65});
+    for (double roughness : values)
       presses.push_back([this, roughness] {
         r_.setRoughness(roughness);
         return r_.render();
@@ -224,21 +224,23 @@ class Relight {
     MainWindow fresh;
     RenderWorkspace& f = openDemoMaps(fresh, truth_);
     f.setIlluminant(r_.illuminant());
-    f.setRoughness(0.65);
+    f.setRoughness(values.back());
     const double full = pressAndWait(fresh, [&] { return f.render(); });
-    return {
-        "ui.relight",
-        params("roughness change"),
-        {{"max_abs_difference_vs_full_render",
-          maxAbsDifference(*r_.linearRender(), *f.linearRender())}},
-        seconds,
-        {{"runs", runs}, {"full_render_seconds", full}, {"full_render", workOf(f.renderInfo())}}};
+    return {"ui.relight",
+            params("roughness change"),
+            {{"max_abs_difference_vs_full_render",
+              maxAbsDifference(*r_.linearRender(), *f.linearRender())}},
+            seconds,
+            {{"runs", runs},
+             {"full_render_seconds_one_run", full},
+             {"full_render_one_run", workOf(f.renderInfo())}}};
   }
 
   // The row from nothing kept in the workspace (the maps reopened before each run).
   bench::Result ledRow() {
     const auto maps = window_.session().maps();
-    std::vector<std::function<int()>> presses(3, [this] { return r_.renderLedRow(); });
+    std::vector<std::function<int()>> presses(static_cast<std::size_t>(runs_),
+                                              [this] { return r_.renderLedRow(); });
     nlohmann::json runs = nlohmann::json::array();
     const double seconds = repeat(
         presses, runs, [this] { return rowWork(); },
@@ -253,7 +255,7 @@ class Relight {
   // The row again after each of three roughness changes: six specular recompositions.
   bench::Result ledRowRoughness() {
     std::vector<std::function<int()>> presses;
-    for (double roughness : {0.3, 0.4, 0.5})
+    for (double roughness : first(std::vector<double>{0.3, 0.4, 0.5}))
       presses.push_back([this, roughness] {
         r_.setRoughness(roughness);
         return r_.renderLedRow();
@@ -264,6 +266,11 @@ class Relight {
   }
 
  private:
+  template <class T>
+  std::vector<T> first(std::vector<T> v) const {
+    v.resize(static_cast<std::size_t>(runs_));
+    return v;
+  }
   nlohmann::json params(const char* what) const {
     nlohmann::json p = params_;
     p["what"] = what;
@@ -280,7 +287,7 @@ class Relight {
       times.push_back(pressAndWait(window_, press));
       runs.push_back({{"seconds", times.back()}, {"renders", work()}});
     }
-    return median(times);
+    return bench::median(times);
   }
   nlohmann::json current() const { return workOf(r_.renderInfo()); }
   // The row's six renders summed up: how many re-ran their diffuse, where the tables came from.
@@ -303,6 +310,7 @@ class Relight {
             {"stage_seconds", stages}};
   }
 
+  int runs_;
   MainWindow window_;
   RenderWorkspace& r_;
   QString truth_;
@@ -320,7 +328,7 @@ std::vector<bench::Result> relight(const bench::Options& opt) {
     if (opt.log) opt.log("ui.relight: " + s);
   };
   log("simulating the demo subject");
-  Relight bench;
+  Relight bench(bench::timedRuns(opt));
   log("the first light (builds the spectral profiles), then three new lights");
   std::vector<bench::Result> out = {bench.newLight()};
   log("three roughness changes (the specular layer recomposed over the last light's diffuse)");
