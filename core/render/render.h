@@ -100,7 +100,9 @@ struct RenderOptions {
   // The diffuse layer of an earlier render (its RenderResult::diffuseLayer) of the same maps,
   // geometry, view, lights, effects and scattering: reused instead of lit and scattered again,
   // so that a change of roughness or specular intensity recomposes only the specular layer.
-  // It must have the view's pixel count × 3 values.
+  // It must have the view's pixel count × 3 values (else renderMaps throws naming both sizes).
+  // Only the specular layer's inputs are computed (its colours and, with shadows or ao, the
+  // lights' visibility); no albedo, profiles or scattering; a mesh's `texture` stays empty.
   std::shared_ptr<const std::vector<float>> reuseDiffuse;
 
   // Throws skin::Error naming the field and its value: no lights, a negative light intensity,
@@ -112,9 +114,9 @@ struct RenderOptions {
 struct RenderCounters {
   std::map<std::string, int> effectsRun;  // effect name → light groups it ran for
   std::size_t effectBufferBytes = 0;      // memory the effects allocated beyond the output
-  std::size_t profileNodes = 0;           // profiles computed (table nodes)
+  std::size_t profileNodes = 0;           // profiles computed (table nodes; homogeneous: 1)
   std::size_t gatherTaps = 0;             // texel pairs the exact gather visited
-  std::size_t blurs = 0;                  // separable blurs
+  std::size_t blurs = 0;  // separable blurs (each of the light and mask as one 4-channel image)
   std::size_t shadowRays = 0;
 };
 
@@ -123,7 +125,7 @@ struct RenderResult {
   Image texture;  // meshes: the diffuse layer in texture space (empty for maps)
   RenderCounters counters;
   // The diffuse layer in the view (linear sRGB, balanced and exposed, 3 values per pixel), for
-  // RenderOptions::reuseDiffuse.
+  // RenderOptions::reuseDiffuse; filled by every render (the reused one when reusing).
   std::shared_ptr<const std::vector<float>> diffuseLayer;
   nlohmann::json info = nlohmann::json::object();  // lights, effects, method, profile fit
 };
