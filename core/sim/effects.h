@@ -34,9 +34,10 @@ class LazyTabulatedModel {
   std::optional<TabulatedSkinModel> table_;
 };
 
-// simulate(scene, model, subject) with the caller's tabulated model. `chartFrame`: the chart
-// shot, whose ColorChecker is painted in the colorchecker effect's place but is not that effect.
-SimResult simulateWith(const Scene& scene, const SkinModel& model, const MapBundle& subject,
+// simulate(scene, model, subject) with the caller's tabulated model, the subject moved into the
+// result's truth. `chartFrame`: the chart shot, whose ColorChecker is painted in the colorchecker
+// effect's place but is not that effect.
+SimResult simulateWith(const Scene& scene, const SkinModel& model, MapBundle subject,
                        LazyTabulatedModel& table, const JobContext& ctx, bool chartFrame = false);
 
 // The subject's maps, looked up once rather than per pixel.
@@ -68,7 +69,7 @@ struct SubjectMaps {
 struct EffectInput {
   const Scene& scene;
   const SkinModel& model;
-  const MapBundle& subject;
+  const MapBundle& subject;  // the result's truth (paintChart zeroes its mask under the chart)
   const SubjectMaps& maps;
   const std::vector<Weights>& weights;  // per shot: camera weights of its light
   double pitchMm;                       // the subject's pixel pitch

@@ -256,10 +256,10 @@ nlohmann::json SimCounters::toJson() const {
 
 SimResult simulate(const Scene& scene, const SkinModel& model, const JobContext& ctx) {
   const auto t0 = Clock::now();
-  const MapBundle subject = makeSubject(scene.subject);
+  MapBundle subject = makeSubject(scene.subject);
   const double subjectSeconds = secondsSince(t0);
   LazyTabulatedModel table(model);
-  SimResult out = sim_detail::simulateWith(scene, model, subject, table, ctx);
+  SimResult out = sim_detail::simulateWith(scene, model, std::move(subject), table, ctx);
   out.stageSeconds["subject"] = subjectSeconds;
   if (!scene.chartShot) return out;
   const auto t1 = Clock::now();
@@ -280,14 +280,17 @@ SimResult simulate(const Scene& scene, const SkinModel& model, const MapBundle& 
   return sim_detail::simulateWith(scene, model, subject, table, ctx);
 }
 
-SimResult sim_detail::simulateWith(const Scene& scene, const SkinModel& model,
-                                   const MapBundle& subject, LazyTabulatedModel& table,
-                                   const JobContext& ctx, bool chartFrame) {
+SimResult sim_detail::simulateWith(const Scene& scene, const SkinModel& model, MapBundle truth,
+                                   LazyTabulatedModel& table, const JobContext& ctx,
+                                   bool chartFrame) {
   const WavelengthGrid& g = model.grid();
   const auto lights = sceneLights(scene, g);
   const std::vector<Weights> weights = lightWeights(scene, g, lights);
   SimResult out;
-  out.truth = subject;
+  // The subject becomes the truth without a copy (hundreds of MiB at 2048²); the effects read it
+  // as the subject, and only the colorchecker, after every effect that reads the mask, writes it.
+  out.truth = std::move(truth);
+  const MapBundle& subject = out.truth;
   for (const auto& [name, light] : lights)
     out.shots.push_back({name, blankImage(subject.width, subject.height), 0});
   const SubjectMaps maps(subject);
