@@ -146,12 +146,15 @@ std::vector<Result> effectCosts(const Options& opt) {
   return out;
 }
 
+double pitchOf(const MapBundle& maps) {
+  return maps.metadata.value("pixel_mm", 0.1);
+}
+
 // The exact gather on rows [y0, y0 + rows) of `maps`, computed on a stripe reaching one profile
 // reach (8 mm) beyond them on both sides so that the compared rows see all their light.
 Image exactRows(const SkinModel& model, const MapBundle& maps, const RigProfile& rig,
                 RenderOptions o, int y0, int rows, std::size_t* taps, double* seconds) {
-  const double pitch = maps.metadata.value("pixel_mm", 0.1);
-  const int margin = static_cast<int>(std::ceil(o.profiles.reachMm / pitch));
+  const int margin = static_cast<int>(std::ceil(o.profiles.reachMm / pitchOf(maps)));
   const int lo = std::max(0, y0 - margin), hi = std::min(maps.height, y0 + rows + margin);
   o.scattering = ScatteringMethod::Exact;
   RenderResult r;
@@ -192,7 +195,12 @@ std::vector<Result> relight(const Options& opt) {
                  {{"method", "exact"}, {"image", image}, {"light", o.illuminant}},
                  {{"delta_e00_median", 0.0}, {"delta_e00_max", 0.0}},
                  tExact,
-                 {{"rows", rows}, {"gather_taps", taps}, {"single_run", true}}});
+                 {{"rows", rows},
+                  {"rows_computed",
+                   std::min(spec.height, rows + 2 * static_cast<int>(std::ceil(o.profiles.reachMm /
+                                                                               pitchOf(maps))))},
+                  {"gather_taps", taps},
+                  {"single_run", true}}});
   for (ScatteringMethod m : {ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
     o.scattering = m;
     RenderResult r;

@@ -289,16 +289,18 @@ void Renderer::composeImage(const ViewMapping& view, const std::vector<float>& d
   const std::size_t outN = view.pixels();
   img.channels = static_cast<int>(img.channelNames.size());
   img.pixels.assign(outN * static_cast<std::size_t>(img.channels), 0.0f);
-  for (std::size_t q = 0; q < outN; ++q)
-    for (int c = 0; c < 3; ++c) {
-      const float d = diffuse[q * 3 + static_cast<std::size_t>(c)];
-      const float s = specular.empty() ? 0.0f : specular[q * 3 + static_cast<std::size_t>(c)];
-      img.at(q, c) = d + s;
-      if (o_.layers) {
-        img.at(q, 3 + c) = d;
-        if (!specular.empty()) img.at(q, 6 + c) = s;
+  parallelFor(outN, [&](std::size_t b, std::size_t e) {
+    for (std::size_t q = b; q < e; ++q)
+      for (int c = 0; c < 3; ++c) {
+        const float d = diffuse[q * 3 + static_cast<std::size_t>(c)];
+        const float s = specular.empty() ? 0.0f : specular[q * 3 + static_cast<std::size_t>(c)];
+        img.at(q, c) = d + s;
+        if (o_.layers) {
+          img.at(q, 3 + c) = d;
+          if (!specular.empty()) img.at(q, 6 + c) = s;
+        }
       }
-    }
+  });
 }
 
 nlohmann::json Renderer::renderInfo(double seconds) const {
