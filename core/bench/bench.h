@@ -29,8 +29,8 @@ struct Case {
 
 std::vector<Case> allCases();
 
-// A case's `seconds`, and every time in its `extra`, is a median: at least three runs in the
-// full bench, one with --quick. These are the way to time work:
+// A case's `seconds`, and every time in its `extra`, is to be a median: of at least three runs in
+// the full bench, of one with --quick. timedRuns and medianSeconds(opt, ...) are the way to time:
 //
 // The runs for a timed figure: 1 with --quick, else max(3, full).
 int timedRuns(const Options& opt, int full = 3);
