@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/color/cat.h"
 #include "core/color/conversions.h"
@@ -75,34 +76,49 @@ Image albedoImage(const SkinModel& model, const MapBundle& maps,
   const std::size_t nw = model.grid().size();
   if (weights.cols() != static_cast<Eigen::Index>(nw))
     fail("albedo weights have ", weights.cols(), " wavelengths, the model grid ", nw);
-  const TabulatedSkinModel fast(model);
   // The dermis's total reflectance depends on Ch alone: tabulated per wavelength, linear in ∛Ch
   // (its error, below 1e-7 relative, is far under the epidermis table's), which spares two
-  // exponentials and a root per texel and wavelength — most of the albedo's time.
-  constexpr int kDermisSamples = 4096;
+  // exponentials and a root per texel and wavelength — most of the albedo's time. The epidermis
+  // table (one core for ~40 ms) is built while the other cores tabulate the dermis and clear
+  // the output.
+  constexpr int kDermisSamples = 4096, kDermisChunk = 256;
   const ParameterRange& chRange = model.config().ch;
   const double u0 = std::cbrt(chRange.min),
                du = (std::cbrt(chRange.max) - u0) / (kDermisSamples - 1);
   std::vector<double> dermis(static_cast<std::size_t>(kDermisSamples) * nw);
-  parallelFor(kDermisSamples, [&](std::size_t b, std::size_t e) {
-    for (std::size_t k = b; k < e; ++k) {
-      const double u = u0 + du * static_cast<double>(k);
-      const std::vector<double> d =
-          fast.dermisTotals(std::clamp(u * u * u, chRange.min, chRange.max));
-      std::copy(d.begin(), d.end(), dermis.begin() + static_cast<std::ptrdiff_t>(k * nw));
-    }
-  });
-  const auto& cm = maps.channel("Cm");
-  const auto& betam = maps.channel("betam");
-  const auto& ch = maps.channel("Ch");
-  const auto& che = maps.channel("Che");
-  const auto& mask = maps.channel("mask");
+  std::optional<TabulatedSkinModel> fast;
   Image out;
   out.width = maps.width;
   out.height = maps.height;
   out.channels = 3;
   out.channelNames = {"R", "G", "B"};
-  out.pixels.assign(maps.pixelCount() * 3, 0.0f);
+  JobContext quiet = ctx;
+  quiet.progress = nullptr;
+  parallelFor(
+      2 + kDermisSamples / kDermisChunk,
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t task = b; task < e; ++task) {
+          if (task == 0) {
+            fast.emplace(model);
+          } else if (task == 1) {
+            out.pixels.assign(maps.pixelCount() * 3, 0.0f);
+          } else {
+            const std::size_t k0 = (task - 2) * kDermisChunk;
+            for (std::size_t k = k0; k < k0 + kDermisChunk; ++k) {
+              const double u = u0 + du * static_cast<double>(k);
+              const double c = std::clamp(u * u * u, chRange.min, chRange.max);
+              for (std::size_t i = 0; i < nw; ++i)
+                dermis[k * nw + i] = model.dermisTotal(model.dermisAbsorption(c, i), i);
+            }
+          }
+        }
+      },
+      quiet, 1);
+  const auto& cm = maps.channel("Cm");
+  const auto& betam = maps.channel("betam");
+  const auto& ch = maps.channel("Ch");
+  const auto& che = maps.channel("Che");
+  const auto& mask = maps.channel("mask");
   JobContext work = ctx;
   if (work.stage.empty()) work.stage = "reconstructing";
   parallelFor(
@@ -118,7 +134,7 @@ Image albedoImage(const SkinModel& model, const MapBundle& maps,
           const double t = x - static_cast<double>(k);
           const double* d0 = &dermis[k * nw];
           for (std::size_t i = 0; i < nw; ++i) d[i] = d0[i] + t * (d0[nw + i] - d0[i]);
-          fast.reflectanceWithDermis(q, d, r);
+          fast->reflectanceWithDermis(q, d, r);
           const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<Eigen::Index>(nw));
           const Vec3 rgb = weights * rv;
           for (int c = 0; c < 3; ++c)
