@@ -119,19 +119,26 @@ std::shared_ptr<const ProfileTable> Renderer::profilesFor(
     const LightGroup& g, const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
     const JobContext& span) {
   std::shared_ptr<const ProfileTable> table;
-  bool built = true;
+  ProfileLookup lookup;
   if (o_.scattering == ScatteringMethod::Homogeneous) {
     table = std::make_shared<const ProfileTable>(
         ProfileTable::buildAt(model_, weights, meanParameters(), o_.profiles, span));
+    lookup = {ProfileSource::Built, table->buildSeconds(), table->nodes()};
   } else {
-    table = profileTableFor(model_, weights, o_.profiles, span, &built);
+    table = profileTableFor(model_, weights, o_.profiles, span, nullptr, &lookup);
   }
-  if (built) result_.counters.profileNodes += table->nodes();
+  // Nodes whose profiles were computed: none when cached, or when a new light only weights
+  // cached spectral profiles.
+  result_.counters.profileNodes += lookup.nodesComputed;
+  const bool computed =
+      lookup.source == ProfileSource::Built || lookup.source == ProfileSource::Weighted;
   profileInfo_.push_back({{"light", g.spectrumName},
                           {"nodes", table->nodes()},
+                          {"source", profileSourceName(lookup.source)},
                           {"gaussian_fit_error_max", table->maxFitError()},
                           {"gaussian_fit_error_mean", table->meanFitError()},
-                          {"build_seconds", built ? table->buildSeconds() : 0.0}});
+                          {"seconds", lookup.seconds},
+                          {"build_seconds", computed ? lookup.seconds : 0.0}});
   return table;
 }
 
