@@ -3,6 +3,7 @@
 // homogeneous profile, at 512² and 2048², as ΔE00 against the exact render beside the time; the
 // profile table's resolution against its error and build time; each effect's cost alone; a
 // relight at 1024² under a new light (issue 26), each method beside its ΔE00 against exact.
+#include <algorithm>
 #include <cmath>
 
 #include "core/bench/bench.h"
@@ -163,10 +164,12 @@ Image exactRows(const SkinModel& model, const MapBundle& maps, const RigProfile&
   return stripeOf(r.image, y0 - lo, rows);
 }
 
-// A relight under a light from nothing (issue 26): the table is built directly (no cache in
-// this process or on disk) and timed apart, the render timed with it at hand; the total is
-// their sum. The six-LED row likewise (its tables' sum is an upper bound: a table cache that
-// shares the light-independent profiles pays less).
+// A relight under a light from nothing (issue 26): the Gaussian render with the profile
+// caches off (ProfileCaching: nothing from this process or the disk), so every timed render
+// builds its table (its time also reported apart); homogeneous builds its one node in every
+// render anyway. The six-LED row is timed with its tables at hand and their build times from
+// nothing added (each table alone: an upper bound, since a cache shares the light-independent
+// spectral profiles; bench render.profile-table measures that).
 std::vector<Result> relight(const Options& opt) {
   const SkinModel model;
   const RigProfile rig;
@@ -183,8 +186,6 @@ std::vector<Result> relight(const Options& opt) {
     return medianSeconds(
         runs, [&] { ProfileTable::build(model, weights, o.profiles); }, false);
   };
-  const double tTable = tableSeconds(o.illuminant);
-  profileTableFor(model, renderWeights(model, rig, o), o.profiles);  // at hand for the render
   std::size_t taps = 0;
   double tExact = 0;
   const MapBundle rowMaps = stripe(maps, y0, rows);
@@ -202,17 +203,25 @@ std::vector<Result> relight(const Options& opt) {
                   {"gather_taps", taps},
                   {"single_run", true}}});
   for (ScatteringMethod m : {ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
-    o.scattering = m;
+    RenderOptions fresh = o;
+    fresh.scattering = m;
+    fresh.profiles.caching = {false, false};
     RenderResult r;
-    const double t = medianSeconds(runs, [&] { r = renderMaps(model, maps, rig, o); });
-    // Homogeneous builds its one profile in every render: no table to add.
-    const double table = m == ScatteringMethod::Gaussians ? tTable : 0.0;
+    std::vector<double> tables;
+    const double t = medianSeconds(runs, [&] {
+      r = renderMaps(model, maps, rig, fresh);
+      tables.push_back(r.info["profiles"][0]["seconds"].get<double>());
+    });
+    std::nth_element(tables.begin(),
+                     tables.begin() + static_cast<std::ptrdiff_t>(tables.size() / 2), tables.end());
+    const double table = tables[tables.size() / 2];
     out.push_back({"render.relight",
                    {{"method", scatteringMethodName(m)}, {"image", image}, {"light", o.illuminant}},
                    deltaE(exact, stripeOf(r.image, y0, rows), rowMaps),
-                   t + table,
-                   {{"render_seconds", t},
+                   t,
+                   {{"render_seconds", t - table},
                     {"profile_table_seconds", table},
+                    {"profile_source", r.info["profiles"][0]["source"]},
                     {"profile_nodes", r.counters.profileNodes},
                     {"blurs", r.counters.blurs},
                     {"stage_seconds", r.info["stage_seconds"]}}});
