@@ -98,13 +98,31 @@ class CliTest : public QObject {
                  .exitCode,
              0);
     const QString maps = sim + "/truth.exr", out = dir.filePath("row.exr");
-    const QJsonObject r = runJson({"render", maps, "--illuminant", "W27,Blue", "--effects",
-                                   "sss,specular,shading", "--light", "point:0,0,100+uniform::0.3",
-                                   "--profile-bins", "3,1,3,1", "--layers", "-o", out});
+    // A cache folder of its own: the first process computes the profiles, the next reads them.
+    const QByteArray previousCache = qgetenv("XDG_CACHE_HOME");
+    qputenv("XDG_CACHE_HOME", dir.filePath("cache").toUtf8());
+    const auto restoreCache =
+        qScopeGuard([&previousCache] { qputenv("XDG_CACHE_HOME", previousCache); });
+    const QStringList row = {"render", maps, "--illuminant", "W27,Blue", "--effects",
+                             "sss,specular,shading", "--light", "point:0,0,100+uniform::0.3",
+                             "--profile-bins", "3,1,3,1", "--layers", "-o", out};
+    const QJsonObject r = runJson(row);
     QCOMPARE(r["width"].toInt(), 2 * 48 + 4);  // two renders side by side
     QCOMPARE(r["renders"].toArray().size(), 2);
     const QJsonObject first = r["renders"].toArray()[0].toObject();
+    const QJsonObject second = r["renders"].toArray()[1].toObject();
     QCOMPARE(first["counters"].toObject()["profile_nodes"].toInt(), 9);
+    QCOMPARE(first["profiles"].toArray()[0].toObject()["source"].toString(), QString("built"));
+    // Blue weights the spectral profiles W27 computed.
+    QCOMPARE(second["counters"].toObject()["profile_nodes"].toInt(), 0);
+    QCOMPARE(second["profiles"].toArray()[0].toObject()["source"].toString(), QString("weighted"));
+    QVERIFY(QFile::remove(out));
+    const QJsonObject again = runJson(row);
+    for (const auto& render : again["renders"].toArray()) {
+      QCOMPARE(render.toObject()["counters"].toObject()["profile_nodes"].toInt(), 0);
+      QCOMPARE(render.toObject()["profiles"].toArray()[0].toObject()["source"].toString(),
+               QString("disk"));
+    }
     QCOMPARE(first["counters"].toObject()["shadow_rays"].toInt(), 0);  // not asked for
     const skin::Image img = skin::readImage(out.toStdString());
     QCOMPARE(img.channels, 9);

@@ -3,6 +3,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <numbers>
 
 #include "core/skin/diffusion.h"
@@ -63,6 +64,33 @@ double integralJ0Tail(double x) {
   const double j0 = std::cyl_bessel_j(0.0, x), j1 = std::cyl_bessel_j(1.0, x);
   const double u = 1 / x;
   return -j1 + u * (j0 + u * (j1 + u * (-3 * j0 + u * (-9 * j1 + u * (45 * j0 + u * 225 * j1)))));
+}
+
+// The kernel depends only on the frequencies and the edges: shared by every node and, for the
+// last few (spacing, edges), by every build in the process (it costs tens of milliseconds, as
+// much as a one-node table).
+std::shared_ptr<const std::vector<double>> sharedKernel(double spacing,
+                                                        std::span<const double> q,
+                                                        std::span<const double> edges) {
+  struct Entry {
+    double spacing;
+    std::vector<double> edges;
+    std::shared_ptr<const std::vector<double>> kernel;
+  };
+  static std::mutex mutex;
+  static std::vector<Entry> entries;
+  {
+    std::lock_guard lock(mutex);
+    for (const auto& e : entries)
+      if (e.spacing == spacing && std::equal(e.edges.begin(), e.edges.end(), edges.begin(),
+                                             edges.end()))
+        return e.kernel;
+  }
+  auto kernel = std::make_shared<const std::vector<double>>(hankelShellKernel(q, edges));
+  std::lock_guard lock(mutex);
+  entries.push_back({spacing, {edges.begin(), edges.end()}, kernel});
+  if (entries.size() > 4) entries.erase(entries.begin());
+  return kernel;
 }
 
 }  // namespace
@@ -134,8 +162,8 @@ SpectralProfiles SpectralProfiles::build(const SkinModel& model, const LutAxes& 
   const auto start = std::chrono::steady_clock::now();
   if (edges.size() < 2 || edges[0] != 0) fail("spectral profiles need shell edges from 0");
   const std::vector<double> q = hankelFrequencies(spacing);
-  // The kernel depends only on the frequencies and the edges: shared by every node.
-  const std::vector<double> kernel = hankelShellKernel(q, edges.subspan(1));
+  const auto shared = sharedKernel(spacing, q, edges.subspan(1));
+  const std::vector<double>& kernel = *shared;
   SpectralProfiles s;
   s.nodes_ = axes.entries();
   s.wavelengths_ = model.grid().size();

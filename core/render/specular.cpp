@@ -64,6 +64,15 @@ DirectionalAlbedo::DirectionalAlbedo(SpecularModel model) {
     }
 }
 
+const DirectionalAlbedo& DirectionalAlbedo::shared(SpecularModel model) {
+  if (model == SpecularModel::Ggx) {
+    static const DirectionalAlbedo ggx(SpecularModel::Ggx);
+    return ggx;
+  }
+  static const DirectionalAlbedo phong(SpecularModel::BlinnPhong);
+  return phong;
+}
+
 double DirectionalAlbedo::operator()(double mu, double roughness) const {
   const double x = std::clamp(mu * kMu - 0.5, 0.0, kMu - 1.0);
   const double y = std::clamp(roughness, 0.0, 1.0) * (kRough - 1);

@@ -24,6 +24,9 @@ double specularTerm(SpecularModel model, double roughness, const Eigen::Vector3d
 class DirectionalAlbedo {
  public:
   explicit DirectionalAlbedo(SpecularModel model);
+  // One table per lobe for the whole process: it depends on nothing else, and building it
+  // (about 9 million BRDF evaluations) would otherwise dominate a specular-only recomposition.
+  static const DirectionalAlbedo& shared(SpecularModel model);
   double operator()(double mu, double roughness) const;
 
  private:

@@ -19,8 +19,8 @@ std::vector<float> Renderer::specularLayer(const ViewMapping& view, const ViewRa
   std::vector<float> specularView(outN * 3, 0.0f);
   const bool anyUniform = std::any_of(o_.lights.begin(), o_.lights.end(),
                                       [](const RenderLight& l) { return !l.point; });
-  std::optional<DirectionalAlbedo> uniformAlbedo;
-  if (anyUniform) uniformAlbedo.emplace(o_.specular.model);
+  const DirectionalAlbedo* uniformAlbedo =
+      anyUniform ? &DirectionalAlbedo::shared(o_.specular.model) : nullptr;
   result_.counters.effectBufferBytes += outN * 3 * sizeof(float);
   const bool texture = view.texture;
   parallelFor(
