@@ -41,7 +41,7 @@ skin_core_module(color
     DEPENDS spectral)
 skin_core_module(skin
     SOURCES skin/diffusion.cpp skin/model_config.cpp skin/skin_model.cpp
-    DEPENDS spectral)
+    DEPENDS spectral jobs)
 skin_core_module(rig SOURCES rig/rig_profile.cpp DEPENDS color)
 skin_core_module(io
     SOURCES io/image_io.cpp io/map_bundle.cpp
@@ -65,7 +65,7 @@ skin_core_module(render
             render/profile_table.cpp render/spectral_profiles.cpp render/render_options.cpp
             render/profile_cache.cpp render/profile_store.cpp
             render/specular.cpp render/renderer.cpp render/lighting.cpp
-            render/scattering.cpp render/specular_layer.cpp
+            render/scattering.cpp render/specular_layer.cpp render/albedo_table.cpp
     DEPENDS maps lut
     LIBS ${OpenCV_LIBS})
 skin_core_module(sim

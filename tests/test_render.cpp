@@ -12,6 +12,7 @@
 #include "core/maps/maps_ops.h"
 #include "core/maps/pixels.h"
 #include "core/render/render.h"
+#include "core/render/renderer.h"
 #include "core/rig/rig_profile.h"
 #include "core/workflows/render_workflow.h"
 #include "tests/test_support.h"
@@ -248,7 +249,9 @@ class TestRender : public QObject {
       QCOMPARE(r.image.width, 40);
       for (std::size_t p = 0; p < maps.pixelCount(); ++p)
         for (int c = 0; c < 3; ++c)
-          QVERIFY2(std::abs(r.image.at(p, c) - albedo.at(p, c)) <= 2e-6 * albedo.at(p, c) + 1e-7,
+          // Homogeneous takes its albedo from a per-light table (interpolation error < 1 %).
+          QVERIFY2(std::abs(r.image.at(p, c) - albedo.at(p, c)) <=
+                       (m == ScatteringMethod::Homogeneous ? 1e-2 : 2e-6) * albedo.at(p, c) + 1e-7,
                    qPrintable(QString("%1 pixel %2 channel %3: %4 vs %5")
                                   .arg(QString::fromStdString(std::string(scatteringMethodName(m))))
                                   .arg(p)
@@ -256,6 +259,34 @@ class TestRender : public QObject {
                                   .arg(r.image.at(p, c))
                                   .arg(albedo.at(p, c))));
     }
+  }
+
+  void homogeneousAlbedoTableFollowsTheModel() {
+    // The homogeneous method's tabulated albedo against the model at every texel, over the whole
+    // parameter box (the corners included): the table's interpolation error, stated in
+    // docs/rendering.md.
+    const SkinModelConfig& c = model().config();
+    MapBundle maps = MapBundle::create(9, 9 * 9);
+    std::size_t i = 0;
+    for (int a = 0; a < 9; ++a)
+      for (int b = 0; b < 9; ++b)
+        for (int d = 0; d < 9; ++d, ++i) {
+          auto at = [](const ParameterRange& r, double t) { return r.min + t * (r.max - r.min); };
+          maps.channel("Cm")[i] = static_cast<float>(at(c.cm, std::pow(a / 8.0, 3)));
+          maps.channel("betam")[i] = static_cast<float>(at(c.betam, b / 8.0));
+          maps.channel("Ch")[i] = static_cast<float>(at(c.ch, std::pow(d / 8.0, 3)));
+          maps.channel("Che")[i] = static_cast<float>(at(c.che, (a + d) % 9 / 8.0));
+          maps.channel("mask")[i] = 1;
+        }
+    const auto w = xyzWeights(model(), resolveLight("W27", RigProfile{}, model().grid()));
+    const Image exact = albedoImage(model(), maps, w);
+    const Image table = render_detail::tabulatedAlbedo(model(), maps, w, {});
+    double worst = 0;
+    for (std::size_t p = 0; p < maps.pixelCount(); ++p)
+      for (int ch = 0; ch < 3; ++ch)
+        worst = std::max(worst, std::abs(double{table.at(p, ch)} / exact.at(p, ch) - 1));
+    qInfo("tabulated albedo: largest relative error %.2e", worst);
+    QVERIFY2(worst < 1e-2, qPrintable(QString::number(worst)));
   }
 
   void warmLightSoftensAnEdgeMoreThanBlue() {

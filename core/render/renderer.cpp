@@ -153,7 +153,11 @@ void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
   const auto weights = renderWeights(model_, rig_, o_, g.spectrumName);
   specularColour_.push_back(balancedWhite(weights));
   auto t = std::chrono::steady_clock::now();
-  Image albedo = albedoImage(model_, maps_, weights, ctx_.sub(g0, g0 + 0.1 * gw, "albedo"));
+  const JobContext albedoSpan = ctx_.sub(g0, g0 + 0.1 * gw, "albedo");
+  Image albedo = o_.scattering == ScatteringMethod::Homogeneous &&
+                         has(RenderEffect::Subsurface)
+                     ? tabulatedAlbedo(model_, maps_, weights, albedoSpan)
+                     : albedoImage(model_, maps_, weights, albedoSpan);
   t = timed("albedo", t);
   const std::vector<float> e =
       irradiance(g, has(RenderEffect::Specular) ? &visibility_[gi] : nullptr,

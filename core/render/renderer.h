@@ -5,6 +5,7 @@
 // methods), specular_layer.cpp (the specular layer).
 #include <Eigen/Core>
 #include <chrono>
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -41,6 +42,14 @@ struct ViewMapping {
   std::vector<double> fx, fy;  // mesh views only
   std::size_t pixels() const { return texelOf.size(); }
 };
+
+// The homogeneous method's albedo: tabulated at these LUT bins (∛Cm, βm, ∛Ch, Che) per light and
+// interpolated (albedo_table.cpp); Che needs the most nodes (epidermal blood is the most
+// nonlinear axis). Largest error over the box 0.75 % (test_render), 0.11 s at 1024².
+inline constexpr std::array<int, 4> kAlbedoTableBins = {24, 6, 24, 16};
+Image tabulatedAlbedo(const SkinModel& model, const MapBundle& maps,
+                      const Eigen::Matrix<double, 3, Eigen::Dynamic>& weights,
+                      const JobContext& ctx);
 
 class Renderer {
  public:

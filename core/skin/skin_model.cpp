@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/jobs/job.h"
 #include "core/spectral/registry.h"
 #include "core/util/error.h"
 
@@ -298,7 +299,9 @@ TabulatedSkinModel::TabulatedSkinModel(const SkinModel& model, int samplesPerWav
   logMin_.resize(n);
   logStep_.resize(n);
   table_.resize(n * static_cast<std::size_t>(samples_));
-  for (std::size_t i = 0; i < n; ++i) {
+  // Wavelengths are independent: on all cores (every user builds one before its first pixel).
+  parallelFor(n, [&](std::size_t begin, std::size_t end) {
+  for (std::size_t i = begin; i < end; ++i) {
     // σa_epi is multilinear in (Cm, βm, Che, Ch): its extremes over the box are at corners.
     double lo = INFINITY, hi = 0;
     for (double cm : {c.cm.min, c.cm.max})
@@ -315,6 +318,7 @@ TabulatedSkinModel::TabulatedSkinModel(const SkinModel& model, int samplesPerWav
       table_[i * static_cast<std::size_t>(samples_) + static_cast<std::size_t>(k)] =
           model.epidermisTotals(std::exp(logMin_[i] + k * logStep_[i]), i);
   }
+  });
 }
 
 EpidermisTotals TabulatedSkinModel::lookup(double sigmaA, std::size_t i) const {
