@@ -9,6 +9,8 @@
 #include "core/bench/bench.h"
 #include "core/maps/maps_ops.h"
 #include "core/render/render.h"
+#include "core/render/spectral_profiles.h"
+#include "core/rig/rig_profile.h"
 #include "core/sim/subject.h"
 
 namespace skin::bench {
@@ -167,9 +169,8 @@ Image exactRows(const SkinModel& model, const MapBundle& maps, const RigProfile&
 // A relight under a light from nothing (issue 26): the Gaussian render with the profile
 // caches off (ProfileCaching: nothing from this process or the disk), so every timed render
 // builds its table (its time also reported apart); homogeneous builds its one node in every
-// render anyway. The six-LED row is timed with its tables at hand and their build times from
-// nothing added (each table alone: an upper bound, since a cache shares the light-independent
-// spectral profiles; bench render.profile-table measures that).
+// render anyway. The six-LED row is timed with its tables at hand, and their time from nothing
+// (one spectral build, six weightings) added.
 std::vector<Result> relight(const Options& opt) {
   const SkinModel model;
   const RigProfile rig;
@@ -181,11 +182,6 @@ std::vector<Result> relight(const Options& opt) {
   RenderOptions o;
   o.illuminant = "W40";
   o.effects = {RenderEffect::Subsurface};
-  auto tableSeconds = [&](const std::string& light) {
-    const auto weights = renderWeights(model, rig, o, light);
-    return medianSeconds(
-        runs, [&] { ProfileTable::build(model, weights, o.profiles); }, false);
-  };
   std::size_t taps = 0;
   double tExact = 0;
   const MapBundle rowMaps = stripe(maps, y0, rows);
@@ -230,11 +226,21 @@ std::vector<Result> relight(const Options& opt) {
   // The six LEDs, one render each (as `render --illuminant leds`), Gaussians; ΔE00 of the
   // warmest (W27: the longest diffusion) against its exact gather.
   o.scattering = ScatteringMethod::Gaussians;
-  double tTables = 0;
-  for (const char* led : kLedNames) {
-    tTables += tableSeconds(led);
+  // Their tables as a process makes them from nothing: the spectral profiles once, weighted for
+  // each LED (what profileTableFor does on a cold cache).
+  const double tTables = medianSeconds(
+      runs,
+      [&] {
+        const SpectralProfiles spectral = SpectralProfiles::build(
+            model, LutAxes::uniform(model.config(), o.profiles.bins),
+            ProfileTable::shellEdges(o.profiles), o.profiles.hankelSpacing);
+        for (const char* led : kLedNames)
+          ProfileTable::fromSpectral(spectral, model, renderWeights(model, rig, o, led),
+                                     o.profiles);
+      },
+      false);
+  for (const char* led : kLedNames)
     profileTableFor(model, renderWeights(model, rig, o, led), o.profiles);
-  }
   std::vector<RenderResult> row(kLedNames.size());
   const double tRow = medianSeconds(runs, [&] {
     for (std::size_t i = 0; i < kLedNames.size(); ++i) {

@@ -178,6 +178,7 @@ std::shared_ptr<const ProfileTable> profileTableFor(
     const std::string sKey = spectralKey(model, o);
     std::shared_ptr<const SpectralProfiles> spectral;
     if (caching.memory) spectral = spectra().find(sKey);
+    const bool inMemory = spectral != nullptr;
     if (!spectral && caching.disk) spectral = loadSpectral(model, o, sKey);
     if (spectral) {
       source = ProfileSource::Weighted;
@@ -188,7 +189,7 @@ std::shared_ptr<const ProfileTable> profileTableFor(
       info.nodesComputed = spectral->nodes();
       if (caching.disk) storeQuietly("spectral", sKey, {spectral->energyData(), spectral->albedoData()});
     }
-    if (caching.memory) spectra().put(sKey, spectral);
+    if (caching.memory && !inMemory) spectra().put(sKey, spectral);
     table = std::make_shared<const ProfileTable>(
         ProfileTable::fromSpectral(*spectral, model, weights, o));
   }
