@@ -111,6 +111,34 @@ std::vector<Result> profileTableCost(const Options& opt) {
                  tableError(*weighted, *ref),
                  tWeight,
                  {}});
+  // The fitted form's ladder of widths (each width wider than a third of a texel is one blur
+  // per render): the previous uneven ten, even ladders a factor 2, 1.8 (the default) and 1.6
+  // apart.
+  std::vector<std::pair<std::string, std::vector<double>>> ladders = {
+      {"previous (0.005..3.2, uneven)", {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2}}};
+  for (double f : {2.0, 1.8, 1.6}) {
+    std::vector<double> v;
+    for (double x = 0.005; x < 3.3; x *= f) v.push_back(x);
+    ladders.push_back({"factor " + std::to_string(f).substr(0, 3), v});
+  }
+  for (const auto& [name, sigmas] : ladders) {
+    ProfileTableOptions g = o;
+    g.gaussianSigmasMm = sigmas;
+    std::shared_ptr<const ProfileTable> t;
+    const double sec = medianSeconds(runs, [&] {
+      t = std::make_shared<const ProfileTable>(
+          ProfileTable::fromSpectral(spectral, model, weights, g));
+    });
+    out.push_back({"render.profile-table",
+                   params({{"method", "hankel"},
+                           {"from", "cached spectral profiles"},
+                           {"gaussians", name},
+                           {"widths", sigmas.size()}}),
+                   {{"gaussian_fit_error_max", t->maxFitError()},
+                    {"gaussian_fit_error_mean", t->meanFitError()}},
+                   sec,
+                   {{"widest_mm", sigmas.back()}}});
+  }
   // The six LEDs from nothing: one spectral build, six weightings.
   double worstFit = 0;
   const double tSix = medianSeconds(

@@ -43,8 +43,10 @@ struct ProfileTableOptions {
   double hankelSpacing = 0.05;
   int qSamples = 4096;  // reference: Hankel quadrature (docs/model.md "Profile quadrature")
   // The Gaussian widths (mm) of the fitted form, shared by every node so that a render blurs
-  // each width once: from sub-texel to the red light's diffusion reach.
-  std::vector<double> gaussianSigmasMm = {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2};
+  // each width once: from sub-texel to the red light's diffusion reach, a factor 1.8 apart (an
+  // even ladder: bench render.profile-table measures the fit's misplaced energy by ladder).
+  std::vector<double> gaussianSigmasMm = {0.005, 0.009, 0.0162, 0.0292, 0.0525, 0.0945,
+                                          0.17,  0.306, 0.551,  0.992,  1.79,   3.21};
   ProfileCaching caching;
 
   // Throws skin::Error naming the field and its value: bins within 1..64, shells within 4..400,
