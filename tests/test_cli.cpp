@@ -103,9 +103,19 @@ class CliTest : public QObject {
     qputenv("XDG_CACHE_HOME", dir.filePath("cache").toUtf8());
     const auto restoreCache =
         qScopeGuard([&previousCache] { qputenv("XDG_CACHE_HOME", previousCache); });
-    const QStringList row = {"render", maps, "--illuminant", "W27,Blue", "--effects",
-                             "sss,specular,shading", "--light", "point:0,0,100+uniform::0.3",
-                             "--profile-bins", "3,1,3,1", "--layers", "-o", out};
+    const QStringList row = {"render",
+                             maps,
+                             "--illuminant",
+                             "W27,Blue",
+                             "--effects",
+                             "sss,specular,shading",
+                             "--light",
+                             "point:0,0,100+uniform::0.3",
+                             "--profile-bins",
+                             "3,1,3,1",
+                             "--layers",
+                             "-o",
+                             out};
     const QJsonObject r = runJson(row);
     QCOMPARE(r["width"].toInt(), 2 * 48 + 4);  // two renders side by side
     QCOMPARE(r["renders"].toArray().size(), 2);

@@ -86,11 +86,10 @@ class TestProfiles : public QObject {
           for (std::size_t j = 0; j < q.size(); ++j)
             e += w[k * q.size() + j] * std::exp(-q[j] * q[j] * s * s / 2);
           const double exact = 1 - std::exp(-edges[k] * edges[k] / (2 * s * s));
-          near(e, exact, tolerance,
-               qPrintable(QString("spacing %1, s = %2 mm within %3 mm")
-                              .arg(spacing)
-                              .arg(s)
-                              .arg(edges[k])));
+          near(
+              e, exact, tolerance,
+              qPrintable(
+                  QString("spacing %1, s = %2 mm within %3 mm").arg(spacing).arg(s).arg(edges[k])));
         }
       }
     }
@@ -214,7 +213,9 @@ class TestProfiles : public QObject {
     QCOMPARE(back[0], a);
     QCOMPARE(back[1], b);
     QVERIFY(errorOf([&] { readProfileCache(f, "table", "k2", {3, 1}); }).contains("another key"));
-    QVERIFY(errorOf([&] { readProfileCache(f, "spectral", "k1", {3, 1}); }).contains("not spectral"));
+    QVERIFY(errorOf([&] {
+              readProfileCache(f, "spectral", "k1", {3, 1});
+            }).contains("not spectral"));
     QVERIFY(errorOf([&] { readProfileCache(f, "table", "k1", {2, 1}); }).contains("array sizes"));
     // The reader never reads more than the expected arrays need: a bigger file is refused.
     QVERIFY(errorOf([&] { readProfileCache(f, "table", "k1", {0, 0}); }).contains("t.skinprof"));
@@ -223,14 +224,16 @@ class TestProfiles : public QObject {
       s << "SKINPROF";
     }
     QVERIFY(errorOf([&] { readProfileCache(f, "table", "k1", {3, 1}); }).contains("t.skinprof"));
-    QVERIFY(errorOf([&] { readProfileCache(dir.filePath("none").toStdString(), "table", "k", {1}); })
-                .contains("none"));
+    QVERIFY(errorOf([&] {
+              readProfileCache(dir.filePath("none").toStdString(), "table", "k", {1});
+            }).contains("none"));
     // The fuzzer's seed is a valid file of this version (written independently of this code).
     const std::string seed = SKIN_SOURCE_DIR "/tests/fuzz/corpus/profile_cache/table.skinprof";
     const auto s = readProfileCache(seed, "table", "fuzz", {4, 2});
     QCOMPARE(s[1], (std::vector<double>{1.5, -2.0}));
     QVERIFY(errorOf([&] {
-              readProfileCache(SKIN_SOURCE_DIR "/tests/fuzz/corpus/profile_cache/truncated.skinprof",
+              readProfileCache(SKIN_SOURCE_DIR
+                               "/tests/fuzz/corpus/profile_cache/truncated.skinprof",
                                "table", "fuzz", {4, 2});
             }).contains("payload"));
   }

@@ -25,9 +25,8 @@ nlohmann::json tableError(const ProfileTable& t, const ProfileTable& ref) {
   double energy = 0, shapeMax = 0, shapeSum = 0;
   for (std::size_t node = 0; node < t.nodes(); ++node)
     for (std::size_t c = 0; c < 3; ++c) {
-      energy = std::max(energy, std::abs(t.stats()[node].integrated[c] /
-                                             ref.stats()[node].integrated[c] -
-                                         1));
+      energy = std::max(
+          energy, std::abs(t.stats()[node].integrated[c] / ref.stats()[node].integrated[c] - 1));
       double d = 0;
       for (std::size_t k = 0; k < shells; ++k) {
         const std::size_t i = (node * 3 + c) * shells + k;
@@ -83,8 +82,7 @@ std::vector<Result> profileTableCost(const Options& opt) {
                    params({{"method", "hankel"}, {"spacing", spacing}, {"from", "nothing"}}),
                    tableError(*t, *ref),
                    sec,
-                   {{"nodes", t->nodes()},
-                    {"frequencies", hankelFrequencies(spacing).size()}}});
+                   {{"nodes", t->nodes()}, {"frequencies", hankelFrequencies(spacing).size()}}});
     if (opt.log) opt.log("render.profile-table: hankel spacing " + std::to_string(spacing));
   }
   // The default table again, from the disk (primed once) and, as a new light, by weighting the
@@ -99,8 +97,9 @@ std::vector<Result> profileTableCost(const Options& opt) {
                  tableError(*loaded, *ref),
                  tDisk,
                  {{"identical_to_built", loaded->shapeData() == built->shapeData()}}});
-  const SpectralProfiles spectral = SpectralProfiles::build(
-      model, LutAxes::uniform(model.config(), o.bins), ProfileTable::shellEdges(o), o.hankelSpacing);
+  const SpectralProfiles spectral =
+      SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.bins),
+                              ProfileTable::shellEdges(o), o.hankelSpacing);
   std::shared_ptr<const ProfileTable> weighted;
   const double tWeight = medianSeconds(runs, [&] {
     weighted = std::make_shared<const ProfileTable>(
@@ -144,9 +143,9 @@ std::vector<Result> profileTableCost(const Options& opt) {
   const double tSix = medianSeconds(
       runs,
       [&] {
-        const SpectralProfiles s = SpectralProfiles::build(
-            model, LutAxes::uniform(model.config(), o.bins), ProfileTable::shellEdges(o),
-            o.hankelSpacing);
+        const SpectralProfiles s =
+            SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.bins),
+                                    ProfileTable::shellEdges(o), o.hankelSpacing);
         for (const auto& led : kLedNames) {
           light.illuminant = std::string(led);
           const ProfileTable t =
@@ -156,8 +155,11 @@ std::vector<Result> profileTableCost(const Options& opt) {
       },
       false);
   out.push_back({"render.profile-table",
-                 {{"bins", o.bins}, {"shells", o.shells}, {"light", "six LEDs"},
-                  {"method", "hankel"}, {"from", "nothing"}},
+                 {{"bins", o.bins},
+                  {"shells", o.shells},
+                  {"light", "six LEDs"},
+                  {"method", "hankel"},
+                  {"from", "nothing"}},
                  {{"gaussian_fit_error_max", worstFit}},
                  tSix,
                  {{"tables", kLedNames.size()}}});
@@ -186,9 +188,9 @@ std::vector<Result> profileResolution(const Options& opt) {
                  {{"delta_e00_median", 0.0}},
                  0.0,
                  {}});
-  std::vector<std::pair<std::array<int, 4>, int>> tables = {
-      {{3, 1, 3, 1}, 40}, {{4, 2, 4, 2}, 40}, {{8, 2, 8, 2}, 40}, {{8, 2, 8, 2}, 16},
-      {{8, 2, 8, 2}, 24}, {{8, 2, 8, 2}, 64}};
+  std::vector<std::pair<std::array<int, 4>, int>> tables = {{{3, 1, 3, 1}, 40}, {{4, 2, 4, 2}, 40},
+                                                            {{8, 2, 8, 2}, 40}, {{8, 2, 8, 2}, 16},
+                                                            {{8, 2, 8, 2}, 24}, {{8, 2, 8, 2}, 64}};
   if (!opt.quick) tables.push_back({{8, 3, 8, 3}, 40});
   for (const auto& [bins, shells] : tables) {
     RenderOptions t = o;

@@ -231,9 +231,9 @@ std::vector<Result> relight(const Options& opt) {
   const double tTables = medianSeconds(
       runs,
       [&] {
-        const SpectralProfiles spectral = SpectralProfiles::build(
-            model, LutAxes::uniform(model.config(), o.profiles.bins),
-            ProfileTable::shellEdges(o.profiles), o.profiles.hankelSpacing);
+        const SpectralProfiles spectral =
+            SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.profiles.bins),
+                                    ProfileTable::shellEdges(o.profiles), o.profiles.hankelSpacing);
         for (const char* led : kLedNames)
           ProfileTable::fromSpectral(spectral, model, renderWeights(model, rig, o, led),
                                      o.profiles);

@@ -2,10 +2,10 @@
 // albedo tabulated over the LUT axes and interpolated multilinearly per texel, instead of the
 // spectral model at every texel — the shortcut's own trade-off, measured by the bench against
 // the exact gather.
-#include "core/render/renderer.h"
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include "core/render/renderer.h"
 
 #include "core/lut/lut.h"
 
@@ -29,9 +29,10 @@ Image tabulatedAlbedo(const SkinModel& model, const MapBundle& maps,
       const SkinParameters p = axes.parametersAt(i);
       const std::size_t chNode = (i / axes.che.size()) % axes.cubeRootCh.size();
       fast.reflectanceWithDermis(p, dermis[chNode], r);
-      const Eigen::Vector3d xyz =
-          weights * Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size()));
-      for (int c = 0; c < 3; ++c) rows[i * 3 + static_cast<std::size_t>(c)] = static_cast<float>(xyz[c]);
+      const Eigen::Vector3d xyz = weights * Eigen::Map<const Eigen::VectorXd>(
+                                                r.data(), static_cast<Eigen::Index>(r.size()));
+      for (int c = 0; c < 3; ++c)
+        rows[i * 3 + static_cast<std::size_t>(c)] = static_cast<float>(xyz[c]);
     }
   });
   Image out;

@@ -90,8 +90,7 @@ std::shared_ptr<const SpectralProfiles> loadSpectral(const SkinModel& model,
   }
 }
 
-std::shared_ptr<const ProfileTable> loadTable(const SkinModel& model,
-                                              const ProfileTableOptions& o,
+std::shared_ptr<const ProfileTable> loadTable(const SkinModel& model, const ProfileTableOptions& o,
                                               const std::string& key) {
   const std::size_t nodes = LutAxes::uniform(model.config(), o.bins).entries();
   const std::size_t shells = static_cast<std::size_t>(o.shells), gs = o.gaussianSigmasMm.size();
@@ -105,9 +104,9 @@ std::shared_ptr<const ProfileTable> loadTable(const SkinModel& model,
         stats[i].albedo[c] = a[2][i * 9 + 3 + c];
         stats[i].fitError[c] = a[2][i * 9 + 6 + c];
       }
-    return std::make_shared<const ProfileTable>(ProfileTable::fromData(
-        model, o, std::vector<float>(a[0].begin(), a[0].end()),
-        std::vector<float>(a[1].begin(), a[1].end()), std::move(stats)));
+    return std::make_shared<const ProfileTable>(
+        ProfileTable::fromData(model, o, std::vector<float>(a[0].begin(), a[0].end()),
+                               std::vector<float>(a[1].begin(), a[1].end()), std::move(stats)));
   } catch (const Error&) {
     return nullptr;
   }
@@ -139,10 +138,14 @@ RecentCache<SpectralProfiles>& spectra() {
 
 std::string_view profileSourceName(ProfileSource s) {
   switch (s) {
-    case ProfileSource::Memory: return "memory";
-    case ProfileSource::Disk: return "disk";
-    case ProfileSource::Weighted: return "weighted";
-    case ProfileSource::Built: return "built";
+    case ProfileSource::Memory:
+      return "memory";
+    case ProfileSource::Disk:
+      return "disk";
+    case ProfileSource::Weighted:
+      return "weighted";
+    case ProfileSource::Built:
+      return "built";
   }
   return "built";
 }
@@ -183,11 +186,12 @@ std::shared_ptr<const ProfileTable> profileTableFor(
     if (spectral) {
       source = ProfileSource::Weighted;
     } else {
-      spectral = std::make_shared<const SpectralProfiles>(SpectralProfiles::build(
-          model, LutAxes::uniform(model.config(), o.bins), ProfileTable::shellEdges(o),
-          o.hankelSpacing, ctx));
+      spectral = std::make_shared<const SpectralProfiles>(
+          SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.bins),
+                                  ProfileTable::shellEdges(o), o.hankelSpacing, ctx));
       info.nodesComputed = spectral->nodes();
-      if (caching.disk) storeQuietly("spectral", sKey, {spectral->energyData(), spectral->albedoData()});
+      if (caching.disk)
+        storeQuietly("spectral", sKey, {spectral->energyData(), spectral->albedoData()});
     }
     if (caching.memory && !inMemory) spectra().put(sKey, spectral);
     table = std::make_shared<const ProfileTable>(

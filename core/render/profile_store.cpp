@@ -24,7 +24,8 @@ void appendU32(std::string& s, std::uint32_t v) {
 
 std::uint32_t readU32(const char* p) {
   std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[i])) << (8 * i);
+  for (int i = 0; i < 4; ++i)
+    v |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[i])) << (8 * i);
   return v;
 }
 
@@ -44,8 +45,7 @@ std::filesystem::path profileCacheDirectory() {
 }
 
 void writeProfileCache(const std::filesystem::path& path, const std::string& kind,
-                       const std::string& key,
-                       const std::vector<std::span<const double>>& arrays) {
+                       const std::string& key, const std::vector<std::span<const double>>& arrays) {
   std::string payload;
   nlohmann::json counts = nlohmann::json::array();
   for (const auto& a : arrays) {

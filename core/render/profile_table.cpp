@@ -87,8 +87,8 @@ ProfileTable ProfileTable::buildOn(const SkinModel& model, LutAxes axes,
   const auto start = std::chrono::steady_clock::now();
   ProfileTable t;
   if (options.method == ProfileMethod::Hankel) {
-    const SpectralProfiles spectral = SpectralProfiles::build(
-        model, axes, shellEdges(options), options.hankelSpacing, ctx);
+    const SpectralProfiles spectral =
+        SpectralProfiles::build(model, axes, shellEdges(options), options.hankelSpacing, ctx);
     t = weighted(spectral, std::move(axes), weights, options);
   } else {
     t.options_ = options;
@@ -116,14 +116,14 @@ Eigen::MatrixXd ProfileTable::gaussianBasis() const {
   Eigen::MatrixXd basis(shells, static_cast<Eigen::Index>(gs));
   for (int k = 0; k < shells; ++k)
     for (std::size_t j = 0; j < gs; ++j)
-      basis(k, static_cast<Eigen::Index>(j)) = gaussianShellEnergy(
-          options_.gaussianSigmasMm[j], edges_[static_cast<std::size_t>(k)],
-          k + 1 == shells ? INFINITY : edges_[static_cast<std::size_t>(k) + 1]);
+      basis(k, static_cast<Eigen::Index>(j)) =
+          gaussianShellEnergy(options_.gaussianSigmasMm[j], edges_[static_cast<std::size_t>(k)],
+                              k + 1 == shells ? INFINITY : edges_[static_cast<std::size_t>(k) + 1]);
   return basis;
 }
 
-void ProfileTable::storeNode(std::size_t node, int c, const Eigen::VectorXd& energy,
-                             double albedo, const Eigen::MatrixXd& basis) {
+void ProfileTable::storeNode(std::size_t node, int c, const Eigen::VectorXd& energy, double albedo,
+                             const Eigen::MatrixXd& basis) {
   const int shells = options_.shells;
   const std::size_t gs = options_.gaussianSigmasMm.size();
   const double total = energy.sum();
@@ -142,7 +142,8 @@ void ProfileTable::storeNode(std::size_t node, int c, const Eigen::VectorXd& ene
       &shapes_[(node * 3 + static_cast<std::size_t>(c)) * static_cast<std::size_t>(shells)];
   for (int k = 0; k < shells; ++k) sOut[k] = static_cast<float>(shape[k]);
   float* gOut = &gaussians_[(node * 3 + static_cast<std::size_t>(c)) * gs];
-  for (std::size_t j = 0; j < gs; ++j) gOut[j] = static_cast<float>(a[static_cast<Eigen::Index>(j)]);
+  for (std::size_t j = 0; j < gs; ++j)
+    gOut[j] = static_cast<float>(a[static_cast<Eigen::Index>(j)]);
 }
 
 // A light weights the spectral shell energies: channel c of shell k is Σ_λ w(c, λ) E_λ[k]

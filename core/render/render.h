@@ -149,7 +149,7 @@ enum class ProfileSource { Memory, Disk, Weighted, Built };
 std::string_view profileSourceName(ProfileSource s);
 struct ProfileLookup {
   ProfileSource source = ProfileSource::Built;
-  double seconds = 0;          // what this lookup cost
+  double seconds = 0;             // what this lookup cost
   std::size_t nodesComputed = 0;  // nodes whose spectral profiles were computed
 };
 

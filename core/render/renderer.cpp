@@ -154,8 +154,7 @@ void Renderer::lightGroup(std::size_t gi, Image& diffuse) {
   specularColour_.push_back(balancedWhite(weights));
   auto t = std::chrono::steady_clock::now();
   const JobContext albedoSpan = ctx_.sub(g0, g0 + 0.1 * gw, "albedo");
-  Image albedo = o_.scattering == ScatteringMethod::Homogeneous &&
-                         has(RenderEffect::Subsurface)
+  Image albedo = o_.scattering == ScatteringMethod::Homogeneous && has(RenderEffect::Subsurface)
                      ? tabulatedAlbedo(model_, maps_, weights, albedoSpan)
                      : albedoImage(model_, maps_, weights, albedoSpan);
   t = timed("albedo", t);

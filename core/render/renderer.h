@@ -4,8 +4,8 @@
 // the image), lighting.cpp (irradiance, shadows, occlusion), scattering.cpp (the three sss
 // methods), specular_layer.cpp (the specular layer).
 #include <Eigen/Core>
-#include <chrono>
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>

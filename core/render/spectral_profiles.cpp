@@ -69,8 +69,7 @@ double integralJ0Tail(double x) {
 // The kernel depends only on the frequencies and the edges: shared by every node and, for the
 // last few (spacing, edges), by every build in the process (it costs tens of milliseconds, as
 // much as a one-node table).
-std::shared_ptr<const std::vector<double>> sharedKernel(double spacing,
-                                                        std::span<const double> q,
+std::shared_ptr<const std::vector<double>> sharedKernel(double spacing, std::span<const double> q,
                                                         std::span<const double> edges) {
   struct Entry {
     double spacing;
@@ -82,8 +81,8 @@ std::shared_ptr<const std::vector<double>> sharedKernel(double spacing,
   {
     std::lock_guard lock(mutex);
     for (const auto& e : entries)
-      if (e.spacing == spacing && std::equal(e.edges.begin(), e.edges.end(), edges.begin(),
-                                             edges.end()))
+      if (e.spacing == spacing &&
+          std::equal(e.edges.begin(), e.edges.end(), edges.begin(), edges.end()))
         return e.kernel;
   }
   auto kernel = std::make_shared<const std::vector<double>>(hankelShellKernel(q, edges));
@@ -181,8 +180,8 @@ SpectralProfiles SpectralProfiles::build(const SkinModel& model, const LutAxes& 
         std::vector<double> transform(f), within(shells);
         for (std::size_t node = b; node < e; ++node) {
           const SkinParameters p = axes.parametersAt(node);
-          model.reflectance(p, std::span<double>(&s.albedo_[node * s.wavelengths_],
-                                                 s.wavelengths_));
+          model.reflectance(p,
+                            std::span<double>(&s.albedo_[node * s.wavelengths_], s.wavelengths_));
           for (std::size_t i = 0; i < s.wavelengths_; ++i) {
             const std::size_t used = model.profileTransform(p, i, q, transform);
             evaluated[node] += used;
@@ -200,8 +199,7 @@ SpectralProfiles SpectralProfiles::build(const SkinModel& model, const LutAxes& 
       },
       work, 1);
   for (std::size_t v : evaluated) s.transforms_ += v;
-  s.buildSeconds_ =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  s.buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
 

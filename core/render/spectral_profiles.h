@@ -62,9 +62,8 @@ class SpectralProfiles {
   // For the disk cache: the raw arrays and their restoration.
   const std::vector<double>& energyData() const { return energy_; }
   const std::vector<double>& albedoData() const { return albedo_; }
-  static SpectralProfiles fromData(std::size_t nodes, std::size_t wavelengths,
-                                   std::size_t shells, std::vector<double> energy,
-                                   std::vector<double> albedo);
+  static SpectralProfiles fromData(std::size_t nodes, std::size_t wavelengths, std::size_t shells,
+                                   std::vector<double> energy, std::vector<double> albedo);
 
  private:
   std::size_t nodes_ = 0, wavelengths_ = 0, shells_ = 0, frequencies_ = 0, transforms_ = 0;

@@ -301,23 +301,23 @@ TabulatedSkinModel::TabulatedSkinModel(const SkinModel& model, int samplesPerWav
   table_.resize(n * static_cast<std::size_t>(samples_));
   // Wavelengths are independent: on all cores (every user builds one before its first pixel).
   parallelFor(n, [&](std::size_t begin, std::size_t end) {
-  for (std::size_t i = begin; i < end; ++i) {
-    // σa_epi is multilinear in (Cm, βm, Che, Ch): its extremes over the box are at corners.
-    double lo = INFINITY, hi = 0;
-    for (double cm : {c.cm.min, c.cm.max})
-      for (double b : {c.betam.min, c.betam.max})
-        for (double ch : {c.ch.min, c.ch.max})
-          for (double che : {c.che.min, c.che.max}) {
-            const double s = model.epidermisAbsorption({cm, b, ch, che}, i);
-            lo = std::min(lo, s);
-            hi = std::max(hi, s);
-          }
-    logMin_[i] = std::log(lo) - 1e-6;
-    logStep_[i] = (std::log(hi) + 1e-6 - logMin_[i]) / (samples_ - 1);
-    for (int k = 0; k < samples_; ++k)
-      table_[i * static_cast<std::size_t>(samples_) + static_cast<std::size_t>(k)] =
-          model.epidermisTotals(std::exp(logMin_[i] + k * logStep_[i]), i);
-  }
+    for (std::size_t i = begin; i < end; ++i) {
+      // σa_epi is multilinear in (Cm, βm, Che, Ch): its extremes over the box are at corners.
+      double lo = INFINITY, hi = 0;
+      for (double cm : {c.cm.min, c.cm.max})
+        for (double b : {c.betam.min, c.betam.max})
+          for (double ch : {c.ch.min, c.ch.max})
+            for (double che : {c.che.min, c.che.max}) {
+              const double s = model.epidermisAbsorption({cm, b, ch, che}, i);
+              lo = std::min(lo, s);
+              hi = std::max(hi, s);
+            }
+      logMin_[i] = std::log(lo) - 1e-6;
+      logStep_[i] = (std::log(hi) + 1e-6 - logMin_[i]) / (samples_ - 1);
+      for (int k = 0; k < samples_; ++k)
+        table_[i * static_cast<std::size_t>(samples_) + static_cast<std::size_t>(k)] =
+            model.epidermisTotals(std::exp(logMin_[i] + k * logStep_[i]), i);
+    }
   });
 }
 
