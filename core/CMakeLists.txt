@@ -93,5 +93,5 @@ target_link_libraries(skin_core INTERFACE skin_util skin_jobs skin_spectral skin
 skin_core_module(bench
     SOURCES bench/bench.cpp bench/color_cases.cpp bench/model_cases.cpp bench/fit_cases.cpp
             bench/sim_cases.cpp bench/calib_cases.cpp bench/nn_cases.cpp bench/render_cases.cpp
-            bench/profile_cases.cpp
+            bench/profile_cases.cpp bench/render_support.cpp
     DEPENDS sim fit calib)

@@ -2,6 +2,7 @@
 // the method and spacing against the reference quadrature, the caches, and the resolution
 // (nodes, shells) against a render's error.
 #include "core/bench/bench.h"
+#include "core/bench/render_support.h"
 #include "core/maps/maps_ops.h"
 #include "core/render/render.h"
 #include "core/render/spectral_profiles.h"
@@ -10,13 +11,6 @@
 
 namespace skin::bench {
 namespace {
-
-nlohmann::json deltaE(const Image& reference, const Image& test, const MapBundle& maps) {
-  const Image mask = channelImage(maps, "mask");
-  const CompareStats s =
-      compareImages(reference, InputEncoding::Linear, test, InputEncoding::Linear, &mask);
-  return {{"delta_e00_median", s.median}, {"delta_e00_p95", s.p95}, {"delta_e00_max", s.max}};
-}
 
 // Where two tables of the same grid differ: the largest relative difference of a node's energy
 // within the reach, and the largest and mean share of energy a shape puts in other shells.
@@ -111,10 +105,11 @@ std::vector<Result> profileTableCost(const Options& opt) {
                  tWeight,
                  {}});
   // The fitted form's ladder of widths (each width wider than a third of a texel is one blur
-  // per render): the previous uneven ten, even ladders a factor 2, 1.8 (the default) and 1.6
-  // apart.
+  // per render): an uneven ten (5, 10, 20, 50 µm …), even ladders a factor 2, 1.8 (the default)
+  // and 1.6 apart.
   std::vector<std::pair<std::string, std::vector<double>>> ladders = {
-      {"previous (0.005..3.2, uneven)", {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2}}};
+      {"uneven (0.005, 0.01, 0.02, 0.05 .. 3.2)",
+       {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2}}};
   for (double f : {2.0, 1.8, 1.6}) {
     std::vector<double> v;
     for (double x = 0.005; x < 3.3; x *= f) v.push_back(x);
@@ -140,18 +135,13 @@ std::vector<Result> profileTableCost(const Options& opt) {
   }
   // The six LEDs from nothing: one spectral build, six weightings.
   double worstFit = 0;
+  RenderOptions leds;
+  leds.profiles = o;
   const double tSix = medianSeconds(
       runs,
       [&] {
-        const SpectralProfiles s =
-            SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.bins),
-                                    ProfileTable::shellEdges(o), o.hankelSpacing);
-        for (const auto& led : kLedNames) {
-          light.illuminant = std::string(led);
-          const ProfileTable t =
-              ProfileTable::fromSpectral(s, model, renderWeights(model, rig, light), o);
+        for (const ProfileTable& t : ledTablesFromNothing(model, rig, leds))
           worstFit = std::max(worstFit, t.maxFitError());
-        }
       },
       false);
   out.push_back({"render.profile-table",
@@ -202,7 +192,7 @@ std::vector<Result> profileResolution(const Options& opt) {
     const double tBuild = medianSeconds(
         opt.quick ? 1 : 3, [&] { table = profileTableFor(model, weights, fresh); }, false);
     const Image img = renderMaps(model, maps, rig, t).image;
-    nlohmann::json acc = deltaE(reference, img, maps);
+    nlohmann::json acc = renderDeltaE(reference, img, maps);
     acc["gaussian_fit_error_max"] = table->maxFitError();
     acc["gaussian_fit_error_mean"] = table->meanFitError();
     out.push_back({"render.profile-resolution",

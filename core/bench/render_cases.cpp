@@ -7,21 +7,14 @@
 #include <cmath>
 
 #include "core/bench/bench.h"
+#include "core/bench/render_support.h"
 #include "core/maps/maps_ops.h"
 #include "core/render/render.h"
-#include "core/render/spectral_profiles.h"
 #include "core/rig/rig_profile.h"
 #include "core/sim/subject.h"
 
 namespace skin::bench {
 namespace {
-
-nlohmann::json deltaE(const Image& reference, const Image& test, const MapBundle& maps) {
-  const Image mask = channelImage(maps, "mask");
-  const CompareStats s =
-      compareImages(reference, InputEncoding::Linear, test, InputEncoding::Linear, &mask);
-  return {{"delta_e00_median", s.median}, {"delta_e00_p95", s.p95}, {"delta_e00_max", s.max}};
-}
 
 // Rows [y0, y0 + rows) of a bundle: the exact gather at 2048² is timed on a stripe and
 // extrapolated (its cost per texel does not depend on the row).
@@ -100,7 +93,7 @@ std::vector<Result> scatteringMethods(const Options& opt) {
         out.push_back(
             {"render.scattering",
              {{"subject", kind}, {"image", {size, size}}, {"method", scatteringMethodName(m)}},
-             deltaE(exact.image, test, rows == size ? maps : stripe(maps, y0, rows)),
+             renderDeltaE(exact.image, test, rows == size ? maps : stripe(maps, y0, rows)),
              t,
              {{"blurs", r.counters.blurs}}});
       }
@@ -213,7 +206,7 @@ std::vector<Result> relight(const Options& opt) {
     const double table = tables[tables.size() / 2];
     out.push_back({"render.relight",
                    {{"method", scatteringMethodName(m)}, {"image", image}, {"light", o.illuminant}},
-                   deltaE(exact, stripeOf(r.image, y0, rows), rowMaps),
+                   renderDeltaE(exact, stripeOf(r.image, y0, rows), rowMaps),
                    t,
                    {{"render_seconds", t - table},
                     {"profile_table_seconds", table},
@@ -229,16 +222,7 @@ std::vector<Result> relight(const Options& opt) {
   // Their tables as a process makes them from nothing: the spectral profiles once, weighted for
   // each LED (what profileTableFor does on a cold cache).
   const double tTables = medianSeconds(
-      runs,
-      [&] {
-        const SpectralProfiles spectral =
-            SpectralProfiles::build(model, LutAxes::uniform(model.config(), o.profiles.bins),
-                                    ProfileTable::shellEdges(o.profiles), o.profiles.hankelSpacing);
-        for (const char* led : kLedNames)
-          ProfileTable::fromSpectral(spectral, model, renderWeights(model, rig, o, led),
-                                     o.profiles);
-      },
-      false);
+      runs, [&] { ledTablesFromNothing(model, rig, o); }, false);
   for (const char* led : kLedNames)
     profileTableFor(model, renderWeights(model, rig, o, led), o.profiles);
   std::vector<RenderResult> row(kLedNames.size());
@@ -254,7 +238,7 @@ std::vector<Result> relight(const Options& opt) {
   const Image exactWarm = exactRows(model, maps, rig, warm, y0, rows, &taps, &tExact);
   out.push_back({"render.relight",
                  {{"method", "gaussians"}, {"image", image}, {"light", "leds"}},
-                 deltaE(exactWarm, stripeOf(row[0].image, y0, rows), rowMaps),
+                 renderDeltaE(exactWarm, stripeOf(row[0].image, y0, rows), rowMaps),
                  tRow + tTables,
                  {{"render_seconds", tRow}, {"profile_table_seconds", tTables}, {"lights", 6}}});
   return out;

@@ -10,6 +10,7 @@
 #include "core/spectral/registry.h"
 #include "core/spectral/table_io.h"
 #include "core/util/atomic_file.h"
+#include "core/util/bytes.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
 #include "core/util/parse.h"
@@ -42,16 +43,6 @@ std::size_t nearest(const std::vector<double>& axis, double x) {
   const auto [k, t] = locate(axis, x);
   if (axis.size() == 1) return 0;
   return t < 0.5 ? k : k + 1;
-}
-
-void appendU32(std::string& s, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-
-std::uint32_t readU32(const char* p) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= std::uint32_t(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
 }
 
 nlohmann::json axesJson(const LutAxes& a) {

@@ -5,6 +5,7 @@
 
 #include "core/lut/lut.h"
 #include "core/util/atomic_file.h"
+#include "core/util/bytes.h"
 #include "core/util/error.h"
 #include "core/util/file_read.h"
 #include "core/util/json_io.h"
@@ -17,17 +18,6 @@ namespace {
 constexpr char kMagic[8] = {'S', 'K', 'I', 'N', 'P', 'R', 'O', 'F'};
 constexpr std::size_t kPrefix = 16;                 // magic, version, header size
 constexpr std::size_t kMaxHeaderBytes = 64 * 1024;  // a key and a few array sizes
-
-void appendU32(std::string& s, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) s.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-
-std::uint32_t readU32(const char* p) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i)
-    v |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
-}
 
 // The checksum covers the header without its own field, then the payload.
 std::string contentHash(nlohmann::json header, std::string_view payload) {
