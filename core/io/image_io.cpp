@@ -43,7 +43,11 @@ void requireSaneImageSpec(const OIIO::ImageSpec& spec, const std::string& file) 
 
 }  // namespace
 
-Image readImage(const std::filesystem::path& path) {
+namespace {
+
+// The file opened for reading with its header checked (camera raw as linear camera-native
+// values: no auto brightening, no white balance or matrix).
+std::unique_ptr<OIIO::ImageInput> openImage(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fail(file, ": no such file");
@@ -51,7 +55,6 @@ Image readImage(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path, ec))
     fail(file, ": is not a regular file (a device, FIFO or socket)");
   OIIO::ImageSpec config;
-  // Camera raw: linear camera-native values, no auto brightening, no white balance or matrix.
   config.attribute("raw:ColorSpace", "raw");
   config.attribute("raw:auto_bright", 0);
   config.attribute("raw:use_camera_wb", 0);
@@ -62,8 +65,21 @@ Image readImage(const std::filesystem::path& path) {
     if (why.empty()) why = "unsupported or unreadable image format";
     fail(file, ": cannot read image (", why, ")");
   }
+  requireSaneImageSpec(in->spec(), file);
+  return in;
+}
+
+}  // namespace
+
+std::pair<int, int> readImageSize(const std::filesystem::path& path) {
+  const auto in = openImage(path);
+  return {in->spec().width, in->spec().height};
+}
+
+Image readImage(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  auto in = openImage(path);
   const OIIO::ImageSpec& spec = in->spec();
-  requireSaneImageSpec(spec, file);
   Image img;
   img.width = spec.width;
   img.height = spec.height;
@@ -99,7 +115,13 @@ void writeImage(const std::filesystem::path& path, const Image& image, PixelForm
   const int alpha = image.channelIndex("A");
   spec.alpha_channel = alpha;
   for (const auto& [k, v] : image.attributes) spec.attribute(k, v);
-  if (std::string(out->format_name()) == "openexr") spec.attribute("compression", "zip");
+  if (std::string(out->format_name()) == "openexr") {
+    spec.attribute("compression", "zip");
+    // OpenImageIO stamps EXR files with the time of writing unless a DateTime is given; an empty
+    // one is written as none, so that the same inputs give the same bytes (a batch run on a
+    // cluster ends identical to one on this machine).
+    if (!image.attributes.count("DateTime")) spec.attribute("DateTime", "");
+  }
   if (!out->open(tmp.string(), spec)) {
     // Some writers create the file before they refuse the data (PNG with seven channels).
     const std::string why = out->geterror();

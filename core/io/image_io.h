@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace skin {
@@ -28,6 +29,8 @@ struct Image {
 
 // Throws skin::Error naming the file: missing, unsupported format, unreadable or truncated.
 Image readImage(const std::filesystem::path& path);
+// The width and height in the file's header, without reading the pixels; errors as readImage.
+std::pair<int, int> readImageSize(const std::filesystem::path& path);
 
 enum class PixelFormat { Float32, Half, UInt16, UInt8 };
 

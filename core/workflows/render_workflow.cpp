@@ -50,6 +50,22 @@ nlohmann::json RenderWorkflowResult::rendersJson() const {
   return out;
 }
 
+// What a render file records of each light: its info without what depends on the run rather
+// than on the inputs (times, where the profiles came from, how many nodes this process built),
+// so that the same inputs give the same bytes on any machine, cache or not.
+nlohmann::json RenderWorkflowResult::reproducibleRendersJson() const {
+  nlohmann::json out = rendersJson();
+  for (auto& r : out) {
+    r.erase("seconds");
+    r.erase("stage_seconds");
+    if (r.contains("counters")) r["counters"].erase("profile_nodes");
+    if (r.contains("profiles"))
+      for (auto& p : r["profiles"])
+        for (const char* key : {"source", "seconds", "build_seconds"}) p.erase(key);
+  }
+  return out;
+}
+
 Image montage(const std::vector<Image>& images, int gap) {
   Image out;
   out.channels = images.front().channels;
@@ -130,9 +146,12 @@ RenderWorkflowResult renderWorkflow(const RigProfile& rig, const RenderWorkflowO
     for (const auto& r : out.renders) images.push_back(r.image);
     out.image = montage(images);
   }
-  out.metadata = {
-      {"format", "skinstudio-render"},         {"version", 1},      {"inputs_sha256", inputs},
-      {"model_config", model.config().hash()}, {"rig", rig.hash()}, {"renders", out.rendersJson()}};
+  out.metadata = {{"format", "skinstudio-render"},
+                  {"version", 1},
+                  {"inputs_sha256", inputs},
+                  {"model_config", model.config().hash()},
+                  {"rig", rig.hash()},
+                  {"renders", out.reproducibleRendersJson()}};
   return out;
 }
 

@@ -57,10 +57,14 @@ struct RenderedLight {
 struct RenderWorkflowResult {
   std::vector<RenderedLight> renders;
   Image image;  // the one render, or the renders side by side (a 4-pixel black gap)
-  // What a written image records: format, version, inputs_sha256, model_config, rig, renders.
+  // What a written image records: format, version, inputs_sha256, model_config, rig, and
+  // reproducibleRendersJson() as renders.
   nlohmann::json metadata;
   double seconds = 0;                  // the renders' own time
   nlohmann::json rendersJson() const;  // [info, ...]
+  // rendersJson() without times, profile sources and built-node counts: the same for the same
+  // inputs in every run.
+  nlohmann::json reproducibleRendersJson() const;
 };
 
 // Throws skin::Error naming the file or value at fault; skin::Cancelled when ctx is cancelled.
