@@ -5,6 +5,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "core/jobs/job.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
@@ -245,7 +246,7 @@ std::vector<Command> allCommands() {
   std::vector<Command> all;
   for (auto* group : {&colorCommands, &spectrumCommands, &modelCommands, &fitCommands, &ledCommands,
                       &simCommands, &calibCommands, &nnCommands, &cameraCommands, &captureCommands,
-                      &renderCommands, &benchCommands, &guiCommands})
+                      &batchCommands, &renderCommands, &benchCommands, &guiCommands})
     for (auto& c : (*group)()) all.push_back(std::move(c));
   return all;
 }
@@ -337,6 +338,7 @@ int dispatch(int argc, char** argv) {
       else
         std::cout << (match->text ? match->text(result) : jsonText(result, 2) + "\n");
     };
+    (void)hardwareThreads();  // a wrong SKINSTUDIO_THREADS is named before any work
     try {
       print(match->run(args));
     } catch (const FailedWithReport& e) {

@@ -1,6 +1,9 @@
 #include "core/jobs/job.h"
 
+#include <sched.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -21,9 +24,31 @@ JobContext JobContext::sub(double lo, double hi, const std::string& name) const 
   return c;
 }
 
-int hardwareThreads() {
+namespace {
+
+int threadsOfThisMachine() {
+  // The CPUs this process may run on (taskset, a cgroup's cpuset, a scheduler's binding), not
+  // all the machine has.
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
   const unsigned n = std::thread::hardware_concurrency();
   return n == 0 ? 1 : static_cast<int>(n);
+}
+
+}  // namespace
+
+int hardwareThreads() {
+  static const int threads = [] {
+    const char* env = std::getenv("SKINSTUDIO_THREADS");
+    if (env == nullptr || *env == '\0') return threadsOfThisMachine();
+    char* end = nullptr;
+    const long n = std::strtol(env, &end, 10);
+    if (*end != '\0' || n < 1 || n > 1024)
+      fail("SKINSTUDIO_THREADS: '", env, "' is not a whole number from 1 to 1024");
+    return static_cast<int>(n);
+  }();
+  return threads;
 }
 
 void parallelFor(std::size_t count, const std::function<void(std::size_t, std::size_t)>& body,

@@ -48,6 +48,9 @@ struct JobContext {
   JobContext sub(double lo, double hi, const std::string& name = {}) const;
 };
 
+// The threads parallel work uses by default: SKINSTUDIO_THREADS when set (a batch unit gets its
+// share of a node: the Slurm task's CPUs, or the local runner's cores per unit), else the CPUs
+// this process may run on. Throws skin::Error naming the variable when it is not 1 to 1024.
 int hardwareThreads();
 
 // Runs body(begin, end) over [0, count) in chunks of `grain` indices on ctx.threads threads.
