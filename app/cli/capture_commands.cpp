@@ -1,7 +1,5 @@
 // skinstudio capture session | verify | resume | preset: the paper's two-light protocol on every
 // camera of the rig into a session folder that loses nothing (docs/formats.md "Capture session").
-#include <signal.h>
-
 #include <iostream>
 #include <sstream>
 
@@ -17,27 +15,6 @@ namespace {
 
 using capture::CapturePreset;
 namespace session = capture::session;
-
-CancelToken gCancel;
-void onInterrupt(int) {
-  gCancel.cancel();  // an atomic store: safe in a signal handler
-}
-
-// Ctrl-C and SIGTERM stop a capture between camera calls: lights off, the journal closed.
-struct InterruptGuard {
-  struct sigaction oldInt {
-  }, oldTerm{};
-  InterruptGuard() {
-    struct sigaction a {};
-    a.sa_handler = onInterrupt;
-    sigaction(SIGINT, &a, &oldInt);
-    sigaction(SIGTERM, &a, &oldTerm);
-  }
-  ~InterruptGuard() {
-    sigaction(SIGINT, &oldInt, nullptr);
-    sigaction(SIGTERM, &oldTerm, nullptr);
-  }
-};
 
 const Option kEmulateCount{"emulate-count", "N",
                            "cameras of the built-in emulated rig (--emulated, or when no camera is "
@@ -59,7 +36,7 @@ capture::SessionResult withRig(const Args& a, const RigProfile& rig, Work work) 
   capture::SphereLights lights(connection.ledPort, rig);
   InterruptGuard guard;
   CliJob job;
-  job.ctx.cancel = &gCancel;
+  job.ctx.cancel = &guard.token();
   return work(connection, lights, job.ctx);
 }
 

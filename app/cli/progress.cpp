@@ -1,5 +1,6 @@
 #include "app/cli/progress.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -37,6 +38,34 @@ void TerminalProgress::draw(double fraction, const std::string& stage) {
                elapsed, eta);
   std::fflush(stderr);
   drawn_ = true;
+}
+
+namespace {
+
+CancelToken gInterrupted;
+struct sigaction gOldInt {
+}, gOldTerm{};
+
+void onInterrupt(int) {
+  gInterrupted.cancel();  // an atomic store: safe in a signal handler
+}
+
+}  // namespace
+
+InterruptGuard::InterruptGuard() {
+  struct sigaction a {};
+  a.sa_handler = onInterrupt;
+  sigaction(SIGINT, &a, &gOldInt);
+  sigaction(SIGTERM, &a, &gOldTerm);
+}
+
+InterruptGuard::~InterruptGuard() {
+  sigaction(SIGINT, &gOldInt, nullptr);
+  sigaction(SIGTERM, &gOldTerm, nullptr);
+}
+
+const CancelToken& InterruptGuard::token() const {
+  return gInterrupted;
 }
 
 }  // namespace skin::cli

@@ -41,4 +41,15 @@ class CliJob {
   TerminalProgress progress_;
 };
 
+// Ctrl-C and SIGTERM as the cancel token of long work (a capture stops between camera calls,
+// a batch stops its running units) while the guard lives; one guard at a time.
+class InterruptGuard {
+ public:
+  InterruptGuard();
+  ~InterruptGuard();
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  const CancelToken& token() const;
+};
+
 }  // namespace skin::cli
