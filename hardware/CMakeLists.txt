@@ -7,6 +7,8 @@
 #                       by the executable and the tests, which register the emulated rig with
 #                       the rig connection (camera::registerEmulatorRig)
 #   skin_hardware_bench the hardware bench cases, over the emulators
+#   skin_batch          batch plans over capture sessions and simulation folders, the local
+#                       runner and Slurm job arrays (plain C++ and POSIX processes)
 add_library(skin_led_protocol STATIC
     led/protocol.cpp led/protocol.h
     led/firmware.cpp led/firmware.h)
@@ -60,3 +62,13 @@ add_library(skin_hardware_bench STATIC
 target_include_directories(skin_hardware_bench PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(skin_hardware_bench PUBLIC skin_emulators skin_hardware skin_bench
                       PRIVATE skin_project_options)
+
+add_library(skin_batch STATIC
+    batch/batch_plan.cpp batch/batch_plan.h
+    batch/batch_sessions.cpp
+    batch/batch_unit.cpp batch/batch_unit.h
+    batch/batch_run.cpp batch/batch_run.h
+    batch/batch_slurm.cpp batch/batch_slurm.h
+    batch/process.cpp batch/process.h)
+target_include_directories(skin_batch PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(skin_batch PUBLIC skin_hardware skin_core PRIVATE skin_project_options)

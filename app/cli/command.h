@@ -106,6 +106,7 @@ std::vector<Command> nnCommands();
 std::vector<Command> cameraCommands();
 std::vector<Command> guiCommands();
 std::vector<Command> captureCommands();
+std::vector<Command> batchCommands();
 
 // The rig-profile option shared by the fitting and LED commands, and the profile it names (the
 // shipped default without it).

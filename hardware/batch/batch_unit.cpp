@@ -1,0 +1,326 @@
+#include "hardware/batch/batch_unit.h"
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <thread>
+
+#include "core/util/atomic_file.h"
+#include "core/util/json_io.h"
+#include "core/util/sha256.h"
+#include "hardware/batch/process.h"
+#include "hardware/capture/journal.h"
+
+namespace skin::batch {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kRecordFormat = "skinstudio-batch-unit";
+constexpr const char* kFailureFormat = "skinstudio-batch-unit-failure";
+constexpr std::size_t kMaxRecordBytes = 1 << 20;
+
+struct FileFacts {
+  std::uintmax_t size = 0;
+  std::int64_t mtimeNs = 0;
+};
+
+// Size and modification time (nanoseconds since 1970): what make and rsync trust to tell an
+// unchanged file without reading it.
+FileFacts factsOf(const fs::path& p) {
+  struct stat st {};
+  if (::stat(p.c_str(), &st) != 0) fail(p.string(), ": cannot stat (", std::strerror(errno), ")");
+  return {static_cast<std::uintmax_t>(st.st_size),
+          static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec};
+}
+
+nlohmann::json factsJson(const fs::path& p, const std::string& sha) {
+  const FileFacts f = factsOf(p);
+  return {{"sha256", sha}, {"bytes", f.size}, {"mtime_ns", f.mtimeNs}};
+}
+
+// The file still is what `recorded` describes: the same size and time, or else the same hash.
+bool sameAsRecorded(const fs::path& p, const nlohmann::json& recorded) {
+  std::error_code ec;
+  if (!fs::is_regular_file(p, ec)) return false;
+  const FileFacts f = factsOf(p);
+  if (recorded.value("bytes", std::uintmax_t{0}) != f.size) return false;
+  if (recorded.value("mtime_ns", std::int64_t{0}) == f.mtimeNs) return true;
+  return sha256File(p) == recorded.value("sha256", "");
+}
+
+std::string hostName() {
+  char name[256] = {};
+  ::gethostname(name, sizeof name - 1);
+  return name;
+}
+
+std::atomic<int> gStopSignal{0};
+void onUnitStopSignal(int sig) {
+  gStopSignal.store(sig);  // an atomic store: safe in a signal handler
+}
+
+// SIGTERM (scancel, a killed runner), SIGINT and SIGHUP end the unit cleanly while it lives.
+class StopSignals {
+ public:
+  StopSignals() {
+    struct sigaction sa {};
+    sa.sa_handler = onUnitStopSignal;
+    sigemptyset(&sa.sa_mask);
+    for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &sa, &previous_[i]);
+  }
+  ~StopSignals() {
+    for (int i = 0; i < 3; ++i) ::sigaction(kSignals[i], &previous_[i], nullptr);
+  }
+  static bool stopped() { return gStopSignal.load() != 0; }
+  static void throwIfStopped() {
+    if (stopped()) fail("stopped by signal ", gStopSignal.load());
+  }
+
+ private:
+  static constexpr int kSignals[3] = {SIGTERM, SIGINT, SIGHUP};
+  struct sigaction previous_[3];
+};
+
+// A private folder on node-local disk, removed with everything in it when the unit ends.
+class TemporaryFolder {
+ public:
+  TemporaryFolder() {
+    const char* base = std::getenv("TMPDIR");
+    std::string pattern = std::string(base && *base ? base : "/tmp") + "/skinstudio-unit-XXXXXX";
+    if (::mkdtemp(pattern.data()) == nullptr)
+      fail(pattern, ": cannot create a temporary folder (", std::strerror(errno), ")");
+    path_ = pattern;
+  }
+  ~TemporaryFolder() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+bool hasFault(const std::string& faults, const std::string& kind, const std::string& id) {
+  const std::string want = kind + ":" + id;
+  std::size_t at = 0;
+  while (at <= faults.size()) {
+    const std::size_t comma = std::min(faults.find(',', at), faults.size());
+    if (faults.substr(at, comma - at) == want) return true;
+    at = comma + 1;
+  }
+  return false;
+}
+
+nlohmann::json readRecord(const fs::path& p, const char* format) {
+  std::error_code ec;
+  if (!fs::is_regular_file(p, ec)) return nullptr;
+  try {
+    nlohmann::json j = readJsonFile(p, kMaxRecordBytes);
+    if (!j.is_object() || j.value("format", "") != format || j.value("version", 0) != 1)
+      return nullptr;
+    return j;
+  } catch (const Error&) {
+    return nullptr;
+  }
+}
+
+int failedAttempts(const Plan& plan, const PlanUnit& u) {
+  const nlohmann::json f = readRecord(unitFailurePath(plan, u), kFailureFormat);
+  return f.is_null() ? 0 : f.value("attempts", 0);
+}
+
+void recordFailure(const Plan& plan, const PlanUnit& u, int exitCode, const std::string& error) {
+  const fs::path p = unitFailurePath(plan, u);
+  fs::create_directories(p.parent_path());
+  writeFileAtomic(p, jsonText(nlohmann::json{{"format", kFailureFormat},
+                                             {"version", 1},
+                                             {"unit", u.id},
+                                             {"attempts", failedAttempts(plan, u) + 1},
+                                             {"exit_code", exitCode},
+                                             {"error", error},
+                                             {"host", hostName()},
+                                             {"time", capture::utcNow()}},
+                              1));
+}
+
+// Copies the finished output next to its target and renames it into place (the target's folder
+// may be on another file system than the node-local temporary folder). The session's batch
+// folder is the plan's: an earlier output there is replaced.
+void installOutput(const fs::path& made, const fs::path& target) {
+  std::error_code ec;
+  fs::create_directories(target.parent_path());
+  requireWritableTarget(target);
+  const fs::path tmp = temporarySiblingPath(target);
+  try {
+    fs::copy_file(made, tmp);
+  } catch (const fs::filesystem_error& e) {
+    fs::remove(tmp, ec);
+    fail(target.string(), ": cannot copy the output into place (", e.code().message(), ")");
+  }
+  commitTemporaryFile(tmp, target);
+}
+
+// Waits as the "hold" fault asks: until stopped, at most 10 minutes.
+void holdUntilStopped() {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (!StopSignals::stopped() && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+}
+
+}  // namespace
+
+const char* unitStateName(UnitState s) {
+  switch (s) {
+    case UnitState::Done:
+      return "done";
+    case UnitState::Stale:
+      return "stale";
+    case UnitState::Failed:
+      return "failed";
+    case UnitState::Waiting:
+      return "waiting";
+    case UnitState::Ready:
+      return "ready";
+  }
+  return "?";
+}
+
+fs::path unitRecordPath(const Plan& plan, const PlanUnit& u) {
+  const fs::path out = plan.outputPath(u);
+  return out.parent_path() / ".units" / (out.filename().string() + ".json");
+}
+
+fs::path unitFailurePath(const Plan& plan, const PlanUnit& u) {
+  const fs::path out = plan.outputPath(u);
+  return out.parent_path() / ".units" / (out.filename().string() + ".failed.json");
+}
+
+UnitDiskState unitDiskState(const Plan& plan, const PlanUnit& u) {
+  UnitDiskState s;
+  const nlohmann::json record = readRecord(unitRecordPath(plan, u), kRecordFormat);
+  const nlohmann::json failure = readRecord(unitFailurePath(plan, u), kFailureFormat);
+  s.attempts = failure.is_null() ? 0 : failure.value("attempts", 0);
+  if (!failure.is_null()) {
+    s.state = UnitState::Failed;
+    s.why = failure.value("error", "");
+  }
+  if (record.is_null()) return s;
+  try {
+    const fs::path dir = plan.sessionPath(u);
+    std::string changed;
+    if (record.at("args") != nlohmann::json(u.args)) changed = "the plan's command line";
+    for (const auto& in : u.inputs) {
+      const auto& r = record.at("inputs").at(in.path);
+      if (!in.sha256.empty() && r.value("sha256", "") != in.sha256) changed = in.path;
+      if (changed.empty() && !sameAsRecorded(dir / in.path, r)) changed = in.path;
+    }
+    if (changed.empty() && !sameAsRecorded(dir / u.output, record.at("output"))) changed = u.output;
+    if (!changed.empty()) {
+      s.state = UnitState::Stale;
+      s.why = changed + " changed since the unit ran";
+      return s;
+    }
+    s.state = UnitState::Done;
+    s.why.clear();
+    s.seconds = record.value("seconds", 0.0);
+    s.maxRssKiB = record.value("max_rss_kib", 0L);
+    s.sha256 = record.at("output").value("sha256", "");
+  } catch (const std::exception& e) {
+    s.state = UnitState::Stale;
+    s.why = std::string("unreadable record: ") + e.what();
+  }
+  return s;
+}
+
+void checkUnitInputs(const Plan& plan, const PlanUnit& u) {
+  const fs::path dir = plan.sessionPath(u);
+  for (const auto& in : u.inputs) {
+    const fs::path p = dir / in.path;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) fail(p.string(), ": missing (an input of unit ", u.id, ")");
+    if (!in.sha256.empty()) {
+      const std::string now = sha256File(p);
+      if (now != in.sha256)
+        fail(p.string(), ": changed since the plan was made (SHA-256 ", now.substr(0, 12),
+             "…, the plan has ", in.sha256.substr(0, 12), "…): make the plan again");
+    } else {
+      const UnitDiskState producer = unitDiskState(plan, plan.unit(in.from));
+      if (producer.state != UnitState::Done || producer.sha256 != sha256File(p))
+        fail(p.string(), ": is not the recorded output of unit ", in.from, " (",
+             unitStateName(producer.state), "): run that unit first");
+    }
+  }
+}
+
+UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions& o) {
+  StopSignals signals;
+  const UnitDiskState before = unitDiskState(plan, u);
+  UnitRunResult r;
+  r.output = plan.outputPath(u).string();
+  if (before.state == UnitState::Done && !o.force) {
+    r.skipped = true;
+    r.sha256 = before.sha256;
+    return r;
+  }
+  checkUnitInputs(plan, u);
+  const char* envFaults = std::getenv("SKINSTUDIO_BATCH_FAULT");
+  const std::string faults = !o.faults.empty() ? o.faults : envFaults ? envFaults : "";
+  if (hasFault(faults, "fail-once", u.id) && before.attempts == 0) {
+    recordFailure(plan, u, 1, "injected fault (fail-once)");
+    fail("unit ", u.id, ": injected fault (fail-once)");
+  }
+  TemporaryFolder tmp;
+  const fs::path made = tmp.path() / plan.outputPath(u).filename();
+  ProcessSpec spec;
+  spec.argv = {(o.executable.empty() ? thisExecutable() : o.executable).string()};
+  for (const auto& a : u.args) spec.argv.push_back(a == kOutputPlaceholder ? made.string() : a);
+  spec.cwd = plan.sessionPath(u);
+  spec.stop = [] { return StopSignals::stopped(); };
+  const ProcessResult p = runProcess(spec);
+  StopSignals::throwIfStopped();
+  std::error_code ec;
+  if (p.exitCode != 0 || !fs::is_regular_file(made, ec)) {
+    const std::string why =
+        p.exitCode != 0 ? concat("exit status ", p.exitCode) : "the command wrote no output";
+    recordFailure(plan, u, p.exitCode, why);
+    fail("unit ", u.id, ": ", why);
+  }
+  if (hasFault(faults, "hold", u.id)) holdUntilStopped();
+  StopSignals::throwIfStopped();
+  // From here the unit finishes: the output and its record are written before a signal counts.
+  nlohmann::json inputs = nlohmann::json::object();
+  for (const auto& in : u.inputs) {
+    const fs::path path = plan.sessionPath(u) / in.path;
+    inputs[in.path] = factsJson(path, sha256File(path));
+  }
+  r.sha256 = sha256File(made);
+  installOutput(made, plan.outputPath(u));
+  r.seconds = p.seconds;
+  r.maxRssKiB = p.maxRssKiB;
+  const fs::path record = unitRecordPath(plan, u);
+  fs::create_directories(record.parent_path());
+  writeFileAtomic(record,
+                  jsonText(nlohmann::json{{"format", kRecordFormat},
+                                          {"version", 1},
+                                          {"unit", u.id},
+                                          {"args", u.args},
+                                          {"inputs", inputs},
+                                          {"output", factsJson(plan.outputPath(u), r.sha256)},
+                                          {"seconds", p.seconds},
+                                          {"max_rss_kib", p.maxRssKiB},
+                                          {"host", hostName()},
+                                          {"finished", capture::utcNow()}},
+                           1));
+  fs::remove(unitFailurePath(plan, u), ec);
+  return r;
+}
+
+}  // namespace skin::batch
