@@ -31,6 +31,8 @@ PACKAGES=(
   libglib2.0-bin
   # tests: colord's CGATS copies of the CIE tables are read back against the shipped ones
   colord-data
+  # tests: `batch slurm` against a private single-node Slurm cluster (Slurm 22.05 with munge)
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()
