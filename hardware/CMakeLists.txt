@@ -58,9 +58,10 @@ target_link_libraries(skin_emulators PUBLIC skin_hardware skin_led_protocol skin
 add_library(skin_hardware_bench STATIC
     led/led_bench.cpp led/led_bench.h
     camera/camera_bench.cpp camera/camera_bench.h
-    capture/capture_bench.cpp capture/capture_bench.h)
+    capture/capture_bench.cpp capture/capture_bench.h
+    batch/batch_bench.cpp batch/batch_bench.h)
 target_include_directories(skin_hardware_bench PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(skin_hardware_bench PUBLIC skin_emulators skin_hardware skin_bench
+target_link_libraries(skin_hardware_bench PUBLIC skin_emulators skin_hardware skin_batch skin_bench
                       PRIVATE skin_project_options)
 
 add_library(skin_batch STATIC

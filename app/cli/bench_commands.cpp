@@ -6,6 +6,7 @@
 #include "app/cli/command.h"
 #include "core/bench/bench.h"
 #include "hardware/camera/camera_bench.h"
+#include "hardware/batch/batch_bench.h"
 #include "hardware/capture/capture_bench.h"
 #include "hardware/led/led_bench.h"
 #include "ui/gui_bench.h"
@@ -54,6 +55,7 @@ nlohmann::json runBench(const Args& args) {
   for (auto& c : led::benchCases()) all.push_back(std::move(c));
   for (auto& c : camera::benchCases()) all.push_back(std::move(c));
   for (auto& c : capture::benchCases()) all.push_back(std::move(c));
+  for (auto& c : batch::benchCases()) all.push_back(std::move(c));
   for (auto& c : ui::benchCases()) all.push_back(std::move(c));
   for (const auto& c : all) {
     if (!std::regex_search(c.name, filter)) continue;
