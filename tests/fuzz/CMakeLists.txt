@@ -53,3 +53,6 @@ skin_add_fuzzer(emulator_announcement SOURCES fuzz_emulator_announcement.cpp LIB
 skin_add_fuzzer(ptpip SOURCES fuzz_ptpip.cpp LIBS skin_emulators)
 skin_add_fuzzer(fault_specs SOURCES fuzz_fault_specs.cpp LIBS skin_emulators)
 skin_add_fuzzer(led_protocol SOURCES fuzz_led_protocol.cpp LIBS skin_led_protocol MAX_LEN 2048)
+skin_add_fuzzer(batch_plan SOURCES fuzz_batch_plan.cpp LIBS skin_batch MAX_LEN 8192)
+skin_add_fuzzer(batch_record SOURCES fuzz_batch_plan.cpp LIBS skin_batch MAX_LEN 4096
+                DEFINITIONS SKIN_FUZZ_RECORD)
