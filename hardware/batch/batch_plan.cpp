@@ -1,7 +1,6 @@
 #include "hardware/batch/batch_plan.h"
 
 #include <algorithm>
-#include <functional>
 #include <map>
 #include <set>
 
@@ -26,13 +25,25 @@ bool safeId(const std::string& s) {
   });
 }
 
-// A path a unit may read or write: relative, inside its session folder.
+// A path a unit may read or write: relative, inside its session folder, written the one way
+// (no "a//b", "a/./b" or trailing "/": two spellings of one file would pass the one-writer check).
 bool insideSession(const std::string& p) {
   if (p.empty() || p.size() > kMaxPlanText || p.find('\0') != std::string::npos) return false;
   const fs::path path(p);
-  if (path.is_absolute()) return false;
+  if (path.is_absolute() || path.lexically_normal().generic_string() != p || p.back() == '/')
+    return false;
   return std::none_of(path.begin(), path.end(),
                       [](const fs::path& part) { return part == ".." || part == "."; });
+}
+
+// An output: a file under batch/, not in the records folder.
+bool validOutput(const std::string& p) {
+  if (!insideSession(p)) return false;
+  const fs::path path(p);
+  auto part = path.begin();
+  if (part == path.end() || *part != kOutputFolder) return false;
+  ++part;
+  return part != path.end() && *part != ".units";
 }
 
 void checkUnitShape(const PlanUnit& u, const std::string& where) {
@@ -45,8 +56,9 @@ void checkUnitShape(const PlanUnit& u, const std::string& where) {
     if (a.size() > kMaxPlanText || a.find('\0') != std::string::npos)
       fail(where, ": an argument is longer than ", kMaxPlanText, " characters");
   if (u.args.front() == "batch") fail(where, ": a unit cannot run batch commands");
-  if (!insideSession(u.output) || fs::path(u.output).begin()->string() != kOutputFolder)
-    fail(where, ": output '", u.output, "' must be a relative path under ", kOutputFolder, "/");
+  if (!validOutput(u.output))
+    fail(where, ": output '", u.output, "' must be a file's relative path under ", kOutputFolder,
+         "/ (not in ", kOutputFolder, "/.units)");
   if (u.inputs.size() > kMaxUnitInputs) fail(where, ": more than ", kMaxUnitInputs, " inputs");
   if (u.after.size() > kMaxUnitAfter) fail(where, ": waits for more than ", kMaxUnitAfter);
   for (const auto& in : u.inputs) {
@@ -59,29 +71,40 @@ void checkUnitShape(const PlanUnit& u, const std::string& where) {
   if (u.pixels < 0) fail(where, ": pixels must not be negative");
 }
 
-// Depth-first search for a cycle in `after`; throws naming it ("a → b → a").
+// Depth-first search for a cycle in `after`, with an explicit stack (a chain of 100 000 units
+// would overflow the call stack); throws naming the cycle ("a → b → a").
 void refuseCycles(const std::vector<PlanUnit>& units, const std::map<std::string, std::size_t>& at,
                   const std::string& source) {
-  std::vector<int> mark(units.size(), 0);  // 0 new, 1 on the path, 2 finished
-  std::vector<std::string> path;
-  std::function<void(std::size_t)> visit = [&](std::size_t i) {
-    mark[i] = 1;
-    path.push_back(units[i].id);
-    for (const auto& dep : units[i].after) {
+  std::vector<int> mark(units.size(), 0);                 // 0 new, 1 on the path, 2 finished
+  std::vector<std::pair<std::size_t, std::size_t>> path;  // unit, next dependency to visit
+  for (std::size_t root = 0; root < units.size(); ++root) {
+    if (mark[root] != 0) continue;
+    mark[root] = 1;
+    path.push_back({root, 0});
+    while (!path.empty()) {
+      auto& [i, next] = path.back();
+      if (next == units[i].after.size()) {
+        mark[i] = 2;
+        path.pop_back();
+        continue;
+      }
+      const std::string& dep = units[i].after[next++];
       const std::size_t j = at.at(dep);
       if (mark[j] == 1) {
         std::string cycle;
-        for (auto it = std::find(path.begin(), path.end(), dep); it != path.end(); ++it)
-          cycle += *it + " → ";
+        bool on = false;
+        for (const auto& step : path) {
+          on = on || units[step.first].id == dep;
+          if (on) cycle += units[step.first].id + " → ";
+        }
         fail(source, ": the units wait for each other in a cycle: ", cycle, dep);
       }
-      if (mark[j] == 0) visit(j);
+      if (mark[j] == 0) {
+        mark[j] = 1;
+        path.push_back({j, 0});
+      }
     }
-    path.pop_back();
-    mark[i] = 2;
-  };
-  for (std::size_t i = 0; i < units.size(); ++i)
-    if (mark[i] == 0) visit(i);
+  }
 }
 
 }  // namespace

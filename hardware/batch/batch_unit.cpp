@@ -6,8 +6,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <map>
+#include <optional>
 #include <thread>
 
 #include "core/util/atomic_file.h"
@@ -45,14 +48,37 @@ nlohmann::json factsJson(const fs::path& p, const std::string& sha) {
   return {{"sha256", sha}, {"bytes", f.size}, {"mtime_ns", f.mtimeNs}};
 }
 
+struct RecordedFile {
+  std::string sha256;
+  std::uintmax_t bytes = 0;
+  std::int64_t mtimeNs = 0;
+};
+
+struct UnitRecord {
+  nlohmann::json args;
+  std::map<std::string, RecordedFile> inputs;
+  RecordedFile output;
+  double seconds = 0;
+  long maxRssKiB = 0;
+};
+
+struct FailureRecord {
+  int attempts = 0;
+  std::string error;
+};
+
+RecordedFile recordedFile(const nlohmann::json& j) {
+  return {j.at("sha256").get<std::string>(), jsonInteger<std::uintmax_t>(j.at("bytes"), "bytes"),
+          jsonInteger<std::int64_t>(j.at("mtime_ns"), "mtime_ns")};
+}
+
 // The file still is what `recorded` describes: the same size and time, or else the same hash.
-bool sameAsRecorded(const fs::path& p, const nlohmann::json& recorded) {
+bool sameAsRecorded(const fs::path& p, const RecordedFile& recorded) {
   std::error_code ec;
   if (!fs::is_regular_file(p, ec)) return false;
   const FileFacts f = factsOf(p);
-  if (recorded.value("bytes", std::uintmax_t{0}) != f.size) return false;
-  if (recorded.value("mtime_ns", std::int64_t{0}) == f.mtimeNs) return true;
-  return sha256File(p) == recorded.value("sha256", "");
+  if (recorded.bytes != f.size) return false;
+  return recorded.mtimeNs == f.mtimeNs || sha256File(p) == recorded.sha256;
 }
 
 std::string hostName() {
@@ -119,22 +145,51 @@ bool hasFault(const std::string& faults, const std::string& kind, const std::str
   return false;
 }
 
-nlohmann::json readRecord(const fs::path& p, const char* format) {
+// A record that is missing, too large, not JSON, of another format or version, or with any key
+// missing or of the wrong type reads as none (the unit is not done).
+std::optional<nlohmann::json> readRecord(const fs::path& p, const char* format) {
   std::error_code ec;
-  if (!fs::is_regular_file(p, ec)) return nullptr;
+  if (!fs::is_regular_file(p, ec)) return std::nullopt;
   try {
     nlohmann::json j = readJsonFile(p, kMaxRecordBytes);
-    if (!j.is_object() || j.value("format", "") != format || j.value("version", 0) != 1)
-      return nullptr;
+    if (!j.is_object() || j.at("format") != format || j.at("version") != 1) return std::nullopt;
     return j;
-  } catch (const Error&) {
-    return nullptr;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+std::optional<UnitRecord> readUnitRecord(const fs::path& p) {
+  const auto j = readRecord(p, kRecordFormat);
+  if (!j) return std::nullopt;
+  try {
+    UnitRecord r;
+    r.args = j->at("args");
+    for (const auto& [path, facts] : j->at("inputs").items()) r.inputs[path] = recordedFile(facts);
+    r.output = recordedFile(j->at("output"));
+    r.seconds = j->at("seconds").get<double>();
+    r.maxRssKiB = jsonInteger<long>(j->at("max_rss_kib"), "max_rss_kib", 0);
+    if (!std::isfinite(r.seconds) || r.seconds < 0) return std::nullopt;
+    return r;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+std::optional<FailureRecord> readFailureRecord(const fs::path& p) {
+  const auto j = readRecord(p, kFailureFormat);
+  if (!j) return std::nullopt;
+  try {
+    return FailureRecord{jsonInteger<int>(j->at("attempts"), "attempts", 0, 1000000),
+                         j->at("error").get<std::string>()};
+  } catch (const std::exception&) {
+    return std::nullopt;
   }
 }
 
 int failedAttempts(const Plan& plan, const PlanUnit& u) {
-  const nlohmann::json f = readRecord(unitFailurePath(plan, u), kFailureFormat);
-  return f.is_null() ? 0 : f.value("attempts", 0);
+  const auto f = readFailureRecord(unitFailurePath(plan, u));
+  return f ? f->attempts : 0;
 }
 
 void recordFailure(const Plan& plan, const PlanUnit& u, int exitCode, const std::string& error) {
@@ -205,38 +260,34 @@ fs::path unitFailurePath(const Plan& plan, const PlanUnit& u) {
 
 UnitDiskState unitDiskState(const Plan& plan, const PlanUnit& u) {
   UnitDiskState s;
-  const nlohmann::json record = readRecord(unitRecordPath(plan, u), kRecordFormat);
-  const nlohmann::json failure = readRecord(unitFailurePath(plan, u), kFailureFormat);
-  s.attempts = failure.is_null() ? 0 : failure.value("attempts", 0);
-  if (!failure.is_null()) {
+  if (const auto failure = readFailureRecord(unitFailurePath(plan, u))) {
     s.state = UnitState::Failed;
-    s.why = failure.value("error", "");
+    s.attempts = failure->attempts;
+    s.why = failure->error;
   }
-  if (record.is_null()) return s;
-  try {
-    const fs::path dir = plan.sessionPath(u);
-    std::string changed;
-    if (record.at("args") != nlohmann::json(u.args)) changed = "the plan's command line";
-    for (const auto& in : u.inputs) {
-      const auto& r = record.at("inputs").at(in.path);
-      if (!in.sha256.empty() && r.value("sha256", "") != in.sha256) changed = in.path;
-      if (changed.empty() && !sameAsRecorded(dir / in.path, r)) changed = in.path;
-    }
-    if (changed.empty() && !sameAsRecorded(dir / u.output, record.at("output"))) changed = u.output;
-    if (!changed.empty()) {
-      s.state = UnitState::Stale;
-      s.why = changed + " changed since the unit ran";
-      return s;
-    }
-    s.state = UnitState::Done;
-    s.why.clear();
-    s.seconds = record.value("seconds", 0.0);
-    s.maxRssKiB = record.value("max_rss_kib", 0L);
-    s.sha256 = record.at("output").value("sha256", "");
-  } catch (const std::exception& e) {
+  const auto record = readUnitRecord(unitRecordPath(plan, u));
+  if (!record) return s;
+  const fs::path dir = plan.sessionPath(u);
+  std::string changed;
+  if (record->args != nlohmann::json(u.args)) changed = "the plan's command line";
+  for (const auto& in : u.inputs) {
+    if (!changed.empty()) break;
+    const auto r = record->inputs.find(in.path);
+    if (r == record->inputs.end() || (!in.sha256.empty() && r->second.sha256 != in.sha256) ||
+        !sameAsRecorded(dir / in.path, r->second))
+      changed = in.path;
+  }
+  if (changed.empty() && !sameAsRecorded(dir / u.output, record->output)) changed = u.output;
+  if (!changed.empty()) {
     s.state = UnitState::Stale;
-    s.why = std::string("unreadable record: ") + e.what();
+    s.why = changed + " changed since the unit ran";
+    return s;
   }
+  s.state = UnitState::Done;
+  s.why.clear();
+  s.seconds = record->seconds;
+  s.maxRssKiB = record->maxRssKiB;
+  s.sha256 = record->output.sha256;
   return s;
 }
 
