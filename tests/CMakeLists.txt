@@ -70,9 +70,12 @@ skin_add_test(test_capture SOURCES test_capture.cpp LIBS skin_emulators)
 add_dependencies(test_capture skinstudio)
 skin_add_test(test_batch SOURCES test_batch.cpp LIBS Qt6::Core skin_batch)
 add_dependencies(test_batch skinstudio)
+# Each case runs the binary a few dozen times: about a minute, three under the sanitizers.
+set_tests_properties(test_batch PROPERTIES TIMEOUT 600)
 # A private single-node Slurm cluster (tests/slurm/cluster.sh), started and stopped by the test.
 skin_add_test(test_slurm SOURCES test_slurm.cpp LIBS Qt6::Core skin_batch)
 add_dependencies(test_slurm skinstudio)
+set_tests_properties(test_slurm PROPERTIES TIMEOUT 600)
 target_compile_definitions(test_slurm PRIVATE
     SKIN_CLUSTER_SCRIPT="${PROJECT_SOURCE_DIR}/tests/slurm/cluster.sh")
 skin_add_test(test_camera_usb SOURCES test_camera_usb.cpp LIBS skin_emulators PkgConfig::UMOCKDEV

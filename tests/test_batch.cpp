@@ -96,7 +96,7 @@ QStringList unitTemporaries(const QString& dir) {
 
 }  // namespace
 
-class Testbatch : public QObject {
+class TestBatch : public QObject {
   Q_OBJECT
 
  private:
@@ -301,8 +301,6 @@ class Testbatch : public QObject {
     QVERIFY(writeJson(p, withUnit(readJson(plannedPlan_), kRender,
                                   [&](QJsonObject& u) { u["output"] = output; })));
     const Run r = run({"batch", "status", p, "--json"});
-    QEXPECT_FAIL("", "checkPlan accepts an output that is batch/ itself or inside batch/.units/",
-                 Continue);
     QVERIFY2(r.exitCode == 1 && text(r.err).contains("under batch/"), qPrintable(describe(r)));
   }
 
@@ -443,13 +441,7 @@ class Testbatch : public QObject {
     QVERIFY2(error.contains("broadband.exr"), qPrintable(error));
     QVERIFY2(error.contains("changed since the plan was made"), qPrintable(error));
     // The render waits for a fit that failed: not run, and counted so.
-    QEXPECT_FAIL("",
-                 "batch_run.cpp: a unit refused by checkUnitInputs in launchReady() is marked "
-                 "Failed after the last markNotRun(); with nothing running the loop ends and its "
-                 "dependents are counted nowhere",
-                 Continue);
     QCOMPARE(j["not_run"].toInt(), 1);
-    QEXPECT_FAIL("", "the same bug: units != skipped + ran + failed + not_run", Continue);
     QVERIFY2(accountedFor(j), qPrintable(text(r.out)));
     QVERIFY(!QFileInfo::exists(s1 + "/batch/maps-sim.exr"));
     QVERIFY(!QFileInfo::exists(s1 + "/batch/render-sim-W27.png"));
@@ -625,5 +617,5 @@ class Testbatch : public QObject {
   }
 };
 
-QTEST_GUILESS_MAIN(Testbatch)
+QTEST_GUILESS_MAIN(TestBatch)
 #include "test_batch.moc"

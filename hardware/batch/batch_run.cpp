@@ -57,6 +57,7 @@ class LocalRun {
     for (;;) {
       markNotRun();
       launchReady();
+      markNotRun();  // after the units launchReady refused for their inputs
       if (running_ == 0) break;
       std::unique_lock lock(mutex_);
       finishedChanged_.wait(lock, [&] { return !finished_.empty(); });
@@ -106,7 +107,8 @@ class LocalRun {
         checkUnitInputs(plan_, u);  // a stale input does not get better by trying again
       } catch (const Error& e) {
         steps_[i] = Step::Failed;
-        result_.failures.push_back({u.id, attempts_[i], e.what()});
+        recordUnitFailure(plan_, u, 1, e.what());
+        result_.failures.push_back({u.id, ++attempts_[i], e.what()});
         continue;
       }
       steps_[i] = Step::Running;

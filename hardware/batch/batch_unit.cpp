@@ -192,7 +192,10 @@ int failedAttempts(const Plan& plan, const PlanUnit& u) {
   return f ? f->attempts : 0;
 }
 
-void recordFailure(const Plan& plan, const PlanUnit& u, int exitCode, const std::string& error) {
+}  // namespace
+
+void recordUnitFailure(const Plan& plan, const PlanUnit& u, int exitCode,
+                       const std::string& error) {
   const fs::path p = unitFailurePath(plan, u);
   fs::create_directories(p.parent_path());
   writeFileAtomic(p, jsonText(nlohmann::json{{"format", kFailureFormat},
@@ -205,6 +208,8 @@ void recordFailure(const Plan& plan, const PlanUnit& u, int exitCode, const std:
                                              {"time", capture::utcNow()}},
                               1));
 }
+
+namespace {
 
 // Copies the finished output next to its target and renames it into place (the target's folder
 // may be on another file system than the node-local temporary folder). The session's batch
@@ -325,7 +330,7 @@ UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions&
   const char* envFaults = std::getenv("SKINSTUDIO_BATCH_FAULT");
   const std::string faults = !o.faults.empty() ? o.faults : envFaults ? envFaults : "";
   if (hasFault(faults, "fail-once", u.id) && before.attempts == 0) {
-    recordFailure(plan, u, 1, "injected fault (fail-once)");
+    recordUnitFailure(plan, u, 1, "injected fault (fail-once)");
     fail("unit ", u.id, ": injected fault (fail-once)");
   }
   TemporaryFolder tmp;
@@ -341,7 +346,7 @@ UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions&
   if (p.exitCode != 0 || !fs::is_regular_file(made, ec)) {
     const std::string why =
         p.exitCode != 0 ? concat("exit status ", p.exitCode) : "the command wrote no output";
-    recordFailure(plan, u, p.exitCode, why);
+    recordUnitFailure(plan, u, p.exitCode, why);
     fail("unit ", u.id, ": ", why);
   }
   if (hasFault(faults, "hold", u.id)) holdUntilStopped();

@@ -45,6 +45,9 @@ UnitDiskState unitDiskState(const Plan& plan, const PlanUnit& u);
 // recorded output. Such a unit will not succeed by trying again.
 void checkUnitInputs(const Plan& plan, const PlanUnit& u);
 
+// Writes (or counts up) the unit's failure record: what `batch status` shows until it succeeds.
+void recordUnitFailure(const Plan& plan, const PlanUnit& u, int exitCode, const std::string& error);
+
 struct UnitRunOptions {
   std::filesystem::path executable;  // skinstudio; empty: this process's executable
   bool force = false;                // run even when done
