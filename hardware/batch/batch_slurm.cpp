@@ -23,16 +23,17 @@ namespace {
 constexpr const char* kSubmissions = "submissions.jsonl";
 constexpr std::size_t kMaxSubmissionBytes = 64 << 20;
 
-// What a unit costs before any of its stage has been measured here: a fixed start (reading the
-// cached LUT, the search tree or the profiles) and a cost per megapixel on one core, from
-// `skinstudio bench --filter batch` on a 2-core machine (docs/user-guide.md, "Many sessions"),
-// with room to spare. Measured records of the same stage replace them.
+// What a unit costs before any unit of its stage has run: a fixed start (reading the cached LUT,
+// the search tree or the profiles) and a cost per megapixel on one core — about twice what
+// `skinstudio bench --filter batch` measures at 6000 × 4000 on a 2-core machine (fit 13.9 s and
+// 2.6 GiB, render 21.0 s and 2.0 GiB: docs/user-guide.md, "Many sessions"). Records of units of
+// the same stage that ran replace them.
 struct StageCost {
   double fixedSeconds, secondsPerMegapixelCore, fixedMiB, mibPerMegapixel;
 };
 StageCost defaultCost(const std::string& stage) {
-  if (stage == "render") return {60, 6, 1024, 400};
-  return {120, 8, 1024, 300};  // fit
+  if (stage == "render") return {60, 3.5, 512, 85};
+  return {60, 2.5, 512, 110};  // fit
 }
 
 std::string shellQuote(const std::string& s) {
