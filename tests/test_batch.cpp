@@ -208,6 +208,42 @@ class TestBatch : public QObject {
     QVERIFY2(!QFileInfo::exists(p), "a plan was written after an error");
   }
 
+  // A capture session of the emulated rig: one fit per camera, decoded as its fit hint says,
+  // each input hashed; an interrupted session (a crash after its first file) is refused.
+  void planOfACaptureSession() {
+    QTemporaryDir dir;
+    const QString s = dir.filePath("S1"), p = dir.filePath("plan.json");
+    const Run capture = run({"capture", "session", "--emulated", "--emulate-count", "2",
+                             "--emulate-size", "96x64", "-o", s});
+    QVERIFY2(capture.exitCode == 0, qPrintable(describe(capture)));
+    QVERIFY2(plan({s}, p, {"--steps", "fit"}).exitCode == 0, "plan of a capture session");
+    const QJsonObject j = readJson(p);
+    QCOMPARE(j["units"].toArray().size(), 2);
+    const QJsonObject fit = unitOf(j, "S1/fit/EMU800D0002");
+    QCOMPARE(fit["output"].toString(), QString("batch/maps-EMU800D0002.exr"));
+    const QJsonArray args = fit["args"].toArray();
+    QVERIFY(args.contains(QJsonValue("EMU800D0002/EMU800D0002_d65m_0001.jpg")));
+    const QJsonObject info = readJson(s + "/session.json");
+    const QString white = QString::number(info["fit_hint"].toObject()["white_level"].toDouble());
+    QVERIFY2(args.contains(QJsonValue(white)), "the session's white level travels with the plan");
+    const QJsonObject in = fit["inputs"].toArray()[0].toObject();
+    QCOMPARE(in["sha256"].toString().size(), 64);
+    const Run r = run({"batch", "run", p, "--json"});
+    QVERIFY2(r.exitCode == 0, qPrintable(describe(r)));
+    QCOMPARE(jsonOf(r)["ran"].toInt(), 2);
+    QVERIFY(QFileInfo::exists(s + "/batch/maps-EMU800D0001.exr"));
+
+    const QString broken = dir.filePath("S2");
+    const Run crashed = run({"capture", "session", "--emulated", "--emulate-count", "2",
+                             "--emulate-size", "96x64", "-o", broken},
+                            {{"SKINSTUDIO_FAULT_KILL_AFTER_FILES", "1"}});
+    QVERIFY(crashed.exitCode != 0);
+    const Run refused = plan({broken}, dir.filePath("plan2.json"));
+    QCOMPARE(refused.exitCode, 1);
+    QVERIFY2(text(refused.err).contains(broken) && text(refused.err).contains("not complete"),
+             qPrintable(describe(refused)));
+  }
+
   void planWithoutOutputIsAUsageError() {
     QTemporaryDir dir;
     QVERIFY(session(dir.filePath("s1")));
@@ -446,7 +482,11 @@ class TestBatch : public QObject {
     QVERIFY(!QFileInfo::exists(s1 + "/batch/maps-sim.exr"));
     QVERIFY(!QFileInfo::exists(s1 + "/batch/render-sim-W27.png"));
     QVERIFY(!QFileInfo::exists(s1 + "/batch/.units/maps-sim.exr.json"));
-    QCOMPARE(statusRow(statusOf(p), kRender)["state"].toString(), QString("waiting"));
+    const QJsonObject st = statusOf(p);
+    QCOMPARE(statusRow(st, kRender)["state"].toString(), QString("waiting"));
+    // The refusal is what status shows for the fit, until the plan is made again.
+    QCOMPARE(statusRow(st, kFit)["state"].toString(), QString("failed"));
+    QVERIFY(statusRow(st, kFit)["why"].toString().contains("changed since the plan was made"));
 
     // `batch unit` refuses it the same way.
     const Run u = run({"batch", "unit", p, "--unit", kFit});

@@ -326,7 +326,12 @@ UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions&
     r.sha256 = before.sha256;
     return r;
   }
-  checkUnitInputs(plan, u);
+  try {
+    checkUnitInputs(plan, u);
+  } catch (const Error& e) {
+    recordUnitFailure(plan, u, 1, e.what());  // what `batch status` shows
+    throw;
+  }
   const char* envFaults = std::getenv("SKINSTUDIO_BATCH_FAULT");
   const std::string faults = !o.faults.empty() ? o.faults : envFaults ? envFaults : "";
   if (hasFault(faults, "fail-once", u.id) && before.attempts == 0) {
