@@ -22,14 +22,6 @@ struct Finished {
   std::string error;  // when the process could not be started
 };
 
-std::string lastLine(const std::string& text) {
-  std::size_t end = text.find_last_not_of("\n ");
-  if (end == std::string::npos) return {};
-  const std::size_t begin = text.rfind('\n', end);
-  return text.substr(begin == std::string::npos ? 0 : begin + 1,
-                     end - (begin == std::string::npos ? 0 : begin + 1) + 1);
-}
-
 // The scheduling state of one run: which units are where, and the threads that wait for the
 // running units' processes.
 class LocalRun {
@@ -152,7 +144,7 @@ class LocalRun {
       return;
     }
     steps_[i] = Step::Failed;
-    std::string why = f.error.empty() ? lastLine(f.process.err) : f.error;
+    std::string why = f.error.empty() ? lastLineOf(f.process.err) : f.error;
     if (why.empty()) why = "exit status " + std::to_string(f.process.exitCode);
     result_.failures.push_back({plan_.units[i].id, attempts_[i], why});
   }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <map>
@@ -338,6 +339,12 @@ UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions&
     recordUnitFailure(plan, u, 1, "injected fault (fail-once)");
     fail("unit ", u.id, ": injected fault (fail-once)");
   }
+  // What the command reads, as it is when it starts (what the record will say it was made from).
+  nlohmann::json inputs = nlohmann::json::object();
+  for (const auto& in : u.inputs) {
+    const fs::path path = plan.sessionPath(u) / in.path;
+    inputs[in.path] = factsJson(path, sha256File(path));
+  }
   TemporaryFolder tmp;
   const fs::path made = tmp.path() / plan.outputPath(u).filename();
   ProcessSpec spec;
@@ -345,23 +352,21 @@ UnitRunResult runUnit(const Plan& plan, const PlanUnit& u, const UnitRunOptions&
   for (const auto& a : u.args) spec.argv.push_back(a == kOutputPlaceholder ? made.string() : a);
   spec.cwd = plan.sessionPath(u);
   spec.stop = [] { return StopSignals::stopped(); };
+  spec.captureOutput = true;  // passed on below, and its error line goes into the failure record
   const ProcessResult p = runProcess(spec);
+  std::fwrite(p.err.data(), 1, p.err.size(), stderr);
   StopSignals::throwIfStopped();
   std::error_code ec;
   if (p.exitCode != 0 || !fs::is_regular_file(made, ec)) {
-    const std::string why =
-        p.exitCode != 0 ? concat("exit status ", p.exitCode) : "the command wrote no output";
+    const std::string why = p.exitCode != 0
+                                ? concat("exit status ", p.exitCode, ": ", lastLineOf(p.err))
+                                : "the command wrote no output";
     recordUnitFailure(plan, u, p.exitCode, why);
     fail("unit ", u.id, ": ", why);
   }
   if (hasFault(faults, "hold", u.id)) holdUntilStopped();
   StopSignals::throwIfStopped();
   // From here the unit finishes: the output and its record are written before a signal counts.
-  nlohmann::json inputs = nlohmann::json::object();
-  for (const auto& in : u.inputs) {
-    const fs::path path = plan.sessionPath(u) / in.path;
-    inputs[in.path] = factsJson(path, sha256File(path));
-  }
   r.sha256 = sha256File(made);
   installOutput(made, plan.outputPath(u));
   r.seconds = p.seconds;

@@ -50,6 +50,14 @@ bool drain(int fd, std::string& into) {
 
 }  // namespace
 
+std::string lastLineOf(const std::string& text) {
+  const std::size_t end = text.find_last_not_of("\n ");
+  if (end == std::string::npos) return {};
+  const std::size_t newline = text.rfind('\n', end);
+  const std::size_t begin = newline == std::string::npos ? 0 : newline + 1;
+  return text.substr(begin, end - begin + 1);
+}
+
 std::filesystem::path thisExecutable() {
   return std::filesystem::read_symlink("/proc/self/exe");
 }
