@@ -55,7 +55,10 @@ std::string lastLineOf(const std::string& text) {
   if (end == std::string::npos) return {};
   const std::size_t newline = text.rfind('\n', end);
   const std::size_t begin = newline == std::string::npos ? 0 : newline + 1;
-  return text.substr(begin, end - begin + 1);
+  std::string line = text.substr(begin, end - begin + 1);
+  for (const char* prefix : {"skinstudio: error: ", "skinstudio: "})
+    if (line.rfind(prefix, 0) == 0) return line.substr(std::strlen(prefix));
+  return line;
 }
 
 std::filesystem::path thisExecutable() {

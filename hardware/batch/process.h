@@ -30,7 +30,8 @@ struct ProcessResult {
 // Throws skin::Error naming the program when it cannot be started.
 ProcessResult runProcess(const ProcessSpec& spec);
 
-// The last non-empty line of a program's output (its error line), without the newline.
+// The last non-empty line of a program's output (its error line), without the newline and
+// without skinstudio's "skinstudio: error: " or "skinstudio: " prefix.
 std::string lastLineOf(const std::string& text);
 
 // The executable of this process (/proc/self/exe).
