@@ -19,11 +19,7 @@
 
 namespace skin::ui {
 
-namespace {
-
-// The bench runs from the command line: a QApplication for the case's duration (on the offscreen
-// platform when there is no display) unless one exists.
-std::unique_ptr<QApplication> ensureApplication() {
+std::unique_ptr<QApplication> ensureBenchApplication() {
   if (QCoreApplication::instance()) return nullptr;
   if (qEnvironmentVariableIsEmpty("DISPLAY") && qEnvironmentVariableIsEmpty("WAYLAND_DISPLAY"))
     qputenv("QT_QPA_PLATFORM", "offscreen");
@@ -31,6 +27,19 @@ std::unique_ptr<QApplication> ensureApplication() {
   static char name[] = "skinstudio-bench";
   static char* argv[] = {name, nullptr};
   return std::make_unique<QApplication>(argc, argv);
+}
+
+namespace {
+
+// A case run on its own (the tests) makes its application for its duration; one that finds a
+// plain QCoreApplication cannot make widgets and says so.
+std::unique_ptr<QApplication> ensureApplication() {
+  auto app = ensureBenchApplication();
+  if (!app && !qobject_cast<QApplication*>(QCoreApplication::instance()))
+    fail(
+        "the GUI bench cases need a QApplication, and this process made a QCoreApplication "
+        "first");
+  return app;
 }
 
 // The worst and 99th-percentile delay of a 5 ms timer on the UI thread while a fit of a w × w

@@ -1,12 +1,13 @@
 // skinstudio bench [--quick] [--json] [--filter REGEX] [--list]
+#include <QApplication>
 #include <iostream>
 #include <regex>
 #include <sstream>
 
 #include "app/cli/command.h"
 #include "core/bench/bench.h"
-#include "hardware/camera/camera_bench.h"
 #include "hardware/batch/batch_bench.h"
+#include "hardware/camera/camera_bench.h"
 #include "hardware/capture/capture_bench.h"
 #include "hardware/led/led_bench.h"
 #include "ui/gui_bench.h"
@@ -48,6 +49,9 @@ nlohmann::json runBench(const Args& args) {
   options.quick = args.has("quick");
   options.log = [](const std::string& line) { std::cerr << "bench: " << line << "\n"; };
   nlohmann::json cases = nlohmann::json::array();
+  // Before any case: the hardware cases would make a plain QCoreApplication, the GUI cases need a
+  // QApplication, and a process has one.
+  const auto app = args.has("list") ? nullptr : ui::ensureBenchApplication();
   // Measured first, on an idle machine, so that it is comparable between runs.
   const nlohmann::json machine = args.has("list") ? nlohmann::json() : bench::machineReference();
   std::size_t matched = 0;
