@@ -28,6 +28,8 @@ skin_add_test(test_docs SOURCES test_docs.cpp LIBS Qt6::Core)
 skin_add_test(test_modules SOURCES test_modules.cpp LIBS Qt6::Core)
 skin_add_test(test_cli SOURCES test_cli.cpp LIBS Qt6::Core skin_core)
 add_dependencies(test_cli skinstudio)
+# About five minutes under the sanitizers beside the other tests: room for a slower machine.
+set_tests_properties(test_cli PROPERTIES TIMEOUT 900)
 # Every command's --help, the man page and the renders run the real binary: over 300 s under
 # the sanitizers.
 set_tests_properties(test_cli PROPERTIES TIMEOUT 900)

@@ -48,36 +48,35 @@ nlohmann::json runBench(const Args& args) {
   bench::Options options;
   options.quick = args.has("quick");
   options.log = [](const std::string& line) { std::cerr << "bench: " << line << "\n"; };
-  nlohmann::json cases = nlohmann::json::array();
-  // Before any case: the hardware cases would make a plain QCoreApplication, the GUI cases need a
-  // QApplication, and a process has one.
-  const auto app = args.has("list") ? nullptr : ui::ensureBenchApplication();
-  // Measured first, on an idle machine, so that it is comparable between runs.
-  const nlohmann::json machine = args.has("list") ? nlohmann::json() : bench::machineReference();
-  std::size_t matched = 0;
   std::vector<bench::Case> all = bench::allCases();
   for (auto& c : led::benchCases()) all.push_back(std::move(c));
   for (auto& c : camera::benchCases()) all.push_back(std::move(c));
   for (auto& c : capture::benchCases()) all.push_back(std::move(c));
   for (auto& c : batch::benchCases()) all.push_back(std::move(c));
   for (auto& c : ui::benchCases()) all.push_back(std::move(c));
-  for (const auto& c : all) {
-    if (!std::regex_search(c.name, filter)) continue;
-    ++matched;
-    if (args.has("list")) {
-      cases.push_back({{"name", c.name}, {"description", c.description}});
-      continue;
-    }
-    for (const auto& r : c.run(options))
+  std::vector<const bench::Case*> selected;
+  for (const auto& c : all)
+    if (std::regex_search(c.name, filter)) selected.push_back(&c);
+  if (selected.empty())
+    throw UsageError("--filter matches no bench case (see 'skinstudio bench --list')");
+  nlohmann::json cases = nlohmann::json::array();
+  if (args.has("list")) {
+    for (const auto* c : selected)
+      cases.push_back({{"name", c->name}, {"description", c->description}});
+    return {{"cases", cases}, {"quick", options.quick}};
+  }
+  // Before any case: the hardware cases would make a plain QCoreApplication, the GUI cases need a
+  // QApplication, and a process has one.
+  const auto app = ui::ensureBenchApplication();
+  // Measured first, on an idle machine, so that it is comparable between runs.
+  const nlohmann::json machine = bench::machineReference();
+  for (const auto* c : selected)
+    for (const auto& r : c->run(options))
       cases.push_back({{"name", r.name},
                        {"params", r.params},
                        {"accuracy", r.accuracy},
                        {"seconds", r.seconds},
                        {"extra", r.extra}});
-  }
-  if (matched == 0)
-    throw UsageError("--filter matches no bench case (see 'skinstudio bench --list')");
-  if (args.has("list")) return {{"cases", cases}, {"quick", options.quick}};
   return {{"cases", cases}, {"quick", options.quick}, {"machine", machine}};
 }
 

@@ -60,7 +60,8 @@ void estimate(const Plan& plan, SlurmStage& st, int cpus) {
     if (u.stage != st.stage || u.pixels <= 0) continue;
     const UnitDiskState d = unitDiskState(plan, u);
     if (d.state != UnitState::Done || d.seconds <= 0) continue;
-    // The record does not say how many cores the unit had: count it as one (conservative).
+    // Scaled by pixels only: the record does not say how many cores the unit had (the margin of
+    // three below covers a task given fewer).
     secondsPerPixelCore = std::max(secondsPerPixelCore, d.seconds / static_cast<double>(u.pixels));
     bytesPerPixel = std::max(bytesPerPixel, d.maxRssKiB * 1024.0 / static_cast<double>(u.pixels));
     worstRssMiB = std::max(worstRssMiB, d.maxRssKiB / 1024.0);
