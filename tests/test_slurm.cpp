@@ -26,7 +26,8 @@ QJsonObject unitRow(const QJsonObject& status, const QString& id) {
   return {};
 }
 
-// Polls `batch status` until no unit is pending or running (at most `seconds`).
+// Polls `batch status` until no unit is pending, starting, running or completing (at most
+// `seconds`): a cancelled task is "completing" while Slurm waits for its processes to end.
 QJsonObject settled(const QString& plan, int seconds = 180) {
   QElapsedTimer t;
   t.start();
@@ -34,7 +35,9 @@ QJsonObject settled(const QString& plan, int seconds = 180) {
   while (t.elapsed() < seconds * 1000) {
     s = status(plan);
     const QJsonObject counts = s["counts"].toObject();
-    if (!s.isEmpty() && !counts.contains("pending") && !counts.contains("running")) return s;
+    const bool active = counts.contains("pending") || counts.contains("configuring") ||
+                        counts.contains("running") || counts.contains("completing");
+    if (!s.isEmpty() && !active) return s;
     QThread::msleep(250);
   }
   qWarning("still not settled: %s", QJsonDocument(s).toJson().constData());
