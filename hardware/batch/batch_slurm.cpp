@@ -10,6 +10,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/file_read.h"
 #include "core/util/json_io.h"
+#include "core/util/parse.h"
 #include "hardware/batch/batch_unit.h"
 #include "hardware/batch/process.h"
 #include "hardware/capture/journal.h"
@@ -279,10 +280,17 @@ std::vector<std::string> words(const std::string& line) {
   return out;
 }
 
-// squeue's exit_code is the raw wait status; shown as sacct does, "exit:signal".
+// squeue's exit_code is the raw wait status; shown as sacct does, "exit:signal" (empty when
+// squeue printed something else).
 std::string exitCodeOf(const std::string& status) {
-  if (status.empty() || status.find_first_not_of("0123456789") != std::string::npos) return {};
-  const long s = std::stol(status);
+  double value = 0;
+  try {
+    value = parseNumber(status, "squeue exit_code");
+  } catch (const Error&) {
+    return {};
+  }
+  if (value < 0 || value > 65535 || value != std::floor(value)) return {};
+  const int s = static_cast<int>(value);
   return concat((s >> 8) & 0xff, ":", s & 0x7f);
 }
 

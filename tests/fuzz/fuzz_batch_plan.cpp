@@ -58,7 +58,7 @@ void checkShape(const Plan& plan) {
         u.after.size() > kMaxUnitAfter)
       violated("a unit's lists are out of bounds", u.id);
     if (std::count(u.args.begin(), u.args.end(), kOutputPlaceholder) != 1)
-      violated("the output placeholder is not there once", u.id);
+      violated("{output} does not appear exactly once in args", u.id);
     const fs::path out(u.output);
     if (out.is_absolute() || out.empty() || out.begin()->string() != kOutputFolder)
       violated("an output outside the batch folder", u.output);
