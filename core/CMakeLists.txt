@@ -82,6 +82,7 @@ skin_core_module(workflows
 target_sources(skin_workflows PRIVATE workflows/calibrate_workflow.cpp workflows/nn_workflow.cpp)
 target_sources(skin_workflows PRIVATE workflows/fit_workflow.cpp workflows/antera_workflow.cpp workflows/maps_workflow.cpp)
 target_sources(skin_workflows PRIVATE workflows/render_workflow.cpp workflows/simulate_workflow.cpp)
+target_sources(skin_workflows PRIVATE workflows/shot_metadata.cpp)
 
 # Every production module; front ends and tests link this.
 add_library(skin_core INTERFACE)

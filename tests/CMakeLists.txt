@@ -50,6 +50,8 @@ add_dependencies(test_hostile_cli skinstudio)
 skin_add_test(test_skin_model SOURCES test_skin_model.cpp LIBS skin_core)
 skin_add_test(test_fit SOURCES test_fit.cpp LIBS skin_core)
 skin_add_test(test_workflows_fit SOURCES test_workflows_fit.cpp LIBS skin_core)
+skin_add_test(test_fit_metadata SOURCES test_fit_metadata.cpp LIBS Qt6::Core skin_core)
+add_dependencies(test_fit_metadata skinstudio)
 skin_add_test(test_led SOURCES test_led.cpp LIBS skin_emulators)
 add_dependencies(test_led skinstudio)
 # The libusb path runs inside a umockdev testbed, which needs umockdev-wrapper's preload (the asan

@@ -18,6 +18,7 @@
 #include "core/sim/capture.h"
 #include "core/util/error.h"
 #include "core/workflows/fit_workflow.h"
+#include "core/workflows/shot_metadata.h"
 #include "ui/file_field.h"
 
 namespace skin::ui {
@@ -102,6 +103,9 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   run_->setToolTip(tr("Queue the fit (Ctrl+R)"));
   demo_ = new QPushButton(tr("Open demo"), this);
   demo_->setToolTip(tr("simulate a face captured in the sphere, ready to fit (Ctrl+D)"));
+  shotSettings_ = new QLabel(this);
+  shotSettings_->setWordWrap(true);
+  shotSettings_->setTextInteractionFlags(Qt::TextSelectableByMouse);
   status_ = new QLabel(this);
   status_->setWordWrap(true);
   status_->setTextInteractionFlags(Qt::TextSelectableByMouse);
@@ -112,6 +116,7 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   form->addRow(tr("Mask"), fileField(mask_, this, images));
   form->addRow(tr("Encoding"), encoding_);
   form->addRow(tr("White level"), whiteLevel_);
+  form->addRow(QString(), shotSettings_);
   form->addRow(tr("Rig profile"), fileField(rig_, this, tr("Rig profiles (*.json)")));
   form->addRow(tr("Mode"), mode_);
   form->addRow(tr("Method"), method_);
@@ -141,6 +146,13 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   v->addStretch();
 
   connect(preset_, &QComboBox::currentIndexChanged, this, [this] { refreshPresetLabel(); });
+  connect(broadband_, &QLineEdit::editingFinished, this, [this] { followShotMetadata(); });
+  connect(encoding_, &QComboBox::currentIndexChanged, this, [this] {
+    if (!followingMetadata_) encodingChosen_ = true;
+  });
+  connect(whiteLevel_, &QDoubleSpinBox::valueChanged, this, [this] {
+    if (!followingMetadata_) whiteLevelChosen_ = true;
+  });
   connect(method_, &QComboBox::currentIndexChanged, this,
           [this] { network_->setEnabled(method_->currentData().toString() == "nn"); });
   connect(run_, &QPushButton::clicked, this, [this] { startFit(); });
@@ -162,14 +174,56 @@ void FitWorkspace::syncFromSession() {
   broadband_->setText(p.broadband);
   blueMix_->setText(p.blueMix);
   mask_->setText(p.mask);
+  followingMetadata_ = true;
   encoding_->setCurrentIndex(
       encoding_->findData(QString::fromUtf8(inputEncodingName(p.encoding).data())));
   whiteLevel_->setValue(p.whiteLevel);
+  followingMetadata_ = false;
   mode_->setCurrentIndex(p.blueMix.isEmpty() ? 1 : 0);
+  followShotMetadata();
+}
+
+void FitWorkspace::followShotMetadata() {
+  const QString bb = broadband_->text().trimmed();
+  workflows::ShotMetadata m;
+  try {
+    if (!bb.isEmpty()) m = workflows::readShotMetadata(bb.toStdString());
+  } catch (const std::exception& e) {
+    shotSettings_->setText(tr("The shot's metadata does not read: %1").arg(e.what()));
+    return;
+  }
+  followingMetadata_ = true;
+  const PixelOptions defaults;
+  if (!encodingChosen_) {
+    const InputEncoding e = m.encoding ? m.encoding->value : defaults.encoding;
+    encoding_->setCurrentIndex(encoding_->findData(QString::fromUtf8(inputEncodingName(e).data())));
+  }
+  if (!whiteLevelChosen_)
+    whiteLevel_->setValue(m.whiteLevel ? m.whiteLevel->value : defaults.whiteLevel);
+  followingMetadata_ = false;
+  QStringList said;
+  if (m.whiteLevel) said << tr("white level %1").arg(m.whiteLevel->value);
+  if (m.encoding)
+    said << tr("encoding %1").arg(QString::fromUtf8(inputEncodingName(m.encoding->value).data()));
+  if (m.rig) said << tr("rig profile '%1'").arg(QString::fromStdString(m.rig->value.name));
+  const std::string source = m.whiteLevel ? m.whiteLevel->source
+                             : m.rig      ? m.rig->source
+                                          : std::string();
+  shotSettings_->setText(said.isEmpty()
+                             ? QString()
+                             : tr("From the shot's metadata (%1): %2.")
+                                   .arg(QString::fromStdString(source), said.join(", ")));
+  for (const auto& note : m.notes)
+    shotSettings_->setText(shotSettings_->text() + " " + QString::fromStdString(note));
+}
+
+QString FitWorkspace::shotSettingsText() const {
+  return shotSettings_->text();
 }
 
 void FitWorkspace::setBroadband(const QString& path) {
   broadband_->setText(path);
+  followShotMetadata();
 }
 void FitWorkspace::setBlueMix(const QString& path) {
   blueMix_->setText(path);
@@ -255,9 +309,11 @@ int FitWorkspace::measurePreset(const QString& name) {
 
 void FitWorkspace::setEncoding(const QString& name) {
   encoding_->setCurrentIndex(std::max(0, encoding_->findData(name)));
+  encodingChosen_ = true;
 }
 void FitWorkspace::setWhiteLevel(double level) {
   whiteLevel_->setValue(level);
+  whiteLevelChosen_ = true;
 }
 
 int FitWorkspace::startFit(const QString& outputBase) {
@@ -296,6 +352,8 @@ int FitWorkspace::startFit(const QString& outputBase) {
   const QString out = session_.newFileName(outputBase, "exr");
   Photographs photos{bb, o.mode == FitMode::Joint ? mix : QString(), maskFile, o.pixels.encoding,
                      o.pixels.whiteLevel};
+  const workflows::FitPhotographsOptions::Chosen chosen{whiteLevelChosen_, encodingChosen_,
+                                                        !rig_->text().trimmed().isEmpty()};
   Session* session = &session_;
   const std::shared_ptr<const RigProfile> rig = session_.rig();
   status_->setText(tr("Queued: %1").arg(out));
@@ -313,6 +371,8 @@ int FitWorkspace::startFit(const QString& outputBase) {
                w.model = &session->model();
                w.rig = rig.get();
                w.preset = preset.name.toStdString();
+               w.chosen = chosen;
+               w.chosenSource = "Fit workspace";
                w.lutProvider = [session, preset](const std::string& condition,
                                                  const JobContext& c) {
                  return workflows::LutWithSource{
@@ -326,8 +386,14 @@ int FitWorkspace::startFit(const QString& outputBase) {
                workflows::FitPhotographsResult r = workflows::fitPhotographs(w, ctx);
                auto maps = std::make_shared<const MapBundle>(std::move(r.maps));
                const FitStats stats = r.stats;
+               QString warnings;
+               for (const auto& m : r.warnings) warnings += " " + QString::fromStdString(m) + ".";
+               Photographs used = photos;  // as the fit decoded them
+               used.whiteLevel = r.settings["white_level"]["value"].get<double>();
+               used.encoding =
+                   parseInputEncoding(r.settings["input_encoding"]["value"].get<std::string>());
                return [=, this] {
-                 session->setPhotographs(photos);
+                 session->setPhotographs(used);
                  session->setMaps(maps, out);
                  status_->setText(
                      tr("Fitted %1 of %2 pixels in %3; residual ΔE00 median %4, p95 %5. "
@@ -337,7 +403,8 @@ int FitWorkspace::startFit(const QString& outputBase) {
                          .arg(formatSeconds(stats.seconds))
                          .arg(stats.residualMedian, 0, 'f', 2)
                          .arg(stats.residualP95, 0, 'f', 2)
-                         .arg(out));
+                         .arg(out) +
+                     warnings);
                  emit mapsReady(out);
                };
              });

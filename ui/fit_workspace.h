@@ -32,8 +32,12 @@ class FitWorkspace : public QWidget {
   void setPreset(const QString& name);
   void setMethod(const QString& name);  // "lut" | "lut-refine" | "nn"
   void setNetworkFile(const QString& path);
+  // The decoding, as the user sets it: a chosen value is used even where the shots' metadata
+  // says otherwise (the fit says so). Until then the form follows the broadband shot's metadata
+  // (workflows::readShotMetadata), shown under the fields.
   void setEncoding(const QString& name);  // "linear" | "srgb" | "camera"
   void setWhiteLevel(double level);
+  QString shotSettingsText() const;  // what the form took from the shot's metadata
   // Queues the fit into a new <outputBase>-<time>.exr in the session folder; returns the job id
   // (0 when the form is incomplete: the reason is shown).
   int startFit(const QString& outputBase = "maps");
@@ -53,16 +57,21 @@ class FitWorkspace : public QWidget {
  private:
   void refreshPresetLabel();
   void syncFromSession();
+  // Reads the broadband shot's metadata into the encoding and white level the user has not
+  // chosen (the defaults when it has none) and says where they came from.
+  void followShotMetadata();
 
   Session& session_;
   JobQueue& jobs_;
   QLineEdit *broadband_, *blueMix_, *mask_, *rig_, *network_;
   QComboBox *encoding_, *mode_, *method_, *preset_;
   QDoubleSpinBox* whiteLevel_;
-  QLabel *presetInfo_, *status_;
+  QLabel *presetInfo_, *status_, *shotSettings_;
   QPushButton *run_, *measure_, *demo_;
   int lastFit_ = 0;
   bool measureOnFirstUse_ = true;
+  bool whiteLevelChosen_ = false, encodingChosen_ = false;
+  bool followingMetadata_ = false;  // the form's own changes are not the user's choices
 };
 
 }  // namespace skin::ui

@@ -70,6 +70,16 @@ std::string statsText(const nlohmann::json& r) {
       << (r["search_tree"]["source"] == "cache" ? "read from the cache" : "built") << " in "
       << formatNumber(r["search_tree"]["seconds"].get<double>(), 3) << " s)";
   o << "\n";
+  // fit: what the shots were decoded with, and where each setting came from.
+  if (r.contains("white_level") && r["white_level"].is_object()) {
+    const nlohmann::json& rig = r["rig"];
+    o << "decoded with white level " << formatNumber(r["white_level"]["value"].get<double>(), 6)
+      << " (" << r["white_level"]["source"].get<std::string>() << "), input encoding "
+      << r["input_encoding"]["value"].get<std::string>() << " ("
+      << r["input_encoding"]["source"].get<std::string>() << "), rig '"
+      << rig["value"]["name"].get<std::string>() << "' (" << rig["source"].get<std::string>()
+      << ")\n";
+  }
   return o.str();
 }
 
@@ -135,6 +145,14 @@ nlohmann::json runFit(const Args& a) {
   w.lutFile = a.get("lut");
   w.output = a.value("output");
   w.log = [](const std::string& m) { std::cerr << "skinstudio: " << m << "\n"; };
+  // What the command line gives wins over the shots' metadata; what it leaves at its default
+  // does not.
+  w.chosen.whiteLevel = a.has("white-level");
+  w.chosen.encoding = a.has("input-encoding");
+  w.chosen.rig = a.has("rig");
+  w.chosenSource = "command line";
+  w.optionPrefix = "--";
+  w.warn = [](const std::string& m) { std::cerr << "skinstudio: warning: " << m << "\n"; };
   CliJob job("fitting");
   const workflows::FitPhotographsResult r = workflows::fitPhotographs(w, job.ctx);
   nlohmann::json out = statsJson(r.stats, r.pixels);
@@ -144,6 +162,8 @@ nlohmann::json runFit(const Args& a) {
     out["search_tree"] = {{"seconds", r.searchSeconds},
                           {"source", r.searchTreeFromCache ? "cache" : "built"}};
   out["method"] = a.value("method");
+  for (const char* key : {"white_level", "input_encoding", "rig"}) out[key] = r.settings[key];
+  out["warnings"] = r.warnings;
   return out;
 }
 

@@ -8,9 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/fit/fit.h"
 #include "core/jobs/job.h"
+#include "core/workflows/shot_metadata.h"
 
 namespace skin::workflows {
 
@@ -33,7 +35,7 @@ struct FitPhotographsOptions {
   std::optional<std::string> blueMix;  // broadband+blue shot: read in joint mode only
   std::optional<std::string> mask;     // pixels below 0.5 are not fitted
   std::optional<std::string> network;  // the trained cascade (.skinnn), method nn only
-  std::optional<std::string> rigFile;  // rig profile; none: the shipped default
+  std::optional<std::string> rigFile;  // rig profile (a choice: see `chosen`); none: see there
   std::optional<std::string> config;   // model configuration; none: the shipped default
   // A LUT file, checked against the model and the fit's condition; none: lutProvider, else the
   // user's LUT cache (cachedLut: read, or built and kept).
@@ -55,6 +57,22 @@ struct FitPhotographsOptions {
   std::string preset;  // the quality preset the LUT was chosen by (recorded when not empty)
   std::function<void(const std::string&)> log;  // the caches' messages
 
+  // The white level, the input encoding and the rig come from the broadband shot's own metadata
+  // (readShotMetadata, then its header: core/workflows/shot_metadata.h) unless the caller chose
+  // them: a chosen value (a command-line option given, a field the user set; rigFile counts as a
+  // chosen rig) is used as it is, and where the metadata says otherwise `warn` is told before the
+  // fit runs (SettingConflict::message with `optionPrefix`), as it is of the metadata's notes.
+  // Neither chosen nor in the metadata: fit.pixels' values and the shipped rig (or `rig`), recorded
+  // as "default". lutProvider and searchProvider serve `rig`: a fit with the metadata's rig,
+  // another one, finds its LUT in the user's LUT cache.
+  struct Chosen {
+    bool whiteLevel = false, encoding = false, rig = false;
+  } chosen;
+  bool useShotMetadata = true;
+  std::string chosenSource = "given";  // how a chosen value's source is recorded ("command line")
+  std::string optionPrefix;            // before the options' names in warnings ("--")
+  std::function<void(const std::string&)> warn;
+
   // Throws skin::Error naming the option and its value: fit.check(), a broadband shot, a blue-mix
   // shot in joint mode, a network file exactly for method nn.
   void check() const;
@@ -69,11 +87,16 @@ struct FitPhotographsResult {
   double searchSeconds = 0;
   bool searchTreeFromCache = false;
   bool searchTree = false;  // a kd-tree was used (not brute force, not nn)
+  // What the fit decoded with and where each came from, as the bundle records it under
+  // "settings": {"white_level" | "input_encoding" | "rig": {"value", "source"}} (the rig's value:
+  // {"name", "sha256", "gamma"}).
+  nlohmann::json settings;
+  std::vector<std::string> warnings;  // as `warn` was told
 };
 
-// check(), then: model and rig, network (checked before a LUT is built for nothing), images, LUT,
-// search, fitImages, input hashes (core/workflows/inputs.h), metadata, output. Progress: the LUT
-// 0-0.3, the search tree 0.3-0.4, the fit 0.4-1.
+// check(), then: the shots' metadata, model and rig, network (checked before a LUT is built for
+// nothing), images, LUT, search, fitImages, input hashes (core/workflows/inputs.h), metadata,
+// output. Progress: the LUT 0-0.3, the search tree 0.3-0.4, the fit 0.4-1.
 FitPhotographsResult fitPhotographs(const FitPhotographsOptions& options,
                                     const JobContext& ctx = {});
 

@@ -10,6 +10,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/json_io.h"
 #include "core/util/sha256.h"
+#include "core/workflows/shot_metadata.h"
 #include "hardware/batch/batch_plan.h"
 #include "hardware/capture/capture_session.h"
 
@@ -46,12 +47,12 @@ SessionFit captureSessionFit(const fs::path& dir) {
   for (const auto& p : capture::session::viewPairs(dir))
     f.views.push_back({p.camera, fs::relative(p.broadband, dir), fs::relative(p.blueMix, dir)});
   const nlohmann::json info = capture::session::readInfo(dir);
-  interpretJson((dir / "session.json").string(), [&] {
-    if (info.contains("fit_hint")) {
-      f.encoding = info["fit_hint"].value("input_encoding", "linear");
-      f.whiteLevel = info["fit_hint"].value("white_level", 1.0);
-    }
-  });
+  if (info.contains("fit_hint")) {
+    const workflows::FitHint hint =
+        workflows::parseFitHint(info["fit_hint"], (dir / "session.json").string() + ": fit_hint");
+    f.encoding = std::string(inputEncodingName(hint.encoding));
+    f.whiteLevel = hint.whiteLevel;
+  }
   const RigProfile rig = capture::session::rigProfileOf(dir);
   if (rig.hash() != RigProfile{}.hash()) {
     // The fit must decode with the rig the session was lit and calibrated with: a copy beside
@@ -71,12 +72,13 @@ SessionFit simulationFit(const fs::path& dir) {
   interpretJson(manifest.string(), [&] {
     if (m.value("format", "") != "skinstudio-simulation")
       fail(manifest.string(), ": not a skinstudio simulation manifest");
-    const auto& fit = m.at("fit");
-    if (!fit.value("fittable", true))
+    const workflows::FitHint fit =
+        workflows::parseFitHint(m.at("fit"), manifest.string() + ": fit");
+    if (!fit.fittable)
       fail(dir.string(), ": this simulation cannot be fitted as it is (",
-           fit.value("why", "see its manifest"), ")");
-    f.encoding = fit.at("input_encoding").get<std::string>();
-    f.whiteLevel = fit.at("white_level").get<double>();
+           fit.why.empty() ? std::string("see its manifest") : fit.why, ")");
+    f.encoding = std::string(inputEncodingName(fit.encoding));
+    f.whiteLevel = fit.whiteLevel;
     if (m.at("rig_sha256").get<std::string>() != RigProfile{}.hash())
       fail(dir.string(),
            ": simulated with a rig profile other than the shipped one; fit it with "
