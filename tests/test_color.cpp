@@ -1,12 +1,16 @@
 // Tests for core/color/conversions: CIE colour spaces, sRGB and colour differences, against the
 // published values: Sharma, Wu & Dalal (2005) Table 1 for CIEDE2000, and colour-science's tests
-// and docstrings for the other differences, the conversions and the D65 white variants.
+// and docstrings for the other differences, the conversions and the D65 white variants. Then
+// core/util/fast_cbrt.h and core/color/fast_lab.h (the cube root and CIELAB of per-pixel loops)
+// against std::cbrt, a long-double cube root and xyzToLab.
 #include <QByteArray>
 #include <QObject>
 #include <QTest>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -19,7 +23,10 @@
 #include "core/color/colorimetry.h"
 #include "core/color/colormap.h"
 #include "core/color/conversions.h"
+#include "core/color/fast_lab.h"
+#include "core/jobs/job.h"
 #include "core/util/error.h"
+#include "core/util/fast_cbrt.h"
 #include "tests/test_support.h"
 
 namespace {
@@ -220,6 +227,91 @@ const std::vector<ThrowCase>& throwCases() {
   return cases;
 }
 
+// fastCbrt's checks.
+using skin::fastCbrt;
+// Distance in units in the last place between two finite doubles of the same sign.
+std::int64_t ulps(double a, double b) {
+  const auto ia = std::bit_cast<std::int64_t>(a), ib = std::bit_cast<std::int64_t>(b);
+  return ia > ib ? ia - ib : ib - ia;
+}
+
+// |fastCbrt(x) − cbrt(x)| in ulps of the result, with cbrt from long double (64-bit
+// significand, so its own error is below 1/1000 of a double ulp).
+double ulpsFromExact(double x) {
+  const long double exact = cbrtl(static_cast<long double>(x));
+  const double got = fastCbrt(x);
+  const double ulp = std::nextafter(got, std::numeric_limits<double>::infinity()) - got;
+  return static_cast<double>(std::abs(static_cast<long double>(got) - exact) / ulp);
+}
+
+struct Sweep {
+  std::uint64_t values = 0, doubleDiffers = 0, floatDiffers = 0;
+  std::int64_t maxUlps = 0;
+  std::uint32_t firstFloatMismatch = 0;
+};
+
+// Every `stride`th float bit pattern from lo to hi (inclusive), on all cores: how many results
+// differ from std::cbrt's in double and in float, and by how many ulps at most in double.
+Sweep sweepFloats(std::uint32_t lo, std::uint32_t hi, std::uint32_t stride) {
+  const std::uint64_t count = (std::uint64_t{hi} - lo) / stride + 1;
+  std::atomic<std::uint64_t> doubleDiffers{0}, floatDiffers{0};
+  std::atomic<std::int64_t> maxUlps{0};
+  std::atomic<std::uint32_t> firstMismatch{0};
+  skin::parallelFor(
+      count,
+      [&](std::size_t b, std::size_t e) {
+        std::uint64_t dd = 0, fd = 0;
+        std::int64_t mu = 0;
+        for (std::size_t i = b; i < e; ++i) {
+          const auto pattern = static_cast<std::uint32_t>(lo + i * stride);
+          const double x = std::bit_cast<float>(pattern);
+          const double fast = fastCbrt(x), ref = std::cbrt(x);
+          if (fast != ref) {
+            ++dd;
+            mu = std::max(mu, ulps(fast, ref));
+          }
+          if (static_cast<float>(fast) != static_cast<float>(ref)) {
+            ++fd;
+            std::uint32_t expected = 0;
+            firstMismatch.compare_exchange_strong(expected, pattern);
+          }
+        }
+        doubleDiffers += dd;
+        floatDiffers += fd;
+        std::int64_t seen = maxUlps.load();
+        while (mu > seen && !maxUlps.compare_exchange_weak(seen, mu)) {
+        }
+      },
+      {}, 1 << 16);
+  return {count, doubleDiffers.load(), floatDiffers.load(), maxUlps.load(), firstMismatch.load()};
+}
+
+// v as the program sees it at run time: GCC folds std::cbrt of a constant with MPFR (correctly
+// rounded), not glibc's result.
+double atRunTime(double v) {
+  volatile double x = v;
+  return x;
+}
+
+std::uint32_t floatBits(float f) {
+  return std::bit_cast<std::uint32_t>(f);
+}
+
+void requireContract(const Sweep& s, const char* what) {
+  const QByteArray msg = QByteArray(what) + ": " + QByteArray::number(s.floatDiffers) + " of " +
+                         QByteArray::number(s.values) +
+                         " float results differ from std::cbrt's (first at bit pattern 0x" +
+                         QByteArray::number(s.firstFloatMismatch, 16) + "); max " +
+                         QByteArray::number(s.maxUlps) + " ulp apart in double";
+  QVERIFY2(s.floatDiffers == 0, msg.constData());
+  // glibc 2.36's cbrt is up to 2.8 ulp from the exact root (47% correctly rounded), fastCbrt
+  // within 1 (faithfulInDouble): the two can be 3 ulp apart in double.
+  QVERIFY2(s.maxUlps <= 3, msg.constData());
+  qInfo("%s: %llu values, %llu double results differ from std::cbrt (max %lld ulp), 0 float", what,
+        static_cast<unsigned long long>(s.values), static_cast<unsigned long long>(s.doubleDiffers),
+        static_cast<long long>(s.maxUlps));
+}
+
 }  // namespace
 
 class TestColor : public QObject {
@@ -275,6 +367,17 @@ class TestColor : public QObject {
   void reviewFindings();
   void overflowingResultsThrow();
   void hugeXyzKeepsItsChromaticity();
+
+  // fastCbrt (core/util/fast_cbrt.h) against std::cbrt, and FastLab against xyzToLab.
+  // EXHAUSTIVE: fastCbrtFloatsReachingLab checks every float bit pattern in [(6/29)³, 4] (74
+  // million values: every input for which CIELAB's f(t) takes the cube root, up to four times
+  // the white; about 2 s). The other sweeps are STRIDED; the sweep of every positive float is
+  // `skinstudio bench --filter util.cbrt` without --quick.
+  void fastCbrtFloatsReachingLab();
+  void fastCbrtFloatsOutsideLabRange();
+  void fastCbrtFaithfulInDouble();
+  void fastCbrtExtremes();
+  void fastLabAgreesWithXyzToLab();
 };
 
 // ---- O3 -------------------------------------------------------------------------------------
@@ -1146,6 +1249,122 @@ void TestColor::hugeXyzKeepsItsChromaticity() {
   QCOMPARE(xyY[2], 1e308);
   const Vec3 small = skin::xyzToXyy(Vec3(3e-320, 2e-320, 5e-320), d65);
   CHECKED(nearRel(small[0], 0.3, 1e-3, "x of subnormal XYZ"));  // subnormals carry few digits
+}
+
+// EXHAUSTIVE: every float from the largest one not above ε (CIELAB's linear branch takes
+// t <= ε, so the cube root sees t > ε) to 4.
+void TestColor::fastCbrtFloatsReachingLab() {
+  const float lo = std::nextafter(static_cast<float>(kEpsilon), 0.0f);
+  QVERIFY(lo <= kEpsilon);
+  requireContract(sweepFloats(floatBits(lo), floatBits(4.0f), 1), "every float in [eps, 4]");
+}
+
+// STRIDED: every 101st float from 4 to FLT_MAX (10 million values), and every 101st from the
+// smallest subnormal to ε (inputs CIELAB never gives the cube root, but fastCbrt takes).
+void TestColor::fastCbrtFloatsOutsideLabRange() {
+  requireContract(sweepFloats(floatBits(4.0f), floatBits(std::numeric_limits<float>::max()), 101),
+                  "every 101st float in [4, FLT_MAX]");
+  requireContract(sweepFloats(1, floatBits(static_cast<float>(kEpsilon)), 101),
+                  "every 101st float in (0, eps]");
+}
+
+// Faithful in double: within 1 ulp of the exact cube root, on a stride of the Lab range and on
+// random doubles (not floats) over the whole exponent range.
+void TestColor::fastCbrtFaithfulInDouble() {
+  double worst = 0;
+  std::uint64_t rounded = 0, count = 0;
+  const std::uint32_t lo = floatBits(static_cast<float>(kEpsilon)), hi = floatBits(4.0f);
+  for (std::uint32_t p = lo; p <= hi; p += 7) {
+    const double e = ulpsFromExact(std::bit_cast<float>(p));
+    worst = std::max(worst, e);
+    rounded += e <= 0.5 ? 1 : 0;
+    ++count;
+  }
+  std::mt19937_64 rng(20261222);
+  std::uniform_real_distribution<double> mantissa(1.0, 2.0);
+  std::uniform_int_distribution<int> exponent(-1020, 1020);
+  for (int i = 0; i < 2'000'000; ++i) {
+    const double x = std::ldexp(mantissa(rng), exponent(rng));
+    const double e = ulpsFromExact(x);
+    worst = std::max(worst, e);
+    rounded += e <= 0.5 ? 1 : 0;
+    ++count;
+    QVERIFY2(ulps(fastCbrt(x), std::cbrt(x)) <= 3, num(x).constData());
+  }
+  const QByteArray msg = "max error " + num(worst) + " ulp";
+  QVERIFY2(worst < 1.0, msg.constData());
+  // The header says about 89% are the correctly rounded result.
+  QVERIFY2(static_cast<double>(rounded) / static_cast<double>(count) > 0.85, msg.constData());
+  qInfo("max error %.3f ulp; %.1f%% correctly rounded", worst,
+        100.0 * static_cast<double>(rounded) / static_cast<double>(count));
+}
+
+void TestColor::fastCbrtExtremes() {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  QCOMPARE(std::bit_cast<std::uint64_t>(fastCbrt(0.0)), std::bit_cast<std::uint64_t>(0.0));
+  QCOMPARE(std::bit_cast<std::uint64_t>(fastCbrt(-0.0)), std::bit_cast<std::uint64_t>(-0.0));
+  QCOMPARE(fastCbrt(inf), inf);
+  QCOMPARE(fastCbrt(-inf), -inf);
+  QVERIFY(std::isnan(fastCbrt(nan)));
+  QVERIFY(std::isnan(fastCbrt(-nan)));
+  // Subnormals go to std::cbrt itself (glibc is more than 1 ulp off there; CIELAB never takes
+  // their cube root): the same bits.
+  for (const double c : {std::numeric_limits<double>::denorm_min(), 1e-310,
+                         std::nextafter(std::numeric_limits<double>::min(), 0.0)}) {
+    const double x = atRunTime(c);
+    QCOMPARE(std::bit_cast<std::uint64_t>(fastCbrt(x)), std::bit_cast<std::uint64_t>(std::cbrt(x)));
+    QCOMPARE(fastCbrt(-x), -fastCbrt(x));
+  }
+  // The smallest and largest normals, the exponent-range ends and the ends of the reduced
+  // interval [1, 8): faithful, and within 3 ulp of std::cbrt.
+  for (const double c :
+       {std::numeric_limits<double>::min(), std::numeric_limits<double>::max(), 1e-300, 1e300,
+        std::ldexp(1.0, 1023), std::ldexp(1.0, -1022), std::ldexp(1.5, -1021), kEpsilon,
+        std::nextafter(kEpsilon, 1.0), std::nextafter(8.0, 0.0), std::nextafter(1.0, 2.0),
+        std::nextafter(1.0, 0.0), std::nextafter(2.0, 0.0), std::nextafter(4.0, 0.0)}) {
+    const double x = atRunTime(c);
+    QVERIFY2(ulps(fastCbrt(x), std::cbrt(x)) <= 3, num(x).constData());
+    QVERIFY2(ulpsFromExact(x) < 1.0, num(x).constData());
+    QCOMPARE(fastCbrt(-x), -fastCbrt(x));
+  }
+  QCOMPARE(fastCbrt(1.0), 1.0);
+  QCOMPARE(fastCbrt(8.0), 2.0);
+  QCOMPARE(fastCbrt(27.0), 3.0);
+  QCOMPARE(fastCbrt(0.125), 0.5);
+  QCOMPARE(fastCbrt(std::ldexp(1.0, 999)), std::ldexp(1.0, 333));
+  QCOMPARE(fastCbrt(std::ldexp(1.0, -1020)), std::ldexp(1.0, -340));
+}
+
+// FastLab (fastCbrt) against xyzToLab (std::cbrt): within a few 1e-14, the same errors.
+void TestColor::fastLabAgreesWithXyzToLab() {
+  const skin::Vec3 white(95.047, 100.0, 108.883);
+  const skin::FastLab lab(white);
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u(-5.0, 150.0);
+  std::vector<skin::Vec3> xyz(200000), spanOut(xyz.size());
+  for (auto& v : xyz) v = skin::Vec3(u(rng), u(rng), u(rng));
+  lab(xyz, spanOut);
+  double worst = 0;
+  for (std::size_t i = 0; i < xyz.size(); ++i) {
+    const skin::Vec3 got = lab(xyz[i]);
+    QCOMPARE(spanOut[i], got);
+    worst = std::max(worst, (got - skin::xyzToLab(xyz[i], white)).cwiseAbs().maxCoeff());
+  }
+  QVERIFY2(worst < 1e-12, num(worst).constData());
+  QCOMPARE(lab(white), skin::Vec3(100.0, 0.0, 0.0));
+  QCOMPARE(lab(skin::Vec3::Zero()), skin::xyzToLab(skin::Vec3::Zero(), white));
+  // The errors are xyzToLab's, word for word.
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const skin::Vec3& bad : {skin::Vec3(std::nan(""), 1, 1), skin::Vec3(1, inf, 1),
+                                skin::Vec3(1, 1, -inf), skin::Vec3(1e308, 1, 1)}) {
+    const skin::FastLab tiny(skin::Vec3(1e-300, 1e-300, 1e-300));
+    const QString expected = skin::test::errorOf([&] { skin::xyzToLab(bad, tiny.white()); });
+    QVERIFY(!expected.isEmpty());
+    QCOMPARE(skin::test::errorOf([&] { tiny(bad); }), expected);
+  }
+  QVERIFY(!skin::test::errorOf([] { skin::FastLab(skin::Vec3(1, 0, 1)); }).isEmpty());
+  QVERIFY(!skin::test::errorOf([] { skin::FastLab(skin::Vec3(1, std::nan(""), 1)); }).isEmpty());
 }
 
 QTEST_APPLESS_MAIN(TestColor)
