@@ -60,7 +60,9 @@ std::vector<Result> illuminantMethods(const Options& opt) {
         o.camera = camera;
         if (opt.quick && method == "ga") o.generations = 100;
         IlluminantResult r;
-        const double t = wallSeconds([&] { r = recoverIlluminant(patches, o); });
+        // The median of timedRuns(opt) recoveries (no warm-up: a GA run takes seconds).
+        const double t = medianSeconds(
+            opt, [&] { r = recoverIlluminant(patches, o); }, false);
         const IlluminantScore s = scoreIlluminant(r.spectrum, light.spd);
         if (opt.log) opt.log("calib.illuminant: " + light.name + " " + camera + " " + method);
         out.push_back(
@@ -73,7 +75,8 @@ std::vector<Result> illuminantMethods(const Options& opt) {
               {"camera_rms_residual", r.rmsResidual}},
              t,
              {{"evaluations", r.evaluations},
-              {"determinable_at_1_percent", r.determinableAt1Percent}}});
+              {"determinable_at_1_percent", r.determinableAt1Percent},
+              {"runs", timedRuns(opt)}}});
       }
     }
   return out;
@@ -89,7 +92,8 @@ std::vector<Result> illuminantBudget(const Options& opt) {
   auto run = [&](IlluminantOptions o, nlohmann::json params) {
     o.camera = "luther";
     IlluminantResult r;
-    const double t = wallSeconds([&] { r = recoverIlluminant(patches, o); });
+    const double t = medianSeconds(
+        opt, [&] { r = recoverIlluminant(patches, o); }, false);
     const IlluminantScore s = scoreIlluminant(r.spectrum, truth);
     params["light"] = "d65-metamer";
     out.push_back({"calib.illuminant-settings",
@@ -98,7 +102,7 @@ std::vector<Result> illuminantBudget(const Options& opt) {
                     {"xy_error", s.chromaticityError},
                     {"chart_delta_e00_mean", s.meanDeltaE00}},
                    t,
-                   {{"evaluations", r.evaluations}}});
+                   {{"evaluations", r.evaluations}, {"runs", timedRuns(opt)}}});
   };
   for (int gens : opt.quick ? std::vector<int>{50, 200} : std::vector<int>{100, 400, 1600}) {
     IlluminantOptions o;
@@ -124,7 +128,9 @@ std::vector<Result> metamerSubsets(const Options& opt) {
   if (opt.quick) o.starts = 5;
   std::vector<Result> out;
   std::vector<MetamerResult> ranked;
-  const double t = wallSeconds([&] { ranked = rankMetamerSubsets(rig, o); });
+  // The median of timedRuns(opt) rankings of every subset (no warm-up: one takes seconds).
+  const double t = medianSeconds(
+      opt, [&] { ranked = rankMetamerSubsets(rig, o); }, false);
   for (const auto& m : ranked) {
     std::string name;
     for (const auto& l : m.leds) name += (name.empty() ? "" : "+") + l;
@@ -137,7 +143,8 @@ std::vector<Result> metamerSubsets(const Options& opt) {
           {"cct_kelvin", m.cctKelvin},
           {"starts_agreeing", m.startsAgreeing}},
          t / static_cast<double>(ranked.size()),
-         {{"note", "time is the mean per subset"}}});
+         {{"note", "time is the mean per subset of the median ranking time"},
+          {"runs", timedRuns(opt)}}});
   }
   return out;
 }
@@ -152,7 +159,8 @@ std::vector<Result> responseNoise(const Options& opt) {
   for (double noise : {0.0, 0.002, 0.01}) {
     const std::vector<ResponseShot> shots = renderResponseShots(rig, gamma, alpha, noise, 3);
     ResponseFit fit;
-    const double secs = medianSeconds(opt.quick ? 1 : 5, [&] { fit = fitResponse(shots, rig); });
+    const int runs = timedRuns(opt, 5);
+    const double secs = medianSeconds(runs, [&] { fit = fitResponse(shots, rig); });
     double gammaErr = (fit.gamma - gamma).cwiseAbs().maxCoeff(), alphaErr = 0;
     for (const auto& [led, a] : alpha)
       alphaErr = std::max(alphaErr, std::abs(fit.alpha[led] / a - 1));
@@ -162,7 +170,7 @@ std::vector<Result> responseNoise(const Options& opt) {
                     {"alpha_relative_error_max", alphaErr},
                     {"rms_log_residual", fit.rmsLogResidual}},
                    secs,
-                   {{"points_used", fit.pointsUsed}}});
+                   {{"points_used", fit.pointsUsed}, {"runs", runs}}});
   }
   return out;
 }
@@ -184,8 +192,7 @@ std::vector<Result> chartDetection(const Options& opt) {
     noisy.effects.insert(Effect::Defocus);
     const SimResult shot = simulate(noisy, model, blank);
     ChartSample sample;
-    const double t =
-        medianSeconds(opt.quick ? 1 : 3, [&] { sample = detectChart(shot.shots[0].image); });
+    const double t = medianSeconds(opt, [&] { sample = detectChart(shot.shots[0].image); });
     // The truth: each patch's flat value in the noiseless render, at the patch centre.
     double worst = 0;
     const int cell = truth.chart["cell"], x0 = truth.chart["x"], y0 = truth.chart["y"];
@@ -202,7 +209,7 @@ std::vector<Result> chartDetection(const Options& opt) {
                    {{"image", size}, {"effects", "noise,defocus"}},
                    {{"patch_relative_error_max", worst}, {"method", sample.method}},
                    t,
-                   {}});
+                   {{"runs", timedRuns(opt)}}});
   }
   return out;
 }

@@ -200,6 +200,7 @@ std::vector<Result> methods(const Options& opt) {
   for (const auto& [method, search] : {std::pair{FitMethod::Lut, SearchMethod::Brute},
                                        std::pair{FitMethod::LutRefine, SearchMethod::KdTree}})
     out.push_back(extrapolatedRun(b, method, search, bigSample, smallSample, kd, opt));
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 
@@ -232,6 +233,7 @@ std::vector<Result> lutSizes(const Options& opt) {
                    t,
                    {{"lut_build_seconds", build}}});
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 

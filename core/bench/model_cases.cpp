@@ -76,7 +76,7 @@ std::vector<Result> poles(const Options& opt) {
     const std::string& name = variant.first;
     const PoleOptions& o = variant.second;
     std::vector<SlabTotals> got;
-    const double seconds = medianSeconds(opt.quick ? 3 : 5, [&] { run(o, got); });
+    const double seconds = medianSeconds(opt.quick ? 3 : 5, [&] { run(o, got); });  // µs each
     double maxR = 0, maxT = 0;
     for (std::size_t k = 0; k < got.size(); ++k) {
       maxR = std::max(maxR, std::abs(got[k].R - reference[k].R));
@@ -89,7 +89,7 @@ std::vector<Result> poles(const Options& opt) {
          varied,
          {{"R_abs_error_max", maxR}, {"T_abs_error_max", maxT}, {"reference", "20000 pairs"}},
          seconds / static_cast<double>(media.size()),
-         {{"unit", "seconds per slab"}}});
+         {{"unit", "seconds per slab"}, {"runs", opt.quick ? 3 : 5}}});
   }
   return results;
 }
@@ -122,12 +122,12 @@ std::vector<Result> spectrum(const Options& opt) {
        {{"method", "exact"}, {"samples", model.grid().size()}},
        {{"reflectance_abs_error_max", 0.0}},
        exact,
-       {{"target_seconds", 20e-6}}},
+       {{"target_seconds", 20e-6}, {"runs", runs}}},
       {"model.spectrum",
        {{"method", "tabulated epidermis (2048 per wavelength)"}, {"samples", model.grid().size()}},
        {{"reflectance_abs_error_max", maxErr}},
        fast,
-       {{"target_seconds", 20e-6}}}};
+       {{"target_seconds", 20e-6}, {"runs", runs}}}};
 }
 
 // (b) LUT bins → colour error of nearest entry and of interpolation against the continuous
@@ -156,8 +156,10 @@ std::vector<Result> lutBins(const Options& opt) {
     LutBuildOptions o;
     o.bins = bins;
     Lut lut;
+    // One build of the 512-bin LUT (minutes); the median of three of the others.
+    const int runs = opt.quick || bins[0] > 256 ? 1 : 3;
     const double seconds = medianSeconds(
-        opt.quick || bins[0] > 256 ? 1 : 3, [&] { lut = buildLut(model, condition, o); }, false);
+        runs, [&] { lut = buildLut(model, condition, o); }, false);
     std::vector<double> nearestDe, interpDe;
     for (std::size_t k = 0; k < params.size(); ++k) {
       const auto n = lut.featuresAt(lut.nearestEntry(params[k]));
@@ -174,7 +176,8 @@ std::vector<Result> lutBins(const Options& opt) {
                        seconds,
                        {{"memory_mib", static_cast<double>(lut.payloadBytes()) / 1048576.0},
                         {"threads", hardwareThreads()},
-                        {"target_seconds_default", 10.0}}});
+                        {"target_seconds_default", 10.0},
+                        {"runs", runs}}});
   }
   // The same default build with the exact multipole at every entry (no epidermis table).
   if (!opt.quick) {
@@ -184,6 +187,7 @@ std::vector<Result> lutBins(const Options& opt) {
     LutBuildOptions tabulated = exact;
     tabulated.epidermisTableSamples = 2048;
     Lut a, b;
+    // One build each (the exact one takes minutes): runs = 1.
     const double se = medianSeconds(
         1, [&] { a = buildLut(model, condition, exact); }, false);
     const double st = medianSeconds(
@@ -197,12 +201,12 @@ std::vector<Result> lutBins(const Options& opt) {
                        {{"method", "exact multipole"}, {"bins", {64, 10, 64, 4}}},
                        {{"delta_e00_max", 0.0}},
                        se,
-                       {}});
+                       {{"runs", 1}}});
     results.push_back({"model.lut-build-method",
                        {{"method", "tabulated epidermis"}, {"bins", {64, 10, 64, 4}}},
                        {{"delta_e00_max_vs_exact", maxDe}},
                        st,
-                       {}});
+                       {{"runs", 1}}});
   }
   return results;
 }
@@ -217,7 +221,7 @@ std::vector<Result> spectralStep(const Options& opt) {
     const Colorimeter c(loadObserver("2", grid), loadIlluminant("D65", grid));
     std::vector<Vec3> out;
     std::vector<double> r(grid.size());
-    seconds = medianSeconds(opt.quick ? 1 : 3,
+    seconds = medianSeconds(timedRuns(opt),
                             [&] {
                               out.clear();
                               for (const auto& p : params) {
@@ -241,7 +245,7 @@ std::vector<Result> spectralStep(const Options& opt) {
                        {{"step_nm", step}, {"illuminant", "D65"}},
                        {{"delta_e00", percentiles(de)}, {"reference", "1 nm"}},
                        seconds,
-                       {{"unit", "seconds per colour"}}});
+                       {{"unit", "seconds per colour"}, {"runs", timedRuns(opt)}}});
   }
   return results;
 }
@@ -258,9 +262,7 @@ std::vector<Result> profileQuadrature(const Options& opt) {
   for (int q : {256, 1024, 4096, 16384}) {
     if (opt.quick && q > 4096) break;
     std::vector<double> got;
-    const double seconds = medianSeconds(opt.quick ? 1 : 3, [&] {
-      got = model.profile(p, i650, radii, {q, 0});
-    });
+    const double seconds = medianSeconds(opt, [&] { got = model.profile(p, i650, radii, {q, 0}); });
     double maxRel = 0;
     for (std::size_t k = 0; k < radii.size(); ++k)
       if (reference[k] > 1e-6 * reference.front())
@@ -269,7 +271,7 @@ std::vector<Result> profileQuadrature(const Options& opt) {
                        {{"q_samples", q}, {"radii", radii.size()}, {"wavelength_nm", 650}},
                        {{"relative_error_max", maxRel}, {"reference", "32768 samples"}},
                        seconds,
-                       {}});
+                       {{"runs", timedRuns(opt)}}});
   }
   return results;
 }

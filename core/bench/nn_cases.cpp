@@ -59,13 +59,19 @@ std::vector<Result> compare(const Options& opt) {
   std::vector<Result> out;
   FitOptions base;
   base.pixels.whiteLevel = 0.7;
+  // Each fit's time is the median of timedRuns(opt) fits (no warm-up: the LUT is loaded, and a
+  // refinement fit takes seconds).
+  const int runs = timedRuns(opt);
   auto run = [&](const FitOptions& o, const CapturePair& pair, nlohmann::json params,
                  nlohmann::json extra) {
     FitResult r;
-    const double t = wallSeconds(
-        [&] { r = fitImages(s.model, s.rig, s.lut, pair.broadband, &pair.blueMix, nullptr, o); });
+    const double t = medianSeconds(
+        runs,
+        [&] { r = fitImages(s.model, s.rig, s.lut, pair.broadband, &pair.blueMix, nullptr, o); },
+        false);
     params["image"] = {w, w};
     params["input_noise"] = &pair == &noisy ? "camera" : "none";
+    extra["runs"] = runs;
     out.push_back({"nn.compare", params, accuracy(s, r), t, extra});
   };
   for (const CapturePair* pair : {&s.pair, &noisy})
@@ -102,8 +108,10 @@ std::vector<Result> compare(const Options& opt) {
       params["hidden"] = {v.hidden->first, v.hidden->second};
     else
       params["k"] = to.hiddenDivisor;
+    // Training is one measurement (seconds to minutes; a second run would train the same
+    // network again): training_runs says so.
     for (const CapturePair* pair : {&s.pair, &noisy})
-      run(o, *pair, params, {{"training_seconds", train}, {"sizes", sizes}});
+      run(o, *pair, params, {{"training_seconds", train}, {"training_runs", 1}, {"sizes", sizes}});
   }
   return out;
 }
@@ -147,7 +155,9 @@ std::vector<Result> hidden(const Options& opt) {
                    {{"hidden", ch.name}, {"trainer", ch.trainer}, {"samples", to.samples}},
                    accuracy(s, r),
                    train,
-                   {{"parameters", params}, {"note", "seconds is the training time"}}});
+                   {{"parameters", params},
+                    {"runs", 1},
+                    {"note", "seconds is the training time, one training (seconds to minutes)"}}});
   }
   return out;
 }
@@ -171,7 +181,8 @@ std::vector<Result> inference(const Options& opt) {
     in[4 * i + 3] = blue(rng);
   }
   std::vector<SkinParameters> p;
-  const double t = medianSeconds(opt.quick ? 1 : 3, [&] { p = c.predict(in, n); });
+  const int runs = timedRuns(opt);
+  const double t = medianSeconds(runs, [&] { p = c.predict(in, n); });
   // float inference against the double forward pass on a sample of pixels.
   double worst = 0;
   for (std::size_t i = 0; i < n; i += n / 1000) {
@@ -189,7 +200,9 @@ std::vector<Result> inference(const Options& opt) {
            {{"image", {w, w}}, {"networks", c.nets.size()}, {"parameters", params}},
            {{"float_vs_double_cm_relative_error_max", worst}},
            t,
-           {{"target_seconds", 0.5}, {"pixels_per_second", static_cast<double>(n) / t}}}};
+           {{"target_seconds", 0.5},
+            {"pixels_per_second", static_cast<double>(n) / t},
+            {"runs", runs}}}};
 }
 
 }  // namespace

@@ -42,7 +42,7 @@ nlohmann::json tableError(const ProfileTable& t, const ProfileTable& ref) {
 std::vector<Result> profileTableCost(const Options& opt) {
   const SkinModel model;
   const RigProfile rig;
-  const int runs = opt.quick ? 1 : 3;
+  const int runs = timedRuns(opt);
   ProfileTableOptions o;
   if (opt.quick) o.bins = {3, 1, 3, 1};
   o.caching = {false, false};
@@ -153,6 +153,7 @@ std::vector<Result> profileTableCost(const Options& opt) {
                  {{"gaussian_fit_error_max", worstFit}},
                  tSix,
                  {{"tables", kLedNames.size()}}});
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: timedRuns(opt) runs
   return out;
 }
 
@@ -190,7 +191,7 @@ std::vector<Result> profileResolution(const Options& opt) {
     fresh.caching = {false, false};
     std::shared_ptr<const ProfileTable> table;
     const double tBuild = medianSeconds(
-        opt.quick ? 1 : 3, [&] { table = profileTableFor(model, weights, fresh); }, false);
+        opt, [&] { table = profileTableFor(model, weights, fresh); }, false);
     const Image img = renderMaps(model, maps, rig, t).image;
     nlohmann::json acc = renderDeltaE(reference, img, maps);
     acc["gaussian_fit_error_max"] = table->maxFitError();
@@ -202,6 +203,7 @@ std::vector<Result> profileResolution(const Options& opt) {
                    {{"nodes", table->nodes()}}});
     if (opt.log) opt.log("render.profile-resolution: " + std::to_string(table->nodes()) + " nodes");
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: timedRuns(opt) runs
   return out;
 }
 

@@ -63,8 +63,9 @@ std::vector<Result> scatteringMethods(const Options& opt) {
         return none;
       }());
       const auto weights = renderWeights(model, rig, o);
-      // From nothing (a cached table would report no build).
-      const double tTable = wallSeconds([&] { ProfileTable::build(model, weights, o.profiles); });
+      // From nothing (a cached table would report no build); the median of timedRuns(opt).
+      const double tTable = medianSeconds(
+          opt, [&] { ProfileTable::build(model, weights, o.profiles); }, false);
       // The exact reference: whole at 512², on a centred stripe of 128 rows at 2048².
       const int rows = size > 512 ? 128 : size;
       const int y0 = (size - rows) / 2;
@@ -81,21 +82,24 @@ std::vector<Result> scatteringMethods(const Options& opt) {
            {{"extrapolated_from_rows",
              rows < size ? nlohmann::json(rows) : nlohmann::json(nullptr)},
             {"gather_taps", exact.counters.gatherTaps * static_cast<std::size_t>(size / rows)},
-            {"profile_table_seconds", tTable}}});
+            {"profile_table_seconds", tTable},
+            {"profile_table_runs", timedRuns(opt)},
+            // The exact gather is the reference, timed once (about 10 s a stripe at 2048²).
+            {"runs", 1}}});
       if (opt.log)
         opt.log("render.scattering: " + std::string(kind) + " " + std::to_string(size) + " exact");
       for (ScatteringMethod m : {ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
         o.scattering = m;
         RenderResult r;
         const double t = medianSeconds(
-            opt.quick ? 1 : 3, [&] { r = renderMaps(model, maps, rig, o); }, false);
+            opt, [&] { r = renderMaps(model, maps, rig, o); }, false);
         const Image test = rows == size ? r.image : stripeOf(r.image, y0, rows);
         out.push_back(
             {"render.scattering",
              {{"subject", kind}, {"image", {size, size}}, {"method", scatteringMethodName(m)}},
              renderDeltaE(exact.image, test, rows == size ? maps : stripe(maps, y0, rows)),
              t,
-             {{"blurs", r.counters.blurs}}});
+             {{"blurs", r.counters.blurs}, {"runs", timedRuns(opt)}}});
       }
     }
   }
@@ -130,14 +134,15 @@ std::vector<Result> effectCosts(const Options& opt) {
     RenderOptions o = base;
     o.effects = effects;
     RenderResult r;
-    const double t = medianSeconds(opt.quick ? 1 : 3, [&] { r = renderMaps(model, maps, rig, o); });
+    const double t = medianSeconds(opt, [&] { r = renderMaps(model, maps, rig, o); });
     out.push_back({"render.effects",
                    {{"effects", name}, {"image", {spec.width, spec.height}}},
                    {},
                    t,
                    {{"effect_buffer_bytes", r.counters.effectBufferBytes},
                     {"shadow_rays", r.counters.shadowRays},
-                    {"blurs", r.counters.blurs}}});
+                    {"blurs", r.counters.blurs},
+                    {"runs", timedRuns(opt)}}});
   }
   return out;
 }
@@ -170,7 +175,7 @@ std::vector<Result> relight(const Options& opt) {
   SubjectSpec spec;
   spec.width = spec.height = opt.quick ? 128 : 1024;
   const MapBundle maps = makeSubject(spec);
-  const int runs = opt.quick ? 1 : 3;
+  const int runs = timedRuns(opt);
   const int rows = opt.quick ? spec.height : 16, y0 = (spec.height - rows) / 2;
   RenderOptions o;
   o.illuminant = "W40";
@@ -190,7 +195,7 @@ std::vector<Result> relight(const Options& opt) {
                    std::min(spec.height, rows + 2 * static_cast<int>(std::ceil(o.profiles.reachMm /
                                                                                pitchOf(maps))))},
                   {"gather_taps", taps},
-                  {"single_run", true}}});
+                  {"runs", 1}}});  // the reference, timed once
   for (ScatteringMethod m : {ScatteringMethod::Gaussians, ScatteringMethod::Homogeneous}) {
     RenderOptions fresh = o;
     fresh.scattering = m;
@@ -213,7 +218,8 @@ std::vector<Result> relight(const Options& opt) {
                     {"profile_source", r.info["profiles"][0]["source"]},
                     {"profile_nodes", r.counters.profileNodes},
                     {"blurs", r.counters.blurs},
-                    {"stage_seconds", r.info["stage_seconds"]}}});
+                    {"stage_seconds", r.info["stage_seconds"]},
+                    {"runs", runs}}});
     if (opt.log) opt.log("render.relight: " + std::string(scatteringMethodName(m)));
   }
   // The six LEDs, one render each (as `render --illuminant leds`), Gaussians; ΔE00 of the
@@ -240,7 +246,10 @@ std::vector<Result> relight(const Options& opt) {
                  {{"method", "gaussians"}, {"image", image}, {"light", "leds"}},
                  renderDeltaE(exactWarm, stripeOf(row[0].image, y0, rows), rowMaps),
                  tRow + tTables,
-                 {{"render_seconds", tRow}, {"profile_table_seconds", tTables}, {"lights", 6}}});
+                 {{"render_seconds", tRow},
+                  {"profile_table_seconds", tTables},
+                  {"lights", 6},
+                  {"runs", runs}}});
   return out;
 }
 

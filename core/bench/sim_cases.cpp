@@ -68,6 +68,7 @@ std::vector<Result> renderMethods(const Options& opt) {
                    t,
                    workOf(r)});
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 
@@ -112,6 +113,7 @@ std::vector<Result> effectsAlone(const Options& opt) {
           {"effect_pixels", pixels == r.counters.effectPixels.end() ? 0 : pixels->second},
           {"effect_buffer_mib", static_cast<double>(r.counters.effectBufferBytes) / (1 << 20)}}});
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 
@@ -129,7 +131,8 @@ std::vector<Result> subjectAlone(const Options& opt) {
            {{"kind", spec.kind}, {"image", {w, w}}},
            {{"skin_pixels", skin}},
            t,
-           {{"target_seconds", w == 512 ? nlohmann::json(0.1) : nlohmann::json(nullptr)}}}};
+           {{"target_seconds", w == 512 ? nlohmann::json(0.1) : nlohmann::json(nullptr)},
+            {"runs", timedRuns(opt)}}}};
 }
 
 // Face capture pairs from nothing: the subject's generation is inside the time (and reported on
@@ -179,6 +182,7 @@ std::vector<Result> target(const Options& opt) {
                    t,
                    extra});
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 
@@ -229,6 +233,7 @@ std::vector<Result> endToEnd(const Options& opt) {
            {}});
     }
   }
+  for (auto& row : out) row.extra["runs"] = timedRuns(opt);  // every time: medianSeconds(opt, ...)
   return out;
 }
 
