@@ -20,6 +20,7 @@ function(skin_add_test name)
 endfunction()
 
 skin_add_test(test_color SOURCES test_color.cpp LIBS skin_core)
+skin_add_test(test_sha256 SOURCES test_sha256.cpp LIBS Qt6::Core skin_core)
 skin_add_test(test_cat SOURCES test_cat.cpp LIBS skin_core)
 skin_add_test(test_spectral SOURCES test_spectral.cpp LIBS skin_core)
 skin_add_test(test_colorimetry SOURCES test_colorimetry.cpp LIBS skin_core)

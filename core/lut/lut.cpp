@@ -13,6 +13,7 @@
 #include "core/util/bytes.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
+#include "core/util/memory.h"
 #include "core/util/parse.h"
 #include "core/util/sha256.h"
 
@@ -347,8 +348,8 @@ Lut Lut::load(const std::filesystem::path& path) {
     const std::string_view body(bytes.data() + 16 + headerSize, expected);
     if (lutContentHash(h, body) != h.at("content_sha256").get<std::string>())
       fail(file, ": LUT checksum mismatch (the file is corrupt or was edited)");
-    lut.features.resize(entries * lut.featureCount());
-    if (hasSpectra) lut.spectra.resize(entries * lut.grid.size());
+    resizeLarge(lut.features, entries * lut.featureCount());  // huge pages: see memory.h
+    if (hasSpectra) resizeLarge(lut.spectra, entries * lut.grid.size());
     return body;
   });
   std::memcpy(lut.features.data(), payload.data(), lut.features.size() * sizeof(float));
@@ -389,8 +390,8 @@ Lut buildLut(const SkinModel& model, const LutCondition& condition, const LutBui
   lut.grid = model.grid();
   const auto s = lut.axes.sizes();
   const std::size_t nf = lut.featureCount(), nl = lut.grid.size();
-  lut.features.assign(lut.entries() * nf, 0.0f);
-  if (options.spectra) lut.spectra.assign(lut.entries() * nl, 0.0f);
+  assignLarge(lut.features, lut.entries() * nf, 0.0f);
+  if (options.spectra) assignLarge(lut.spectra, lut.entries() * nl, 0.0f);
 
   std::optional<TabulatedSkinModel> table;
   if (options.epidermisTableSamples > 0) table.emplace(model, options.epidermisTableSamples);

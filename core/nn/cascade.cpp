@@ -11,6 +11,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/json_io.h"
+#include "core/util/memory.h"
 
 namespace skin {
 namespace {
@@ -316,7 +317,9 @@ std::vector<SkinParameters> NnCascade::predict(std::span<const double> in, std::
   const int fixed = fixedInputs();
   if (in.size() != n * static_cast<std::size_t>(fixed))
     fail("network input: expected ", n, " rows of ", fixed, " values, got ", in.size());
-  std::vector<SkinParameters> out(n);
+  // On huge pages: 4M estimates are 134 MB, whose 4 KiB first touches cost more than the
+  // inference on a virtual machine.
+  std::vector<SkinParameters> out = largeVector<SkinParameters>(n);
   const std::size_t block = 8192, blocks = (n + block - 1) / block;
   const int total = fixed + static_cast<int>(targets.size());
   parallelFor(

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin {
 
@@ -45,7 +46,11 @@ std::string readTextFile(const std::filesystem::path& path, std::size_t maxBytes
   if (size > maxBytes)
     fail(file, ": is ", size, " bytes, more than the ", maxBytes,
          " bytes this kind of file may have");
-  std::string bytes(size, '\0');
+  // A LUT or search tree is tens of MB: on huge pages before its first touch (memory.h).
+  std::string bytes;
+  bytes.reserve(size);
+  adviseHugePages(bytes.data(), size);
+  bytes.resize(size);
   std::size_t have = 0;
   while (have < size) {
     const ssize_t n = ::read(fd, bytes.data() + have, size - have);

@@ -15,7 +15,9 @@ class Sha256 {
   std::string hexDigest();  // finalises; the object must not be updated afterwards
 
  private:
-  void compress(const unsigned char* block);
+  // `blocks` 64-byte blocks: with the CPU's SHA extensions where it has them (x86-64 SHA-NI,
+  // about four times faster: LUTs, search trees and shots are hashed on every fit), else in C++.
+  void compress(const unsigned char* data, std::size_t blocks);
   std::uint32_t state_[8];
   unsigned char buffer_[64];
   std::size_t bufferSize_ = 0;
