@@ -56,7 +56,7 @@ skin_core_module(calib
     LIBS ${OpenCV_LIBS})
 skin_core_module(nn SOURCES nn/mlp.cpp nn/train.cpp nn/cascade.cpp DEPENDS calib lut maps)
 skin_core_module(fit
-    SOURCES fit/accuracy.cpp fit/kdtree_io.cpp fit/lut_search.cpp fit/isolation.cpp fit/refine.cpp fit/fit.cpp
+    SOURCES fit/accuracy.cpp fit/kdtree_io.cpp fit/lut_search.cpp fit/isolation.cpp fit/refine.cpp fit/interp_refine.cpp fit/denoise.cpp fit/fit.cpp
             fit/antera.cpp
     DEPENDS nn
     LIBS nanoflann::nanoflann ${OpenCV_LIBS})
@@ -94,5 +94,6 @@ target_link_libraries(skin_core INTERFACE skin_util skin_jobs skin_spectral skin
 skin_core_module(bench
     SOURCES bench/bench.cpp bench/color_cases.cpp bench/model_cases.cpp bench/fit_cases.cpp
             bench/sim_cases.cpp bench/calib_cases.cpp bench/nn_cases.cpp bench/render_cases.cpp
-            bench/profile_cases.cpp bench/render_support.cpp
+            bench/profile_cases.cpp bench/render_support.cpp bench/frontier_cases.cpp
+            bench/fit_pairs.cpp
     DEPENDS sim fit calib)

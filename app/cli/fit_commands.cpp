@@ -131,9 +131,10 @@ nlohmann::json runFit(const Args& a) {
   o.blueWeight = a.number("blue-weight");
   if (auto il = a.get("illuminant")) o.illuminant = *il;
   o.check();  // before the command line's own checks, as before the workflow existed
-  if (o.method == FitMethod::Nn && !a.get("model"))
+  if (methodNeedsNetwork(o.method) && !a.get("model"))
     throw UsageError("--method nn needs --model F (skinstudio nn train)");
-  if (o.method != FitMethod::Nn && a.get("model")) throw UsageError("--model is for --method nn");
+  if (!methodTakesNetwork(o.method) && a.get("model"))
+    throw UsageError("--model is for --method nn or interp");
   if (o.mode == FitMode::Joint && !a.get("blue-mix"))
     throw UsageError("--mode joint needs --blue-mix (or use --mode broadband)");
   w.broadband = a.value("broadband");
@@ -372,8 +373,9 @@ Command fitCommand() {
             {"mask", "FILE", "pixels below 0.5 are not fitted", ""},
             {"mode", "joint|broadband|2d", "what is searched",
              std::string(fitModeName(FitOptions{}.mode))},
-            {"method", "lut|lut-refine|nn",
-             "LUT hit, LUT hit refined on the model, or the neural cascade",
+            {"method", std::string(kFitMethodNames),
+             "LUT hit, LUT hit refined on the spectral model, the neural cascade, or a start "
+             "(the cascade's with --model, else the LUT hit) refined on the interpolated LUT",
              std::string(fitMethodName(FitOptions{}.method))},
             {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
             {"search", "kdtree|brute", "exact nearest-neighbour search",

@@ -10,6 +10,8 @@
 #include <filesystem>
 
 #include "core/color/cat.h"
+#include "core/fit/denoise.h"
+#include "core/fit/interp_refine.h"
 #include "core/fit/isolation.h"
 #include "core/fit/refine.h"
 #include "core/spectral/table_io.h"
@@ -35,18 +37,32 @@ FitMethod parseFitMethod(std::string_view s) {
   if (s == "lut") return FitMethod::Lut;
   if (s == "lut-refine") return FitMethod::LutRefine;
   if (s == "nn") return FitMethod::Nn;
-  fail("fit method '", s, "': expected lut, lut-refine or nn");
+  if (s == "interp") return FitMethod::Interp;
+  fail("fit method '", s, "': expected lut, lut-refine, nn or interp");
 }
 
 std::string_view fitMethodName(FitMethod m) {
-  return m == FitMethod::Lut ? "lut" : m == FitMethod::LutRefine ? "lut-refine" : "nn";
+  switch (m) {
+    case FitMethod::Lut:
+      return "lut";
+    case FitMethod::LutRefine:
+      return "lut-refine";
+    case FitMethod::Nn:
+      return "nn";
+    case FitMethod::Interp:
+      return "interp";
+  }
+  return "lut";
 }
 
 void requireNetworkFor(const FitOptions& o, const SkinModel& model, const RigProfile& rig) {
-  if (o.method != FitMethod::Nn) return;
-  if (!o.network) fail("the nn method needs a trained model (--model)");
+  if (!methodTakesNetwork(o.method)) return;
+  if (!o.network) {
+    if (methodNeedsNetwork(o.method)) fail("the nn method needs a trained model (--model)");
+    return;
+  }
   if (o.mode == FitMode::TwoD)
-    fail("the nn method estimates all four parameters: use mode joint or broadband");
+    fail("the cascade estimates all four parameters: use mode joint or broadband with --model");
   const NnInput wanted = o.mode == FitMode::Joint ? NnInput::BroadbandBlue : NnInput::Broadband;
   if (o.network->input != wanted)
     fail(o.network->source, ": trained for ", nnInputName(o.network->input), " input; mode ",
@@ -69,6 +85,7 @@ std::string requiredLutCondition(const FitOptions& o) {
 
 void FitOptions::check() const {
   pixels.check();
+  spatial.check();
   if (!(blueWeight >= kMinBlueWeight && blueWeight <= kMaxBlueWeight))
     fail("fit option blue-weight = ", blueWeight, ": expected ", kMinBlueWeight, " to ",
          kMaxBlueWeight, " (beyond, one feature swamps the other and the squared distances ",
@@ -80,6 +97,8 @@ void FitOptions::check() const {
   if (!std::isfinite(twoDBetam)) fail("fit option 2d betam = ", twoDBetam, ": expected a number");
   if (!std::isfinite(twoDChe)) fail("fit option 2d Che = ", twoDChe, ": expected a number");
   if (illuminant && illuminant->empty()) fail("fit option illuminant: empty name");
+  if (!(fallbackDistance >= 0 && std::isfinite(fallbackDistance)))
+    fail("fit option fallback-distance = ", fallbackDistance, ": expected a finite distance >= 0");
 }
 
 namespace {
@@ -338,10 +357,11 @@ void decodeQueries(PixelQueries& q, const RigProfile& rig, const WavelengthGrid&
   std::vector<double> blueAlbedo;
   std::optional<RigColorimetry> bc;
   if (!o.illuminant) bc = rigColorimetry(rig, grid);
+  std::optional<DecodedImage> mix;
   if (o.mode == FitMode::Joint)
-    blueAlbedo = isolatedBlueAlbedo(
-        q, decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot"), rig, *bc,
-        quiet);
+    mix = decodeImage(*blueMix, o.pixels, rig.gamma, mask, "broadband+blue shot");
+  smoothShots(bb, mix ? &*mix : nullptr, o.spatial, quiet);
+  if (mix) blueAlbedo = isolatedBlueAlbedo(q, *mix, rig, *bc, quiet);
 
   if (bb.counts.fitted == 0)
     fail("no pixel can be fitted: ", bb.counts.black, " black, ", bb.counts.saturated,
@@ -377,13 +397,71 @@ void decodeQueries(PixelQueries& q, const RigProfile& rig, const WavelengthGrid&
 }
 
 // The fit's estimates: the LUT hits (and, for lut-refine, their refinement on the tabulated
-// model), or the cascade's (paper §6). `hits` stays empty for nn; `params` for the plain LUT.
+// model), the cascade's (paper §6), or either refined on the interpolated LUT. `hits` stays empty
+// for nn and interp; `params` for the plain LUT.
 struct Estimates {
   std::vector<std::size_t> hits;
   std::vector<SkinParameters> params;
   std::optional<TabulatedSkinModel> fast;  // lut-refine: the model the residuals are taken on
   std::optional<LutCondition> cond;
+  std::size_t searchFallbacks = 0;  // interp from the cascade: pixels refined from their LUT hit
 };
+
+// The cascade's estimates for the fitted pixels, from the unweighted features (paper §6).
+std::vector<SkinParameters> cascadeEstimates(const PixelQueries& q, const FitOptions& o, int dims,
+                                             const JobContext& work) {
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  std::vector<double> in = q.queries;
+  if (dims == 4)
+    for (std::size_t k = 0; k < q.fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
+  return o.network->predict(in, q.fittedPixels.size(), work);
+}
+
+// interp: each start refined on the interpolated LUT; from the cascade, the pixels left further
+// than fallbackDistance from their features are searched and refined again from the hit.
+void refineInterpolated(Estimates& est, const PreparedLutSearch& prepared, const Lut& searched,
+                        const PixelQueries& q, const FitOptions& o, int dims,
+                        const JobContext& refineCtx, const JobContext& quiet) {
+  const std::size_t stride = static_cast<std::size_t>(dims);
+  const InterpolatedLut model(searched, dims, {1, 1, 1, o.blueWeight}, o.interpolation);
+  const std::array<bool, 4> refined = {true, o.mode != FitMode::TwoD, true,
+                                       o.mode != FitMode::TwoD};
+  std::vector<double> cost = largeVector<double>(est.params.size());
+  parallelFor(
+      est.params.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) {
+          const InterpRefinement r = refineOnInterpolated(
+              model, &q.queries[k * stride], est.params[k], o.refineIterations, refined);
+          est.params[k] = r.parameters;
+          cost[k] = r.cost;
+        }
+      },
+      refineCtx);
+  if (!o.network) return;
+  const double limit = o.fallbackDistance * o.fallbackDistance;
+  std::vector<std::size_t> far;
+  for (std::size_t k = 0; k < cost.size(); ++k)
+    if (cost[k] > limit) far.push_back(k);
+  est.searchFallbacks = far.size();
+  if (far.empty()) return;
+  std::vector<double> farQueries(far.size() * stride);
+  for (std::size_t i = 0; i < far.size(); ++i)
+    std::copy_n(&q.queries[far[i] * stride], stride, &farQueries[i * stride]);
+  const std::vector<std::size_t> hits = prepared.search->nearestAll(farQueries, quiet);
+  parallelFor(
+      far.size(),
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+          const std::size_t k = far[i];
+          const InterpRefinement r =
+              refineOnInterpolated(model, &q.queries[k * stride], searched.parametersAt(hits[i]),
+                                   o.refineIterations, refined);
+          if (r.cost < cost[k]) est.params[k] = r.parameters;
+        }
+      },
+      quiet);
+}
 
 Estimates estimate(const SkinModel& model, const RigProfile& rig, const PreparedLutSearch& prepared,
                    const Lut& searched, const PixelQueries& q, const FitOptions& o,
@@ -394,15 +472,18 @@ Estimates estimate(const SkinModel& model, const RigProfile& rig, const Prepared
   if (work.stage.empty()) work.stage = "fitting";
   Estimates est;
   if (o.method == FitMethod::Nn) {
-    // The cascade takes the unweighted features (paper §6).
-    std::vector<double> in = q.queries;
-    if (dims == 4)
-      for (std::size_t k = 0; k < q.fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
-    est.params = o.network->predict(in, q.fittedPixels.size(), work);
+    est.params = cascadeEstimates(q, o, dims, work);
+    return est;
+  }
+  JobContext refineCtx = ctx;
+  refineCtx.stage = "refining";
+  if (o.method == FitMethod::Interp && o.network) {
+    est.params = cascadeEstimates(q, o, dims, work);
+    refineInterpolated(est, prepared, searched, q, o, dims, refineCtx, quiet);
     return est;
   }
   est.hits = prepared.search->nearestAll(q.queries, work, q.order.empty() ? nullptr : &q.order);
-  if (o.method != FitMethod::LutRefine) return est;
+  if (o.method == FitMethod::Lut) return est;
   est.params.resize(est.hits.size());  // the starting points
   parallelFor(
       est.params.size(),
@@ -410,11 +491,14 @@ Estimates estimate(const SkinModel& model, const RigProfile& rig, const Prepared
         for (std::size_t k = b; k < e; ++k) est.params[k] = searched.parametersAt(est.hits[k]);
       },
       quiet);
+  if (o.method == FitMethod::Interp) {
+    est.hits.clear();
+    refineInterpolated(est, prepared, searched, q, o, dims, refineCtx, quiet);
+    return est;
+  }
   est.fast.emplace(model);
   est.cond.emplace(makeLutCondition(requiredLutCondition(o), rig, model.grid()));
   const double weights[4] = {1, 1, 1, o.blueWeight};
-  JobContext refineCtx = ctx;
-  refineCtx.stage = "refining";
   parallelFor(
       q.fittedPixels.size(),
       [&](std::size_t b, std::size_t e) {
@@ -436,12 +520,17 @@ Estimates estimate(const SkinModel& model, const RigProfile& rig, const Prepared
 // refined model, the LUT interpolated at the estimate (nn), or the LUT hit.
 std::vector<double> writeEstimates(MapBundle& maps, const Estimates& est, const Lut& searched,
                                    const PixelQueries& q, const WavelengthGrid& grid,
-                                   std::size_t stride, const JobContext& quiet) {
+                                   std::size_t stride, const FitOptions& o,
+                                   const JobContext& quiet) {
   std::vector<double> residual = largeVector<double>(q.fittedPixels.size());
   // Channel references once, not a map lookup per pixel and channel.
   auto &cmMap = maps.channel("Cm"), &betamMap = maps.channel("betam"), &chMap = maps.channel("Ch"),
        &cheMap = maps.channel("Che"), &totalMap = maps.channel("Che_total"),
        &maskMap = maps.channel("mask"), &residualMap = maps.channel("residual_dE");
+  // interp's residual on the model it fitted; nn's on the multilinear LUT.
+  const InterpolatedLut colours(
+      searched, 3, {1, 1, 1, 1},
+      o.method == FitMethod::Interp ? o.interpolation : Interpolation::Linear);
   parallelFor(
       q.fittedPixels.size(),
       [&](std::size_t b, std::size_t e) {
@@ -455,8 +544,9 @@ std::vector<double> writeEstimates(MapBundle& maps, const Estimates& est, const 
             est.fast->reflectance(p, r);
             est.cond->evaluate(r, f);
             modelLab = Vec3(f[0], f[1], f[2]);
-          } else if (est.hits.empty()) {  // nn: the LUT interpolated at the estimate
-            const std::vector<double> fi = searched.interpolate(p);
+          } else if (est.hits.empty()) {  // nn, interp: the LUT interpolated at the estimate
+            double fi[3];
+            colours.evaluate(InterpolatedLut::coordinates(p), fi, nullptr);
             modelLab = Vec3(fi[0], fi[1], fi[2]);
           } else {
             const auto entry = searched.featuresAt(est.hits[k]);
@@ -510,7 +600,19 @@ void recordFit(nlohmann::json& m, const SkinModel& model, const RigProfile& rig,
   m["rig_sha256"] = rig.hash();
   m["lut"] = {{"condition", lut.condition}, {"hashes", lut.hashes}, {"bins", lut.info()["bins"]}};
   if (o.illuminant) m["illuminant"] = *o.illuminant;
-  if (o.network)
+  if (o.method == FitMethod::LutRefine || o.method == FitMethod::Interp)
+    m["refine_iterations"] = o.refineIterations;
+  if (o.method == FitMethod::Interp) {
+    m["start"] = o.network ? "nn" : "lut";
+    m["interpolation"] = std::string(interpolationName(o.interpolation));
+    if (o.network) m["fallback_distance"] = o.fallbackDistance;
+  }
+  if (o.spatial.enabled)
+    m["spatial"] = {{"filter", "noise-weighted"},
+                    {"radius", o.spatial.radius},
+                    {"range_sigmas", o.spatial.rangeSigmas},
+                    {"noise", {{"a", o.spatial.noise.a}, {"b", o.spatial.noise.b}}}};
+  if (o.network && methodTakesNetwork(o.method))
     m["network"] = {{"input", nnInputName(o.network->input)},
                     {"condition", o.network->condition},
                     {"sha256", sha256Hex(o.network->toJson().dump())},
@@ -568,11 +670,16 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   requireBlueFeature(searched, o);
   const Estimates est = estimate(model, rig, prepared, searched, q, o, ctx, quiet);
   MapBundle maps = MapBundle::create(q.bb.width, q.bb.height);
-  std::vector<double> residual =
-      writeEstimates(maps, est, searched, q, model.grid(), static_cast<std::size_t>(dims), quiet);
+  std::vector<double> residual = writeEstimates(maps, est, searched, q, model.grid(),
+                                                static_cast<std::size_t>(dims), o, quiet);
   FitStats stats;
   stats.negativeBlueClamped = q.negativeBlueClamped;
   stats.counts = q.bb.counts;
+  stats.searchFallbacks = est.searchFallbacks;
+  stats.outsideGamut =
+      static_cast<std::size_t>(std::count_if(residual.begin(), residual.end(), [](double r) {
+        return r > FitStats::kOutsideGamutDeltaE;
+      }));
   residualStatistics(residual, stats);
   recordFit(maps.metadata, model, rig, lut, o);
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -8,6 +8,8 @@
 #include <optional>
 #include <string>
 
+#include "core/fit/denoise.h"
+#include "core/fit/interp_refine.h"
 #include "core/fit/lut_search.h"
 #include "core/io/map_bundle.h"
 #include "core/lut/lut.h"
@@ -24,10 +26,28 @@ enum class FitMode {
 FitMode parseFitMode(std::string_view);  // "joint" | "broadband" | "2d"
 std::string_view fitModeName(FitMode);
 
-// LUT hit, LUT hit refined on the model, or the neural cascade (paper §6; FitOptions::network).
-enum class FitMethod { Lut, LutRefine, Nn };
-FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine" | "nn"
+// LUT hit, LUT hit refined on the spectral model, the neural cascade (paper §6;
+// FitOptions::network), or a start (the cascade's when a network is given, else the LUT hit)
+// refined on the multilinearly interpolated LUT (core/fit/interp_refine.h).
+enum class FitMethod { Lut, LutRefine, Nn, Interp };
+FitMethod parseFitMethod(std::string_view);  // "lut" | "lut-refine" | "nn" | "interp"
 std::string_view fitMethodName(FitMethod);
+inline constexpr std::string_view kFitMethodNames = "lut|lut-refine|nn|interp";
+// Whether a method reads FitOptions::network: nn needs it, interp starts from it when given.
+inline bool methodNeedsNetwork(FitMethod m) {
+  return m == FitMethod::Nn;
+}
+inline bool methodTakesNetwork(FitMethod m) {
+  return m == FitMethod::Nn || m == FitMethod::Interp;
+}
+
+// The LUT shape each method is most accurate per second with: the search's default (fine in ∛Cm
+// and ∛Ch, where a hit's quantisation shows), and interp's, finer in βm and Che, whose coarse
+// bins otherwise dominate the interpolation error (bench fit.interp-model), at the same size.
+inline constexpr std::array<int, 4> kInterpLutBins = {96, 24, 96, 12};
+inline std::array<int, 4> defaultLutBins(FitMethod m) {
+  return m == FitMethod::Interp ? kInterpLutBins : kDefaultLutBins;
+}
 
 struct PreparedLutSearch;
 
@@ -41,7 +61,12 @@ struct FitOptions {
   // (linear or encoded per pixels.encoding), taken as CIELAB under this illuminant.
   std::optional<std::string> illuminant;
   double twoDBetam = 0.5, twoDChe = 0.25;  // the slice used by 2d (nearest bins)
-  int refineIterations = 20;
+  int refineIterations = 20;               // lut-refine's and interp's iteration bound
+  // interp from the cascade: a pixel whose refined features stay further than this from its own
+  // (in the search's weighted CIELAB units) is refined again from its LUT hit, the better kept.
+  double fallbackDistance = 1.0;
+  Interpolation interpolation = Interpolation::Cubic;  // interp's model of the LUT between entries
+  SpatialOptions spatial;  // noise-weighted smoothing of the shots before any method (off)
   std::shared_ptr<const NnCascade> network;  // the nn method's trained cascade
   // The LUT search prepared for these options (prepareLutSearch); null: fitImages prepares its
   // own, building the kd-tree alongside the pixels.
@@ -91,6 +116,12 @@ std::shared_ptr<const PreparedLutSearch> cachedLutSearch(
 struct FitStats {
   MaskCounts counts;
   std::size_t negativeBlueClamped = 0;
+  // Fitted pixels whose residual exceeds kOutsideGamutDeltaE: colours the model cannot make,
+  // fitted to the nearest it can (their residual_dE says how far).
+  std::size_t outsideGamut = 0;
+  static constexpr double kOutsideGamutDeltaE = 2.0;
+  // interp from the cascade: pixels refined again from the LUT search's hit.
+  std::size_t searchFallbacks = 0;
   double residualMedian = 0, residualP95 = 0, residualMax = 0;  // ΔE00 over fitted pixels
   double seconds = 0;
 };
