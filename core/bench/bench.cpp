@@ -17,6 +17,7 @@ std::vector<Case> allCases() {
   for (auto& c : colorCases()) all.push_back(std::move(c));
   for (auto& c : modelCases()) all.push_back(std::move(c));
   for (auto& c : fitCases()) all.push_back(std::move(c));
+  for (auto& c : frontierCases()) all.push_back(std::move(c));
   for (auto& c : simCases()) all.push_back(std::move(c));
   for (auto& c : calibCases()) all.push_back(std::move(c));
   for (auto& c : nnCases()) all.push_back(std::move(c));

@@ -59,6 +59,7 @@ nlohmann::json machineReference();
 std::vector<Case> colorCases();
 std::vector<Case> modelCases();
 std::vector<Case> fitCases();
+std::vector<Case> frontierCases();  // fit.frontier (frontier_cases.cpp)
 std::vector<Case> simCases();
 std::vector<Case> calibCases();
 std::vector<Case> nnCases();
