@@ -1,5 +1,6 @@
 #include "ui/fit_workspace.h"
 
+#include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
@@ -79,11 +80,18 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   method_->addItem(tr("LUT search (exact nearest entry)"), "lut");
   method_->addItem(tr("LUT + refinement (slow; removes LUT quantisation)"), "lut-refine");
   method_->addItem(tr("neural cascade (fast; a model trained by skinstudio nn train)"), "nn");
+  method_->addItem(tr("interpolated refinement (near-exact at about a search's time; from the "
+                      "neural model when one is given)"),
+                   "interp");
   method_->setCurrentIndex(
       method_->findData(QString::fromUtf8(fitMethodName(defaults.method).data())));
   network_ = new QLineEdit(this);
   network_->setPlaceholderText(tr("the trained model (.skinnn) for the neural cascade"));
   network_->setEnabled(false);
+  spatial_ = new QCheckBox(tr("Smooth camera noise first (edge-aware, by the noise model)"), this);
+  spatial_->setToolTip(
+      tr("for noisy shots: averages differences at the noise level, keeps "
+         "detail that stands above it"));
   preset_ = new QComboBox(this);
   for (const FitPreset& p : fitPresets())
     preset_->addItem(QString("%1 (%2×%3×%4×%5)")
@@ -121,6 +129,7 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   form->addRow(tr("Mode"), mode_);
   form->addRow(tr("Method"), method_);
   form->addRow(tr("Neural model"), fileField(network_, this, tr("Neural cascades (*.skinnn)")));
+  form->addRow(QString(), spatial_);
   form->addRow(tr("Quality"), preset_);
   form->addRow(QString(), presetInfo_);
   auto* buttons = new QHBoxLayout;
@@ -153,8 +162,10 @@ FitWorkspace::FitWorkspace(Session& session, JobQueue& jobs, QWidget* parent)
   connect(whiteLevel_, &QDoubleSpinBox::valueChanged, this, [this] {
     if (!followingMetadata_) whiteLevelChosen_ = true;
   });
-  connect(method_, &QComboBox::currentIndexChanged, this,
-          [this] { network_->setEnabled(method_->currentData().toString() == "nn"); });
+  connect(method_, &QComboBox::currentIndexChanged, this, [this] {
+    network_->setEnabled(
+        methodTakesNetwork(parseFitMethod(method_->currentData().toString().toStdString())));
+  });
   connect(run_, &QPushButton::clicked, this, [this] { startFit(); });
   connect(measure_, &QPushButton::clicked, this, [this] { measurePresets(); });
   connect(demo_, &QPushButton::clicked, this, &FitWorkspace::demoRequested);
@@ -219,6 +230,10 @@ void FitWorkspace::followShotMetadata() {
 
 QString FitWorkspace::shotSettingsText() const {
   return shotSettings_->text();
+}
+
+QString FitWorkspace::statusText() const {
+  return status_->text();
 }
 
 void FitWorkspace::setBroadband(const QString& path) {
@@ -345,6 +360,7 @@ int FitWorkspace::startFit(const QString& outputBase) {
   o.method = parseFitMethod(method_->currentData().toString().toStdString());
   o.pixels.encoding = parseInputEncoding(encoding_->currentData().toString().toStdString());
   o.pixels.whiteLevel = whiteLevel_->value();
+  o.spatial.enabled = spatial_->isChecked();
   const FitPreset preset = presetNamed(preset_->currentData().toString());
   // The first fit with a preset also measures what it costs here (shown in the form afterwards);
   // the measurement builds the LUT, which the fit then finds in memory.
@@ -365,7 +381,7 @@ int FitWorkspace::startFit(const QString& outputBase) {
                if (!mix.isEmpty()) w.blueMix = mix.toStdString();
                if (!maskFile.isEmpty()) w.mask = maskFile.toStdString();
                if (!networkFile.isEmpty()) w.network = networkFile.toStdString();
-               if (o.method != FitMethod::Nn) w.network.reset();
+               if (!methodTakesNetwork(o.method)) w.network.reset();
                w.fit = o;
                w.output = out.toStdString();  // a new name: never replaces a file
                w.model = &session->model();
@@ -373,10 +389,13 @@ int FitWorkspace::startFit(const QString& outputBase) {
                w.preset = preset.name.toStdString();
                w.chosen = chosen;
                w.chosenSource = "Fit workspace";
-               w.lutProvider = [session, preset](const std::string& condition,
-                                                 const JobContext& c) {
+               // interp has its own LUT shape (finer in βm and Che); the presets size the search's.
+               const std::array<int, 4> bins =
+                   o.method == FitMethod::Interp ? kInterpLutBins : preset.bins;
+               w.lutProvider = [session, preset, bins](const std::string& condition,
+                                                       const JobContext& c) {
                  return workflows::LutWithSource{
-                     session->lut(condition, preset.bins, c),
+                     session->lut(condition, bins, c),
                      {{"cached", true}, {"preset", preset.name.toStdString()}}};
                };
                w.searchProvider = [session](const std::shared_ptr<const Lut>& lut,

@@ -8,6 +8,7 @@
 #include "ui/job_queue.h"
 #include "ui/session.h"
 
+class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
@@ -38,6 +39,7 @@ class FitWorkspace : public QWidget {
   void setEncoding(const QString& name);  // "linear" | "srgb" | "camera"
   void setWhiteLevel(double level);
   QString shotSettingsText() const;  // what the form took from the shot's metadata
+  QString statusText() const;        // the last fit's outcome (with its warnings)
   // Queues the fit into a new <outputBase>-<time>.exr in the session folder; returns the job id
   // (0 when the form is incomplete: the reason is shown).
   int startFit(const QString& outputBase = "maps");
@@ -64,6 +66,7 @@ class FitWorkspace : public QWidget {
   Session& session_;
   JobQueue& jobs_;
   QLineEdit *broadband_, *blueMix_, *mask_, *rig_, *network_;
+  QCheckBox* spatial_;
   QComboBox *encoding_, *mode_, *method_, *preset_;
   QDoubleSpinBox* whiteLevel_;
   QLabel *presetInfo_, *status_, *shotSettings_;
