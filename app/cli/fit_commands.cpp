@@ -52,6 +52,8 @@ nlohmann::json statsJson(const FitStats& s, std::size_t pixels) {
             {"non_finite", s.counts.nonFinite},
             {"other_shot", s.counts.otherShot}}},
           {"negative_blue_clamped", s.negativeBlueClamped},
+          {"outside_gamut", s.outsideGamut},
+          {"search_fallbacks", s.searchFallbacks},
           {"residual_delta_e00",
            {{"median", s.residualMedian}, {"p95", s.residualP95}, {"max", s.residualMax}}},
           {"seconds", s.seconds}};
@@ -65,6 +67,9 @@ std::string statsText(const nlohmann::json& r) {
     << formatNumber(r["residual_delta_e00"]["p95"].get<double>(), 3) << ", max "
     << formatNumber(r["residual_delta_e00"]["max"].get<double>(), 3) << ", "
     << formatNumber(r["seconds"].get<double>(), 3) << " s";
+  if (r.value("outside_gamut", 0) > 0)
+    o << "; " << r["outside_gamut"] << " outside the model's gamut (residual dE00 > "
+      << formatNumber(FitStats::kOutsideGamutDeltaE) << ", see residual_dE)";
   if (r.contains("search_tree"))
     o << " (search tree "
       << (r["search_tree"]["source"] == "cache" ? "read from the cache" : "built") << " in "
@@ -120,6 +125,8 @@ nlohmann::json runIsolate(const Args& a) {
           {"delta", rig.blueMixDelta}};
 }
 
+std::vector<double> numbersOf(const Args& a, const std::string& option, std::size_t count);
+
 nlohmann::json runFit(const Args& a) {
   a.requireSafeOutput({"broadband", "blue-mix", "mask", "lut", "model", "config", "rig"});
   workflows::FitPhotographsOptions w;
@@ -130,6 +137,16 @@ nlohmann::json runFit(const Args& a) {
   o.pixels = pixelOptions(a);
   o.blueWeight = a.number("blue-weight");
   if (auto il = a.get("illuminant")) o.illuminant = *il;
+  o.refineIterations =
+      static_cast<int>(a.wholeNumber("iterations", 0, FitOptions::kMaxRefineIterations));
+  o.interpolation = parseInterpolation(a.value("interpolation"));
+  o.fallbackDistance = a.number("fallback-distance");
+  o.spatial.enabled = a.has("spatial");
+  o.spatial.radius =
+      static_cast<int>(a.wholeNumber("spatial-radius", 1, SpatialOptions::kMaxRadius));
+  o.spatial.rangeSigmas = a.number("spatial-sigmas");
+  const std::vector<double> noise = numbersOf(a, "noise", 2);
+  o.spatial.noise = {noise[0], noise[1]};
   o.check();  // before the command line's own checks, as before the workflow existed
   if (methodNeedsNetwork(o.method) && !a.get("model"))
     throw UsageError("--method nn needs --model F (skinstudio nn train)");
@@ -377,7 +394,23 @@ Command fitCommand() {
              "LUT hit, LUT hit refined on the spectral model, the neural cascade, or a start "
              "(the cascade's with --model, else the LUT hit) refined on the interpolated LUT",
              std::string(fitMethodName(FitOptions{}.method))},
-            {"model", "FILE", "the trained cascade for --method nn (skinstudio nn train)", ""},
+            {"model", "FILE",
+             "the trained cascade for --method nn, or interp's start (skinstudio nn train)", ""},
+            {"iterations", "N", "lut-refine's and interp's iteration bound",
+             std::to_string(FitOptions{}.refineIterations)},
+            {"interpolation", "linear|cubic", "interp's model of the LUT between its entries",
+             std::string(interpolationName(FitOptions{}.interpolation))},
+            {"fallback-distance", "D",
+             "interp from --model: pixels left further than D (CIELAB units) from their colour "
+             "are searched and refined again",
+             formatNumber(FitOptions{}.fallbackDistance)},
+            {"spatial", "", "smooth the shots by the camera's noise model before fitting", ""},
+            {"spatial-radius", "R", "taps each side, along rows then columns",
+             std::to_string(SpatialOptions{}.radius)},
+            {"spatial-sigmas", "K", "how many noise sigmas of difference still average",
+             formatNumber(SpatialOptions{}.rangeSigmas)},
+            {"noise", "A,B", "the camera's noise: variance a*mu + b relative to the white",
+             formatNumber(NoiseModel{}.a, 10) + "," + formatNumber(NoiseModel{}.b, 10)},
             {"search", "kdtree|brute", "exact nearest-neighbour search",
              FitOptions{}.search == SearchMethod::KdTree ? "kdtree" : "brute"},
             {"blue-weight", "W", "weight of the blue albedo against CIELAB units (0.001 to 1e6)",

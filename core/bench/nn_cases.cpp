@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/bench/bench.h"
+#include "core/bench/fit_pairs.h"
 #include "core/fit/accuracy.h"
 #include "core/fit/fit.h"
 #include "core/nn/cascade.h"
@@ -38,24 +39,10 @@ nlohmann::json accuracy(const Setup& s, const FitResult& r) {
   return acc;
 }
 
-// The shots with the camera noise the default training assumes (σ² = a·μ + b, μ relative to the
-// white), added in their linear values.
-CapturePair withNoise(const CapturePair& clean, double whiteLevel, const NoiseModel& n) {
-  CapturePair out = clean;
-  std::mt19937_64 rng(11);
-  std::normal_distribution<double> g(0, 1);
-  for (Image* im : {&out.broadband, &out.blueMix})
-    for (float& v : im->pixels) {
-      const double mu = std::max(0.0, static_cast<double>(v)) / whiteLevel;
-      v = static_cast<float>(v + whiteLevel * std::sqrt(n.a * mu + n.b) * g(rng));
-    }
-  return out;
-}
-
 std::vector<Result> compare(const Options& opt) {
   const int w = opt.quick ? 64 : 256;
   const Setup s = setup(opt, w);
-  const CapturePair noisy = withNoise(s.pair, 0.7, NoiseModel{});
+  const CapturePair noisy = withCameraNoise(s.pair, 0.7, NoiseModel{});
   std::vector<Result> out;
   FitOptions base;
   base.pixels.whiteLevel = 0.7;

@@ -14,7 +14,7 @@ namespace skin {
 
 struct SpatialOptions {
   bool enabled = false;
-  int radius = 2;  // the window is (2·radius + 1)², spatial σ = radius / 1.5 pixels
+  int radius = 6;  // taps each side along rows, then columns; spatial σ = radius / 1.5 pixels
   // k: a neighbour whose colour differs from the pixel's by Σ z = d²/2σ² over the channels
   // weighs exp(−max(0, Σ z − channels) / 2k²): a 3σ difference in two channels about 0.13.
   double rangeSigmas = 3.0;

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "core/color/cat.h"
+#include "core/color/fast_lab.h"
 #include "core/fit/denoise.h"
 #include "core/fit/interp_refine.h"
 #include "core/fit/isolation.h"
@@ -382,12 +383,13 @@ void decodeQueries(PixelQueries& q, const RigProfile& rig, const WavelengthGrid&
   for (std::size_t p = 0; p < bb.rgb.size(); ++p)
     if (bb.mask[p]) q.fittedPixels.push_back(p);
   resizeLarge(q.queries, q.fittedPixels.size() * stride);
+  const FastLab toLab(white);
   parallelFor(
       q.fittedPixels.size(),
       [&](std::size_t b, std::size_t e) {
         for (std::size_t k = b; k < e; ++k) {
           const std::size_t p = q.fittedPixels[k];
-          const Vec3 lab = xyzToLab(toXyz * bb.rgb[p], white);
+          const Vec3 lab = toLab(toXyz * bb.rgb[p]);
           for (std::size_t c = 0; c < 3; ++c) q.queries[k * stride + c] = lab[static_cast<int>(c)];
           if (dims == 4) q.queries[k * stride + 3] = o.blueWeight * blueAlbedo[p];
         }
@@ -410,11 +412,23 @@ struct Estimates {
 // The cascade's estimates for the fitted pixels, from the unweighted features (paper §6).
 std::vector<SkinParameters> cascadeEstimates(const PixelQueries& q, const FitOptions& o, int dims,
                                              const JobContext& work) {
-  const std::size_t stride = static_cast<std::size_t>(dims);
-  std::vector<double> in = q.queries;
-  if (dims == 4)
-    for (std::size_t k = 0; k < q.fittedPixels.size(); ++k) in[k * stride + 3] /= o.blueWeight;
-  return o.network->predict(in, q.fittedPixels.size(), work);
+  const std::size_t n = q.fittedPixels.size(), stride = static_cast<std::size_t>(dims);
+  if (dims != 4) return o.network->predict(q.queries, n, work);  // the features as they are
+  // Fresh memory on huge pages (a first touch of 4 KiB pages costs more than the copy).
+  std::vector<double> in = largeVector<double>(q.queries.size());
+  JobContext quiet;
+  quiet.cancel = work.cancel;
+  quiet.threads = work.threads;
+  parallelFor(
+      n,
+      [&](std::size_t b, std::size_t e) {
+        std::copy(q.queries.begin() + static_cast<std::ptrdiff_t>(b * stride),
+                  q.queries.begin() + static_cast<std::ptrdiff_t>(e * stride),
+                  in.begin() + static_cast<std::ptrdiff_t>(b * stride));
+        for (std::size_t k = b; k < e; ++k) in[k * stride + 3] /= o.blueWeight;
+      },
+      quiet);
+  return o.network->predict(in, n, work);
 }
 
 // interp: each start refined on the interpolated LUT; from the cascade, the pixels left further
@@ -484,7 +498,7 @@ Estimates estimate(const SkinModel& model, const RigProfile& rig, const Prepared
   }
   est.hits = prepared.search->nearestAll(q.queries, work, q.order.empty() ? nullptr : &q.order);
   if (o.method == FitMethod::Lut) return est;
-  est.params.resize(est.hits.size());  // the starting points
+  resizeLarge(est.params, est.hits.size());  // the starting points
   parallelFor(
       est.params.size(),
       [&](std::size_t b, std::size_t e) {

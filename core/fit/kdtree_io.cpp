@@ -5,6 +5,7 @@
 
 #include "core/fit/kdtree.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace skin::kdtree {
 
@@ -165,7 +166,7 @@ void load(Index<Dim>& index, const PointCloud& cloud, std::string_view bytes) {
     if (!(index.root_bbox[k].low <= index.root_bbox[k].high))
       fail("the saved kd-tree's root box is empty in dimension ", k);
   }
-  index.vAcc.resize(n);
+  resizeLarge(index.vAcc, n);
   std::vector<bool> seen(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t v = r.get<std::uint32_t>();

@@ -25,7 +25,8 @@ void FitPhotographsOptions::check() const {
 LutWithSource lutForCondition(const std::optional<std::string>& file, const SkinModel& model,
                               const RigProfile& rig, const std::string& condition,
                               const JobContext& ctx,
-                              const std::function<void(const std::string&)>& log) {
+                              const std::function<void(const std::string&)>& log,
+                              const std::array<int, 4>& bins) {
   if (file) {
     auto lut = std::make_shared<Lut>(Lut::load(*file));
     if (lut->condition != condition)
@@ -35,8 +36,10 @@ LutWithSource lutForCondition(const std::optional<std::string>& file, const Skin
     return {lut, {{"file", *file}, {"sha256", sha256File(*file)}}};
   }
   std::filesystem::path cached;
+  LutBuildOptions build;
+  build.bins = bins;
   auto lut = std::make_shared<Lut>(
-      cachedLut(model, makeLutCondition(condition, rig, model.grid()), {}, ctx, log, &cached));
+      cachedLut(model, makeLutCondition(condition, rig, model.grid()), build, ctx, log, &cached));
   return {lut, {{"file", cached.string()}, {"cached", true}}};
 }
 
@@ -159,7 +162,8 @@ FitPhotographsResult fitPhotographs(const FitPhotographsOptions& o, const JobCon
   // The caller's providers serve its rig, not the one the shots' metadata named.
   const LutWithSource lut = !o.lutFile && o.lutProvider && !metadataRig
                                 ? o.lutProvider(condition, lutCtx)
-                                : lutForCondition(o.lutFile, model, rig, condition, lutCtx, o.log);
+                                : lutForCondition(o.lutFile, model, rig, condition, lutCtx, o.log,
+                                                  defaultLutBins(fo.method));
   r.lutSource = lut.source;
 
   const auto searchStart = std::chrono::steady_clock::now();

@@ -23,12 +23,14 @@ struct LutWithSource {
 };
 
 // The LUT for a condition: `file` (loaded, checked against the model and the condition), or the
-// user's LUT cache (cachedLut: read, or built and kept; `log` gets its messages). The LUT is
-// created non-const and owned by the result alone, so a caller may move it out.
+// user's LUT cache (cachedLut with these bins: read, or built and kept; `log` gets its
+// messages). The LUT is created non-const and owned by the result alone, so a caller may move
+// it out.
 LutWithSource lutForCondition(const std::optional<std::string>& file, const SkinModel& model,
                               const RigProfile& rig, const std::string& condition,
                               const JobContext& ctx = {},
-                              const std::function<void(const std::string&)>& log = {});
+                              const std::function<void(const std::string&)>& log = {},
+                              const std::array<int, 4>& bins = kDefaultLutBins);
 
 struct FitPhotographsOptions {
   std::string broadband;               // broadband shot, photograph or albedo map
