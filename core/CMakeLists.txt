@@ -95,5 +95,5 @@ skin_core_module(bench
     SOURCES bench/bench.cpp bench/color_cases.cpp bench/model_cases.cpp bench/fit_cases.cpp
             bench/sim_cases.cpp bench/calib_cases.cpp bench/nn_cases.cpp bench/render_cases.cpp
             bench/profile_cases.cpp bench/render_support.cpp bench/frontier_cases.cpp
-            bench/fit_pairs.cpp
+            bench/fit_pairs.cpp bench/frontier_plot.cpp
     DEPENDS sim fit calib)

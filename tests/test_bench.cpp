@@ -5,9 +5,12 @@
 
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/bench/bench.h"
+#include "core/bench/frontier_plot.h"
+#include "core/util/error.h"
 
 namespace {
 
@@ -82,6 +85,35 @@ class TestBench : public QObject {
       }
     }
     QCOMPARE(ran, static_cast<int>(kCheapCases.size()));
+  }
+
+  // The frontier plot draws what it is given and refuses results without a frontier.
+  void frontierPlotDrawsTheResults() {
+    nlohmann::json bench = {{"machine", {{"lab_ns_per_call", 39.0}, {"threads", 2}}},
+                            {"cases", nlohmann::json::array()}};
+    for (const auto& [setting, seconds, de, pareto] :
+         std::vector<std::tuple<std::string, double, double, bool>>{
+             {"lut", 2.0, 0.21, true}, {"interp 5 it", 3.0, 0.01, true}, {"slow", 9.0, 0.3, false}})
+      bench["cases"].push_back({{"name", "fit.frontier"},
+                                {"params", {{"setting", setting}, {"input_noise", "none"}}},
+                                {"accuracy", {{"reconstruction_w27_delta_e00", {{"median", de}}}}},
+                                {"seconds", seconds},
+                                {"extra", {{"pareto", pareto}}}});
+    const skin::Image img = skin::bench::plotFrontier(bench, 600, 300);
+    QCOMPARE(img.width, 600);
+    QCOMPARE(img.height, 300);
+    QCOMPARE(img.channels, 3);
+    std::size_t inked = 0;
+    for (float v : img.pixels) inked += v < 0.5f;
+    QVERIFY(inked > 100);  // axes, labels and points
+    nlohmann::json none = {{"cases", nlohmann::json::array()}};
+    bool refused = false;
+    try {
+      skin::bench::plotFrontier(none);
+    } catch (const skin::Error& e) {
+      refused = std::string(e.what()).find("fit.frontier") != std::string::npos;
+    }
+    QVERIFY(refused);
   }
 };
 

@@ -15,23 +15,12 @@
 #include "core/render/mesh.h"
 #include "core/sim/capture.h"
 
+#include "tests/cli_support.h"
+
 namespace {
 
-struct Run {
-  int exitCode = -1;
-  QByteArray out, err;
-};
-
-Run run(const QStringList& args) {
-  QProcess p;
-  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
-  if (!p.waitForFinished(240000)) {
-    p.kill();
-    return {};
-  }
-  return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1, p.readAllStandardOutput(),
-          p.readAllStandardError()};
-}
+using skin::test::Run;
+using skin::test::run;
 
 // --json output must be exactly one JSON object.
 QJsonObject runJson(const QStringList& args) {

@@ -14,6 +14,7 @@
 #include "core/fit/isolation.h"
 #include "core/maps/maps_ops.h"
 #include "core/sim/capture.h"
+#include "tests/fit_support.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -51,12 +52,7 @@ MapBundle smoothMaps(int w, int h, unsigned seed, const Lut* snapTo = nullptr) {
 }
 
 const Lut& ledLut() {
-  static const Lut lut = [] {
-    LutBuildOptions o;
-    o.bins = {48, 10, 48, 4};
-    return buildLut(SkinModel{}, makeLutCondition("led-sphere", RigProfile{}, WavelengthGrid{}), o);
-  }();
-  return lut;
+  return skin::test::smallLedLut();
 }
 
 double meanAbs(const std::vector<float>& a, const std::vector<float>& b) {

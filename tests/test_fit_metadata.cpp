@@ -22,23 +22,12 @@ using namespace skin;
 using skin::test::errorOf;
 namespace fs = std::filesystem;
 
+#include "tests/cli_support.h"
+
 namespace {
 
-struct Run {
-  int exitCode = -1;
-  QByteArray out, err;
-};
-
-Run run(const QStringList& args) {
-  QProcess p;
-  p.start(QStringLiteral(SKINSTUDIO_BIN), args);
-  if (!p.waitForFinished(240000)) {
-    p.kill();
-    return {};
-  }
-  return {p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -1, p.readAllStandardOutput(),
-          p.readAllStandardError()};
-}
+using skin::test::Run;
+using skin::test::run;
 
 // Mean absolute error of ∛Cm over the pixels both the truth and the fit cover.
 double cubeRootCmError(const MapBundle& fit, const MapBundle& truth) {

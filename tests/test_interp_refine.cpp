@@ -9,6 +9,7 @@
 #include "core/fit/fit.h"
 #include "core/fit/interp_refine.h"
 #include "core/sim/capture.h"
+#include "tests/fit_support.h"
 #include "tests/test_support.h"
 
 using namespace skin;
@@ -17,12 +18,7 @@ using skin::test::errorOf;
 namespace {
 
 const Lut& ledLut() {
-  static const Lut lut = [] {
-    LutBuildOptions o;
-    o.bins = {48, 10, 48, 4};
-    return buildLut(SkinModel{}, makeLutCondition("led-sphere", RigProfile{}, WavelengthGrid{}), o);
-  }();
-  return lut;
+  return skin::test::smallLedLut();
 }
 
 struct Pair {

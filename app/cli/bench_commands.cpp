@@ -6,6 +6,9 @@
 
 #include "app/cli/command.h"
 #include "core/bench/bench.h"
+#include "core/bench/frontier_plot.h"
+#include "core/io/image_io.h"
+#include "core/util/json_io.h"
 #include "hardware/batch/batch_bench.h"
 #include "hardware/camera/camera_bench.h"
 #include "hardware/capture/capture_bench.h"
@@ -105,6 +108,16 @@ std::string benchText(const nlohmann::json& r) {
   return out.str();
 }
 
+nlohmann::json runBenchPlot(const Args& a) {
+  a.requireSafeOutput({});
+  const std::string input = a.positional()[0], output = a.value("output");
+  const Image plot =
+      bench::plotFrontier(readJsonFile(input), static_cast<int>(a.wholeNumber("width", 400, 8000)),
+                          static_cast<int>(a.wholeNumber("height", 200, 8000)));
+  writeImage(output, plot, PixelFormat::UInt8);
+  return {{"output", output}, {"from", input}, {"size", {plot.width, plot.height}}};
+}
+
 }  // namespace
 
 std::vector<Command> benchCommands() {
@@ -121,7 +134,19 @@ std::vector<Command> benchCommands() {
            0,
            0,
            runBench,
-           benchText}};
+           benchText},
+          {{"bench", "plot"},
+           "draw fit.frontier results: W27 dE00 against time, Pareto-optimal settings marked",
+           "RESULTS.json",
+           "RESULTS.json is what `skinstudio bench --json --filter fit.frontier` printed. The "
+           "PNG has one panel per input noise, both axes logarithmic.",
+           {{"width", "PX", "image width", "1400"},
+            {"height", "PX", "image height", "640"},
+            {"output", "FILE", "the PNG to write", "", 'o'}},
+           1,
+           1,
+           runBenchPlot,
+           {}}};
 }
 
 }  // namespace skin::cli

@@ -51,23 +51,24 @@ struct Setting {
 };
 
 std::vector<Setting> settings() {
-  return {{"lut", FitMethod::Lut, false, 0},
-          {"interp 2 it", FitMethod::Interp, false, 2},
-          {"interp 5 it", FitMethod::Interp, false, 5},
-          {"interp 20 it", FitMethod::Interp, false, 20},
-          {"interp linear 5 it", FitMethod::Interp, false, 5, Interpolation::Linear},
-          {"interp, default LUT, 5 it", FitMethod::Interp, false, 5, Interpolation::Cubic, true},
-          {"interp, default LUT, 20 it", FitMethod::Interp, false, 20, Interpolation::Cubic, true},
-          {"nn", FitMethod::Nn, true, 0},
-          {"nn + interp 2 it", FitMethod::Interp, true, 2},
-          {"nn + interp 5 it", FitMethod::Interp, true, 5},
-          {"nn + interp 20 it", FitMethod::Interp, true, 20},
-          {"spatial r2 + lut", FitMethod::Lut, false, 0, Interpolation::Cubic, false, 2},
-          {"spatial r4 + lut", FitMethod::Lut, false, 0, Interpolation::Cubic, false, 4},
-          {"spatial r6 + lut", FitMethod::Lut, false, 0, Interpolation::Cubic, false, 6},
-          {"spatial r4 + interp 5 it", FitMethod::Interp, false, 5, Interpolation::Cubic, false, 4},
-          {"spatial r4 + nn + interp 5 it", FitMethod::Interp, true, 5, Interpolation::Cubic, false,
-           4}};
+  const int kSpatial = SpatialOptions{}.radius;
+  return {
+      {"lut", FitMethod::Lut, false, 0},
+      {"interp 2 it", FitMethod::Interp, false, 2},
+      {"interp 5 it", FitMethod::Interp, false, 5},
+      {"interp 20 it", FitMethod::Interp, false, 20},
+      {"interp linear 5 it", FitMethod::Interp, false, 5, Interpolation::Linear},
+      {"interp, default LUT, 5 it", FitMethod::Interp, false, 5, Interpolation::Cubic, true},
+      {"interp, default LUT, 20 it", FitMethod::Interp, false, 20, Interpolation::Cubic, true},
+      {"nn", FitMethod::Nn, true, 0},
+      {"nn + interp 2 it", FitMethod::Interp, true, 2},
+      {"nn + interp 5 it", FitMethod::Interp, true, 5},
+      {"nn + interp 20 it", FitMethod::Interp, true, 20},
+      {"spatial r2 + lut", FitMethod::Lut, false, 0, Interpolation::Cubic, false, 2},
+      {"spatial + lut", FitMethod::Lut, false, 0, Interpolation::Cubic, false, kSpatial},
+      {"spatial + interp 5 it", FitMethod::Interp, false, 5, Interpolation::Cubic, false, kSpatial},
+      {"spatial + nn + interp 5 it", FitMethod::Interp, true, 5, Interpolation::Cubic, false,
+       kSpatial}};
 }
 
 std::shared_ptr<const NnCascade> trainFor(const FrontierBench& b, bool noise, const Options& opt,
@@ -110,7 +111,8 @@ Result runSetting(const FrontierBench& b, const FrontierPair& p, const Setting& 
   nlohmann::json acc = parameterErrors(r.maps, p.truth);
   acc["reconstruction_w27_delta_e00"] = reconstructionError(b.model, r.maps, p.truth, b.w27);
   acc["residual_delta_e00_median"] = r.stats.residualMedian;
-  nlohmann::json extra = {{"runs_seconds", times},
+  nlohmann::json extra = {{"runs", times.size()},
+                          {"runs_seconds", times},
                           {"outside_gamut_pixels", r.stats.outsideGamut},
                           {"search_fallback_pixels", r.stats.searchFallbacks}};
   if (s.cascade) extra["cascade_training_seconds"] = p.trainingSeconds;
@@ -239,6 +241,7 @@ std::vector<Result> interpolationError(const Options& opt) {
                      {{"delta_e00", stats(de)}, {"blue_abs", stats(blue)}},
                      t / static_cast<double>(points.size()),
                      {{"per", "evaluation with derivatives"},
+                      {"runs", timedRuns(opt)},
                       {"samples", samples},
                       {"checksum", sink != 0}}});
     }
@@ -387,7 +390,7 @@ std::vector<Result> noisyFace(const Options& opt) {
                       {"lut_bins", used.info()["bins"]}},
                      acc,
                      t,
-                     {{"freckles_and_moles", regions.spots.size()}}});
+                     {{"freckles_and_moles", regions.spots.size()}, {"runs", timedRuns(opt)}}});
     }
   }
   return out;

@@ -657,10 +657,12 @@ FitResult fitImages(const SkinModel& model, const RigProfile& rig, const Lut& lu
   const PreparedLutSearch& prepared = o.prepared ? *o.prepared : *own;
   const Lut& searched = prepared.slice ? *prepared.slice : lut;
   const bool lutSearch = o.method != FitMethod::Nn && !(dims == 4 && searched.featureCount() < 4);
+  // interp from the cascade searches only its fallback pixels: no visiting order of all of them.
+  const bool startsFromCascade = o.method == FitMethod::Interp && o.network;
   PixelQueries q;
   auto preparePixels = [&] {
     decodeQueries(q, rig, model.grid(), broadband, blueMix, mask, o,
-                  lutSearch && o.search == SearchMethod::KdTree, quiet);
+                  lutSearch && o.search == SearchMethod::KdTree && !startsFromCascade, quiet);
   };
   auto prepareSearch = [&] {
     if (own && lutSearch) own->search.emplace(weightedFeatures(searched, o, quiet), dims, o.search);
