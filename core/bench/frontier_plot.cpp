@@ -95,8 +95,7 @@ Image plotFrontier(const nlohmann::json& bench, int width, int height) {
   int i = 0;
   for (const auto& [noise, points] : series) {
     const cv::Rect box(i * width / panels, 30, width / panels, height - 30);
-    drawPanel(img, box,
-              "noise: " + noise + "  -  W27 dE00 median (log); filled: Pareto-optimal",
+    drawPanel(img, box, "noise: " + noise + "  -  W27 dE00 median (log); filled: Pareto-optimal",
               points);
     ++i;
   }

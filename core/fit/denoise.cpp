@@ -49,18 +49,15 @@ class NegExpTable {
 
 namespace {
 
-// The shots' channels per pixel (3 or 6), the usable mask, and per pixel the factor by which
-// smoothing so far has reduced its noise variance (1 before any pass).
+// The shots' channels per pixel (3 or 6) and the usable mask.
 struct Planes {
   int w = 0, h = 0, channels = 3;
   std::vector<float> values;  // pixel-major, `channels` per pixel
   std::vector<std::uint8_t> usable;
-  std::vector<float> varianceFactor;
 };
 
-// One pass along rows (dx) or columns (dy) of the noise-weighted filter: each usable pixel
-// becomes the weighted mean of the usable pixels within `radius` along the line, and its
-// variance factor Σw²f / (Σw)² of theirs.
+// One pass along rows or columns of the noise-weighted filter: each usable pixel becomes the
+// weighted mean of the usable pixels within `radius` along the line.
 Planes smoothAlong(const Planes& in, bool alongRows, const SpatialOptions& o,
                    const NegExpTable& negExp, const JobContext& ctx) {
   Planes out = in;
@@ -81,37 +78,34 @@ Planes smoothAlong(const Planes& in, bool alongRows, const SpatialOptions& o,
             };
             const std::size_t p = pixel(i);
             if (!in.usable[p]) continue;
-            // A neighbour's difference per channel in noise variances: the difference of two
-            // noisy samples of one colour has the sum of their variances, so z = d² / (σp² + σq²)
+            // A neighbour's difference per channel in the shot's noise variance at the pixel:
+            // the difference of two noisy samples of one colour has twice it, so z = d² / 2σp²
             // is 1 on average; only what the channels' z exceed that by lowers the weight.
             const float* centre = &in.values[p * static_cast<std::size_t>(channels)];
             double variance[6], sum[6] = {0, 0, 0, 0, 0, 0};
             for (int c = 0; c < channels; ++c)
               variance[c] = o.noise.a * std::max(0.0, double{centre[c]}) + o.noise.b;
-            double total = 0, squares = 0;
+            double total = 0;
             const int from = std::max(0, i - o.radius), to = std::min(length - 1, i + o.radius);
             for (int j = from; j <= to; ++j) {
               const std::size_t q = pixel(j);
               if (!in.usable[q]) continue;
               const float* v = &in.values[q * static_cast<std::size_t>(channels)];
-              const double pair = 2;
               double z = 0;
               for (int c = 0; c < channels; ++c) {
                 const double d = double{v[c]} - centre[c];
-                z += d * d / (variance[c] * pair);
+                z += d * d / (2 * variance[c]);
               }
               const double weight = negExp((j - i) * (j - i) * spatialScale +
                                            std::max(0.0, z - channels) * rangeScale);
               if (weight == 0) continue;
               total += weight;
-              squares += weight * weight * in.varianceFactor[q];
               for (int c = 0; c < channels; ++c) sum[c] += weight * v[c];
             }
             // total >= 1: the pixel itself counts fully.
             for (int c = 0; c < channels; ++c)
               out.values[p * static_cast<std::size_t>(channels) + static_cast<std::size_t>(c)] =
                   static_cast<float>(sum[c] / total);
-            out.varianceFactor[p] = static_cast<float>(squares / (total * total));
           }
       },
       ctx);
@@ -135,7 +129,6 @@ std::size_t smoothShots(DecodedImage& first, DecodedImage* second, const Spatial
   const std::size_t n = first.rgb.size(), channels = static_cast<std::size_t>(planes.channels);
   resizeLarge(planes.values, n * channels);
   planes.usable.resize(n);
-  planes.varianceFactor.assign(n, 1.0f);
   std::size_t smoothed = 0;
   for (std::size_t p = 0; p < n; ++p) {
     planes.usable[p] = first.mask[p] && (!second || second->mask[p]);
@@ -145,8 +138,10 @@ std::size_t smoothShots(DecodedImage& first, DecodedImage* second, const Spatial
           c < 3 ? first.rgb[p][static_cast<int>(c)] : second->rgb[p][static_cast<int>(c - 3)]);
   }
   // Rows, then columns: two passes of 2r + 1 taps instead of one of (2r + 1)², the separable
-  // approximation of a bilateral filter (Pham & van Vliet, ICME 2005); the second pass weighs
-  // differences by the variance the first left.
+  // approximation of a bilateral filter (Pham & van Vliet, ICME 2005). The second pass measures
+  // differences against the shot's noise too, not the smaller noise the first pass left: that
+  // is more permissive, and on the bench's noisy pair it removed more of the noise (fit.frontier,
+  // docs/accuracy.md).
   const NegExpTable negExp;
   const Planes result =
       smoothAlong(smoothAlong(planes, true, o, negExp, ctx), false, o, negExp, ctx);

@@ -16,7 +16,8 @@ struct SpatialOptions {
   bool enabled = false;
   int radius = 6;  // taps each side along rows, then columns; spatial σ = radius / 1.5 pixels
   // k: a neighbour whose colour differs from the pixel's by Σ z = d²/2σ² over the channels
-  // weighs exp(−max(0, Σ z − channels) / 2k²): a 3σ difference in two channels about 0.13.
+  // weighs exp(−max(0, Σ z − channels) / 2k²): with k = 3, a 3σ difference in two of the six
+  // channels about 0.7, in all six about 0.3.
   double rangeSigmas = 3.0;
   NoiseModel noise;  // σ² = a·μ + b relative to the white (default: the simulator's)
   static constexpr int kMaxRadius = 16;
