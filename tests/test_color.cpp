@@ -1289,7 +1289,9 @@ void TestColor::fastCbrtFaithfulInDouble() {
     worst = std::max(worst, e);
     rounded += e <= 0.5 ? 1 : 0;
     ++count;
-    QVERIFY2(ulps(fastCbrt(x), std::cbrt(x)) <= 3, num(x).constData());
+    // glibc's cbrt is itself up to 3.3 ulp off over all doubles (x = 3.0849282318492646e233:
+    // fastCbrt 0.7 ulp from the exact root, glibc 3.3, 4 apart): a little more than 3 apart.
+    QVERIFY2(ulps(fastCbrt(x), std::cbrt(x)) <= 5, num(x).constData());
   }
   const QByteArray msg = "max error " + num(worst) + " ulp";
   QVERIFY2(worst < 1.0, msg.constData());

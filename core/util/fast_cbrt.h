@@ -17,9 +17,10 @@
 //   below (6/29)³ on a dense stride by the test, and for every float from 0 to infinity
 //   (2.1e9 values) by the full bench, which finds none differing either;
 // - in double it is faithful: measured at most 0.96 ulp from the exact cube root (correctly
-//   rounded for about 89% of inputs). glibc 2.36's cbrt is within 2.8 ulp (47% correctly
-//   rounded), so the two agree bit for bit on about half of the inputs and differ by at most
-//   3 ulp (so L*, a*, b* move by up to about 3e-13 against std::cbrt's);
+//   rounded for about 89% of inputs). glibc 2.36's cbrt is up to 3.3 ulp off (47% correctly
+//   rounded; 2.8 over the floats CIELAB uses), so the two agree bit for bit on about half of the
+//   inputs and differ by a few ulp (3 over those floats, 4 seen over all doubles; L*, a*, b*
+//   move by up to about 3e-13 against std::cbrt's);
 // - zero, subnormals, infinities and NaN go to std::cbrt, so they are exactly its results;
 //   negative x gives −fastCbrt(−x), as std::cbrt does.
 // The arithmetic is plain IEEE double (no fused multiply-add on the x86-64 baseline the project
